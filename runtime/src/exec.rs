@@ -1,0 +1,418 @@
+//! Running a [`Plan`]: one tokio task per node, bounded queues between them, sensor-time merge
+//! of inputs, end-of-stream propagation, stop on error, panic or Ctrl-C, and metrics.
+
+use crate::channel::{edge, EdgeCounters, EdgeReceiver, EdgeSender, TryRecv};
+use crate::clock::Clock;
+use crate::graph::Plan;
+use crate::message::{Message, Packet};
+use crate::metrics::{EdgeReport, NodeCounters, NodeReport, RunReport};
+use crate::operator::{NodeImpl, OpError, SourceContext};
+use crate::time::Timestamp;
+pub use crate::channel::Policy;
+use futures::FutureExt;
+use std::panic::AssertUnwindSafe;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+use tokio::sync::Notify;
+
+/// How a node with several inputs orders what it receives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Merge {
+    /// In sensor-time order: wait until every open input has a message or has ended, then take
+    /// the earliest (ties by input order). Results do not depend on scheduling.
+    #[default]
+    Time,
+    /// As messages arrive (lower latency, not reproducible).
+    Arrival,
+}
+
+/// Asks sources to stop. Cheap to clone.
+#[derive(Clone, Default)]
+pub struct StopSignal {
+    inner: Arc<(AtomicBool, Notify)>,
+}
+
+impl StopSignal {
+    pub fn new() -> Self {
+        StopSignal::default()
+    }
+
+    pub fn stop(&self) {
+        self.inner.0.store(true, Ordering::SeqCst);
+        self.inner.1.notify_waiters();
+    }
+
+    pub fn is_stopped(&self) -> bool {
+        self.inner.0.load(Ordering::SeqCst)
+    }
+
+    /// Completes once [`StopSignal::stop`] has been called.
+    pub async fn wait(&self) {
+        loop {
+            let notified = self.inner.1.notified();
+            tokio::pin!(notified);
+            notified.as_mut().enable();
+            if self.is_stopped() {
+                return;
+            }
+            notified.await;
+        }
+    }
+}
+
+/// A progress bar for a source that knows its length (hidden when stderr is not a terminal).
+#[derive(Clone)]
+pub(crate) struct Progress {
+    multi: indicatif::MultiProgress,
+    bar: Arc<std::sync::OnceLock<indicatif::ProgressBar>>,
+    name: String,
+}
+
+impl Progress {
+    pub(crate) fn set_length(&self, len: u64) {
+        let bar = self.bar.get_or_init(|| {
+            let b = self.multi.add(indicatif::ProgressBar::new(len));
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{prefix:>12} [{bar:30}] {pos}/{len} {per_sec} eta {eta}",
+            ) {
+                b.set_style(style.progress_chars("=> "));
+            }
+            b.set_prefix(self.name.clone());
+            b
+        });
+        bar.set_length(len);
+    }
+
+    pub(crate) fn advance(&self, n: u64) {
+        if let Some(b) = self.bar.get() {
+            b.inc(n);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = self.bar.get() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// The output ports of a running node.
+pub struct Outputs {
+    ports: Vec<Vec<EdgeSender>>,
+    counters: Arc<NodeCounters>,
+}
+
+impl Outputs {
+    /// Sends `packet` on output `port` to every connected input (the same `Arc` to each). Waits
+    /// where a `block` edge is full.
+    pub async fn send(&mut self, port: usize, packet: Packet) {
+        self.counters.sent.fetch_add(1, Ordering::Relaxed);
+        let Some(senders) = self.ports.get(port) else {
+            return;
+        };
+        if senders.is_empty() {
+            self.counters.unconnected.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
+        let (last, rest) = senders.split_last().expect("non-empty");
+        for s in rest {
+            self.send_one(s, packet.clone()).await;
+        }
+        self.send_one(last, packet).await;
+    }
+
+    async fn send_one(&self, s: &EdgeSender, packet: Packet) {
+        if let Err(packet) = s.try_send(packet) {
+            let t0 = Instant::now();
+            s.send(packet).await;
+            self.counters
+                .blocked_ns
+                .fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        }
+    }
+
+    /// Sends a value (wrapped in a new `Arc`).
+    pub async fn send_msg<T: Message>(&mut self, port: usize, time: Timestamp, value: T) {
+        self.send(port, Packet::new(time, value)).await;
+    }
+
+    /// Counts `n` messages the operator consumed without passing on by design (a throttle, a
+    /// decimator), so the metrics show them.
+    pub fn discard(&mut self, n: u64) {
+        self.counters.discarded.fetch_add(n, Ordering::Relaxed);
+    }
+
+    /// Whether anything listens on `port`.
+    pub fn is_connected(&self, port: usize) -> bool {
+        self.ports.get(port).is_some_and(|p| !p.is_empty())
+    }
+}
+
+struct InQueue {
+    rx: EdgeReceiver,
+    port: usize,
+    feedback: bool,
+    head: Option<Packet>,
+    closed: bool,
+}
+
+/// The input queues of one node, merged.
+struct Inputs {
+    queues: Vec<InQueue>,
+    notify: Arc<Notify>,
+    merge: Merge,
+    cursor: usize,
+}
+
+impl Inputs {
+    fn fill(&mut self) {
+        for q in &mut self.queues {
+            if q.head.is_none() && !q.closed {
+                match q.rx.try_recv() {
+                    TryRecv::Item(p) => q.head = Some(p),
+                    TryRecv::Closed => q.closed = true,
+                    TryRecv::Empty => {}
+                }
+            }
+        }
+    }
+
+    /// The next message and its input port, or None at end of stream (every input other than
+    /// feedback inputs has ended and been drained).
+    async fn next(&mut self) -> Option<(usize, Packet)> {
+        loop {
+            self.fill();
+            let pending_main = self
+                .queues
+                .iter()
+                .filter(|q| !q.feedback)
+                .any(|q| q.head.is_some() || !q.closed);
+            if !pending_main {
+                return None;
+            }
+            let pick = match self.merge {
+                Merge::Time => {
+                    let waiting = self
+                        .queues
+                        .iter()
+                        .any(|q| !q.feedback && q.head.is_none() && !q.closed);
+                    if waiting {
+                        None
+                    } else {
+                        self.queues
+                            .iter()
+                            .enumerate()
+                            .filter_map(|(i, q)| q.head.as_ref().map(|h| (h.time, i)))
+                            .min()
+                            .map(|(_, i)| i)
+                    }
+                }
+                Merge::Arrival => {
+                    let n = self.queues.len();
+                    let found = (0..n)
+                        .map(|k| (self.cursor + k) % n)
+                        .find(|&i| self.queues[i].head.is_some());
+                    if let Some(i) = found {
+                        self.cursor = (i + 1) % n;
+                    }
+                    found
+                }
+            };
+            if let Some(i) = pick {
+                let q = &mut self.queues[i];
+                if let Some(p) = q.head.take() {
+                    return Some((q.port, p));
+                }
+            }
+            self.notify.notified().await;
+        }
+    }
+}
+
+/// Options of one run.
+#[derive(Clone, Default)]
+pub struct RunOptions {
+    /// Show progress bars for sources that know their length.
+    pub progress: bool,
+    /// Stop signal (Ctrl-C); a new one is made when None.
+    pub stop: Option<StopSignal>,
+}
+
+/// A node that failed.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct NodeFailure {
+    pub node: String,
+    pub operator: String,
+    pub error: String,
+    pub panicked: bool,
+}
+
+/// Runs the plan to completion: until every node has finished, after end of stream, a stop, or
+/// a failure (which stops the sources and lets the rest drain).
+pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
+    let stop = opts.stop.clone().unwrap_or_default();
+    let clock = Clock::new(plan.clock);
+    let started = Instant::now();
+    let multi = if opts.progress {
+        indicatif::MultiProgress::new()
+    } else {
+        indicatif::MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::hidden())
+    };
+
+    let n = plan.nodes.len();
+    let notifies: Vec<Arc<Notify>> = (0..n).map(|_| Arc::new(Notify::new())).collect();
+    let mut senders: Vec<Vec<Vec<EdgeSender>>> = plan
+        .nodes
+        .iter()
+        .map(|nd| (0..nd.spec.outputs.len()).map(|_| Vec::new()).collect())
+        .collect();
+    let mut receivers: Vec<Vec<InQueue>> = (0..n).map(|_| Vec::new()).collect();
+    let mut edge_counters = Vec::new();
+    for e in &plan.edges {
+        let counters = Arc::new(EdgeCounters::default());
+        let (tx, rx) = edge(e.capacity, e.policy, notifies[e.to.0].clone(), counters.clone());
+        senders[e.from.0][e.from.1].push(tx);
+        receivers[e.to.0].push(InQueue {
+            rx,
+            port: e.to.1,
+            feedback: e.feedback,
+            head: None,
+            closed: false,
+        });
+        let (from, to) = plan.edge_names(e);
+        edge_counters.push((from, to, plan.edge_type(e), e.policy, e.capacity, counters));
+    }
+
+    let mut node_counters = Vec::new();
+    let mut handles = Vec::new();
+    let mut receivers = receivers.into_iter();
+    let mut senders = senders.into_iter();
+    for (nd, notify) in plan.nodes.into_iter().zip(notifies) {
+        let counters = Arc::new(NodeCounters::default());
+        node_counters.push((nd.id.clone(), nd.spec.name, counters.clone()));
+        let outputs = Outputs {
+            ports: senders.next().unwrap_or_default(),
+            counters: counters.clone(),
+        };
+        let queues = receivers.next().unwrap_or_default();
+        let id = nd.id.clone();
+        let operator = nd.spec.name.to_string();
+        let task: futures::future::BoxFuture<'static, Result<(), OpError>> = match nd.imp {
+            NodeImpl::Source(mut src) => {
+                let progress = Progress {
+                    multi: multi.clone(),
+                    bar: Arc::new(std::sync::OnceLock::new()),
+                    name: id.clone(),
+                };
+                let mut ctx = SourceContext {
+                    out: outputs,
+                    clock: clock.clone(),
+                    rate: nd.rate,
+                    stop: stop.clone(),
+                    node: id.clone(),
+                    progress: Some(progress.clone()),
+                };
+                let counters = counters.clone();
+                async move {
+                    let t0 = Instant::now();
+                    let r = src.run(&mut ctx).await;
+                    counters.add_busy(t0.elapsed());
+                    progress.finish();
+                    r
+                }
+                .boxed()
+            }
+            NodeImpl::Process(mut p) => {
+                let mut inputs = Inputs {
+                    queues,
+                    notify,
+                    merge: nd.merge,
+                    cursor: 0,
+                };
+                let mut out = outputs;
+                let counters = counters.clone();
+                async move {
+                    while let Some((port, packet)) = inputs.next().await {
+                        counters.received.fetch_add(1, Ordering::Relaxed);
+                        let t0 = Instant::now();
+                        p.on_message(port, packet, &mut out).await?;
+                        counters.add_busy(t0.elapsed());
+                    }
+                    drop(inputs);
+                    let t0 = Instant::now();
+                    let r = p.on_finish(&mut out).await;
+                    counters.add_busy(t0.elapsed());
+                    r
+                }
+                .boxed()
+            }
+        };
+        let stop = stop.clone();
+        handles.push(tokio::spawn(async move {
+            let result = AssertUnwindSafe(task).catch_unwind().await;
+            let failure = match result {
+                Ok(Ok(())) => None,
+                Ok(Err(e)) => Some(NodeFailure {
+                    node: id.clone(),
+                    operator: operator.clone(),
+                    error: e.message,
+                    panicked: false,
+                }),
+                Err(panic) => Some(NodeFailure {
+                    node: id.clone(),
+                    operator: operator.clone(),
+                    error: panic_message(&panic),
+                    panicked: true,
+                }),
+            };
+            if let Some(f) = &failure {
+                tracing::error!(node = %f.node, "node failed: {}", f.error);
+                stop.stop();
+            }
+            failure
+        }));
+    }
+
+    let mut failures = Vec::new();
+    for h in handles {
+        match h.await {
+            Ok(Some(f)) => failures.push(f),
+            Ok(None) => {}
+            Err(e) => failures.push(NodeFailure {
+                node: "?".into(),
+                operator: "?".into(),
+                error: e.to_string(),
+                panicked: e.is_panic(),
+            }),
+        }
+    }
+    let wall = started.elapsed();
+
+    RunReport {
+        graph: plan.name,
+        wall_s: wall.as_secs_f64(),
+        stopped: stop.is_stopped() && failures.is_empty(),
+        nodes: node_counters
+            .into_iter()
+            .map(|(id, op, c)| NodeReport::from_counters(id, op, &c))
+            .collect(),
+        edges: edge_counters
+            .into_iter()
+            .map(|(from, to, ty, policy, capacity, c)| {
+                EdgeReport::from_counters(from, to, ty, policy, capacity, &c)
+            })
+            .collect(),
+        failures,
+    }
+}
+
+fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        format!("panicked: {s}")
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        format!("panicked: {s}")
+    } else {
+        "panicked".to_string()
+    }
+}

@@ -1,0 +1,818 @@
+//! Loading graph files: TOML with spans, `include`, `[vars]` and `${var}`, `--set` overrides.
+//!
+//! The result is a [`GraphDef`]: nodes with their operator names, parameter tables (still as
+//! spanned TOML, so configuration errors can point at the line) and input declarations.
+
+use super::diagnostic::{did_you_mean, Diagnostic, SourceMap, Span};
+use crate::clock::{ClockMode, Rate};
+use crate::exec::{Merge, Policy};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::de::{DeArray, DeTable, DeValue};
+use toml::Spanned;
+
+pub type Value = Spanned<DeValue<'static>>;
+
+/// The default queue capacity of an edge, in messages.
+pub const DEFAULT_CAPACITY: usize = 16;
+
+/// A whole graph as written, before operators are looked up.
+#[derive(Debug)]
+pub struct GraphDef {
+    pub name: String,
+    pub description: String,
+    pub clock: ClockMode,
+    pub nodes: Vec<NodeDef>,
+    /// Tables this loader does not interpret itself (`hosts`, `record`, ...), for later stages.
+    pub extra: Vec<(String, Span, Value)>,
+}
+
+/// One `[nodes.ID]` table.
+#[derive(Debug)]
+pub struct NodeDef {
+    pub id: String,
+    pub id_span: Span,
+    pub operator: String,
+    pub operator_span: Span,
+    /// Every key but the reserved ones, for the operator's `Config`.
+    pub params: Value,
+    pub inputs: Vec<InputDef>,
+    pub rate: Option<(Rate, Span)>,
+    pub merge: Merge,
+    pub merge_span: Option<Span>,
+    /// Other reserved keys (`host`) with their values, for later stages.
+    pub placement: Option<(String, Span)>,
+    /// Folder of the file that declared the node.
+    pub base_dir: PathBuf,
+}
+
+/// `inputs.PORT = ...`: one input port and the edges feeding it.
+#[derive(Debug)]
+pub struct InputDef {
+    pub port: String,
+    pub port_span: Span,
+    pub edges: Vec<EdgeDef>,
+}
+
+/// One edge into an input.
+#[derive(Debug, Clone)]
+pub struct EdgeDef {
+    pub from_node: String,
+    pub from_port: String,
+    /// The `"node.port"` string.
+    pub from_span: Span,
+    pub capacity: usize,
+    pub policy: Policy,
+    /// Closes a cycle on purpose: not waited on for ordering or end of stream.
+    pub feedback: bool,
+    /// Where the edge is declared (string or inline table).
+    pub span: Span,
+}
+
+/// Reserved keys of a node table; everything else is a parameter.
+pub const RESERVED_NODE_KEYS: &[&str] = &["operator", "inputs", "rate", "merge", "host"];
+const TOP_LEVEL_KEYS: &[&str] = &["graph", "vars", "nodes", "include", "hosts", "record"];
+const GRAPH_KEYS: &[&str] = &["name", "description", "clock"];
+
+/// `--set NODE.KEY.KEY=value`: node id and its span, the key path, the value.
+type NodeOverride = (String, Span, Vec<(String, Span)>, Value);
+
+/// What one file contributed.
+struct FileDoc {
+    vars: BTreeMap<String, Value>,
+    nodes: Vec<(String, Span, Value, PathBuf)>,
+    graph: Option<Value>,
+    extra: Vec<(String, Span, Value)>,
+}
+
+/// Loads `path` and everything it includes, applies `--set` overrides and variables.
+pub fn load_graph(
+    path: &Path,
+    overrides: &[String],
+    sources: &mut SourceMap,
+) -> Result<GraphDef, Vec<Diagnostic>> {
+    let mut diags = Vec::new();
+    let mut stack = Vec::new();
+    let doc = load_file(path, None, sources, &mut stack, &mut diags);
+    let Some(mut doc) = doc else {
+        return Err(diags);
+    };
+
+    // --set: `vars.NAME=value` or `NODE.KEY[.KEY]=value`.
+    let mut node_overrides: Vec<NodeOverride> = Vec::new();
+    for (i, arg) in overrides.iter().enumerate() {
+        let base = sources.add(format!("<--set {}>", i + 1), None, arg.clone());
+        let text = sources.text_at(base);
+        let Some(eq) = text.find('=') else {
+            diags.push(
+                Diagnostic::error("bad-override", format!("`--set {text}` has no `=`"))
+                    .label(base..base + text.len(), "expected `node.param=value`"),
+            );
+            continue;
+        };
+        let key_text = &text[..eq];
+        let value_text = &text[eq + 1..];
+        let value = match DeValue::parse(value_text) {
+            Ok(v) => rebase(v, base + eq + 1),
+            // Not a TOML value: take it as a bare string (paths, names).
+            Err(_) => Spanned::new(
+                base + eq + 1..base + text.len(),
+                DeValue::String(value_text.into()),
+            ),
+        };
+        let mut parts = Vec::new();
+        let mut offset = base;
+        for part in key_text.split('.') {
+            parts.push((part.trim().to_string(), offset..offset + part.len()));
+            offset += part.len() + 1;
+        }
+        if parts.len() < 2 || parts.iter().any(|(p, _)| p.is_empty()) {
+            diags.push(
+                Diagnostic::error("bad-override", format!("`--set {text}`: bad key `{key_text}`"))
+                    .label(base..base + eq, "expected `node.param` or `vars.name`"),
+            );
+            continue;
+        }
+        let (first, first_span) = parts.remove(0);
+        if first == "vars" && parts.len() == 1 {
+            doc.vars.insert(parts[0].0.clone(), value);
+        } else {
+            node_overrides.push((first, first_span, parts, value));
+        }
+    }
+
+    for (node, node_span, keys, value) in node_overrides {
+        let Some(entry) = doc.nodes.iter_mut().find(|(id, ..)| *id == node) else {
+            let ids: Vec<&str> = doc.nodes.iter().map(|(id, ..)| id.as_str()).collect();
+            diags.push(
+                Diagnostic::error("unknown-node", format!("`--set` names unknown node `{node}`"))
+                    .label(node_span, "no node with this id")
+                    .help_opt(did_you_mean(&node, ids)),
+            );
+            continue;
+        };
+        set_path(&mut entry.2, &keys, value);
+    }
+
+    let mut graph = GraphDef {
+        name: path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "graph".into()),
+        description: String::new(),
+        clock: ClockMode::Replay,
+        nodes: Vec::new(),
+        extra: doc.extra,
+    };
+
+    if let Some(mut g) = doc.graph {
+        substitute(&mut g, &doc.vars, &mut diags);
+        if let DeValue::Table(t) = g.get_ref() {
+            for (k, v) in t.iter() {
+                match (k.get_ref().as_ref(), v.get_ref()) {
+                    ("name", DeValue::String(s)) => graph.name = s.to_string(),
+                    ("description", DeValue::String(s)) => graph.description = s.to_string(),
+                    ("clock", DeValue::String(s)) if s == "replay" => {
+                        graph.clock = ClockMode::Replay
+                    }
+                    ("clock", DeValue::String(s)) if s == "live" => graph.clock = ClockMode::Live,
+                    ("clock", _) => diags.push(
+                        Diagnostic::error("bad-value", "`clock` is \"replay\" or \"live\"")
+                            .label(v.span(), "expected \"replay\" or \"live\""),
+                    ),
+                    (name @ ("name" | "description"), _) => diags.push(
+                        Diagnostic::error("bad-value", format!("`graph.{name}` must be a string"))
+                            .label(v.span(), format!("found {}", v.get_ref().type_str())),
+                    ),
+                    (other, _) => diags.push(
+                        Diagnostic::error("unknown-key", format!("unknown key `graph.{other}`"))
+                            .label(k.span(), "not a graph setting")
+                            .help_opt(did_you_mean(other, GRAPH_KEYS.iter().copied()))
+                            .help(format!("`[graph]` takes {}", list(GRAPH_KEYS))),
+                    ),
+                }
+            }
+        }
+    }
+
+    for (id, id_span, mut table, base_dir) in doc.nodes {
+        substitute(&mut table, &doc.vars, &mut diags);
+        if let Some(node) = node_def(id, id_span, table, base_dir, &mut diags) {
+            graph.nodes.push(node);
+        }
+    }
+
+    if diags.is_empty() {
+        Ok(graph)
+    } else {
+        Err(diags)
+    }
+}
+
+fn list(keys: &[&str]) -> String {
+    keys.iter()
+        .map(|k| format!("`{k}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn load_file(
+    path: &Path,
+    included_at: Option<Span>,
+    sources: &mut SourceMap,
+    stack: &mut Vec<PathBuf>,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<FileDoc> {
+    let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    if stack.contains(&canonical) {
+        let mut d = Diagnostic::error(
+            "include-cycle",
+            format!("`{}` includes itself (through {})", path.display(), stack.len()),
+        );
+        if let Some(s) = included_at {
+            d = d.label(s, "this include closes the loop");
+        }
+        diags.push(d);
+        return None;
+    }
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) => {
+            let mut d = Diagnostic::error(
+                "cannot-read",
+                format!("cannot read graph file `{}`: {e}", path.display()),
+            );
+            if let Some(s) = included_at {
+                d = d.label(s, "included here");
+            }
+            diags.push(d);
+            return None;
+        }
+    };
+    let base = sources.add(
+        path.display().to_string(),
+        Some(canonical.clone()),
+        text,
+    );
+    let text = sources.text_at(base);
+    let root = match DeTable::parse(text) {
+        Ok(t) => t,
+        Err(e) => {
+            let span = e
+                .span()
+                .map(|s| s.start + base..s.end + base)
+                .unwrap_or(base..base);
+            diags.push(
+                Diagnostic::error("toml-syntax", format!("invalid TOML: {}", e.message().trim()))
+                    .label(span, "here"),
+            );
+            return None;
+        }
+    };
+    let root = rebase(
+        Spanned::new(root.span(), DeValue::Table(root.into_inner())),
+        base,
+    );
+    let DeValue::Table(root) = root.into_inner() else {
+        return None;
+    };
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+
+    let mut doc = FileDoc {
+        vars: BTreeMap::new(),
+        nodes: Vec::new(),
+        graph: None,
+        extra: Vec::new(),
+    };
+    stack.push(canonical);
+
+    // Includes first: what they declare comes before this file's own nodes, and this file's
+    // variables override theirs.
+    if let Some(inc) = root.get("include") {
+        let items: Vec<&Value> = match inc.get_ref() {
+            DeValue::Array(a) => a.iter().collect(),
+            DeValue::String(_) => vec![inc],
+            _ => {
+                diags.push(
+                    Diagnostic::error("bad-value", "`include` is a list of file paths")
+                        .label(inc.span(), "expected [\"fragment.toml\", ...]"),
+                );
+                Vec::new()
+            }
+        };
+        for item in items {
+            let DeValue::String(p) = item.get_ref() else {
+                diags.push(
+                    Diagnostic::error("bad-value", "`include` entries are file paths")
+                        .label(item.span(), "expected a string"),
+                );
+                continue;
+            };
+            let sub = dir.join(p.as_ref());
+            if let Some(sub_doc) = load_file(&sub, Some(item.span()), sources, stack, diags) {
+                doc.vars.extend(sub_doc.vars);
+                for n in sub_doc.nodes {
+                    push_node(&mut doc.nodes, n, diags);
+                }
+                if doc.graph.is_none() {
+                    doc.graph = sub_doc.graph;
+                }
+                doc.extra.extend(sub_doc.extra);
+            }
+        }
+    }
+
+    for (k, v) in root {
+        let key = k.get_ref().to_string();
+        match key.as_str() {
+            "include" => {}
+            "graph" => {
+                if matches!(v.get_ref(), DeValue::Table(_)) {
+                    doc.graph = Some(v);
+                } else {
+                    diags.push(
+                        Diagnostic::error("bad-value", "`graph` is a table")
+                            .label(v.span(), "expected `[graph]`"),
+                    );
+                }
+            }
+            "vars" => match v.into_inner() {
+                DeValue::Table(t) => {
+                    for (name, value) in t {
+                        doc.vars.insert(name.get_ref().to_string(), value);
+                    }
+                }
+                _ => diags.push(
+                    Diagnostic::error("bad-value", "`vars` is a table")
+                        .label(k.span(), "expected `[vars]`"),
+                ),
+            },
+            "nodes" => match v.into_inner() {
+                DeValue::Table(t) => {
+                    for (id, table) in t {
+                        let id_span = id.span();
+                        if !matches!(table.get_ref(), DeValue::Table(_)) {
+                            diags.push(
+                                Diagnostic::error(
+                                    "bad-value",
+                                    format!("node `{}` must be a table", id.get_ref()),
+                                )
+                                .label(id_span, "expected `[nodes.ID]` with `operator = ...`"),
+                            );
+                            continue;
+                        }
+                        push_node(
+                            &mut doc.nodes,
+                            (id.into_inner().to_string(), id_span, table, dir.clone()),
+                            diags,
+                        );
+                    }
+                }
+                _ => diags.push(
+                    Diagnostic::error("bad-value", "`nodes` is a table of node tables")
+                        .label(k.span(), "expected `[nodes.ID]`"),
+                ),
+            },
+            "hosts" | "record" => doc.extra.push((key, k.span(), v)),
+            other => diags.push(
+                Diagnostic::error("unknown-key", format!("unknown top-level key `{other}`"))
+                    .label(k.span(), "not part of a graph file")
+                    .help_opt(did_you_mean(other, TOP_LEVEL_KEYS.iter().copied()))
+                    .help(format!("a graph file holds {}", list(TOP_LEVEL_KEYS))),
+            ),
+        }
+    }
+    stack.pop();
+    Some(doc)
+}
+
+fn push_node(
+    nodes: &mut Vec<(String, Span, Value, PathBuf)>,
+    node: (String, Span, Value, PathBuf),
+    diags: &mut Vec<Diagnostic>,
+) {
+    if let Some(prev) = nodes.iter().find(|n| n.0 == node.0) {
+        diags.push(
+            Diagnostic::error("duplicate-id", format!("node id `{}` is declared twice", node.0))
+                .label(node.1.clone(), "declared again here")
+                .label(prev.1.clone(), "first declared here")
+                .help("node ids must be unique across a graph and everything it includes"),
+        );
+        return;
+    }
+    nodes.push(node);
+}
+
+/// Shifts every span in `v` by `base`, into the source map's global address space.
+pub fn rebase(v: Value, base: usize) -> Value {
+    let s = v.span();
+    let span = s.start + base..s.end + base;
+    let inner = match v.into_inner() {
+        DeValue::Table(t) => {
+            let mut out = DeTable::new();
+            for (k, v) in t {
+                let ks = k.span();
+                out.insert(
+                    Spanned::new(ks.start + base..ks.end + base, k.into_inner()),
+                    rebase(v, base),
+                );
+            }
+            DeValue::Table(out)
+        }
+        DeValue::Array(a) => {
+            DeValue::Array(a.into_iter().map(|e| rebase(e, base)).collect::<DeArray>())
+        }
+        other => other,
+    };
+    Spanned::new(span, inner)
+}
+
+fn set_path(table: &mut Value, keys: &[(String, Span)], value: Value) {
+    let DeValue::Table(t) = table.get_mut() else {
+        return;
+    };
+    let (key, span) = &keys[0];
+    if keys.len() == 1 {
+        t.insert(Spanned::new(span.clone(), key.clone().into()), value);
+        return;
+    }
+    if !matches!(t.get(key.as_str()).map(|v| v.get_ref()), Some(DeValue::Table(_))) {
+        t.insert(
+            Spanned::new(span.clone(), key.clone().into()),
+            Spanned::new(span.clone(), DeValue::Table(DeTable::new())),
+        );
+    }
+    if let Some(sub) = t.get_mut(key.as_str()) {
+        set_path(sub, &keys[1..], value);
+    }
+}
+
+/// Replaces `${name}` in strings. A string that is only `${name}` takes the variable's value
+/// and type; inside a longer string the variable is formatted in.
+fn substitute(v: &mut Value, vars: &BTreeMap<String, Value>, diags: &mut Vec<Diagnostic>) {
+    let span = v.span();
+    match v.get_mut() {
+        DeValue::Table(t) => {
+            for (_, e) in t.iter_mut() {
+                substitute(e, vars, diags);
+            }
+        }
+        DeValue::Array(a) => {
+            for e in a.iter_mut() {
+                substitute(e, vars, diags);
+            }
+        }
+        DeValue::String(s) if s.contains("${") => {
+            let text = s.to_string();
+            let trimmed = text.trim();
+            if let Some(name) = trimmed
+                .strip_prefix("${")
+                .and_then(|r| r.strip_suffix('}'))
+                .filter(|n| !n.contains('}') && !n.contains("${"))
+            {
+                match vars.get(name) {
+                    Some(val) => *v = Spanned::new(span, val.get_ref().clone()),
+                    None => diags.push(unknown_var(name, span, vars)),
+                }
+                return;
+            }
+            let mut out = String::new();
+            let mut rest = text.as_str();
+            while let Some(start) = rest.find("${") {
+                out.push_str(&rest[..start]);
+                let after = &rest[start + 2..];
+                let Some(end) = after.find('}') else {
+                    diags.push(
+                        Diagnostic::error("bad-variable", "`${` without a closing `}`")
+                            .label(span.clone(), "in this string"),
+                    );
+                    return;
+                };
+                let name = &after[..end];
+                match vars.get(name).map(|v| v.get_ref()) {
+                    Some(DeValue::String(s)) => out.push_str(s),
+                    Some(DeValue::Integer(i)) => out.push_str(i.as_str()),
+                    Some(DeValue::Float(f)) => out.push_str(f.as_str()),
+                    Some(DeValue::Boolean(b)) => out.push_str(if *b { "true" } else { "false" }),
+                    Some(other) => {
+                        diags.push(
+                            Diagnostic::error(
+                                "bad-variable",
+                                format!(
+                                    "variable `{name}` is a {} and cannot be written into a string",
+                                    other.type_str()
+                                ),
+                            )
+                            .label(span.clone(), "used here"),
+                        );
+                        return;
+                    }
+                    None => {
+                        diags.push(unknown_var(name, span.clone(), vars));
+                        return;
+                    }
+                }
+                rest = &after[end + 1..];
+            }
+            out.push_str(rest);
+            *v = Spanned::new(span, DeValue::String(out.into()));
+        }
+        _ => {}
+    }
+}
+
+fn unknown_var(name: &str, span: Span, vars: &BTreeMap<String, Value>) -> Diagnostic {
+    Diagnostic::error("unknown-variable", format!("unknown variable `{name}`"))
+        .label(span, "used here")
+        .help_opt(did_you_mean(name, vars.keys().map(String::as_str)))
+        .help("declare it under `[vars]` or pass `--set vars.NAME=VALUE`")
+}
+
+fn node_def(
+    id: String,
+    id_span: Span,
+    table: Value,
+    base_dir: PathBuf,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<NodeDef> {
+    let table_span = table.span();
+    let DeValue::Table(t) = table.into_inner() else {
+        return None;
+    };
+    if let Some(bad) = invalid_chunk(&id) {
+        diags.push(
+            Diagnostic::error(
+                "invalid-id",
+                format!("node id `{id}` is not a valid zenoh key-expression chunk: {bad}"),
+            )
+            .label(id_span.clone(), "node id")
+            .help("use letters, digits, `_` and `-` only"),
+        );
+    }
+    let mut operator = None;
+    let mut inputs = Vec::new();
+    let mut rate = None;
+    let mut merge = Merge::Time;
+    let mut merge_span = None;
+    let mut placement = None;
+    let mut params = DeTable::new();
+    for (k, v) in t {
+        match k.get_ref().as_ref() {
+            "operator" => match v.get_ref() {
+                DeValue::String(s) => operator = Some((s.to_string(), v.span())),
+                _ => diags.push(
+                    Diagnostic::error("bad-value", "`operator` must be a string")
+                        .label(v.span(), "expected an operator name such as \"util.tick\""),
+                ),
+            },
+            "inputs" => match v.into_inner() {
+                DeValue::Table(ins) => {
+                    for (port, spec) in ins {
+                        if let Some(input) = input_def(port, spec, diags) {
+                            inputs.push(input);
+                        }
+                    }
+                }
+                _ => diags.push(
+                    Diagnostic::error("bad-value", "`inputs` is a table of port = \"node.port\"")
+                        .label(k.span(), "expected `inputs.PORT = \"node.port\"`"),
+                ),
+            },
+            "rate" => match Rate::parse_value(v.get_ref()) {
+                Ok(r) => rate = Some((r, v.span())),
+                Err(e) => diags.push(Diagnostic::error("bad-value", e).label(v.span(), "here")),
+            },
+            "merge" => {
+                merge_span = Some(v.span());
+                match v.get_ref() {
+                    DeValue::String(s) if s == "time" => merge = Merge::Time,
+                    DeValue::String(s) if s == "arrival" => merge = Merge::Arrival,
+                    _ => diags.push(
+                        Diagnostic::error("bad-value", "`merge` is \"time\" or \"arrival\"")
+                            .label(v.span(), "expected \"time\" or \"arrival\""),
+                    ),
+                }
+            }
+            "host" => match v.get_ref() {
+                DeValue::String(s) => placement = Some((s.to_string(), v.span())),
+                _ => diags.push(
+                    Diagnostic::error("bad-value", "`host` must be a string")
+                        .label(v.span(), "expected a host name"),
+                ),
+            },
+            _ => {
+                params.insert(k, v);
+            }
+        }
+    }
+    let Some((operator, operator_span)) = operator else {
+        diags.push(
+            Diagnostic::error("missing-operator", format!("node `{id}` has no `operator`"))
+                .label(id_span, "this node")
+                .help("add `operator = \"...\"`; `sonarflow operators` lists them"),
+        );
+        return None;
+    };
+    Some(NodeDef {
+        id,
+        id_span,
+        operator,
+        operator_span,
+        params: Spanned::new(table_span, DeValue::Table(params)),
+        inputs,
+        rate,
+        merge,
+        merge_span,
+        placement,
+        base_dir,
+    })
+}
+
+/// Why `id` cannot be a zenoh key-expression chunk (or a node id), if it cannot.
+pub fn invalid_chunk(id: &str) -> Option<String> {
+    if id.is_empty() {
+        return Some("it is empty".into());
+    }
+    if let Some(c) = id
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-'))
+    {
+        let why = match c {
+            '/' => "`/` separates chunks",
+            '*' | '$' | '?' | '#' => "it is a zenoh wildcard or reserved character",
+            '.' => "`.` separates node and port in edges",
+            _ => "only letters, digits, `_` and `-` are allowed",
+        };
+        return Some(format!("`{c}` ({why})"));
+    }
+    None
+}
+
+fn input_def(port: Spanned<toml::de::DeString<'static>>, spec: Value, diags: &mut Vec<Diagnostic>) -> Option<InputDef> {
+    let port_span = port.span();
+    let port = port.into_inner().to_string();
+    let mut edges = Vec::new();
+    match spec.get_ref() {
+        DeValue::Array(items) => {
+            for item in items.iter() {
+                if let Some(e) = edge_def(item, diags) {
+                    edges.push(e);
+                }
+            }
+        }
+        _ => {
+            if let Some(e) = edge_def(&spec, diags) {
+                edges.push(e);
+            }
+        }
+    }
+    Some(InputDef {
+        port,
+        port_span,
+        edges,
+    })
+}
+
+fn parse_from(s: &str, span: Span, diags: &mut Vec<Diagnostic>) -> Option<(String, String)> {
+    match s.split_once('.') {
+        Some((n, p)) if !n.is_empty() && !p.is_empty() => Some((n.to_string(), p.to_string())),
+        _ => {
+            diags.push(
+                Diagnostic::error("bad-edge", format!("`{s}` is not an output reference"))
+                    .label(span, "expected \"node.port\"")
+                    .help("an input names the node and output port that feed it, e.g. \"sonar.out\""),
+            );
+            None
+        }
+    }
+}
+
+fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
+    match v.get_ref() {
+        DeValue::String(s) => {
+            let (from_node, from_port) = parse_from(s, v.span(), diags)?;
+            Some(EdgeDef {
+                from_node,
+                from_port,
+                from_span: v.span(),
+                capacity: DEFAULT_CAPACITY,
+                policy: Policy::Block,
+                feedback: false,
+                span: v.span(),
+            })
+        }
+        DeValue::Table(t) => {
+            let mut from = None;
+            let mut capacity = None;
+            let mut policy = Policy::Block;
+            let mut policy_span = None;
+            let mut feedback = false;
+            let mut ok = true;
+            for (k, val) in t.iter() {
+                match (k.get_ref().as_ref(), val.get_ref()) {
+                    ("from", DeValue::String(s)) => {
+                        from = parse_from(s, val.span(), diags).map(|f| (f, val.span()));
+                        ok &= from.is_some();
+                    }
+                    ("capacity", DeValue::Integer(i)) => {
+                        match i.as_str().replace('_', "").parse::<usize>() {
+                            Ok(c) if c > 0 => capacity = Some((c, val.span())),
+                            _ => {
+                                ok = false;
+                                diags.push(
+                                    Diagnostic::error(
+                                        "bad-value",
+                                        "`capacity` must be a whole number of messages, at least 1",
+                                    )
+                                    .label(val.span(), "here"),
+                                )
+                            }
+                        }
+                    }
+                    ("policy", DeValue::String(s)) => {
+                        policy_span = Some(val.span());
+                        policy = match s.as_ref() {
+                            "block" => Policy::Block,
+                            "drop_oldest" => Policy::DropOldest,
+                            "latest" => Policy::Latest,
+                            other => {
+                                ok = false;
+                                diags.push(
+                                    Diagnostic::error("bad-value", format!("unknown policy `{other}`"))
+                                        .label(val.span(), "expected \"block\", \"drop_oldest\" or \"latest\"")
+                                        .help_opt(did_you_mean(other, ["block", "drop_oldest", "latest"])),
+                                );
+                                Policy::Block
+                            }
+                        }
+                    }
+                    ("feedback", DeValue::Boolean(b)) => feedback = *b,
+                    (key @ ("from" | "capacity" | "policy" | "feedback"), other) => {
+                        ok = false;
+                        let want = match key {
+                            "from" => "a string \"node.port\"",
+                            "capacity" => "an integer",
+                            "policy" => "a string",
+                            _ => "a boolean",
+                        };
+                        diags.push(
+                            Diagnostic::error("bad-value", format!("`{key}` must be {want}"))
+                                .label(val.span(), format!("found {}", other.type_str())),
+                        );
+                    }
+                    (other, _) => {
+                        ok = false;
+                        diags.push(
+                            Diagnostic::error("unknown-key", format!("unknown edge option `{other}`"))
+                                .label(k.span(), "not an edge option")
+                                .help_opt(did_you_mean(other, ["from", "capacity", "policy", "feedback"]))
+                                .help("an edge takes `from`, `capacity`, `policy` and `feedback`"),
+                        );
+                    }
+                }
+            }
+            if policy == Policy::Latest {
+                if let Some((_, span)) = &capacity {
+                    diags.push(
+                        Diagnostic::error("bad-value", "policy \"latest\" keeps one message; `capacity` does not apply")
+                            .label(span.clone(), "remove this")
+                            .label(policy_span.clone().unwrap_or(span.clone()), "policy set here"),
+                    );
+                    ok = false;
+                }
+            }
+            let Some(((from_node, from_port), from_span)) = from else {
+                if ok {
+                    diags.push(
+                        Diagnostic::error("bad-edge", "edge table without `from`")
+                            .label(v.span(), "add `from = \"node.port\"`"),
+                    );
+                }
+                return None;
+            };
+            if !ok {
+                return None;
+            }
+            Some(EdgeDef {
+                from_node,
+                from_port,
+                from_span,
+                capacity: if policy == Policy::Latest {
+                    1
+                } else {
+                    capacity.map(|c| c.0).unwrap_or(DEFAULT_CAPACITY)
+                },
+                policy,
+                feedback,
+                span: v.span(),
+            })
+        }
+        other => {
+            diags.push(
+                Diagnostic::error("bad-edge", "an input is \"node.port\", a table or a list of them")
+                    .label(v.span(), format!("found {}", other.type_str())),
+            );
+            None
+        }
+    }
+}

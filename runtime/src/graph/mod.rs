@@ -1,0 +1,25 @@
+//! Graph files: loading, validation and drawing.
+
+pub mod diagnostic;
+pub mod draw;
+pub mod load;
+pub mod validate;
+
+pub use diagnostic::{Diagnostic, SourceMap, Span};
+pub use load::{load_graph, GraphDef, NodeDef};
+pub use validate::{plan, Plan, PlannedEdge, PlannedNode};
+
+use crate::operator::Registry;
+use std::path::Path;
+
+/// Loads and validates a graph file with overrides. On failure, the diagnostics are rendered
+/// against `sources`.
+pub fn load_and_plan(
+    path: &Path,
+    overrides: &[String],
+    registry: &Registry,
+    sources: &mut SourceMap,
+) -> Result<Plan, Vec<Diagnostic>> {
+    let def = load_graph(path, overrides, sources)?;
+    plan(def, registry)
+}

@@ -1,0 +1,460 @@
+//! Operators: what a graph node runs, and the registry that maps operator names to them.
+//!
+//! An operator is one of two kinds. A [`Source`] has no inputs and runs until it has nothing more
+//! to emit or is asked to stop. A [`Process`] (transform or sink) is called once per input message
+//! and once more at end of stream to flush. Both are built from a typed `Config` that serde
+//! checks before anything runs.
+
+use crate::clock::{Clock, Rate};
+use crate::exec::{Outputs, StopSignal};
+use crate::message::{MsgType, Packet};
+use crate::time::Timestamp;
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::de::DeserializeOwned;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// An error raised by an operator while it runs. The runtime adds the node id.
+#[derive(Debug, Clone)]
+pub struct OpError {
+    pub message: String,
+}
+
+impl OpError {
+    pub fn new(message: impl Into<String>) -> Self {
+        OpError {
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for OpError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for OpError {}
+
+impl From<std::io::Error> for OpError {
+    fn from(e: std::io::Error) -> Self {
+        OpError::new(e.to_string())
+    }
+}
+
+impl From<String> for OpError {
+    fn from(e: String) -> Self {
+        OpError::new(e)
+    }
+}
+
+impl From<&str> for OpError {
+    fn from(e: &str) -> Self {
+        OpError::new(e)
+    }
+}
+
+/// What a port carries.
+#[derive(Clone, Copy, Debug)]
+pub enum PortType {
+    /// Exactly this type.
+    Is(MsgType),
+    /// Any type (inputs of generic sinks).
+    Any,
+    /// The type of whatever feeds the named input of the same node (generic transforms).
+    SameAs(&'static str),
+    /// Chosen by the node's configuration, answered by [`Process::output_type`] after build.
+    FromConfig,
+}
+
+impl PortType {
+    pub fn describe(&self) -> String {
+        match self {
+            PortType::Is(t) => t.name.to_string(),
+            PortType::Any => "any".to_string(),
+            PortType::SameAs(p) => format!("same as input `{p}`"),
+            PortType::FromConfig => "set by configuration".to_string(),
+        }
+    }
+}
+
+/// A named port of an operator.
+#[derive(Clone, Debug)]
+pub struct PortSpec {
+    pub name: &'static str,
+    pub ty: PortType,
+    /// An input that may be fed by several outputs (fan-in on one port), one queue each.
+    pub many: bool,
+    pub doc: &'static str,
+}
+
+impl PortSpec {
+    pub fn new(name: &'static str, ty: PortType, doc: &'static str) -> Self {
+        PortSpec {
+            name,
+            ty,
+            many: false,
+            doc,
+        }
+    }
+
+    pub fn of<T: crate::Message>(name: &'static str, doc: &'static str) -> Self {
+        PortSpec::new(name, PortType::Is(MsgType::of::<T>()), doc)
+    }
+
+    pub fn many(mut self) -> Self {
+        self.many = true;
+        self
+    }
+}
+
+/// The kind of node an operator makes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Source,
+    Transform,
+    Sink,
+}
+
+impl Kind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Kind::Source => "source",
+            Kind::Transform => "transform",
+            Kind::Sink => "sink",
+        }
+    }
+}
+
+/// What a node receives while it is built.
+pub struct BuildContext {
+    /// The node id in the graph.
+    pub node: String,
+    /// The folder of the graph file that declared the node: relative paths in parameters are
+    /// resolved against it.
+    pub base_dir: PathBuf,
+}
+
+impl BuildContext {
+    /// Resolves a path parameter relative to the graph file's folder.
+    pub fn resolve_path(&self, p: &str) -> PathBuf {
+        let path = PathBuf::from(p);
+        if path.is_absolute() {
+            path
+        } else {
+            self.base_dir.join(path)
+        }
+    }
+}
+
+/// A transform or sink: called for each input message, in sensor-time order across its inputs
+/// unless the node asks for arrival order.
+#[async_trait]
+pub trait Process: Send + 'static {
+    /// One message arrived on input port `input` (its index in the operator's input list).
+    async fn on_message(
+        &mut self,
+        input: usize,
+        packet: Packet,
+        out: &mut Outputs,
+    ) -> Result<(), OpError>;
+
+    /// Every input has ended: flush what is held and finish.
+    async fn on_finish(&mut self, _out: &mut Outputs) -> Result<(), OpError> {
+        Ok(())
+    }
+
+    /// The type of an output declared [`PortType::FromConfig`].
+    fn output_type(&self, _output: &str) -> Option<MsgType> {
+        None
+    }
+}
+
+/// What a source sees while it runs.
+pub struct SourceContext {
+    pub out: Outputs,
+    pub clock: Clock,
+    pub rate: Rate,
+    pub stop: StopSignal,
+    pub node: String,
+    pub(crate) progress: Option<crate::exec::Progress>,
+}
+
+impl SourceContext {
+    /// Waits until sensor time `t` is due by the clock and this source's rate. Returns false when
+    /// the graph is stopping (the source should return).
+    pub async fn pace(&mut self, t: Timestamp) -> bool {
+        if self.stop.is_stopped() {
+            return false;
+        }
+        let wait = self.clock.wait_until(t, self.rate);
+        tokio::select! {
+            _ = wait => true,
+            _ = self.stop.wait() => false,
+        }
+    }
+
+    /// Announces how many items the source will emit (drives the progress bar).
+    pub fn set_length(&mut self, len: u64) {
+        if let Some(p) = &self.progress {
+            p.set_length(len);
+        }
+    }
+
+    /// Advances the progress bar by `n` items.
+    pub fn advance(&mut self, n: u64) {
+        if let Some(p) = &self.progress {
+            p.advance(n);
+        }
+    }
+}
+
+/// A node with no inputs.
+#[async_trait]
+pub trait Source: Send + 'static {
+    /// Emits messages until done (return `Ok`) or until `ctx.stop` fires.
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError>;
+
+    /// The type of an output declared [`PortType::FromConfig`].
+    fn output_type(&self, _output: &str) -> Option<MsgType> {
+        None
+    }
+}
+
+/// A built node, ready to run.
+pub enum NodeImpl {
+    Source(Box<dyn Source>),
+    Process(Box<dyn Process>),
+}
+
+impl NodeImpl {
+    pub fn output_type(&self, output: &str) -> Option<MsgType> {
+        match self {
+            NodeImpl::Source(s) => s.output_type(output),
+            NodeImpl::Process(p) => p.output_type(output),
+        }
+    }
+}
+
+/// An operator type: its name, documentation, ports, typed configuration and constructor.
+pub trait Operator: Sized {
+    /// Registry name, `group.name` (`util.tick`, `sss.blind_zone`).
+    const NAME: &'static str;
+    /// One line for `sonarflow operators`.
+    const SUMMARY: &'static str;
+    const KIND: Kind;
+    /// Parameters: `serde(deny_unknown_fields)`, every field documented with unit and default.
+    type Config: DeserializeOwned + JsonSchema;
+
+    fn inputs() -> Vec<PortSpec> {
+        Vec::new()
+    }
+    fn outputs() -> Vec<PortSpec> {
+        Vec::new()
+    }
+
+    /// Checks the configuration and builds the node. Errors here stop the graph before it runs.
+    fn build(config: Self::Config, ctx: &BuildContext) -> Result<NodeImpl, String>;
+}
+
+/// Type-erased constructor from a parsed parameter table.
+pub type BuildFn = fn(
+    toml::de::ValueDeserializer<'_>,
+    &BuildContext,
+) -> Result<NodeImpl, BuildError>;
+
+/// Why a node could not be built.
+#[derive(Debug)]
+pub enum BuildError {
+    /// The parameters did not deserialize: message and span in the graph file.
+    Config {
+        message: String,
+        span: Option<std::ops::Range<usize>>,
+    },
+    /// The parameters were well-formed but the operator refused them.
+    Invalid(String),
+}
+
+/// The registry entry of one operator.
+#[derive(Clone)]
+pub struct OperatorSpec {
+    pub name: &'static str,
+    pub summary: &'static str,
+    pub kind: Kind,
+    pub inputs: Vec<PortSpec>,
+    pub outputs: Vec<PortSpec>,
+    pub schema: fn() -> schemars::Schema,
+    pub build: BuildFn,
+}
+
+impl OperatorSpec {
+    pub fn input(&self, name: &str) -> Option<(usize, &PortSpec)> {
+        self.inputs.iter().enumerate().find(|(_, p)| p.name == name)
+    }
+
+    pub fn output(&self, name: &str) -> Option<(usize, &PortSpec)> {
+        self.outputs.iter().enumerate().find(|(_, p)| p.name == name)
+    }
+
+    /// The parameters as (name, type, default, description), from the config's JSON schema.
+    pub fn params(&self) -> Vec<ParamDoc> {
+        ParamDoc::from_schema(&(self.schema)())
+    }
+}
+
+fn build_erased<O: Operator>(
+    de: toml::de::ValueDeserializer<'_>,
+    ctx: &BuildContext,
+) -> Result<NodeImpl, BuildError> {
+    let config = O::Config::deserialize(de).map_err(|e| BuildError::Config {
+        message: e.message().to_string(),
+        span: e.span(),
+    })?;
+    O::build(config, ctx).map_err(BuildError::Invalid)
+}
+
+use serde::Deserialize as _;
+
+/// Documentation of one parameter.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ParamDoc {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub ty: String,
+    pub required: bool,
+    pub default: Option<serde_json::Value>,
+    pub doc: String,
+}
+
+impl ParamDoc {
+    fn from_schema(schema: &schemars::Schema) -> Vec<ParamDoc> {
+        let root = schema.as_value();
+        let required: Vec<&str> = root
+            .get("required")
+            .and_then(|r| r.as_array())
+            .map(|a| a.iter().filter_map(|v| v.as_str()).collect())
+            .unwrap_or_default();
+        let Some(props) = root.get("properties").and_then(|p| p.as_object()) else {
+            return Vec::new();
+        };
+        props
+            .iter()
+            .map(|(name, p)| ParamDoc {
+                name: name.clone(),
+                ty: describe_schema_type(root, p),
+                required: required.contains(&name.as_str()),
+                default: p.get("default").cloned(),
+                doc: p
+                    .get("description")
+                    .and_then(|d| d.as_str())
+                    .unwrap_or("")
+                    .replace('\n', " "),
+            })
+            .collect()
+    }
+}
+
+fn describe_schema_type(root: &serde_json::Value, p: &serde_json::Value) -> String {
+    if let Some(r) = p.get("$ref").and_then(|r| r.as_str()) {
+        let name = r.rsplit('/').next().unwrap_or(r);
+        let def = root.pointer(&format!("/$defs/{name}"));
+        if let Some(values) = def.and_then(enum_values) {
+            return values;
+        }
+        return name.to_string();
+    }
+    if let Some(values) = enum_values(p) {
+        return values;
+    }
+    for key in ["anyOf", "oneOf"] {
+        if let Some(alts) = p.get(key).and_then(|a| a.as_array()) {
+            let parts: Vec<String> = alts
+                .iter()
+                .map(|a| describe_schema_type(root, a))
+                .filter(|s| s != "null")
+                .collect();
+            return parts.join(" | ");
+        }
+    }
+    match p.get("type") {
+        Some(serde_json::Value::String(t)) => {
+            if t == "array" {
+                let item = p
+                    .get("items")
+                    .map(|i| describe_schema_type(root, i))
+                    .unwrap_or_else(|| "any".into());
+                format!("[{item}]")
+            } else {
+                t.clone()
+            }
+        }
+        Some(serde_json::Value::Array(ts)) => ts
+            .iter()
+            .filter_map(|t| t.as_str())
+            .filter(|t| *t != "null")
+            .collect::<Vec<_>>()
+            .join(" | "),
+        _ => "any".to_string(),
+    }
+}
+
+fn enum_values(v: &serde_json::Value) -> Option<String> {
+    if let Some(e) = v.get("enum").and_then(|e| e.as_array()) {
+        return Some(
+            e.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(" | "),
+        );
+    }
+    if let Some(alts) = v.get("oneOf").and_then(|a| a.as_array()) {
+        let consts: Option<Vec<String>> = alts
+            .iter()
+            .map(|a| a.get("const").map(|c| c.to_string()))
+            .collect();
+        return consts.map(|c| c.join(" | "));
+    }
+    None
+}
+
+/// Maps operator names to their specs.
+#[derive(Clone, Default)]
+pub struct Registry {
+    ops: BTreeMap<&'static str, Arc<OperatorSpec>>,
+}
+
+impl Registry {
+    pub fn new() -> Self {
+        Registry::default()
+    }
+
+    /// Registers operator `O`. A second registration under the same name replaces the first.
+    pub fn register<O: Operator + 'static>(&mut self) -> &mut Self {
+        let spec = OperatorSpec {
+            name: O::NAME,
+            summary: O::SUMMARY,
+            kind: O::KIND,
+            inputs: O::inputs(),
+            outputs: O::outputs(),
+            schema: || schemars::schema_for!(O::Config),
+            build: build_erased::<O>,
+        };
+        self.ops.insert(O::NAME, Arc::new(spec));
+        self
+    }
+
+    pub fn get(&self, name: &str) -> Option<&Arc<OperatorSpec>> {
+        self.ops.get(name)
+    }
+
+    pub fn names(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.ops.keys().copied()
+    }
+
+    pub fn specs(&self) -> impl Iterator<Item = &Arc<OperatorSpec>> {
+        self.ops.values()
+    }
+}

@@ -1,0 +1,262 @@
+//! The `sonarflow` command line.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use sonarflow::runtime::graph::{self, draw, SourceMap};
+use sonarflow::runtime::{self as rt, Diagnostic, Registry};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "sonarflow", version, about = "Streaming dataflow for sonar perception and navigation")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a graph until its sources end (Ctrl-C stops the sources and drains the rest).
+    Run {
+        graph: PathBuf,
+        /// Override a parameter or variable: `node.param=value`, `vars.name=value`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Write the run's metrics as JSON.
+        #[arg(long, value_name = "FILE")]
+        metrics_json: Option<PathBuf>,
+        /// Do not print the metrics table.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate graph files without running them: exit 0 when all are valid, 2 when not.
+    Check {
+        #[arg(required = true)]
+        graphs: Vec<PathBuf>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// List operators with their ports, types and parameters.
+    Operators {
+        /// Show only this operator.
+        name: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Draw a graph.
+    Graph {
+        graph: PathBuf,
+        #[arg(long, value_enum, default_value_t = Format::Dot)]
+        format: Format,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    Dot,
+    Mermaid,
+}
+
+fn main() -> ExitCode {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,sonarflow=info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let registry = sonarflow::registry();
+    match cli.command {
+        Command::Run {
+            graph,
+            set,
+            metrics_json,
+            quiet,
+        } => run(&registry, graph, &set, metrics_json, quiet),
+        Command::Check { graphs, set } => check(&registry, &graphs, &set),
+        Command::Operators { name, json } => operators(&registry, name.as_deref(), json),
+        Command::Graph { graph, format, set } => draw_graph(&registry, graph, format, &set),
+    }
+}
+
+fn print_diagnostics(diags: &[Diagnostic], sources: &SourceMap) {
+    for d in diags {
+        eprintln!("{}", d.render(sources));
+    }
+    eprintln!("{} error(s)", diags.len());
+}
+
+fn load(registry: &Registry, path: &std::path::Path, set: &[String]) -> Result<rt::Plan, ExitCode> {
+    let mut sources = SourceMap::new();
+    graph::load_and_plan(path, set, registry, &mut sources).map_err(|diags| {
+        print_diagnostics(&diags, &sources);
+        ExitCode::from(2)
+    })
+}
+
+fn run(
+    registry: &Registry,
+    path: PathBuf,
+    set: &[String],
+    metrics_json: Option<PathBuf>,
+    quiet: bool,
+) -> ExitCode {
+    let plan = match load(registry, &path, set) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let rt = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("error: cannot start the async runtime: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let stop = rt::StopSignal::new();
+    let report = rt.block_on(async {
+        let s = stop.clone();
+        tokio::spawn(async move {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                eprintln!("stopping sources (Ctrl-C); draining the graph");
+                s.stop();
+            }
+        });
+        rt::run(
+            plan,
+            rt::RunOptions {
+                progress: std::io::stderr().is_terminal(),
+                stop: Some(stop),
+            },
+        )
+        .await
+    });
+    if !quiet {
+        eprint!("{}", report.table());
+    }
+    if let Some(file) = metrics_json {
+        let json = serde_json::to_string_pretty(&report).unwrap_or_default();
+        if let Err(e) = std::fs::write(&file, json) {
+            eprintln!("error: cannot write metrics to `{}`: {e}", file.display());
+            return ExitCode::from(1);
+        }
+    }
+    if report.ok() {
+        ExitCode::SUCCESS
+    } else {
+        for f in &report.failures {
+            eprintln!("error: node `{}` ({}) failed: {}", f.node, f.operator, f.error);
+        }
+        ExitCode::from(1)
+    }
+}
+
+fn check(registry: &Registry, graphs: &[PathBuf], set: &[String]) -> ExitCode {
+    let mut bad = 0;
+    for path in graphs {
+        let mut sources = SourceMap::new();
+        match graph::load_and_plan(path, set, registry, &mut sources) {
+            Ok(plan) => println!(
+                "ok: {} ({} nodes, {} edges)",
+                path.display(),
+                plan.nodes.len(),
+                plan.edges.len()
+            ),
+            Err(diags) => {
+                bad += 1;
+                print_diagnostics(&diags, &sources);
+            }
+        }
+    }
+    if bad == 0 {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("{bad} of {} graph file(s) invalid", graphs.len());
+        ExitCode::from(2)
+    }
+}
+
+fn operators(registry: &Registry, name: Option<&str>, json: bool) -> ExitCode {
+    let specs: Vec<_> = match name {
+        Some(n) => match registry.get(n) {
+            Some(s) => vec![s.clone()],
+            None => {
+                eprintln!("error: unknown operator `{n}`");
+                if let Some(m) = graph::diagnostic::did_you_mean(n, registry.names()) {
+                    eprintln!("help: {m}");
+                }
+                return ExitCode::from(2);
+            }
+        },
+        None => registry.specs().cloned().collect(),
+    };
+    if json {
+        let list: Vec<serde_json::Value> = specs
+            .iter()
+            .map(|s| {
+                let ports = |ps: &[rt::PortSpec]| -> Vec<serde_json::Value> {
+                    ps.iter()
+                        .map(|p| {
+                            serde_json::json!({
+                                "name": p.name, "type": p.ty.describe(), "many": p.many, "doc": p.doc
+                            })
+                        })
+                        .collect()
+                };
+                serde_json::json!({
+                    "name": s.name,
+                    "kind": s.kind.as_str(),
+                    "summary": s.summary,
+                    "inputs": ports(&s.inputs),
+                    "outputs": ports(&s.outputs),
+                    "parameters": s.params(),
+                })
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&list).unwrap_or_default());
+        return ExitCode::SUCCESS;
+    }
+    for s in specs {
+        println!("{} ({})\n  {}", s.name, s.kind.as_str(), s.summary);
+        for (title, ports) in [("inputs", &s.inputs), ("outputs", &s.outputs)] {
+            if ports.is_empty() {
+                continue;
+            }
+            println!("  {title}:");
+            for p in ports.iter() {
+                let many = if p.many { " (many)" } else { "" };
+                println!("    {}: {}{many}  {}", p.name, p.ty.describe(), p.doc);
+            }
+        }
+        let params = s.params();
+        if !params.is_empty() {
+            println!("  parameters:");
+            for p in params {
+                let default = match (&p.default, p.required) {
+                    (_, true) => " (required)".to_string(),
+                    (Some(d), _) => format!(" = {d}"),
+                    (None, false) => " (optional)".to_string(),
+                };
+                println!("    {}: {}{default}\n        {}", p.name, p.ty, p.doc);
+            }
+        }
+        if s.kind == rt::Kind::Source {
+            println!("  node keys: rate = \"recorded\" (default) | \"max\" | speed factor");
+        }
+        println!();
+    }
+    ExitCode::SUCCESS
+}
+
+fn draw_graph(registry: &Registry, path: PathBuf, format: Format, set: &[String]) -> ExitCode {
+    let plan = match load(registry, &path, set) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    match format {
+        Format::Dot => print!("{}", draw::to_dot(&plan)),
+        Format::Mermaid => print!("{}", draw::to_mermaid(&plan)),
+    }
+    ExitCode::SUCCESS
+}
