@@ -8,7 +8,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "sonarflow", version, about = "Streaming dataflow for sonar perception and navigation")]
+#[command(
+    name = "sonarflow",
+    version,
+    about = "Streaming dataflow for sonar perception and navigation"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -107,7 +111,10 @@ fn run(
         Ok(p) => p,
         Err(code) => return code,
     };
-    let rt = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+    let rt = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
         Ok(rt) => rt,
         Err(e) => {
             eprintln!("error: cannot start the async runtime: {e}");
@@ -146,7 +153,10 @@ fn run(
         ExitCode::SUCCESS
     } else {
         for f in &report.failures {
-            eprintln!("error: node `{}` ({}) failed: {}", f.node, f.operator, f.error);
+            eprintln!(
+                "error: node `{}` ({}) failed: {}",
+                f.node, f.operator, f.error
+            );
         }
         ExitCode::from(1)
     }
@@ -214,7 +224,10 @@ fn operators(registry: &Registry, name: Option<&str>, json: bool) -> ExitCode {
                 })
             })
             .collect();
-        println!("{}", serde_json::to_string_pretty(&list).unwrap_or_default());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&list).unwrap_or_default()
+        );
         return ExitCode::SUCCESS;
     }
     for s in specs {

@@ -82,7 +82,11 @@ pub fn edge(
     consumer: Arc<Notify>,
     counters: Arc<EdgeCounters>,
 ) -> (EdgeSender, EdgeReceiver) {
-    let capacity = if policy == Policy::Latest { 1 } else { capacity.max(1) };
+    let capacity = if policy == Policy::Latest {
+        1
+    } else {
+        capacity.max(1)
+    };
     let shared = Arc::new(Shared {
         state: Mutex::new(State {
             buf: VecDeque::with_capacity(capacity),

@@ -1,6 +1,7 @@
 //! Running a [`Plan`]: one tokio task per node, bounded queues between them, sensor-time merge
 //! of inputs, end-of-stream propagation, stop on error, panic or Ctrl-C, and metrics.
 
+pub use crate::channel::Policy;
 use crate::channel::{edge, EdgeCounters, EdgeReceiver, EdgeSender, TryRecv};
 use crate::clock::Clock;
 use crate::graph::Plan;
@@ -8,7 +9,6 @@ use crate::message::{Message, Packet};
 use crate::metrics::{EdgeReport, NodeCounters, NodeReport, RunReport};
 use crate::operator::{NodeImpl, OpError, SourceContext};
 use crate::time::Timestamp;
-pub use crate::channel::Policy;
 use futures::FutureExt;
 use std::panic::AssertUnwindSafe;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -271,7 +271,12 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
     let mut edge_counters = Vec::new();
     for e in &plan.edges {
         let counters = Arc::new(EdgeCounters::default());
-        let (tx, rx) = edge(e.capacity, e.policy, notifies[e.to.0].clone(), counters.clone());
+        let (tx, rx) = edge(
+            e.capacity,
+            e.policy,
+            notifies[e.to.0].clone(),
+            counters.clone(),
+        );
         senders[e.from.0][e.from.1].push(tx);
         receivers[e.to.0].push(InQueue {
             rx,

@@ -31,7 +31,8 @@ pub struct MsgType {
     type_id: fn() -> TypeId,
     schema: fn() -> schemars::Schema,
     serialize: SerializeFn,
-    deserialize: fn(&mut dyn erased_serde::Deserializer<'_>) -> Result<Payload, erased_serde::Error>,
+    deserialize:
+        fn(&mut dyn erased_serde::Deserializer<'_>) -> Result<Payload, erased_serde::Error>,
 }
 
 impl MsgType {

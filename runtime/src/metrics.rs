@@ -132,7 +132,13 @@ impl RunReport {
     pub fn table(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "graph `{}` ran {:.3} s", self.graph, self.wall_s);
-        let w = self.nodes.iter().map(|n| n.node.len()).max().unwrap_or(4).max(4);
+        let w = self
+            .nodes
+            .iter()
+            .map(|n| n.node.len())
+            .max()
+            .unwrap_or(4)
+            .max(4);
         let wo = self
             .nodes
             .iter()
@@ -187,7 +193,10 @@ impl RunReport {
         }
         let lost = self.total_lost();
         if lost > 0 {
-            let _ = writeln!(s, "\n{lost} message(s) dropped or undelivered (see the edge table)");
+            let _ = writeln!(
+                s,
+                "\n{lost} message(s) dropped or undelivered (see the edge table)"
+            );
         }
         for u in self.nodes.iter().filter(|n| n.unconnected_out > 0) {
             let _ = writeln!(

@@ -261,10 +261,8 @@ pub trait Operator: Sized {
 }
 
 /// Type-erased constructor from a parsed parameter table.
-pub type BuildFn = fn(
-    toml::de::ValueDeserializer<'_>,
-    &BuildContext,
-) -> Result<NodeImpl, BuildError>;
+pub type BuildFn =
+    fn(toml::de::ValueDeserializer<'_>, &BuildContext) -> Result<NodeImpl, BuildError>;
 
 /// Why a node could not be built.
 #[derive(Debug)]
@@ -296,7 +294,10 @@ impl OperatorSpec {
     }
 
     pub fn output(&self, name: &str) -> Option<(usize, &PortSpec)> {
-        self.outputs.iter().enumerate().find(|(_, p)| p.name == name)
+        self.outputs
+            .iter()
+            .enumerate()
+            .find(|(_, p)| p.name == name)
     }
 
     /// The parameters as (name, type, default, description), from the config's JSON schema.

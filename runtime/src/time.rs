@@ -7,7 +7,18 @@ use std::fmt;
 /// Sensor time in nanoseconds. Live sources use nanoseconds since the Unix epoch (UTC);
 /// recorded logs use the time the log records; synthetic sources may start at zero.
 #[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema,
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Serialize,
+    Deserialize,
+    JsonSchema,
 )]
 #[serde(transparent)]
 pub struct Timestamp(pub i64);

@@ -20,7 +20,10 @@ fn edge_label(plan: &Plan, e: &super::PlannedEdge) -> String {
 
 /// Graphviz dot.
 pub fn to_dot(plan: &Plan) -> String {
-    let mut s = format!("digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box, fontname=\"monospace\"];\n", plan.name);
+    let mut s = format!(
+        "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box, fontname=\"monospace\"];\n",
+        plan.name
+    );
     for n in &plan.nodes {
         let shape = match n.spec.kind {
             crate::operator::Kind::Source => "invhouse",
@@ -54,7 +57,10 @@ pub fn to_mermaid(plan: &Plan) -> String {
             crate::operator::Kind::Sink => ("[[", "]]"),
             crate::operator::Kind::Transform => ("[", "]"),
         };
-        s.push_str(&format!("  {}{open}\"{}<br/><small>{}</small>\"{close}\n", n.id, n.id, n.spec.name));
+        s.push_str(&format!(
+            "  {}{open}\"{}<br/><small>{}</small>\"{close}\n",
+            n.id, n.id, n.spec.name
+        ));
     }
     for e in &plan.edges {
         let arrow = if e.feedback { "-.->" } else { "-->" };

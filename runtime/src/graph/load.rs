@@ -71,7 +71,7 @@ pub struct EdgeDef {
 
 /// Reserved keys of a node table; everything else is a parameter.
 pub const RESERVED_NODE_KEYS: &[&str] = &["operator", "inputs", "rate", "merge", "host"];
-const TOP_LEVEL_KEYS: &[&str] = &["graph", "vars", "nodes", "include", "hosts", "record"];
+const TOP_LEVEL_KEYS: &[&str] = &["graph", "vars", "nodes", "include"];
 const GRAPH_KEYS: &[&str] = &["name", "description", "clock"];
 
 /// `--set NODE.KEY.KEY=value`: node id and its span, the key path, the value.
@@ -91,9 +91,29 @@ pub fn load_graph(
     overrides: &[String],
     sources: &mut SourceMap,
 ) -> Result<GraphDef, Vec<Diagnostic>> {
+    load_graph_inner(path, None, overrides, sources)
+}
+
+/// Like [`load_graph`] for a graph held in memory; `path` names it in diagnostics and its
+/// folder is where includes and relative paths are resolved.
+pub fn load_graph_text(
+    path: &Path,
+    text: String,
+    overrides: &[String],
+    sources: &mut SourceMap,
+) -> Result<GraphDef, Vec<Diagnostic>> {
+    load_graph_inner(path, Some(text), overrides, sources)
+}
+
+fn load_graph_inner(
+    path: &Path,
+    text: Option<String>,
+    overrides: &[String],
+    sources: &mut SourceMap,
+) -> Result<GraphDef, Vec<Diagnostic>> {
     let mut diags = Vec::new();
     let mut stack = Vec::new();
-    let doc = load_file(path, None, sources, &mut stack, &mut diags);
+    let doc = load_file(path, text, None, sources, &mut stack, &mut diags);
     let Some(mut doc) = doc else {
         return Err(diags);
     };
@@ -128,8 +148,11 @@ pub fn load_graph(
         }
         if parts.len() < 2 || parts.iter().any(|(p, _)| p.is_empty()) {
             diags.push(
-                Diagnostic::error("bad-override", format!("`--set {text}`: bad key `{key_text}`"))
-                    .label(base..base + eq, "expected `node.param` or `vars.name`"),
+                Diagnostic::error(
+                    "bad-override",
+                    format!("`--set {text}`: bad key `{key_text}`"),
+                )
+                .label(base..base + eq, "expected `node.param` or `vars.name`"),
             );
             continue;
         }
@@ -145,9 +168,12 @@ pub fn load_graph(
         let Some(entry) = doc.nodes.iter_mut().find(|(id, ..)| *id == node) else {
             let ids: Vec<&str> = doc.nodes.iter().map(|(id, ..)| id.as_str()).collect();
             diags.push(
-                Diagnostic::error("unknown-node", format!("`--set` names unknown node `{node}`"))
-                    .label(node_span, "no node with this id")
-                    .help_opt(did_you_mean(&node, ids)),
+                Diagnostic::error(
+                    "unknown-node",
+                    format!("`--set` names unknown node `{node}`"),
+                )
+                .label(node_span, "no node with this id")
+                .help_opt(did_you_mean(&node, ids)),
             );
             continue;
         };
@@ -218,6 +244,7 @@ fn list(keys: &[&str]) -> String {
 
 fn load_file(
     path: &Path,
+    text: Option<String>,
     included_at: Option<Span>,
     sources: &mut SourceMap,
     stack: &mut Vec<PathBuf>,
@@ -227,7 +254,11 @@ fn load_file(
     if stack.contains(&canonical) {
         let mut d = Diagnostic::error(
             "include-cycle",
-            format!("`{}` includes itself (through {})", path.display(), stack.len()),
+            format!(
+                "`{}` includes itself (through {})",
+                path.display(),
+                stack.len()
+            ),
         );
         if let Some(s) = included_at {
             d = d.label(s, "this include closes the loop");
@@ -235,7 +266,10 @@ fn load_file(
         diags.push(d);
         return None;
     }
-    let text = match std::fs::read_to_string(path) {
+    let text = match text
+        .map(Ok)
+        .unwrap_or_else(|| std::fs::read_to_string(path))
+    {
         Ok(t) => t,
         Err(e) => {
             let mut d = Diagnostic::error(
@@ -249,11 +283,7 @@ fn load_file(
             return None;
         }
     };
-    let base = sources.add(
-        path.display().to_string(),
-        Some(canonical.clone()),
-        text,
-    );
+    let base = sources.add(path.display().to_string(), Some(canonical.clone()), text);
     let text = sources.text_at(base);
     let root = match DeTable::parse(text) {
         Ok(t) => t,
@@ -263,8 +293,11 @@ fn load_file(
                 .map(|s| s.start + base..s.end + base)
                 .unwrap_or(base..base);
             diags.push(
-                Diagnostic::error("toml-syntax", format!("invalid TOML: {}", e.message().trim()))
-                    .label(span, "here"),
+                Diagnostic::error(
+                    "toml-syntax",
+                    format!("invalid TOML: {}", e.message().trim()),
+                )
+                .label(span, "here"),
             );
             return None;
         }
@@ -309,7 +342,7 @@ fn load_file(
                 continue;
             };
             let sub = dir.join(p.as_ref());
-            if let Some(sub_doc) = load_file(&sub, Some(item.span()), sources, stack, diags) {
+            if let Some(sub_doc) = load_file(&sub, None, Some(item.span()), sources, stack, diags) {
                 doc.vars.extend(sub_doc.vars);
                 for n in sub_doc.nodes {
                     push_node(&mut doc.nodes, n, diags);
@@ -373,7 +406,6 @@ fn load_file(
                         .label(k.span(), "expected `[nodes.ID]`"),
                 ),
             },
-            "hosts" | "record" => doc.extra.push((key, k.span(), v)),
             other => diags.push(
                 Diagnostic::error("unknown-key", format!("unknown top-level key `{other}`"))
                     .label(k.span(), "not part of a graph file")
@@ -393,10 +425,13 @@ fn push_node(
 ) {
     if let Some(prev) = nodes.iter().find(|n| n.0 == node.0) {
         diags.push(
-            Diagnostic::error("duplicate-id", format!("node id `{}` is declared twice", node.0))
-                .label(node.1.clone(), "declared again here")
-                .label(prev.1.clone(), "first declared here")
-                .help("node ids must be unique across a graph and everything it includes"),
+            Diagnostic::error(
+                "duplicate-id",
+                format!("node id `{}` is declared twice", node.0),
+            )
+            .label(node.1.clone(), "declared again here")
+            .label(prev.1.clone(), "first declared here")
+            .help("node ids must be unique across a graph and everything it includes"),
         );
         return;
     }
@@ -436,7 +471,10 @@ fn set_path(table: &mut Value, keys: &[(String, Span)], value: Value) {
         t.insert(Spanned::new(span.clone(), key.clone().into()), value);
         return;
     }
-    if !matches!(t.get(key.as_str()).map(|v| v.get_ref()), Some(DeValue::Table(_))) {
+    if !matches!(
+        t.get(key.as_str()).map(|v| v.get_ref()),
+        Some(DeValue::Table(_))
+    ) {
         t.insert(
             Spanned::new(span.clone(), key.clone().into()),
             Spanned::new(span.clone(), DeValue::Table(DeTable::new())),
@@ -648,7 +686,11 @@ pub fn invalid_chunk(id: &str) -> Option<String> {
     None
 }
 
-fn input_def(port: Spanned<toml::de::DeString<'static>>, spec: Value, diags: &mut Vec<Diagnostic>) -> Option<InputDef> {
+fn input_def(
+    port: Spanned<toml::de::DeString<'static>>,
+    spec: Value,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<InputDef> {
     let port_span = port.span();
     let port = port.into_inner().to_string();
     let mut edges = Vec::new();
@@ -680,7 +722,9 @@ fn parse_from(s: &str, span: Span, diags: &mut Vec<Diagnostic>) -> Option<(Strin
             diags.push(
                 Diagnostic::error("bad-edge", format!("`{s}` is not an output reference"))
                     .label(span, "expected \"node.port\"")
-                    .help("an input names the node and output port that feed it, e.g. \"sonar.out\""),
+                    .help(
+                        "an input names the node and output port that feed it, e.g. \"sonar.out\"",
+                    ),
             );
             None
         }
@@ -738,9 +782,18 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
                             other => {
                                 ok = false;
                                 diags.push(
-                                    Diagnostic::error("bad-value", format!("unknown policy `{other}`"))
-                                        .label(val.span(), "expected \"block\", \"drop_oldest\" or \"latest\"")
-                                        .help_opt(did_you_mean(other, ["block", "drop_oldest", "latest"])),
+                                    Diagnostic::error(
+                                        "bad-value",
+                                        format!("unknown policy `{other}`"),
+                                    )
+                                    .label(
+                                        val.span(),
+                                        "expected \"block\", \"drop_oldest\" or \"latest\"",
+                                    )
+                                    .help_opt(did_you_mean(
+                                        other,
+                                        ["block", "drop_oldest", "latest"],
+                                    )),
                                 );
                                 Policy::Block
                             }
@@ -763,10 +816,16 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
                     (other, _) => {
                         ok = false;
                         diags.push(
-                            Diagnostic::error("unknown-key", format!("unknown edge option `{other}`"))
-                                .label(k.span(), "not an edge option")
-                                .help_opt(did_you_mean(other, ["from", "capacity", "policy", "feedback"]))
-                                .help("an edge takes `from`, `capacity`, `policy` and `feedback`"),
+                            Diagnostic::error(
+                                "unknown-key",
+                                format!("unknown edge option `{other}`"),
+                            )
+                            .label(k.span(), "not an edge option")
+                            .help_opt(did_you_mean(
+                                other,
+                                ["from", "capacity", "policy", "feedback"],
+                            ))
+                            .help("an edge takes `from`, `capacity`, `policy` and `feedback`"),
                         );
                     }
                 }
@@ -774,9 +833,15 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
             if policy == Policy::Latest {
                 if let Some((_, span)) = &capacity {
                     diags.push(
-                        Diagnostic::error("bad-value", "policy \"latest\" keeps one message; `capacity` does not apply")
-                            .label(span.clone(), "remove this")
-                            .label(policy_span.clone().unwrap_or(span.clone()), "policy set here"),
+                        Diagnostic::error(
+                            "bad-value",
+                            "policy \"latest\" keeps one message; `capacity` does not apply",
+                        )
+                        .label(span.clone(), "remove this")
+                        .label(
+                            policy_span.clone().unwrap_or(span.clone()),
+                            "policy set here",
+                        ),
                     );
                     ok = false;
                 }
@@ -809,8 +874,11 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
         }
         other => {
             diags.push(
-                Diagnostic::error("bad-edge", "an input is \"node.port\", a table or a list of them")
-                    .label(v.span(), format!("found {}", other.type_str())),
+                Diagnostic::error(
+                    "bad-edge",
+                    "an input is \"node.port\", a table or a list of them",
+                )
+                .label(v.span(), format!("found {}", other.type_str())),
             );
             None
         }

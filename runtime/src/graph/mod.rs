@@ -6,7 +6,7 @@ pub mod load;
 pub mod validate;
 
 pub use diagnostic::{Diagnostic, SourceMap, Span};
-pub use load::{load_graph, GraphDef, NodeDef};
+pub use load::{load_graph, load_graph_text, GraphDef, NodeDef};
 pub use validate::{plan, Plan, PlannedEdge, PlannedNode};
 
 use crate::operator::Registry;
@@ -21,5 +21,17 @@ pub fn load_and_plan(
     sources: &mut SourceMap,
 ) -> Result<Plan, Vec<Diagnostic>> {
     let def = load_graph(path, overrides, sources)?;
+    plan(def, registry)
+}
+
+/// Loads and validates a graph held in memory (tests, generated graphs).
+pub fn plan_text(
+    path: &Path,
+    text: &str,
+    overrides: &[String],
+    registry: &Registry,
+    sources: &mut SourceMap,
+) -> Result<Plan, Vec<Diagnostic>> {
+    let def = load_graph_text(path, text.to_string(), overrides, sources)?;
     plan(def, registry)
 }

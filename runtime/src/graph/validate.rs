@@ -81,10 +81,13 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
             let spec = registry.get(&n.operator).cloned();
             if spec.is_none() {
                 diags.push(
-                    Diagnostic::error("unknown-operator", format!("unknown operator `{}`", n.operator))
-                        .label(n.operator_span.clone(), "no operator with this name")
-                        .help_opt(did_you_mean(&n.operator, registry.names()))
-                        .help("`sonarflow operators` lists every operator"),
+                    Diagnostic::error(
+                        "unknown-operator",
+                        format!("unknown operator `{}`", n.operator),
+                    )
+                    .label(n.operator_span.clone(), "no operator with this name")
+                    .help_opt(did_you_mean(&n.operator, registry.names()))
+                    .help("`sonarflow operators` lists every operator"),
                 );
             }
             spec
@@ -98,8 +101,10 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
         if let (Some(spec), Some((_, span))) = (spec, &n.rate) {
             if spec.kind != Kind::Source {
                 diags.push(
-                    Diagnostic::error("bad-value", "`rate` applies to sources only")
-                        .label(span.clone(), format!("`{}` is a {}", spec.name, spec.kind.as_str())),
+                    Diagnostic::error("bad-value", "`rate` applies to sources only").label(
+                        span.clone(),
+                        format!("`{}` is a {}", spec.name, spec.kind.as_str()),
+                    ),
                 );
             }
         }
@@ -119,10 +124,20 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                 )
                 .label(input.port_span.clone(), "no such input");
                 let d = if spec.inputs.is_empty() {
-                    d.help(format!("`{}` is a {} and takes no inputs", spec.name, spec.kind.as_str()))
+                    d.help(format!(
+                        "`{}` is a {} and takes no inputs",
+                        spec.name,
+                        spec.kind.as_str()
+                    ))
                 } else {
-                    d.help_opt(did_you_mean(&input.port, spec.inputs.iter().map(|p| p.name)))
-                        .help(format!("its inputs are {}", port_list(spec.inputs.iter().map(|p| p.name))))
+                    d.help_opt(did_you_mean(
+                        &input.port,
+                        spec.inputs.iter().map(|p| p.name),
+                    ))
+                    .help(format!(
+                        "its inputs are {}",
+                        port_list(spec.inputs.iter().map(|p| p.name))
+                    ))
                 };
                 diags.push(d);
                 continue;
@@ -144,13 +159,18 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                 }
                 let Some(&src) = index.get(e.from_node.as_str()) else {
                     diags.push(
-                        Diagnostic::error("unknown-node", format!("unknown node `{}`", e.from_node))
-                            .label(e.from_span.clone(), "no node with this id")
-                            .help_opt(did_you_mean(&e.from_node, ids.iter().copied())),
+                        Diagnostic::error(
+                            "unknown-node",
+                            format!("unknown node `{}`", e.from_node),
+                        )
+                        .label(e.from_span.clone(), "no node with this id")
+                        .help_opt(did_you_mean(&e.from_node, ids.iter().copied())),
                     );
                     continue;
                 };
-                let Some(src_spec) = &specs[src] else { continue };
+                let Some(src_spec) = &specs[src] else {
+                    continue;
+                };
                 let Some((po, _)) = src_spec.output(&e.from_port) else {
                     let d = Diagnostic::error(
                         "unknown-port",
@@ -163,11 +183,14 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                     let d = if src_spec.outputs.is_empty() {
                         d.help(format!("`{}` is a sink and has no outputs", src_spec.name))
                     } else {
-                        d.help_opt(did_you_mean(&e.from_port, src_spec.outputs.iter().map(|p| p.name)))
-                            .help(format!(
-                                "its outputs are {}",
-                                port_list(src_spec.outputs.iter().map(|p| p.name))
-                            ))
+                        d.help_opt(did_you_mean(
+                            &e.from_port,
+                            src_spec.outputs.iter().map(|p| p.name),
+                        ))
+                        .help(format!(
+                            "its outputs are {}",
+                            port_list(src_spec.outputs.iter().map(|p| p.name))
+                        ))
                     };
                     diags.push(d);
                     continue;
@@ -190,7 +213,10 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                         "unconnected-input",
                         format!("input `{}.{}` is not connected", n.id, port.name),
                     )
-                    .label(n.id_span.clone(), format!("`{}` needs input `{}`", spec.name, port.name))
+                    .label(
+                        n.id_span.clone(),
+                        format!("`{}` needs input `{}`", spec.name, port.name),
+                    )
                     .help(format!(
                         "add `inputs.{} = \"NODE.PORT\"` ({})",
                         port.name,
@@ -221,11 +247,19 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
     // Types.
     let mut output_types: Vec<Vec<Option<MsgType>>> = specs
         .iter()
-        .map(|s| s.as_ref().map(|s| vec![None; s.outputs.len()]).unwrap_or_default())
+        .map(|s| {
+            s.as_ref()
+                .map(|s| vec![None; s.outputs.len()])
+                .unwrap_or_default()
+        })
         .collect();
     let mut input_types: Vec<Vec<Option<MsgType>>> = specs
         .iter()
-        .map(|s| s.as_ref().map(|s| vec![None; s.inputs.len()]).unwrap_or_default())
+        .map(|s| {
+            s.as_ref()
+                .map(|s| vec![None; s.inputs.len()])
+                .unwrap_or_default()
+        })
         .collect();
     for _ in 0..=def.nodes.len() {
         let mut changed = false;
@@ -245,10 +279,12 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                 }
                 let t = match port.ty {
                     PortType::Is(t) => Some(t),
-                    PortType::SameAs(input) => spec
-                        .input(input)
-                        .and_then(|(pi, _)| input_types[ni][pi]),
-                    PortType::FromConfig => imps[ni].as_ref().and_then(|i| i.output_type(port.name)),
+                    PortType::SameAs(input) => {
+                        spec.input(input).and_then(|(pi, _)| input_types[ni][pi])
+                    }
+                    PortType::FromConfig => {
+                        imps[ni].as_ref().and_then(|i| i.output_type(port.name))
+                    }
                     PortType::Any => None,
                 };
                 if t.is_some() {
@@ -265,7 +301,9 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
         let (Some(src_spec), Some(dst_spec)) = (&specs[e.from.0], &specs[e.to.0]) else {
             continue;
         };
-        let Some(have) = output_types[e.from.0][e.from.1] else { continue };
+        let Some(have) = output_types[e.from.0][e.from.1] else {
+            continue;
+        };
         let dst_port = &dst_spec.inputs[e.to.1];
         let want = match dst_port.ty {
             PortType::Is(t) => Some(t),
@@ -285,7 +323,10 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                             have.name, want.name
                         ),
                     )
-                    .label(def_edge.from_span.clone(), format!("`{src}` is `{}`", have.name))
+                    .label(
+                        def_edge.from_span.clone(),
+                        format!("`{src}` is `{}`", have.name),
+                    )
                     .help(format!(
                         "`{}` ({}) input `{}` takes `{}`; connect an output of that type",
                         ids[e.to.0], dst_spec.name, dst_port.name, want.name
@@ -327,7 +368,10 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
 }
 
 fn port_list<'a>(names: impl Iterator<Item = &'a str>) -> String {
-    names.map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+    names
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn build_node(n: &NodeDef, spec: &OperatorSpec, diags: &mut Vec<Diagnostic>) -> Option<NodeImpl> {
@@ -342,19 +386,30 @@ fn build_node(n: &NodeDef, spec: &OperatorSpec, diags: &mut Vec<Diagnostic>) -> 
             let params = spec.params();
             let names: Vec<&str> = params.iter().map(|p| p.name.as_str()).collect();
             let (code, help) = classify_config_error(&message, &names);
-            let mut d = Diagnostic::error(code, format!("node `{}` ({}): {message}", n.id, spec.name));
+            let mut d =
+                Diagnostic::error(code, format!("node `{}` ({}): {message}", n.id, spec.name));
             let span = span.unwrap_or(n.id_span.clone());
             // A missing field has no span of its own: point at the node.
-            let span = if code == "missing-parameter" { n.id_span.clone() } else { span };
+            let span = if code == "missing-parameter" {
+                n.id_span.clone()
+            } else {
+                span
+            };
             d = d.label(span, label_for(code)).help_opt(help);
-            d = d.help(format!("`sonarflow operators {}` lists its parameters", spec.name));
+            d = d.help(format!(
+                "`sonarflow operators {}` lists its parameters",
+                spec.name
+            ));
             diags.push(d);
             None
         }
         Err(BuildError::Invalid(message)) => {
             diags.push(
-                Diagnostic::error("invalid-config", format!("node `{}` ({}): {message}", n.id, spec.name))
-                    .label(n.id_span.clone(), "in this node"),
+                Diagnostic::error(
+                    "invalid-config",
+                    format!("node `{}` ({}): {message}", n.id, spec.name),
+                )
+                .label(n.id_span.clone(), "in this node"),
             );
             None
         }
@@ -374,7 +429,8 @@ fn classify_config_error(message: &str, names: &[&str]) -> (&'static str, Option
     if let Some(rest) = message.strip_prefix("unknown field `") {
         let field = rest.split('`').next().unwrap_or("");
         let help = did_you_mean(field, names.iter().copied()).or_else(|| {
-            (!names.is_empty()).then(|| format!("parameters are {}", port_list(names.iter().copied())))
+            (!names.is_empty())
+                .then(|| format!("parameters are {}", port_list(names.iter().copied())))
         });
         return ("unknown-parameter", help);
     }

@@ -2,7 +2,9 @@
 
 use crate::exec::Outputs;
 use crate::message::Packet;
-use crate::operator::{BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process};
+use crate::operator::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
+};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -29,12 +31,18 @@ pub struct Log {
 
 impl Operator for Log {
     const NAME: &'static str = "util.log";
-    const SUMMARY: &'static str = "Logs each message's time and type (level info, target sonarflow::log)";
+    const SUMMARY: &'static str =
+        "Logs each message's time and type (level info, target sonarflow::log)";
     const KIND: Kind = Kind::Sink;
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "any messages, from any number of outputs").many()]
+        vec![PortSpec::new(
+            "in",
+            PortType::Any,
+            "any messages, from any number of outputs",
+        )
+        .many()]
     }
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
         if c.every == 0 {
@@ -50,7 +58,12 @@ impl Operator for Log {
 
 #[async_trait]
 impl Process for Log {
-    async fn on_message(&mut self, _: usize, packet: Packet, _: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(
+        &mut self,
+        _: usize,
+        packet: Packet,
+        _: &mut Outputs,
+    ) -> Result<(), OpError> {
         if self.seen.is_multiple_of(self.every) {
             tracing::info!(target: "sonarflow::log", node = %self.node, time = %packet.time, "{}", packet.type_name);
         }

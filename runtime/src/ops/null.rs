@@ -2,7 +2,9 @@
 
 use crate::exec::Outputs;
 use crate::message::Packet;
-use crate::operator::{BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process};
+use crate::operator::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
+};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -16,12 +18,18 @@ pub struct Null;
 
 impl Operator for Null {
     const NAME: &'static str = "util.null";
-    const SUMMARY: &'static str = "Accepts every message and does nothing (the count is in the metrics)";
+    const SUMMARY: &'static str =
+        "Accepts every message and does nothing (the count is in the metrics)";
     const KIND: Kind = Kind::Sink;
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "any messages, from any number of outputs").many()]
+        vec![PortSpec::new(
+            "in",
+            PortType::Any,
+            "any messages, from any number of outputs",
+        )
+        .many()]
     }
     fn build(_: Config, _: &BuildContext) -> Result<NodeImpl, String> {
         Ok(NodeImpl::Process(Box::new(Null)))

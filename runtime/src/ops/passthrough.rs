@@ -2,7 +2,9 @@
 
 use crate::exec::Outputs;
 use crate::message::Packet;
-use crate::operator::{BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process};
+use crate::operator::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
+};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -33,7 +35,12 @@ impl Operator for Passthrough {
 
 #[async_trait]
 impl Process for Passthrough {
-    async fn on_message(&mut self, _: usize, packet: Packet, out: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(
+        &mut self,
+        _: usize,
+        packet: Packet,
+        out: &mut Outputs,
+    ) -> Result<(), OpError> {
         out.send(0, packet).await;
         Ok(())
     }

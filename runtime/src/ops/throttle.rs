@@ -5,7 +5,9 @@
 
 use crate::exec::Outputs;
 use crate::message::Packet;
-use crate::operator::{BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process};
+use crate::operator::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
+};
 use crate::time::Timestamp;
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -34,11 +36,18 @@ impl Operator for Throttle {
         vec![PortSpec::new("in", PortType::Any, "any message")]
     }
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("out", PortType::SameAs("in"), "the thinned stream")]
+        vec![PortSpec::new(
+            "out",
+            PortType::SameAs("in"),
+            "the thinned stream",
+        )]
     }
     fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
         if !(c.max_rate_hz > 0.0 && c.max_rate_hz.is_finite()) {
-            return Err(format!("`max_rate_hz` must be positive, got {}", c.max_rate_hz));
+            return Err(format!(
+                "`max_rate_hz` must be positive, got {}",
+                c.max_rate_hz
+            ));
         }
         Ok(NodeImpl::Process(Box::new(Throttle {
             min_gap_ns: (1e9 / c.max_rate_hz).round() as i64,
@@ -49,8 +58,15 @@ impl Operator for Throttle {
 
 #[async_trait]
 impl Process for Throttle {
-    async fn on_message(&mut self, _: usize, packet: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let due = self.last.is_none_or(|last| packet.time.0 - last.0 >= self.min_gap_ns);
+    async fn on_message(
+        &mut self,
+        _: usize,
+        packet: Packet,
+        out: &mut Outputs,
+    ) -> Result<(), OpError> {
+        let due = self
+            .last
+            .is_none_or(|last| packet.time.0 - last.0 >= self.min_gap_ns);
         if due {
             self.last = Some(packet.time);
             out.send(0, packet).await;

@@ -2,7 +2,9 @@
 
 use crate::clock::ClockMode;
 use crate::message::Message;
-use crate::operator::{BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext};
+use crate::operator::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext,
+};
 use crate::time::Timestamp;
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -57,7 +59,10 @@ impl Operator for TickSource {
 
     fn build(config: Config, _ctx: &BuildContext) -> Result<NodeImpl, String> {
         if !(config.period_s > 0.0 && config.period_s.is_finite()) {
-            return Err(format!("`period_s` must be positive, got {}", config.period_s));
+            return Err(format!(
+                "`period_s` must be positive, got {}",
+                config.period_s
+            ));
         }
         Ok(NodeImpl::Source(Box::new(TickSource { config })))
     }

@@ -1,0 +1,173 @@
+//! Fixture tests of the graph loader: every graph in `graphs/` and `tests/graphs/valid/` is
+//! accepted; every one in `tests/graphs/invalid/` is rejected with the diagnostic in its snapshot.
+
+use sonarflow::runtime::graph::{self, SourceMap};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn toml_files(dir: &str) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("cannot list {dir}: {e}"))
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+fn render(path: &Path) -> Result<usize, String> {
+    let registry = sonarflow::registry();
+    let mut sources = SourceMap::new();
+    match graph::load_and_plan(path, &[], &registry, &mut sources) {
+        Ok(plan) => Ok(plan.nodes.len()),
+        Err(diags) => Err(diags
+            .iter()
+            .map(|d| d.render(&sources))
+            .collect::<Vec<_>>()
+            .join("\n")),
+    }
+}
+
+#[test]
+fn valid_fixtures_and_shipped_graphs_are_accepted() {
+    let mut files = toml_files("tests/graphs/valid");
+    files.extend(toml_files("graphs"));
+    assert!(files.len() >= 4, "expected fixtures, found {files:?}");
+    for f in files {
+        if let Err(text) = render(&f) {
+            panic!("{} was rejected:\n{text}", f.display());
+        }
+    }
+}
+
+#[test]
+fn invalid_fixtures_match_their_snapshots() {
+    let files = toml_files("tests/graphs/invalid");
+    assert!(
+        files.len() >= 13,
+        "one fixture per error kind, found {}",
+        files.len()
+    );
+    for f in files {
+        let name = f.file_stem().unwrap().to_string_lossy().into_owned();
+        let text = match render(&f) {
+            Ok(_) => panic!("{} was accepted but is in invalid/", f.display()),
+            Err(text) => text,
+        };
+        let location = format!("{}:", f.display());
+        assert!(
+            text.contains(&location),
+            "{name}: diagnostic does not name the file:\n{text}"
+        );
+        insta::assert_snapshot!(name, text);
+    }
+}
+
+#[test]
+fn check_command_exit_codes() {
+    let bin = env!("CARGO_BIN_EXE_sonarflow");
+    let mut valid = toml_files("tests/graphs/valid");
+    valid.extend(toml_files("graphs"));
+    let out = Command::new(bin)
+        .arg("check")
+        .args(&valid)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    for f in toml_files("tests/graphs/invalid") {
+        let out = Command::new(bin).arg("check").arg(&f).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{} should exit 2", f.display());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        // file:line:col of the main label, like a compiler.
+        let prefix = format!("--> {}:", f.display());
+        let line = stderr
+            .lines()
+            .find(|l| l.trim_start().starts_with(&prefix))
+            .unwrap_or_else(|| panic!("{}: no location in\n{stderr}", f.display()));
+        let loc = line.trim_start().trim_start_matches(&prefix);
+        let parts: Vec<&str> = loc.split(':').collect();
+        assert_eq!(parts.len(), 2, "{line}");
+        assert!(parts.iter().all(|p| p.parse::<usize>().is_ok()), "{line}");
+    }
+}
+
+#[test]
+fn set_overrides_parameters_and_variables() {
+    let registry = sonarflow::registry();
+    let path = Path::new("tests/graphs/valid/include_and_vars.toml");
+    let mut sources = SourceMap::new();
+    let overrides = vec![
+        "meter.window_s=0.5".to_string(),
+        "vars.period_s=0.2".to_string(),
+    ];
+    let plan = graph::load_and_plan(path, &overrides, &registry, &mut sources).unwrap();
+    assert_eq!(plan.nodes.len(), 3);
+
+    // A bad override is reported against the command line argument.
+    let mut sources = SourceMap::new();
+    let bad = vec!["meter.window_s=fast".to_string()];
+    let diags = graph::load_and_plan(path, &bad, &registry, &mut sources)
+        .err()
+        .unwrap();
+    let text = diags[0].render(&sources);
+    assert!(text.contains("<--set 1>:1:16"), "{text}");
+    assert!(text.contains("invalid type"), "{text}");
+
+    let mut sources = SourceMap::new();
+    let bad = vec!["metre.window_s=1".to_string()];
+    let diags = graph::load_and_plan(path, &bad, &registry, &mut sources)
+        .err()
+        .unwrap();
+    let text = diags[0].render(&sources);
+    assert!(text.contains("did you mean `meter`?"), "{text}");
+}
+
+#[test]
+fn graph_command_draws_dot_and_mermaid() {
+    let bin = env!("CARGO_BIN_EXE_sonarflow");
+    let g = "tests/graphs/valid/policies.toml";
+    let dot = Command::new(bin)
+        .args(["graph", g, "--format", "dot"])
+        .output()
+        .unwrap();
+    let dot = String::from_utf8(dot.stdout).unwrap();
+    assert!(dot.starts_with("digraph"));
+    assert!(
+        dot.contains("\"fast\" -> \"b\" [label=\"out → in: Tick [drop_oldest 8]\"]"),
+        "{dot}"
+    );
+    let mm = Command::new(bin)
+        .args(["graph", g, "--format", "mermaid"])
+        .output()
+        .unwrap();
+    let mm = String::from_utf8(mm.stdout).unwrap();
+    assert!(mm.starts_with("flowchart LR"));
+    assert!(mm.contains("c -->|\"out → in: Tick\"| sink"), "{mm}");
+}
+
+#[test]
+fn operators_command_documents_parameters() {
+    let bin = env!("CARGO_BIN_EXE_sonarflow");
+    let out = Command::new(bin)
+        .args(["operators", "util.tick", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let params = v[0]["parameters"].as_array().unwrap();
+    let period = params.iter().find(|p| p["name"] == "period_s").unwrap();
+    assert_eq!(period["default"], 0.1);
+    assert!(period["doc"].as_str().unwrap().contains("seconds"));
+    assert_eq!(v[0]["outputs"][0]["type"], "Tick");
+    let out = Command::new(bin)
+        .args(["operators", "util.tik"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("did you mean `util.tick`?"));
+}

@@ -1,0 +1,552 @@
+//! Behaviour of the runtime: backpressure, drop policies, fan-out, failures, stop, and
+//! scheduling-independent fan-in.
+
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use sonarflow::runtime::graph::{self, SourceMap};
+use sonarflow::runtime::ops::Tick;
+use sonarflow::runtime::{
+    self as rt, BuildContext, Kind, Message, NodeImpl, OpError, Operator, Outputs, Packet,
+    PortSpec, PortType, Process, Registry, RunReport, Source, SourceContext, Timestamp,
+};
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// What the recording sinks saw, by recorder key.
+#[derive(Default, Clone)]
+struct Seen {
+    /// (input port, sensor time, payload address, tag)
+    items: Vec<(usize, i64, usize, String)>,
+    finished: bool,
+}
+
+static SEEN: Mutex<Option<HashMap<String, Seen>>> = Mutex::new(None);
+
+fn seen(key: &str) -> Seen {
+    SEEN.lock()
+        .unwrap()
+        .as_ref()
+        .and_then(|m| m.get(key).cloned())
+        .unwrap_or_default()
+}
+
+fn record(key: &str, f: impl FnOnce(&mut Seen)) {
+    let mut g = SEEN.lock().unwrap();
+    f(g.get_or_insert_with(HashMap::new)
+        .entry(key.to_string())
+        .or_default());
+}
+
+/// A stamped value from a test source.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+struct Item {
+    source: String,
+    n: u64,
+}
+impl Message for Item {
+    const TYPE_NAME: &'static str = "Item";
+}
+
+/// `test.record`: stores what it receives; optionally slow.
+#[derive(Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct RecordConfig {
+    key: String,
+    #[serde(default)]
+    delay_us: u64,
+}
+struct Recorder {
+    key: String,
+    delay: Duration,
+}
+impl Operator for Recorder {
+    const NAME: &'static str = "test.record";
+    const SUMMARY: &'static str = "records what it receives";
+    const KIND: Kind = Kind::Sink;
+    type Config = RecordConfig;
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("in", PortType::Any, "").many()]
+    }
+    fn build(c: RecordConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Process(Box::new(Recorder {
+            key: c.key,
+            delay: Duration::from_micros(c.delay_us),
+        })))
+    }
+}
+#[async_trait]
+impl Process for Recorder {
+    async fn on_message(
+        &mut self,
+        input: usize,
+        p: Packet,
+        _: &mut Outputs,
+    ) -> Result<(), OpError> {
+        if !self.delay.is_zero() {
+            tokio::time::sleep(self.delay).await;
+        }
+        let tag = p
+            .as_ref::<Item>()
+            .map(|i| format!("{}{}", i.source, i.n))
+            .unwrap_or_default();
+        let addr = Arc::as_ptr(&p.data) as *const () as usize;
+        record(&self.key, |s| s.items.push((input, p.time.0, addr, tag)));
+        Ok(())
+    }
+    async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        record(&self.key, |s| s.finished = true);
+        Ok(())
+    }
+}
+
+/// `test.jitter`: emits `count` items at times `offset + k * step` with random wall delays.
+#[derive(Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct JitterConfig {
+    name: String,
+    count: u64,
+    offset: i64,
+    step: i64,
+    max_delay_us: u64,
+}
+struct Jitter(JitterConfig);
+impl Operator for Jitter {
+    const NAME: &'static str = "test.jitter";
+    const SUMMARY: &'static str = "items with random delays";
+    const KIND: Kind = Kind::Source;
+    type Config = JitterConfig;
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<Item>("out", "")]
+    }
+    fn build(c: JitterConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Source(Box::new(Jitter(c))))
+    }
+}
+#[async_trait]
+impl Source for Jitter {
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        for n in 0..self.0.count {
+            let us = rand::random_range(0..=self.0.max_delay_us);
+            tokio::time::sleep(Duration::from_micros(us)).await;
+            let t = Timestamp(self.0.offset + n as i64 * self.0.step);
+            let item = Item {
+                source: self.0.name.clone(),
+                n,
+            };
+            ctx.out.send_msg(0, t, item).await;
+        }
+        Ok(())
+    }
+}
+
+/// `test.fail`: forwards ticks, then errors or panics at message `at`.
+#[derive(Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct FailConfig {
+    at: u64,
+    panic: bool,
+}
+struct Fail {
+    at: u64,
+    panic: bool,
+    seen: u64,
+}
+impl Operator for Fail {
+    const NAME: &'static str = "test.fail";
+    const SUMMARY: &'static str = "fails on purpose";
+    const KIND: Kind = Kind::Transform;
+    type Config = FailConfig;
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<Tick>("in", "")]
+    }
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<Tick>("out", "")]
+    }
+    fn build(c: FailConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Process(Box::new(Fail {
+            at: c.at,
+            panic: c.panic,
+            seen: 0,
+        })))
+    }
+}
+#[async_trait]
+impl Process for Fail {
+    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+        if self.seen == self.at {
+            if self.panic {
+                panic!("sensor exploded at message {}", self.seen);
+            }
+            return Err(OpError::new(format!(
+                "sensor fault at message {}",
+                self.seen
+            )));
+        }
+        self.seen += 1;
+        out.send(0, p).await;
+        Ok(())
+    }
+}
+
+fn registry() -> Registry {
+    let mut reg = sonarflow::registry();
+    reg.register::<Recorder>()
+        .register::<Jitter>()
+        .register::<Fail>();
+    reg
+}
+
+fn run_text(text: &str) -> RunReport {
+    run_with(text, rt::RunOptions::default())
+}
+
+fn run_with(text: &str, opts: rt::RunOptions) -> RunReport {
+    let mut sources = SourceMap::new();
+    let plan = match graph::plan_text(Path::new("test.toml"), text, &[], &registry(), &mut sources)
+    {
+        Ok(p) => p,
+        Err(d) => panic!(
+            "{}",
+            d.iter().map(|d| d.render(&sources)).collect::<String>()
+        ),
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(rt::run(plan, opts))
+}
+
+#[test]
+fn block_policy_loses_nothing_and_bounds_the_queue() {
+    let report = run_text(
+        r#"
+        [nodes.fast]
+        operator = "util.tick"
+        count = 3000
+        rate = "max"
+        [nodes.slow]
+        operator = "test.record"
+        key = "block"
+        delay_us = 20
+        inputs.in = { from = "fast.out", capacity = 8 }
+        "#,
+    );
+    assert!(report.ok(), "{}", report.table());
+    let e = report.edge("slow.in").unwrap();
+    assert_eq!(e.sent, 3000);
+    assert_eq!(e.delivered, 3000);
+    assert_eq!(e.dropped + e.undelivered, 0);
+    assert!(
+        e.peak_depth <= 8,
+        "queue depth {} exceeded capacity 8",
+        e.peak_depth
+    );
+    assert_eq!(e.peak_depth, 8, "a fast producer should fill the queue");
+    let s = seen("block");
+    assert_eq!(s.items.len(), 3000);
+    assert!(s.items.windows(2).all(|w| w[0].1 < w[1].1), "order kept");
+    assert!(
+        report.node("fast").unwrap().blocked_s > 0.0,
+        "the producer waited"
+    );
+}
+
+#[test]
+fn drop_oldest_counts_exactly_what_it_drops() {
+    let report = run_text(
+        r#"
+        [nodes.fast]
+        operator = "util.tick"
+        count = 2000
+        rate = "max"
+        [nodes.slow]
+        operator = "test.record"
+        key = "drop"
+        delay_us = 50
+        inputs.in = { from = "fast.out", capacity = 4, policy = "drop_oldest" }
+        "#,
+    );
+    assert!(report.ok());
+    let e = report.edge("slow.in").unwrap();
+    let arrived = seen("drop").items.len() as u64;
+    assert_eq!(e.sent, 2000);
+    assert_eq!(e.delivered, arrived);
+    assert_eq!(e.dropped, e.sent - arrived);
+    assert!(e.dropped > 0, "a slow consumer under drop_oldest must drop");
+    assert!(e.peak_depth <= 4);
+    // The newest message always survives.
+    assert_eq!(
+        seen("drop").items.last().unwrap().1,
+        Timestamp::from_secs_f64(199.9).0
+    );
+}
+
+#[test]
+fn latest_keeps_only_the_newest() {
+    let report = run_text(
+        r#"
+        [nodes.fast]
+        operator = "util.tick"
+        count = 1000
+        rate = "max"
+        [nodes.slow]
+        operator = "test.record"
+        key = "latest"
+        delay_us = 50
+        inputs.in = { from = "fast.out", policy = "latest" }
+        "#,
+    );
+    let e = report.edge("slow.in").unwrap();
+    assert_eq!(e.capacity, 1);
+    assert!(e.peak_depth <= 1);
+    assert_eq!(e.dropped + e.delivered, 1000);
+    assert_eq!(seen("latest").items.len() as u64, e.delivered);
+}
+
+#[test]
+fn fan_out_delivers_the_same_arc_to_every_input() {
+    let report = run_text(
+        r#"
+        [nodes.src]
+        operator = "util.tick"
+        count = 100
+        rate = "max"
+        [nodes.a]
+        operator = "test.record"
+        key = "fan-a"
+        inputs.in = "src.out"
+        [nodes.b]
+        operator = "test.record"
+        key = "fan-b"
+        inputs.in = "src.out"
+        [nodes.c]
+        operator = "util.passthrough"
+        inputs.in = "src.out"
+        [nodes.d]
+        operator = "test.record"
+        key = "fan-c"
+        inputs.in = "c.out"
+        "#,
+    );
+    assert!(report.ok());
+    let a: Vec<_> = seen("fan-a").items.iter().map(|i| (i.1, i.2)).collect();
+    let b: Vec<_> = seen("fan-b").items.iter().map(|i| (i.1, i.2)).collect();
+    let c: Vec<_> = seen("fan-c").items.iter().map(|i| (i.1, i.2)).collect();
+    assert_eq!(a.len(), 100);
+    assert_eq!(a, b, "both inputs see the same allocations");
+    assert_eq!(a, c, "a passthrough forwards the same allocation");
+}
+
+fn failing_graph(panic: bool, key: &str) -> String {
+    format!(
+        r#"
+        [nodes.src]
+        operator = "util.tick"
+        period_s = 0.001
+        rate = 1.0
+        [nodes.flaky]
+        operator = "test.fail"
+        at = 10
+        panic = {panic}
+        inputs.in = "src.out"
+        [nodes.sink]
+        operator = "test.record"
+        key = "{key}"
+        inputs.in = "flaky.out"
+        [nodes.side]
+        operator = "util.null"
+        inputs.in = "src.out"
+        "#
+    )
+}
+
+#[test]
+fn an_erroring_operator_stops_the_graph_and_is_named() {
+    // The source is unbounded: only the failure can end this run.
+    let report = run_text(&failing_graph(false, "fail-err"));
+    assert_eq!(report.failures.len(), 1, "{}", report.table());
+    let f = &report.failures[0];
+    assert_eq!(f.node, "flaky");
+    assert_eq!(f.operator, "test.fail");
+    assert!(f.error.contains("sensor fault at message 10"));
+    assert!(!f.panicked);
+    let s = seen("fail-err");
+    assert_eq!(s.items.len(), 10, "what the sink accepted before the fault");
+    assert!(s.finished, "the sink was flushed");
+    assert!(report.table().contains("node `flaky` (test.fail) failed"));
+}
+
+#[test]
+fn a_panicking_operator_stops_the_graph_and_is_named() {
+    let report = run_text(&failing_graph(true, "fail-panic"));
+    assert_eq!(report.failures.len(), 1);
+    let f = &report.failures[0];
+    assert_eq!(f.node, "flaky");
+    assert!(f.panicked);
+    assert!(
+        f.error.contains("sensor exploded at message 10"),
+        "{}",
+        f.error
+    );
+    assert!(seen("fail-panic").finished);
+}
+
+#[test]
+fn run_command_exit_codes_and_metrics_json() {
+    let bin = env!("CARGO_BIN_EXE_sonarflow");
+    let out = std::process::Command::new(bin)
+        .args(["run", "tests/graphs/invalid/unknown_operator.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "an invalid graph does not run");
+
+    let dir = std::env::temp_dir().join(format!("sonarflow-metrics-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("m.json");
+    let out = std::process::Command::new(bin)
+        .args([
+            "run",
+            "graphs/example.toml",
+            "--set",
+            "timer.rate=\"max\"",
+            "--quiet",
+        ])
+        .arg("--metrics-json")
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
+    let edges = m["edges"].as_array().unwrap();
+    let thin = edges.iter().find(|e| e["to"] == "thin.in").unwrap();
+    assert_eq!(thin["sent"], thin["delivered"]);
+    let nodes = m["nodes"].as_array().unwrap();
+    let timer = nodes.iter().find(|n| n["node"] == "timer").unwrap();
+    assert_eq!(timer["messages_out"], 200);
+
+    let out = std::process::Command::new(bin)
+        .args([
+            "run",
+            "graphs/example.toml",
+            "--set",
+            "timer.rate=\"max\"",
+            "--quiet",
+        ])
+        .args(["--metrics-json", "/nonexistent-dir/m.json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write metrics"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn stop_signal_ends_unbounded_sources_and_drains() {
+    let stop = rt::StopSignal::new();
+    let s2 = stop.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(200));
+        s2.stop();
+    });
+    let report = run_with(
+        r#"
+        [nodes.src]
+        operator = "util.tick"
+        period_s = 0.01
+        [nodes.sink]
+        operator = "test.record"
+        key = "stop"
+        inputs.in = "src.out"
+        "#,
+        rt::RunOptions {
+            progress: false,
+            stop: Some(stop),
+        },
+    );
+    assert!(report.ok());
+    assert!(report.stopped);
+    let s = seen("stop");
+    assert!(s.finished);
+    let e = report.edge("sink.in").unwrap();
+    assert_eq!(
+        e.sent,
+        s.items.len() as u64,
+        "everything sent before the stop arrived"
+    );
+    assert!(
+        s.items.len() >= 2 && s.items.len() < 100,
+        "{} ticks in ~0.2 s at 100 Hz",
+        s.items.len()
+    );
+}
+
+fn fan_in_order(key: &str) -> Vec<String> {
+    let text = format!(
+        r#"
+        [nodes.a]
+        operator = "test.jitter"
+        name = "a"
+        count = 200
+        offset = 0
+        step = 2
+        max_delay_us = 300
+        [nodes.b]
+        operator = "test.jitter"
+        name = "b"
+        count = 200
+        offset = 1
+        step = 2
+        max_delay_us = 300
+        [nodes.merge]
+        operator = "test.record"
+        key = "{key}"
+        inputs.in = [{{ from = "a.out", capacity = 2 }}, {{ from = "b.out", capacity = 2 }}]
+        "#
+    );
+    let report = run_text(&text);
+    assert!(report.ok());
+    seen(key).items.iter().map(|i| i.3.clone()).collect()
+}
+
+#[test]
+fn fan_in_order_does_not_depend_on_scheduling() {
+    let first = fan_in_order("fanin-1");
+    let second = fan_in_order("fanin-2");
+    assert_eq!(first.len(), 400);
+    assert_eq!(first, second);
+    // Sensor-time order: a0 b0 a1 b1 ...
+    let expected: Vec<String> = (0..200)
+        .flat_map(|n| [format!("a{n}"), format!("b{n}")])
+        .collect();
+    assert_eq!(first, expected);
+}
+
+#[test]
+fn replay_rate_paces_sources_by_sensor_time() {
+    let t0 = std::time::Instant::now();
+    let report = run_text(
+        r#"
+        [nodes.src]
+        operator = "util.tick"
+        period_s = 0.1
+        count = 6
+        rate = 2.0
+        [nodes.sink]
+        operator = "util.null"
+        inputs.in = "src.out"
+        "#,
+    );
+    // 0.5 s of sensor time at 2x takes at least 0.25 s of wall time.
+    assert!(report.ok());
+    assert!(t0.elapsed() >= Duration::from_millis(240));
+    assert_eq!(report.edge("sink.in").unwrap().delivered, 6);
+}
