@@ -248,7 +248,8 @@ fn operators(registry: &Registry, name: Option<&str>, json: bool) -> ExitCode {
             for p in params {
                 let default = match (&p.default, p.required) {
                     (_, true) => " (required)".to_string(),
-                    (Some(d), _) => format!(" = {d}"),
+                    (Some(d), _) if !d.is_null() => format!(" = {d}"),
+                    (Some(_), _) => " (optional)".to_string(),
                     (None, false) => " (optional)".to_string(),
                 };
                 println!("    {}: {}{default}\n        {}", p.name, p.ty, p.doc);

@@ -4,12 +4,16 @@
 //! makes the producer wait; under `drop_oldest` and `latest` the oldest message is evicted and
 //! counted. A consumer that stops early (a failed node) makes further sends count as undelivered.
 //! For every edge: `sent = delivered + dropped + undelivered` once the run is over.
+//!
+//! The queue is a lock-free bounded ring (`crossbeam_queue::ArrayQueue`, whose `force_push`
+//! evicts the oldest element atomically); each end keeps its own counts and publishes them when
+//! it is dropped, so the hot path touches no shared counters.
 
 use crate::message::Packet;
+use crossbeam_queue::ArrayQueue;
 use serde::Serialize;
-use std::collections::VecDeque;
-use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::atomic::{fence, AtomicBool, AtomicU64, Ordering::*};
+use std::sync::Arc;
 use tokio::sync::Notify;
 
 /// What a full queue does with a new message.
@@ -24,7 +28,7 @@ pub enum Policy {
     Latest,
 }
 
-/// Counters of one edge.
+/// Counters of one edge, complete once both ends are dropped.
 #[derive(Debug, Default)]
 pub struct EdgeCounters {
     pub sent: AtomicU64,
@@ -34,17 +38,13 @@ pub struct EdgeCounters {
     pub peak_depth: AtomicU64,
 }
 
-struct State {
-    buf: VecDeque<Packet>,
-    producer_done: bool,
-    consumer_gone: bool,
-    peak: usize,
-}
-
 struct Shared {
-    state: Mutex<State>,
-    capacity: usize,
+    queue: ArrayQueue<Packet>,
     policy: Policy,
+    producer_done: AtomicBool,
+    consumer_gone: AtomicBool,
+    /// Set by a producer about to wait for room; the consumer wakes it after a pop.
+    producer_waiting: AtomicBool,
     /// Wakes the consuming node (shared by all its input queues).
     consumer: Arc<Notify>,
     /// Wakes a producer waiting for room.
@@ -52,20 +52,27 @@ struct Shared {
     counters: Arc<EdgeCounters>,
 }
 
-impl Shared {
-    fn lock(&self) -> MutexGuard<'_, State> {
-        self.state.lock().unwrap_or_else(|e| e.into_inner())
+impl Drop for Shared {
+    fn drop(&mut self) {
+        // Whatever neither end took (a send racing a failed consumer's exit).
+        let left = self.queue.len() as u64;
+        self.counters.undelivered.fetch_add(left, Relaxed);
     }
 }
 
 /// Producing end of an edge.
 pub struct EdgeSender {
     shared: Arc<Shared>,
+    sent: u64,
+    dropped: u64,
+    undelivered: u64,
+    peak: usize,
 }
 
 /// Consuming end of an edge.
 pub struct EdgeReceiver {
     shared: Arc<Shared>,
+    delivered: u64,
 }
 
 /// Result of a non-blocking receive.
@@ -88,14 +95,11 @@ pub fn edge(
         capacity.max(1)
     };
     let shared = Arc::new(Shared {
-        state: Mutex::new(State {
-            buf: VecDeque::with_capacity(capacity),
-            producer_done: false,
-            consumer_gone: false,
-            peak: 0,
-        }),
-        capacity,
+        queue: ArrayQueue::new(capacity),
         policy,
+        producer_done: AtomicBool::new(false),
+        consumer_gone: AtomicBool::new(false),
+        producer_waiting: AtomicBool::new(false),
         consumer,
         space: Notify::new(),
         counters,
@@ -103,64 +107,64 @@ pub fn edge(
     (
         EdgeSender {
             shared: shared.clone(),
+            sent: 0,
+            dropped: 0,
+            undelivered: 0,
+            peak: 0,
         },
-        EdgeReceiver { shared },
+        EdgeReceiver {
+            shared,
+            delivered: 0,
+        },
     )
 }
 
 impl EdgeSender {
     /// Sends without waiting if there is room (or the policy drops). Returns the packet back
     /// when the queue is full under `block`.
-    pub fn try_send(&self, packet: Packet) -> Result<(), Packet> {
+    pub fn try_send(&mut self, packet: Packet) -> Result<(), Packet> {
         let sh = &*self.shared;
-        let mut s = sh.lock();
-        if s.consumer_gone {
-            drop(s);
-            sh.counters.sent.fetch_add(1, Relaxed);
-            sh.counters.undelivered.fetch_add(1, Relaxed);
+        if sh.consumer_gone.load(Acquire) {
+            self.sent += 1;
+            self.undelivered += 1;
             return Ok(());
         }
-        if s.buf.len() >= sh.capacity {
-            match sh.policy {
-                Policy::Block => return Err(packet),
-                Policy::DropOldest | Policy::Latest => {
-                    s.buf.pop_front();
-                    sh.counters.dropped.fetch_add(1, Relaxed);
+        match sh.policy {
+            Policy::Block => sh.queue.push(packet)?,
+            Policy::DropOldest | Policy::Latest => {
+                if sh.queue.force_push(packet).is_some() {
+                    self.dropped += 1;
                 }
             }
         }
-        let was_empty = s.buf.is_empty();
-        s.buf.push_back(packet);
-        let depth = s.buf.len();
-        if depth > s.peak {
-            s.peak = depth;
-            sh.counters.peak_depth.store(depth as u64, Relaxed);
-        }
-        drop(s);
-        sh.counters.sent.fetch_add(1, Relaxed);
-        if was_empty {
+        self.sent += 1;
+        let depth = sh.queue.len();
+        self.peak = self.peak.max(depth);
+        // The consumer only sleeps on an empty queue, so waking it on the first message is
+        // enough; `Notify` keeps a permit if it is not waiting yet.
+        if depth <= 1 {
             sh.consumer.notify_one();
         }
         Ok(())
     }
 
-    /// Sends, waiting for room under `block`. Returns true if it had to wait.
-    pub async fn send(&self, mut packet: Packet) -> bool {
-        let mut waited = false;
+    /// Sends, waiting for room under `block`.
+    pub async fn send(&mut self, mut packet: Packet) {
         loop {
             match self.try_send(packet) {
-                Ok(()) => return waited,
+                Ok(()) => return,
                 Err(p) => packet = p,
             }
-            waited = true;
-            let notified = self.shared.space.notified();
-            // Re-check under the lock after registering interest, so a pop between the failed
-            // try and the wait is not missed (`notify_one` also stores a permit).
-            {
-                let s = self.shared.lock();
-                if s.buf.len() < self.shared.capacity || s.consumer_gone {
-                    continue;
-                }
+            let sh = self.shared.clone();
+            let notified = sh.space.notified();
+            tokio::pin!(notified);
+            notified.as_mut().enable();
+            sh.producer_waiting.store(true, SeqCst);
+            fence(SeqCst);
+            // Room may have appeared before the flag was seen: try once more before sleeping.
+            match self.try_send(packet) {
+                Ok(()) => return,
+                Err(p) => packet = p,
             }
             notified.await;
         }
@@ -169,44 +173,140 @@ impl EdgeSender {
 
 impl Drop for EdgeSender {
     fn drop(&mut self) {
-        self.shared.lock().producer_done = true;
+        let c = &self.shared.counters;
+        c.sent.fetch_add(self.sent, Relaxed);
+        c.dropped.fetch_add(self.dropped, Relaxed);
+        c.undelivered.fetch_add(self.undelivered, Relaxed);
+        c.peak_depth.fetch_max(self.peak as u64, Relaxed);
+        self.shared.producer_done.store(true, Release);
         self.shared.consumer.notify_one();
     }
 }
 
 impl EdgeReceiver {
-    pub fn try_recv(&self) -> TryRecv {
+    pub fn try_recv(&mut self) -> TryRecv {
         let sh = &*self.shared;
-        let mut s = sh.lock();
-        let was_full = s.buf.len() >= sh.capacity;
-        match s.buf.pop_front() {
+        let item = sh.queue.pop().or_else(|| {
+            if sh.producer_done.load(Acquire) {
+                // The producer may have pushed just before finishing.
+                sh.queue.pop()
+            } else {
+                None
+            }
+        });
+        match item {
             Some(p) => {
-                drop(s);
-                sh.counters.delivered.fetch_add(1, Relaxed);
-                if was_full {
+                self.delivered += 1;
+                fence(SeqCst);
+                if sh.producer_waiting.load(Relaxed) && sh.producer_waiting.swap(false, SeqCst) {
                     sh.space.notify_one();
                 }
                 TryRecv::Item(p)
             }
-            None if s.producer_done => TryRecv::Closed,
+            None if sh.producer_done.load(Acquire) => TryRecv::Closed,
             None => TryRecv::Empty,
         }
-    }
-
-    pub fn counters(&self) -> &Arc<EdgeCounters> {
-        &self.shared.counters
     }
 }
 
 impl Drop for EdgeReceiver {
     fn drop(&mut self) {
         let sh = &*self.shared;
-        let mut s = sh.lock();
-        s.consumer_gone = true;
-        let left = s.buf.len() as u64;
-        s.buf.clear();
-        drop(s);
+        sh.consumer_gone.store(true, SeqCst);
+        let mut left = 0u64;
+        while sh.queue.pop().is_some() {
+            left += 1;
+        }
+        sh.counters.delivered.fetch_add(self.delivered, Relaxed);
         sh.counters.undelivered.fetch_add(left, Relaxed);
+        sh.producer_waiting.store(false, SeqCst);
         sh.space.notify_one();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ops::Tick;
+    use crate::time::Timestamp;
+
+    fn packet(n: u64) -> Packet {
+        Packet::new(Timestamp(n as i64), Tick { seq: n })
+    }
+
+    #[test]
+    fn block_refuses_when_full_and_counts_balance() {
+        let c = Arc::new(EdgeCounters::default());
+        let (mut tx, mut rx) = edge(2, Policy::Block, Arc::new(Notify::new()), c.clone());
+        assert!(tx.try_send(packet(0)).is_ok());
+        assert!(tx.try_send(packet(1)).is_ok());
+        assert!(tx.try_send(packet(2)).is_err(), "full under block");
+        assert!(matches!(rx.try_recv(), TryRecv::Item(p) if p.time.0 == 0));
+        assert!(tx.try_send(packet(2)).is_ok());
+        drop(tx);
+        let mut got = vec![];
+        loop {
+            match rx.try_recv() {
+                TryRecv::Item(p) => got.push(p.time.0),
+                TryRecv::Closed => break,
+                TryRecv::Empty => panic!("closed queue reported empty"),
+            }
+        }
+        assert_eq!(got, vec![1, 2]);
+        drop(rx);
+        assert_eq!(c.sent.load(Relaxed), 3);
+        assert_eq!(c.delivered.load(Relaxed), 3);
+        assert_eq!(c.peak_depth.load(Relaxed), 2);
+    }
+
+    #[test]
+    fn drop_oldest_evicts_and_counts() {
+        let c = Arc::new(EdgeCounters::default());
+        let (mut tx, mut rx) = edge(3, Policy::DropOldest, Arc::new(Notify::new()), c.clone());
+        for n in 0..10 {
+            assert!(tx.try_send(packet(n)).is_ok());
+        }
+        let mut got = vec![];
+        while let TryRecv::Item(p) = rx.try_recv() {
+            got.push(p.time.0);
+        }
+        assert_eq!(got, vec![7, 8, 9], "the newest survive");
+        drop((tx, rx));
+        assert_eq!(c.dropped.load(Relaxed), 7);
+        assert_eq!(
+            c.sent.load(Relaxed),
+            c.delivered.load(Relaxed) + c.dropped.load(Relaxed)
+        );
+    }
+
+    #[test]
+    fn sends_after_the_consumer_stopped_are_undelivered() {
+        let c = Arc::new(EdgeCounters::default());
+        let (mut tx, rx) = edge(4, Policy::Block, Arc::new(Notify::new()), c.clone());
+        assert!(tx.try_send(packet(0)).is_ok());
+        drop(rx);
+        for n in 1..6 {
+            assert!(
+                tx.try_send(packet(n)).is_ok(),
+                "never blocks on a gone consumer"
+            );
+        }
+        drop(tx);
+        assert_eq!(c.sent.load(Relaxed), 6);
+        assert_eq!(c.undelivered.load(Relaxed), 6);
+    }
+
+    #[tokio::test]
+    async fn a_blocked_sender_wakes_when_room_appears() {
+        let c = Arc::new(EdgeCounters::default());
+        let (mut tx, mut rx) = edge(1, Policy::Block, Arc::new(Notify::new()), c);
+        tx.send(packet(0)).await;
+        let t = tokio::spawn(async move {
+            tx.send(packet(1)).await;
+        });
+        tokio::task::yield_now().await;
+        assert!(matches!(rx.try_recv(), TryRecv::Item(_)));
+        t.await.unwrap();
+        assert!(matches!(rx.try_recv(), TryRecv::Item(p) if p.time.0 == 1));
     }
 }

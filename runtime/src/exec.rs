@@ -101,35 +101,39 @@ impl Progress {
 pub struct Outputs {
     ports: Vec<Vec<EdgeSender>>,
     counters: Arc<NodeCounters>,
+    // Node-local counts, published to `counters` when the node ends.
+    sent: u64,
+    unconnected: u64,
+    discarded: u64,
+    blocked_ns: u64,
+}
+
+impl Drop for Outputs {
+    fn drop(&mut self) {
+        let c = &self.counters;
+        c.sent.fetch_add(self.sent, Ordering::Relaxed);
+        c.unconnected.fetch_add(self.unconnected, Ordering::Relaxed);
+        c.discarded.fetch_add(self.discarded, Ordering::Relaxed);
+        c.blocked_ns.fetch_add(self.blocked_ns, Ordering::Relaxed);
+    }
 }
 
 impl Outputs {
     /// Sends `packet` on output `port` to every connected input (the same `Arc` to each). Waits
     /// where a `block` edge is full.
     pub async fn send(&mut self, port: usize, packet: Packet) {
-        self.counters.sent.fetch_add(1, Ordering::Relaxed);
-        let Some(senders) = self.ports.get(port) else {
+        self.sent += 1;
+        let Some(senders) = self.ports.get_mut(port) else {
             return;
         };
-        if senders.is_empty() {
-            self.counters.unconnected.fetch_add(1, Ordering::Relaxed);
+        let Some((last, rest)) = senders.split_last_mut() else {
+            self.unconnected += 1;
             return;
+        };
+        for s in rest.iter_mut() {
+            self.blocked_ns += send_one(s, packet.clone()).await;
         }
-        let (last, rest) = senders.split_last().expect("non-empty");
-        for s in rest {
-            self.send_one(s, packet.clone()).await;
-        }
-        self.send_one(last, packet).await;
-    }
-
-    async fn send_one(&self, s: &EdgeSender, packet: Packet) {
-        if let Err(packet) = s.try_send(packet) {
-            let t0 = Instant::now();
-            s.send(packet).await;
-            self.counters
-                .blocked_ns
-                .fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
-        }
+        self.blocked_ns += send_one(last, packet).await;
     }
 
     /// Sends a value (wrapped in a new `Arc`).
@@ -140,12 +144,24 @@ impl Outputs {
     /// Counts `n` messages the operator consumed without passing on by design (a throttle, a
     /// decimator), so the metrics show them.
     pub fn discard(&mut self, n: u64) {
-        self.counters.discarded.fetch_add(n, Ordering::Relaxed);
+        self.discarded += n;
     }
 
     /// Whether anything listens on `port`.
     pub fn is_connected(&self, port: usize) -> bool {
         self.ports.get(port).is_some_and(|p| !p.is_empty())
+    }
+}
+
+/// Sends on one edge; returns the nanoseconds spent waiting for room.
+async fn send_one(s: &mut EdgeSender, packet: Packet) -> u64 {
+    match s.try_send(packet) {
+        Ok(()) => 0,
+        Err(packet) => {
+            let t0 = Instant::now();
+            s.send(packet).await;
+            t0.elapsed().as_nanos() as u64
+        }
     }
 }
 
@@ -178,6 +194,46 @@ impl Inputs {
         }
     }
 
+    /// The next message if one can be taken without waiting.
+    fn try_next(&mut self) -> Option<(usize, Packet)> {
+        self.fill();
+        let i = self.pick()?;
+        let q = &mut self.queues[i];
+        q.head.take().map(|p| (q.port, p))
+    }
+
+    /// Which queue's head to take now, if any may be taken.
+    fn pick(&mut self) -> Option<usize> {
+        match self.merge {
+            Merge::Time => {
+                let waiting = self
+                    .queues
+                    .iter()
+                    .any(|q| !q.feedback && q.head.is_none() && !q.closed);
+                if waiting {
+                    None
+                } else {
+                    self.queues
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(i, q)| q.head.as_ref().map(|h| (h.time, i)))
+                        .min()
+                        .map(|(_, i)| i)
+                }
+            }
+            Merge::Arrival => {
+                let n = self.queues.len();
+                let found = (0..n)
+                    .map(|k| (self.cursor + k) % n)
+                    .find(|&i| self.queues[i].head.is_some());
+                if let Some(i) = found {
+                    self.cursor = (i + 1) % n;
+                }
+                found
+            }
+        }
+    }
+
     /// The next message and its input port, or None at end of stream (every input other than
     /// feedback inputs has ended and been drained).
     async fn next(&mut self) -> Option<(usize, Packet)> {
@@ -191,34 +247,7 @@ impl Inputs {
             if !pending_main {
                 return None;
             }
-            let pick = match self.merge {
-                Merge::Time => {
-                    let waiting = self
-                        .queues
-                        .iter()
-                        .any(|q| !q.feedback && q.head.is_none() && !q.closed);
-                    if waiting {
-                        None
-                    } else {
-                        self.queues
-                            .iter()
-                            .enumerate()
-                            .filter_map(|(i, q)| q.head.as_ref().map(|h| (h.time, i)))
-                            .min()
-                            .map(|(_, i)| i)
-                    }
-                }
-                Merge::Arrival => {
-                    let n = self.queues.len();
-                    let found = (0..n)
-                        .map(|k| (self.cursor + k) % n)
-                        .find(|&i| self.queues[i].head.is_some());
-                    if let Some(i) = found {
-                        self.cursor = (i + 1) % n;
-                    }
-                    found
-                }
-            };
+            let pick = self.pick();
             if let Some(i) = pick {
                 let q = &mut self.queues[i];
                 if let Some(p) = q.head.take() {
@@ -299,6 +328,10 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
         let outputs = Outputs {
             ports: senders.next().unwrap_or_default(),
             counters: counters.clone(),
+            sent: 0,
+            unconnected: 0,
+            discarded: 0,
+            blocked_ns: 0,
         };
         let queues = receivers.next().unwrap_or_default();
         let id = nd.id.clone();
@@ -338,17 +371,39 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
                 let mut out = outputs;
                 let counters = counters.clone();
                 async move {
-                    while let Some((port, packet)) = inputs.next().await {
-                        counters.received.fetch_add(1, Ordering::Relaxed);
-                        let t0 = Instant::now();
-                        p.on_message(port, packet, &mut out).await?;
-                        counters.add_busy(t0.elapsed());
+                    let mut received = 0u64;
+                    let mut busy = std::time::Duration::ZERO;
+                    let mut result = Ok(());
+                    // The clock is read when the node wakes and when it goes back to waiting,
+                    // not per message: back-to-back messages are one busy stretch.
+                    let mut batch_start = Instant::now();
+                    loop {
+                        let next = match inputs.try_next() {
+                            Some(n) => Some(n),
+                            None => {
+                                busy += batch_start.elapsed();
+                                let n = inputs.next().await;
+                                batch_start = Instant::now();
+                                n
+                            }
+                        };
+                        let Some((port, packet)) = next else { break };
+                        received += 1;
+                        result = p.on_message(port, packet, &mut out).await;
+                        if result.is_err() {
+                            break;
+                        }
                     }
+                    busy += batch_start.elapsed();
                     drop(inputs);
-                    let t0 = Instant::now();
-                    let r = p.on_finish(&mut out).await;
-                    counters.add_busy(t0.elapsed());
-                    r
+                    if result.is_ok() {
+                        let t0 = Instant::now();
+                        result = p.on_finish(&mut out).await;
+                        busy += t0.elapsed();
+                    }
+                    counters.received.fetch_add(received, Ordering::Relaxed);
+                    counters.add_busy(busy);
+                    result
                 }
                 .boxed()
             }

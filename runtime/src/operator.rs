@@ -190,6 +190,9 @@ impl SourceContext {
         if self.stop.is_stopped() {
             return false;
         }
+        if self.rate == Rate::Max {
+            return true;
+        }
         let wait = self.clock.wait_until(t, self.rate);
         tokio::select! {
             _ = wait => true,

@@ -227,3 +227,28 @@ pub fn did_you_mean<'a>(
 ) -> Option<String> {
     nearest(name, candidates).map(|c| format!("did you mean `{c}`?"))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locate_counts_lines_and_characters() {
+        let mut sm = SourceMap::new();
+        sm.add("a.toml".into(), None, "x = 1\n# é\ny = \"ü\"\n".into());
+        let b = sm.add("b.toml".into(), None, "z = 2\n".into());
+        let (name, line, col, text) = sm.locate(11).unwrap();
+        assert_eq!((name, line, col, text), ("a.toml", 3, 1, "y = \"ü\""));
+        let (name, line, col, _) = sm.locate(b + 4).unwrap();
+        assert_eq!((name, line, col), ("b.toml", 1, 5));
+    }
+
+    #[test]
+    fn nearest_suggests_close_names_only() {
+        assert_eq!(
+            nearest("util.tik", ["util.tick", "util.null"]),
+            Some("util.tick")
+        );
+        assert_eq!(nearest("completely", ["util.tick"]), None);
+    }
+}

@@ -884,3 +884,64 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str, overrides: &[&str]) -> Result<GraphDef, Vec<Diagnostic>> {
+        let mut sm = SourceMap::new();
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        load_graph_text(Path::new("t.toml"), text.into(), &o, &mut sm)
+    }
+
+    fn param<'a>(g: &'a GraphDef, node: &str, key: &str) -> &'a DeValue<'static> {
+        let n = g.nodes.iter().find(|n| n.id == node).unwrap();
+        n.params.get_ref().get(key).unwrap().get_ref()
+    }
+
+    #[test]
+    fn variables_keep_their_type_or_format_into_strings() {
+        let g = load(
+            "[vars]\nr = 30.0\nname = \"port\"\n[nodes.a]\noperator = \"x\"\nrange_m = \"${r}\"\nlabel = \"side-${name}-${r}\"\n",
+            &[],
+        )
+        .unwrap();
+        assert!(matches!(param(&g, "a", "range_m"), DeValue::Float(f) if f.as_str() == "30.0"));
+        assert!(matches!(param(&g, "a", "label"), DeValue::String(s) if s == "side-port-30.0"));
+    }
+
+    #[test]
+    fn overrides_set_parameters_and_variables() {
+        let g = load(
+            "[vars]\nr = 30.0\n[nodes.a]\noperator = \"x\"\nrange_m = \"${r}\"\nk = 1\n",
+            &["vars.r=50", "a.k=7", "a.deep.key=\"s\""],
+        )
+        .unwrap();
+        assert!(matches!(param(&g, "a", "range_m"), DeValue::Integer(i) if i.as_str() == "50"));
+        assert!(matches!(param(&g, "a", "k"), DeValue::Integer(i) if i.as_str() == "7"));
+        assert!(matches!(param(&g, "a", "deep"), DeValue::Table(_)));
+    }
+
+    #[test]
+    fn ids_must_be_key_expression_chunks() {
+        assert!(invalid_chunk("sonar_port-1").is_none());
+        for bad in ["a/b", "a*", "$x", "a.b", "", "a?b", "a#b", "a b"] {
+            assert!(invalid_chunk(bad).is_some(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn edge_tables_take_capacity_policy_and_feedback() {
+        let g = load(
+            "[nodes.a]\noperator = \"x\"\ninputs.in = { from = \"b.out\", capacity = 3, policy = \"drop_oldest\", feedback = true }\n",
+            &[],
+        )
+        .unwrap();
+        let e = &g.nodes[0].inputs[0].edges[0];
+        assert_eq!((e.from_node.as_str(), e.from_port.as_str()), ("b", "out"));
+        assert_eq!(e.capacity, 3);
+        assert_eq!(e.policy, Policy::DropOldest);
+        assert!(e.feedback);
+    }
+}
