@@ -350,12 +350,13 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
                     stop: stop.clone(),
                     node: id.clone(),
                     progress: Some(progress.clone()),
+                    paced: std::time::Duration::ZERO,
                 };
                 let counters = counters.clone();
                 async move {
                     let t0 = Instant::now();
                     let r = src.run(&mut ctx).await;
-                    counters.add_busy(t0.elapsed());
+                    counters.add_busy(t0.elapsed().saturating_sub(ctx.paced));
                     progress.finish();
                     r
                 }

@@ -181,6 +181,8 @@ pub struct SourceContext {
     pub stop: StopSignal,
     pub node: String,
     pub(crate) progress: Option<crate::exec::Progress>,
+    /// Time spent waiting for sensor time to come due (not busy).
+    pub(crate) paced: std::time::Duration,
 }
 
 impl SourceContext {
@@ -193,11 +195,14 @@ impl SourceContext {
         if self.rate == Rate::Max {
             return true;
         }
+        let t0 = std::time::Instant::now();
         let wait = self.clock.wait_until(t, self.rate);
-        tokio::select! {
+        let due = tokio::select! {
             _ = wait => true,
             _ = self.stop.wait() => false,
-        }
+        };
+        self.paced += t0.elapsed();
+        due
     }
 
     /// Announces how many items the source will emit (drives the progress bar).
