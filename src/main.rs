@@ -47,6 +47,14 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Describe a recorded log: format, counts, channels, time span, navigation, warnings.
+    Inspect {
+        /// The log (for Humminbird, the DAT file or its folder).
+        file: PathBuf,
+        /// One JSON object with stable snake_case fields.
+        #[arg(long)]
+        json: bool,
+    },
     /// Draw a graph.
     Graph {
         graph: PathBuf,
@@ -82,6 +90,7 @@ fn main() -> ExitCode {
         Command::Check { graphs, set } => check(&registry, &graphs, &set),
         Command::Operators { name, json } => operators(&registry, name.as_deref(), json),
         Command::Graph { graph, format, set } => draw_graph(&registry, graph, format, &set),
+        Command::Inspect { file, json } => inspect(&file, json),
     }
 }
 
@@ -273,4 +282,24 @@ fn draw_graph(registry: &Registry, path: PathBuf, format: Format, set: &[String]
         Format::Mermaid => print!("{}", draw::to_mermaid(&plan)),
     }
     ExitCode::SUCCESS
+}
+
+fn inspect(file: &std::path::Path, json: bool) -> ExitCode {
+    match sonarflow_operators::formats::inspect::inspect(file) {
+        Ok(report) => {
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).unwrap_or_default()
+                );
+            } else {
+                print!("{}", report.text());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
 }

@@ -1,6 +1,16 @@
-//! The sonar domain of sonarflow: message types and operators, grouped by sensor and stage.
+//! The sonar domain of sonarflow: message types, log readers and operators, grouped by sensor
+//! and stage.
+
+pub mod formats;
+pub mod geo;
+pub mod msg;
+pub mod sinks;
+pub mod sources;
 
 use sonarflow_runtime::Registry;
 
 /// Registers the sonar operators of this crate.
-pub fn register(_reg: &mut Registry) {}
+pub fn register(reg: &mut Registry) {
+    sources::register(reg);
+    sinks::register(reg);
+}

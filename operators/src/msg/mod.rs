@@ -1,0 +1,10 @@
+//! Message types that sonar operators exchange. All are serde-serialisable for connectors and
+//! recordings; inside a graph they travel as `Arc`s.
+//!
+//! Units are in field names. Positions are WGS84 plus local NED metres (see [`crate::geo`]).
+
+mod nav;
+mod ping;
+
+pub use nav::NavState;
+pub use ping::{EchoPing, SampleFormat, SidescanPing};

@@ -1,0 +1,1 @@
+pub fn register(_r: &mut sonarflow_runtime::Registry) {}
