@@ -1,1 +1,9 @@
-pub fn register(_r: &mut sonarflow_runtime::Registry) {}
+//! Sink operators: files and images.
+
+pub mod waterfall;
+
+use sonarflow_runtime::Registry;
+
+pub fn register(reg: &mut Registry) {
+    reg.register::<waterfall::WaterfallSink>();
+}

@@ -1,1 +1,16 @@
-pub fn register(_r: &mut sonarflow_runtime::Registry) {}
+//! Source operators: recorded logs (and, in `sim`, simulators).
+
+pub mod common;
+pub mod humminbird;
+pub mod imagenex852;
+pub mod sl2;
+pub mod xtf;
+
+use sonarflow_runtime::Registry;
+
+pub fn register(reg: &mut Registry) {
+    reg.register::<xtf::XtfSource>()
+        .register::<humminbird::HumminbirdSource>()
+        .register::<sl2::Sl2Source>()
+        .register::<imagenex852::Source852>();
+}

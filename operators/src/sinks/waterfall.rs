@@ -1,0 +1,210 @@
+//! `sink.waterfall`: a side-scan waterfall image (PNG).
+//!
+//! One row per ping, time downwards; port on the left (far range at the left edge), starboard
+//! on the right, nadir in the middle. Contrast: values are optionally log-compressed, then
+//! stretched between two percentiles of all samples and gamma-corrected. Invalid (NaN) bins are
+//! drawn black.
+
+use crate::msg::SidescanPing;
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+};
+use std::path::PathBuf;
+
+/// Parameters of `sink.waterfall`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Output PNG, relative to the graph file. Required.
+    pub path: String,
+    /// Lower contrast percentile, 0-100. Default 1.
+    #[serde(default = "default_low")]
+    pub low_percentile: f64,
+    /// Upper contrast percentile, 0-100. Default 99.
+    #[serde(default = "default_high")]
+    pub high_percentile: f64,
+    /// Log-compress values before stretching (for 16-bit data with a wide range). Default false.
+    #[serde(default)]
+    pub log: bool,
+    /// Gamma applied after stretching (<1 brightens). Default 1.
+    #[serde(default = "default_gamma")]
+    pub gamma: f64,
+    /// Keep one ping in `every` (rows). Default 1.
+    #[serde(default = "default_every")]
+    pub every: usize,
+}
+
+fn default_low() -> f64 {
+    1.0
+}
+fn default_high() -> f64 {
+    99.0
+}
+fn default_gamma() -> f64 {
+    1.0
+}
+fn default_every() -> usize {
+    1
+}
+
+/// Builds waterfall images from pings.
+pub struct Waterfall {
+    pub low_percentile: f64,
+    pub high_percentile: f64,
+    pub log: bool,
+    pub gamma: f64,
+    rows: Vec<(Vec<f32>, Vec<f32>)>,
+}
+
+impl Waterfall {
+    pub fn new(low_percentile: f64, high_percentile: f64, log: bool, gamma: f64) -> Self {
+        Waterfall {
+            low_percentile,
+            high_percentile,
+            log,
+            gamma,
+            rows: Vec::new(),
+        }
+    }
+
+    pub fn push(&mut self, ping: &SidescanPing) {
+        self.rows.push((ping.port.clone(), ping.starboard.clone()));
+    }
+
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    fn value(&self, v: f32) -> f32 {
+        if self.log {
+            (1.0 + v.max(0.0)).ln()
+        } else {
+            v
+        }
+    }
+
+    /// The greyscale image: width 2 × the widest side, one row per ping.
+    pub fn image(&self) -> image::GrayImage {
+        let side = self
+            .rows
+            .iter()
+            .map(|(p, s)| p.len().max(s.len()))
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        let mut values: Vec<f32> = self
+            .rows
+            .iter()
+            .flat_map(|(p, s)| p.iter().chain(s.iter()))
+            .filter(|v| v.is_finite())
+            .map(|&v| self.value(v))
+            .collect();
+        let (lo, hi) = if values.is_empty() {
+            (0.0, 1.0)
+        } else {
+            values.sort_by(|a, b| a.total_cmp(b));
+            let at = |p: f64| {
+                let i = ((p / 100.0) * (values.len() - 1) as f64).round() as usize;
+                values[i.min(values.len() - 1)]
+            };
+            let (lo, hi) = (at(self.low_percentile), at(self.high_percentile));
+            (lo, if hi > lo { hi } else { lo + 1.0 })
+        };
+        let mut img = image::GrayImage::new((2 * side) as u32, self.rows.len().max(1) as u32);
+        for (y, (port, stbd)) in self.rows.iter().enumerate() {
+            let mut put = |x: usize, v: f32| {
+                let g = if v.is_finite() {
+                    let t = ((self.value(v) - lo) / (hi - lo)).clamp(0.0, 1.0) as f64;
+                    (t.powf(self.gamma) * 255.0).round() as u8
+                } else {
+                    0
+                };
+                img.put_pixel(x as u32, y as u32, image::Luma([g]));
+            };
+            for (i, &v) in port.iter().enumerate() {
+                put(side - 1 - i, v);
+            }
+            for (i, &v) in stbd.iter().enumerate() {
+                put(side + i, v);
+            }
+        }
+        img
+    }
+}
+
+pub struct WaterfallSink {
+    path: PathBuf,
+    every: usize,
+    seen: usize,
+    waterfall: Waterfall,
+}
+
+impl Operator for WaterfallSink {
+    const NAME: &'static str = "sink.waterfall";
+    const SUMMARY: &'static str =
+        "Writes side-scan pings as a waterfall PNG (port left, time down)";
+    const KIND: Kind = Kind::Sink;
+    type Config = Config;
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<SidescanPing>("pings", "side-scan pings")]
+    }
+
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        if !(0.0..100.0).contains(&c.low_percentile)
+            || !(c.low_percentile < c.high_percentile && c.high_percentile <= 100.0)
+        {
+            return Err(
+                "percentiles must satisfy 0 <= low_percentile < high_percentile <= 100".into(),
+            );
+        }
+        if !(c.gamma > 0.0) || c.every == 0 {
+            return Err("`gamma` must be positive and `every` at least 1".into());
+        }
+        Ok(NodeImpl::Process(Box::new(WaterfallSink {
+            path: ctx.resolve_path(&c.path),
+            every: c.every,
+            seen: 0,
+            waterfall: Waterfall::new(c.low_percentile, c.high_percentile, c.log, c.gamma),
+        })))
+    }
+}
+
+#[async_trait]
+impl Process for WaterfallSink {
+    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+        if self.seen.is_multiple_of(self.every) {
+            self.waterfall.push(p.as_ref::<SidescanPing>()?);
+        } else {
+            out.discard(1);
+        }
+        self.seen += 1;
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        if let Some(dir) = self.path.parent() {
+            if !dir.as_os_str().is_empty() {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| OpError::new(format!("cannot create `{}`: {e}", dir.display())))?;
+            }
+        }
+        self.waterfall
+            .image()
+            .save_with_format(&self.path, image::ImageFormat::Png)
+            .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", self.path.display())))?;
+        tracing::info!(
+            "wrote {} ({} pings)",
+            self.path.display(),
+            self.waterfall.len()
+        );
+        Ok(())
+    }
+}

@@ -1,0 +1,216 @@
+//! `source.humminbird`: a Humminbird recording (DAT + Bnnn.SON) as side-scan and echo pings.
+//!
+//! B002 (port) and B003 (starboard) pings are paired by their order in the two files (their
+//! record numbers are checked to agree) into side-scan pings; B000 and B001 are emitted as
+//! down-looking echo pings. Everything is emitted in time order.
+//!
+//! Humminbird files do not record the range or sample rate. `sample_resolution_m` defaults to
+//! 0.02 m, estimated from the reference recording: the bottom return of the down-looking beams
+//! against the depth the unit recorded gives 0.018-0.020 m per sample. Set it for other units.
+
+use super::common::{NavFrame, Origin};
+use crate::formats::humminbird::{Recording, SonPing, SonReader};
+use crate::formats::read_file;
+use crate::msg::{EchoPing, NavState, SampleFormat, SidescanPing};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext, Timestamp,
+};
+
+/// Parameters of `source.humminbird`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The recording's DAT file, or its folder of SON files, relative to the graph file.
+    pub path: String,
+    /// Slant-range size of one sample, metres. Default 0.02 (see the module documentation).
+    #[serde(default = "default_resolution")]
+    pub sample_resolution_m: f64,
+    /// Sound speed, m/s, reported with the pings (the unit assumes it). Default 1500.
+    #[serde(default = "default_sound_speed")]
+    pub sound_speed_m_s: f64,
+    /// Anchor of the local NED frame (default: the first fix).
+    #[serde(default)]
+    pub origin: Origin,
+}
+
+fn default_resolution() -> f64 {
+    0.02
+}
+fn default_sound_speed() -> f64 {
+    1500.0
+}
+
+pub struct HumminbirdSource {
+    rec: Recording,
+    cfg: Config,
+}
+
+pub const SIDESCAN: usize = 0;
+pub const ECHO: usize = 1;
+pub const NAV: usize = 2;
+
+impl Operator for HumminbirdSource {
+    const NAME: &'static str = "source.humminbird";
+    const SUMMARY: &'static str =
+        "Side-scan (B002/B003) and down-looking (B000/B001) pings from a Humminbird recording";
+    const KIND: Kind = Kind::Source;
+    type Config = Config;
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::of::<SidescanPing>("sidescan", "B002 port + B003 starboard"),
+            PortSpec::of::<EchoPing>(
+                "echo",
+                "B000 (83 kHz) and B001 (200 kHz) down-looking pings",
+            ),
+            PortSpec::of::<NavState>("nav", "the position of each side-scan ping"),
+        ]
+    }
+
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        let rec = Recording::open(&ctx.resolve_path(&c.path)).map_err(|e| e.to_string())?;
+        if !(c.sample_resolution_m > 0.0) {
+            return Err("`sample_resolution_m` must be positive".into());
+        }
+        NavFrame::new(c.origin)?;
+        Ok(NodeImpl::Source(Box::new(HumminbirdSource { rec, cfg: c })))
+    }
+}
+
+enum Event {
+    Side(SidescanPing),
+    Echo(EchoPing),
+}
+
+impl Event {
+    fn time(&self) -> Timestamp {
+        match self {
+            Event::Side(p) => p.time,
+            Event::Echo(p) => p.time,
+        }
+    }
+}
+
+fn read_beam(rec: &Recording, beam: u32) -> Result<(Vec<SonPing>, Vec<String>), OpError> {
+    let Some(path) = rec.beam_path(beam) else {
+        return Ok((Vec::new(), Vec::new()));
+    };
+    let data = read_file(path).map_err(|e| OpError::new(e.to_string()))?;
+    let name = path.display().to_string();
+    let mut reader = SonReader::new(&name, &data).map_err(|e| OpError::new(e.to_string()))?;
+    let pings: Vec<SonPing> = reader.by_ref().collect();
+    Ok((
+        pings,
+        reader.warnings.iter().map(|w| w.to_string()).collect(),
+    ))
+}
+
+impl HumminbirdSource {
+    fn nav(&self, frame: &mut NavFrame, p: &SonPing, t: Timestamp) -> NavState {
+        let (lat, lon) = p.lat_lon();
+        let mut nav = frame.state(t, lat, lon);
+        nav.heading_deg = Some(p.heading_deg);
+        nav.speed_m_s = Some(p.speed_m_s);
+        nav.depth_m = Some(0.0);
+        nav.altitude_m = Some(p.depth_m);
+        nav
+    }
+
+    fn events(&self, node: &str) -> Result<Vec<Event>, OpError> {
+        let dat = &self.rec.dat;
+        let res = self.cfg.sample_resolution_m;
+        let mut frame = NavFrame::new(self.cfg.origin).map_err(OpError::new)?;
+        let mut events = Vec::new();
+        let (port, w2) = read_beam(&self.rec, 2)?;
+        let (stbd, w3) = read_beam(&self.rec, 3)?;
+        for w in w2.iter().chain(&w3) {
+            tracing::warn!(node, "{w}; the pings before it are kept");
+        }
+        if port.len() != stbd.len() {
+            tracing::warn!(
+                node,
+                "B002 has {} pings and B003 {}: {} unpaired ping(s) dropped",
+                port.len(),
+                stbd.len(),
+                port.len().abs_diff(stbd.len())
+            );
+        }
+        let mut mismatched = 0;
+        for (p, s) in port.iter().zip(&stbd) {
+            if p.record != s.record {
+                mismatched += 1;
+            }
+            let t = p.time(dat);
+            let n = p.samples.len().max(s.samples.len());
+            events.push(Event::Side(SidescanPing {
+                time: t,
+                ping_number: p.record as u64,
+                port: p.samples.iter().map(|&v| v as f32).collect(),
+                starboard: s.samples.iter().map(|&v| v as f32).collect(),
+                bin_size_m: res,
+                range_m: res * n as f64,
+                sample_format: SampleFormat::U8,
+                frequency_hz: p.frequency_hz as f64,
+                sound_speed_m_s: self.cfg.sound_speed_m_s,
+                nav: Some(self.nav(&mut frame, p, t)),
+            }));
+        }
+        if mismatched > 0 {
+            tracing::warn!(
+                node,
+                "{mismatched} B002/B003 pair(s) have different record numbers"
+            );
+        }
+        for beam in [0, 1] {
+            let (pings, warnings) = read_beam(&self.rec, beam)?;
+            for w in warnings {
+                tracing::warn!(node, "{w}; the pings before it are kept");
+            }
+            for p in pings {
+                let t = p.time(dat);
+                events.push(Event::Echo(EchoPing {
+                    time: t,
+                    ping_number: p.record as u64,
+                    channel: format!("B{beam:03}"),
+                    range_m: res * p.samples.len() as f64,
+                    samples: p.samples.iter().map(|&v| v as f32).collect(),
+                    bin_size_m: res,
+                    sample_format: SampleFormat::U8,
+                    frequency_hz: p.frequency_hz as f64,
+                    sound_speed_m_s: self.cfg.sound_speed_m_s,
+                    depth_m: Some(p.depth_m),
+                    nav: Some(self.nav(&mut frame, &p, t)),
+                }));
+            }
+        }
+        events.sort_by_key(|e| e.time());
+        Ok(events)
+    }
+}
+
+#[async_trait]
+impl Source for HumminbirdSource {
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        let events = self.events(&ctx.node)?;
+        ctx.set_length(events.len() as u64);
+        for e in events {
+            if !ctx.pace(e.time()).await {
+                break;
+            }
+            match e {
+                Event::Side(p) => {
+                    if let Some(nav) = &p.nav {
+                        ctx.out.send_msg(NAV, p.time, nav.clone()).await;
+                    }
+                    ctx.out.send_msg(SIDESCAN, p.time, p).await;
+                }
+                Event::Echo(p) => ctx.out.send_msg(ECHO, p.time, p).await,
+            }
+            ctx.advance(1);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,129 @@
+//! `source.imagenex852`: Imagenex 852 shots as echo pings.
+//!
+//! Some loggers overwrite the time fields (with return-header bytes); such shots are stamped
+//! `ping_interval_s` after the previous one (from zero if none had a valid time), and their
+//! number is reported.
+
+use crate::formats::imagenex852::{Reader852, Shot};
+use crate::formats::read_file;
+use crate::msg::{EchoPing, SampleFormat};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext, Timestamp,
+};
+use std::path::PathBuf;
+
+/// Parameters of `source.imagenex852`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The .852 file, relative to the graph file. Required.
+    pub path: String,
+    /// Time between shots for shots whose time fields are malformed, seconds. Default 0.1.
+    #[serde(default = "default_interval")]
+    pub ping_interval_s: f64,
+    /// Transmit frequency reported with the pings, Hz. Default 330000 (the 852 echo sounder;
+    /// the file does not record it).
+    #[serde(default = "default_frequency")]
+    pub frequency_hz: f64,
+}
+
+fn default_interval() -> f64 {
+    0.1
+}
+fn default_frequency() -> f64 {
+    330e3
+}
+
+pub struct Source852 {
+    path: PathBuf,
+    data: Vec<u8>,
+    cfg: Config,
+}
+
+impl Operator for Source852 {
+    const NAME: &'static str = "source.imagenex852";
+    const SUMMARY: &'static str = "Echo pings from an Imagenex 852 file";
+    const KIND: Kind = Kind::Source;
+    type Config = Config;
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<EchoPing>(
+            "echo",
+            "one ping per shot (0, 252 or 500 bins)",
+        )]
+    }
+
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        let path = ctx.resolve_path(&c.path);
+        let data = read_file(&path).map_err(|e| e.to_string())?;
+        Reader852::new(&path.display().to_string(), &data).map_err(|e| e.to_string())?;
+        if !(c.ping_interval_s > 0.0) {
+            return Err("`ping_interval_s` must be positive".into());
+        }
+        Ok(NodeImpl::Source(Box::new(Source852 { path, data, cfg: c })))
+    }
+}
+
+/// The echo ping of one shot at time `t`.
+pub fn echo_ping(shot: &Shot, index: u64, t: Timestamp, frequency_hz: f64) -> EchoPing {
+    let n = shot.echo.len();
+    EchoPing {
+        time: t,
+        ping_number: index,
+        channel: format!("852 head {}", shot.head_id),
+        samples: shot.echo.iter().map(|&v| v as f32).collect(),
+        bin_size_m: if n > 0 { shot.range_m / n as f64 } else { 0.0 },
+        range_m: shot.range_m,
+        sample_format: SampleFormat::U8,
+        frequency_hz,
+        sound_speed_m_s: shot.sound_speed_m_s,
+        depth_m: (shot.is_echo_sounder() && shot.profile_range > 0)
+            .then(|| shot.profile_range as f64 / 100.0),
+        nav: None,
+    }
+}
+
+#[async_trait]
+impl Source for Source852 {
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        let name = self.path.display().to_string();
+        let mut reader =
+            Reader852::new(&name, &self.data).map_err(|e| OpError::new(e.to_string()))?;
+        let shots: Vec<Shot> = reader.by_ref().collect();
+        for w in &reader.warnings {
+            tracing::warn!(node = %ctx.node, "{w}; the shots before it are kept");
+        }
+        let step = (self.cfg.ping_interval_s * 1e9) as i64;
+        let mut last: Option<Timestamp> = None;
+        let mut restamped = 0u64;
+        ctx.set_length(shots.len() as u64);
+        for (i, shot) in shots.iter().enumerate() {
+            let t = match shot.time {
+                Some(t) => t,
+                None => {
+                    restamped += 1;
+                    Timestamp(last.map_or(0, |l| l.0 + step))
+                }
+            };
+            last = Some(t);
+            if !ctx.pace(t).await {
+                break;
+            }
+            ctx.out
+                .send_msg(0, t, echo_ping(shot, i as u64, t, self.cfg.frequency_hz))
+                .await;
+            ctx.advance(1);
+        }
+        if restamped > 0 {
+            tracing::warn!(
+                node = %ctx.node,
+                "{name}: {restamped} shot(s) had malformed time fields; stamped {} s apart",
+                self.cfg.ping_interval_s
+            );
+        }
+        Ok(())
+    }
+}

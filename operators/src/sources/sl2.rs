@@ -1,0 +1,185 @@
+//! `source.sl2`: a Lowrance SL2 log, every channel.
+//!
+//! Side-scan: channel 3 (left) and the next channel 4 (right) frame make one ping; the
+//! composite channel 5 is split into halves, the first (port, stored far to near) reversed so
+//! that bin 0 is nearest on both sides. Channels 0, 1 and 2 (primary, secondary, down scan) are
+//! echo pings. SL2 times count milliseconds from the start of the log, so pings carry that
+//! relative time. A truncated last frame is not emitted (the reader warns with its offset).
+
+use super::common::{NavFrame, Origin, FEET_TO_M, KNOTS_TO_M_S};
+use crate::formats::read_file;
+use crate::formats::sl2::{channel_name, frequency_hz, Sl2Frame, Sl2Reader};
+use crate::msg::{EchoPing, NavState, SampleFormat, SidescanPing};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext, Timestamp,
+};
+use std::path::PathBuf;
+
+/// Parameters of `source.sl2`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The SL2 file, relative to the graph file. Required.
+    pub path: String,
+    /// Sound speed reported with the pings, m/s. Default 1500.
+    #[serde(default = "default_sound_speed")]
+    pub sound_speed_m_s: f64,
+    /// Anchor of the local NED frame (default: the first fix).
+    #[serde(default)]
+    pub origin: Origin,
+}
+
+fn default_sound_speed() -> f64 {
+    1500.0
+}
+
+pub struct Sl2Source {
+    path: PathBuf,
+    data: Vec<u8>,
+    cfg: Config,
+}
+
+pub const SIDESCAN: usize = 0;
+pub const ECHO: usize = 1;
+pub const NAV: usize = 2;
+
+impl Operator for Sl2Source {
+    const NAME: &'static str = "source.sl2";
+    const SUMMARY: &'static str =
+        "Side-scan and echo pings from a Lowrance SL2 log (every channel)";
+    const KIND: Kind = Kind::Source;
+    type Config = Config;
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::of::<SidescanPing>("sidescan", "channels 3+4, and 5 split in halves"),
+            PortSpec::of::<EchoPing>("echo", "channels 0, 1, 2 (primary, secondary, down scan)"),
+            PortSpec::of::<NavState>("nav", "the position of every frame"),
+        ]
+    }
+
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        let path = ctx.resolve_path(&c.path);
+        let data = read_file(&path).map_err(|e| e.to_string())?;
+        Sl2Reader::new(&path.display().to_string(), &data).map_err(|e| e.to_string())?;
+        NavFrame::new(c.origin)?;
+        Ok(NodeImpl::Source(Box::new(Sl2Source { path, data, cfg: c })))
+    }
+}
+
+fn nav(frame: &mut NavFrame, f: &Sl2Frame, t: Timestamp) -> NavState {
+    let mut n = frame.state(t, f.lat_deg, f.lon_deg);
+    n.heading_deg = Some((f.heading_rad as f64).to_degrees().rem_euclid(360.0));
+    n.speed_m_s = Some(f.gps_speed_knots as f64 * KNOTS_TO_M_S);
+    n.depth_m = Some(0.0);
+    n.altitude_m = Some(f.depth_ft as f64 * FEET_TO_M);
+    n
+}
+
+fn time(f: &Sl2Frame) -> Timestamp {
+    Timestamp(f.time_ms as i64 * 1_000_000)
+}
+
+impl Sl2Source {
+    fn side(&self, f: &Sl2Frame, port: Vec<f32>, stbd: Vec<f32>, n: &NavState) -> SidescanPing {
+        let range_m = f.lower_limit_ft as f64 * FEET_TO_M;
+        let bins = port.len().max(stbd.len()).max(1);
+        SidescanPing {
+            time: time(f),
+            ping_number: f.frame_index as u64,
+            port,
+            starboard: stbd,
+            bin_size_m: range_m / bins as f64,
+            range_m,
+            sample_format: SampleFormat::U8,
+            frequency_hz: frequency_hz(f.frequency_code),
+            sound_speed_m_s: self.cfg.sound_speed_m_s,
+            nav: Some(n.clone()),
+        }
+    }
+}
+
+#[async_trait]
+impl Source for Sl2Source {
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        let name = self.path.display().to_string();
+        let mut reader =
+            Sl2Reader::new(&name, &self.data).map_err(|e| OpError::new(e.to_string()))?;
+        let frames: Vec<Sl2Frame> = reader.by_ref().collect();
+        for w in &reader.warnings {
+            tracing::warn!(node = %ctx.node, "{w}; the frames before it are kept");
+        }
+        let mut frame = NavFrame::new(self.cfg.origin).map_err(OpError::new)?;
+        let mut left: Option<Sl2Frame> = None;
+        let mut unpaired = 0u64;
+        let mut truncated = 0u64;
+        ctx.set_length(frames.len() as u64);
+        for f in frames {
+            if f.truncated {
+                truncated += 1;
+                continue;
+            }
+            let t = time(&f);
+            if !ctx.pace(t).await {
+                break;
+            }
+            let n = nav(&mut frame, &f, t);
+            ctx.out.send_msg(NAV, t, n.clone()).await;
+            let samples: Vec<f32> = f.samples.iter().map(|&v| v as f32).collect();
+            match f.channel {
+                3 => {
+                    if left.replace(f).is_some() {
+                        unpaired += 1;
+                    }
+                }
+                4 => match left.take() {
+                    Some(l) => {
+                        let port = l.samples.iter().map(|&v| v as f32).collect();
+                        let ping = self.side(&f, port, samples, &n);
+                        ctx.out.send_msg(SIDESCAN, t, ping).await;
+                    }
+                    None => unpaired += 1,
+                },
+                5 => {
+                    let half = samples.len() / 2;
+                    let mut port = samples[..half].to_vec();
+                    port.reverse();
+                    let stbd = samples[half..].to_vec();
+                    let ping = self.side(&f, port, stbd, &n);
+                    ctx.out.send_msg(SIDESCAN, t, ping).await;
+                }
+                ch => {
+                    let range = (f.lower_limit_ft - f.upper_limit_ft) as f64 * FEET_TO_M;
+                    let ping = EchoPing {
+                        time: t,
+                        ping_number: f.frame_index as u64,
+                        channel: format!("sl2 ch{ch} {}", channel_name(ch)),
+                        bin_size_m: range / samples.len().max(1) as f64,
+                        range_m: range,
+                        samples,
+                        sample_format: SampleFormat::U8,
+                        frequency_hz: frequency_hz(f.frequency_code),
+                        sound_speed_m_s: self.cfg.sound_speed_m_s,
+                        depth_m: Some(f.depth_ft as f64 * FEET_TO_M),
+                        nav: Some(n),
+                    };
+                    ctx.out.send_msg(ECHO, t, ping).await;
+                }
+            }
+            ctx.advance(1);
+        }
+        if left.is_some() {
+            unpaired += 1;
+        }
+        if unpaired > 0 || truncated > 0 {
+            tracing::warn!(
+                node = %ctx.node,
+                "{name}: dropped {unpaired} side frame(s) without their other side and {truncated} truncated frame(s)"
+            );
+        }
+        Ok(())
+    }
+}

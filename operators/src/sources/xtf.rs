@@ -1,0 +1,248 @@
+//! `source.xtf`: side-scan pings and navigation from an XTF log.
+//!
+//! Navigation comes from the ping header where it is set; where it is not, from separate
+//! position (107/42) and attitude (3) packets interpolated to the ping time. A ping with no
+//! navigation either way is emitted with `nav: None` and counted, never placed at 0,0.
+
+use super::common::{interpolate, interpolate_angle, NavFrame, Origin, KNOTS_TO_M_S};
+use crate::formats::xtf::{ChannelRole, XtfPing, XtfReader, XtfRecord};
+use crate::formats::{read_file, FormatError};
+use crate::msg::{NavState, SampleFormat, SidescanPing};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext, Timestamp,
+};
+use std::path::PathBuf;
+
+/// Parameters of `source.xtf`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The XTF file, relative to the graph file. Required.
+    pub path: String,
+    /// Anchor of the local NED frame (default: the first fix).
+    #[serde(default)]
+    pub origin: Origin,
+}
+
+pub struct XtfSource {
+    path: PathBuf,
+    data: Vec<u8>,
+    origin: Origin,
+}
+
+pub const PINGS: usize = 0;
+pub const NAV: usize = 1;
+
+impl Operator for XtfSource {
+    const NAME: &'static str = "source.xtf";
+    const SUMMARY: &'static str = "Side-scan pings and navigation from an XTF file";
+    const KIND: Kind = Kind::Source;
+    type Config = Config;
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::of::<SidescanPing>("pings", "side-scan pings (port and starboard channels)"),
+            PortSpec::of::<NavState>("nav", "the navigation attached to each ping"),
+        ]
+    }
+
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        let path = ctx.resolve_path(&c.path);
+        let data = read_file(&path).map_err(|e| e.to_string())?;
+        XtfReader::new(&path.display().to_string(), &data).map_err(|e| e.to_string())?;
+        NavFrame::new(c.origin)?;
+        Ok(NodeImpl::Source(Box::new(XtfSource {
+            path,
+            data,
+            origin: c.origin,
+        })))
+    }
+}
+
+/// Separate navigation and attitude packets, as time series.
+#[derive(Default)]
+struct Series {
+    lat: Vec<(Timestamp, f64)>,
+    lon: Vec<(Timestamp, f64)>,
+    roll: Vec<(Timestamp, f64)>,
+    pitch: Vec<(Timestamp, f64)>,
+    heading: Vec<(Timestamp, f64)>,
+}
+
+/// Converts the pings of an XTF file, with statistics of what could not be placed.
+pub struct Converted {
+    pub pings: Vec<SidescanPing>,
+    pub without_nav: u64,
+    pub without_time: u64,
+    pub without_sides: u64,
+    pub skipped_packets: u64,
+    pub warnings: Vec<crate::formats::ReadWarning>,
+}
+
+/// Reads every ping of an XTF file held in memory into [`SidescanPing`]s.
+pub fn convert(name: &str, data: &[u8], origin: Origin) -> Result<Converted, FormatError> {
+    let reader = XtfReader::new(name, data)?;
+    let latlon = reader.header.nav_units == 3;
+    let mut series = Series::default();
+    let mut pings = Vec::new();
+    let mut skipped = 0;
+    let mut reader = reader;
+    for rec in reader.by_ref() {
+        match rec {
+            XtfRecord::Sonar(p) => pings.push(p),
+            XtfRecord::Position(p) => {
+                if let (Some(t), true) = (p.time, latlon && (p.x != 0.0 || p.y != 0.0)) {
+                    series.lat.push((t, p.y));
+                    series.lon.push((t, p.x));
+                }
+            }
+            XtfRecord::Attitude(a) => {
+                if let Some(t) = a.time {
+                    series.roll.push((t, a.roll_deg));
+                    series.pitch.push((t, a.pitch_deg));
+                    series.heading.push((t, a.heading_deg));
+                }
+            }
+            XtfRecord::Skipped { .. } => skipped += 1,
+        }
+    }
+    for s in [
+        &mut series.lat,
+        &mut series.lon,
+        &mut series.roll,
+        &mut series.pitch,
+        &mut series.heading,
+    ] {
+        s.sort_by_key(|(t, _)| *t);
+    }
+    let mut frame = NavFrame::new(origin).map_err(|e| FormatError::new(name, 0, e))?;
+    let mut out = Converted {
+        pings: Vec::with_capacity(pings.len()),
+        without_nav: 0,
+        without_time: 0,
+        without_sides: 0,
+        skipped_packets: skipped,
+        warnings: reader.warnings.clone(),
+    };
+    for p in pings {
+        let Some(time) = p.time else {
+            out.without_time += 1;
+            continue;
+        };
+        let nav = nav_for(&p, time, latlon, &series, &mut frame);
+        if nav.is_none() {
+            out.without_nav += 1;
+        }
+        match sides(&p) {
+            Some((port, stbd, bytes, range, freq)) => {
+                let n = port.len().max(stbd.len()).max(1);
+                out.pings.push(SidescanPing {
+                    time,
+                    ping_number: p.ping_number as u64,
+                    port,
+                    starboard: stbd,
+                    bin_size_m: range / n as f64,
+                    range_m: range,
+                    sample_format: if bytes == 1 {
+                        SampleFormat::U8
+                    } else {
+                        SampleFormat::U16
+                    },
+                    frequency_hz: freq,
+                    sound_speed_m_s: 2.0 * p.sound_velocity_half_m_s,
+                    nav,
+                })
+            }
+            None => out.without_sides += 1,
+        }
+    }
+    Ok(out)
+}
+
+type Sides = (Vec<f32>, Vec<f32>, u16, f64, f64);
+
+/// XTF stores the port channel far to near (so that port followed by starboard is an image
+/// row); sonarflow's pings have bin 0 nearest on both sides, so port is reversed. On the Iver2
+/// log the water column (blind zone) sits at the end of the stored port channel and at the
+/// start of the starboard one.
+fn sides(p: &XtfPing) -> Option<Sides> {
+    let port = p.channels.iter().find(|c| c.role == ChannelRole::Port)?;
+    let stbd = p
+        .channels
+        .iter()
+        .find(|c| c.role == ChannelRole::Starboard)?;
+    let mut port_samples = port.samples.clone();
+    port_samples.reverse();
+    Some((
+        port_samples,
+        stbd.samples.clone(),
+        port.bytes_per_sample,
+        port.slant_range_m.max(stbd.slant_range_m),
+        port.frequency_hz,
+    ))
+}
+
+fn nav_for(
+    p: &XtfPing,
+    time: Timestamp,
+    latlon: bool,
+    s: &Series,
+    frame: &mut NavFrame,
+) -> Option<NavState> {
+    let (lat, lon) = if p.has_position() && latlon {
+        (p.sensor_lat_deg, p.sensor_lon_deg)
+    } else {
+        (interpolate(&s.lat, time)?, interpolate(&s.lon, time)?)
+    };
+    let mut nav = frame.state(time, lat, lon);
+    let header_attitude = p.roll_deg != 0.0 || p.pitch_deg != 0.0 || p.heading_deg != 0.0;
+    if header_attitude {
+        nav.roll_deg = Some(p.roll_deg);
+        nav.pitch_deg = Some(p.pitch_deg);
+        nav.heading_deg = Some(p.heading_deg);
+    } else {
+        nav.roll_deg = interpolate(&s.roll, time);
+        nav.pitch_deg = interpolate(&s.pitch, time);
+        nav.heading_deg = interpolate_angle(&s.heading, time);
+    }
+    nav.depth_m = (p.sensor_depth_m != 0.0).then_some(p.sensor_depth_m);
+    nav.altitude_m = (p.altitude_m != 0.0).then_some(p.altitude_m);
+    nav.speed_m_s = (p.speed_knots != 0.0).then_some(p.speed_knots * KNOTS_TO_M_S);
+    Some(nav)
+}
+
+#[async_trait]
+impl Source for XtfSource {
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        let name = self.path.display().to_string();
+        let conv =
+            convert(&name, &self.data, self.origin).map_err(|e| OpError::new(e.to_string()))?;
+        for w in &conv.warnings {
+            tracing::warn!(node = %ctx.node, "{w}; the pings before it are kept");
+        }
+        if conv.skipped_packets > 0 {
+            tracing::info!(node = %ctx.node, "{name}: {} packet(s) of types not decoded, skipped by length", conv.skipped_packets);
+        }
+        if conv.without_nav > 0 {
+            tracing::warn!(node = %ctx.node, "{name}: {} ping(s) have no navigation (emitted with nav = None)", conv.without_nav);
+        }
+        if conv.without_time > 0 || conv.without_sides > 0 {
+            tracing::warn!(node = %ctx.node, "{name}: dropped {} ping(s) with an invalid time and {} without both port and starboard channels", conv.without_time, conv.without_sides);
+        }
+        ctx.set_length(conv.pings.len() as u64);
+        for ping in conv.pings {
+            if !ctx.pace(ping.time).await {
+                break;
+            }
+            if let Some(nav) = &ping.nav {
+                ctx.out.send_msg(NAV, ping.time, nav.clone()).await;
+            }
+            ctx.out.send_msg(PINGS, ping.time, ping).await;
+            ctx.advance(1);
+        }
+        Ok(())
+    }
+}
