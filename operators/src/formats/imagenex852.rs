@@ -112,6 +112,11 @@ impl<'a> Reader852<'a> {
         })
     }
 
+    /// Byte offset of the next record (the file length once fully read).
+    pub fn offset(&self) -> usize {
+        self.offset
+    }
+
     fn warn(&mut self, offset: usize, message: String) {
         self.warnings.push(ReadWarning {
             file: self.name.clone(),

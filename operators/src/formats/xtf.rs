@@ -171,7 +171,17 @@ fn parse_header(name: &str, data: &[u8]) -> Result<XtfHeader, FormatError> {
     let forward = b.u8(171).unwrap_or(0) as u16;
     let echo = b.u16_le(172).unwrap_or(0);
     let interf = b.u8(174).unwrap_or(0) as u16;
-    let total = (sonar_channels + bathy_channels + snippet + forward + echo + interf) as usize;
+    let total = [
+        sonar_channels,
+        bathy_channels,
+        snippet,
+        forward,
+        echo,
+        interf,
+    ]
+    .iter()
+    .map(|&n| n as usize)
+    .sum::<usize>();
     let mut channels = Vec::new();
     for i in 0..total.min(64) {
         // Six entries fit the first 1024 bytes; further blocks of 1024 follow the header, but
