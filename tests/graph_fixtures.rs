@@ -5,6 +5,17 @@ use sonarflow::runtime::graph::{self, SourceMap};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// Graphs that read `../shared/data` are checked only where that data is present.
+fn needs_absent_data(path: &Path) -> bool {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let absent = !Path::new("../shared/data").exists();
+    if absent && text.contains("shared/data") {
+        println!("skipping {}: ../shared/data is absent", path.display());
+        return true;
+    }
+    false
+}
+
 fn toml_files(dir: &str) -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .unwrap_or_else(|e| panic!("cannot list {dir}: {e}"))
@@ -33,6 +44,7 @@ fn valid_fixtures_and_shipped_graphs_are_accepted() {
     let mut files = toml_files("tests/graphs/valid");
     files.extend(toml_files("graphs"));
     assert!(files.len() >= 4, "expected fixtures, found {files:?}");
+    files.retain(|f| !needs_absent_data(f));
     for f in files {
         if let Err(text) = render(&f) {
             panic!("{} was rejected:\n{text}", f.display());
@@ -68,6 +80,7 @@ fn check_command_exit_codes() {
     let bin = env!("CARGO_BIN_EXE_sonarflow");
     let mut valid = toml_files("tests/graphs/valid");
     valid.extend(toml_files("graphs"));
+    valid.retain(|f| !needs_absent_data(f));
     let out = Command::new(bin)
         .arg("check")
         .args(&valid)

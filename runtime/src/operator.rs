@@ -349,20 +349,44 @@ impl ParamDoc {
         let Some(props) = root.get("properties").and_then(|p| p.as_object()) else {
             return Vec::new();
         };
-        props
-            .iter()
-            .map(|(name, p)| ParamDoc {
+        let mut out = Vec::new();
+        for (name, p) in props {
+            let doc = p
+                .get("description")
+                .and_then(|d| d.as_str())
+                .unwrap_or("")
+                .replace('\n', " ");
+            // A nested table (`origin = { lat_deg = .., lon_deg = .. }`): list its fields as
+            // `origin.lat_deg`, which is also how `--set` addresses them.
+            let nested = p
+                .get("$ref")
+                .and_then(|r| r.as_str())
+                .and_then(|r| {
+                    root.pointer(&format!("/$defs/{}", r.rsplit('/').next().unwrap_or(r)))
+                })
+                .filter(|d| d.get("properties").is_some());
+            if let Some(def) = nested {
+                let sub = ParamDoc::from_schema(
+                    &schemars::Schema::try_from(def.clone()).unwrap_or_default(),
+                );
+                for s in sub {
+                    out.push(ParamDoc {
+                        name: format!("{name}.{}", s.name),
+                        doc: s.doc,
+                        ..s
+                    });
+                }
+                continue;
+            }
+            out.push(ParamDoc {
                 name: name.clone(),
                 ty: describe_schema_type(root, p),
                 required: required.contains(&name.as_str()),
                 default: p.get("default").cloned(),
-                doc: p
-                    .get("description")
-                    .and_then(|d| d.as_str())
-                    .unwrap_or("")
-                    .replace('\n', " "),
-            })
-            .collect()
+                doc,
+            });
+        }
+        out
     }
 }
 

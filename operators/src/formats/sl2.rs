@@ -13,7 +13,7 @@ use super::{FormatError, ReadWarning};
 
 pub const HEADER_LEN: usize = 8;
 pub const FRAME_HEADER_LEN: usize = 144;
-pub const MERCATOR_RADIUS_M: f64 = 6_356_752.3142;
+pub const MERCATOR_RADIUS_M: f64 = 6_356_752.314_2;
 
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Sl2Header {

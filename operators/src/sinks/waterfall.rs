@@ -158,14 +158,15 @@ impl Operator for WaterfallSink {
     }
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
-        if !(0.0..100.0).contains(&c.low_percentile)
-            || !(c.low_percentile < c.high_percentile && c.high_percentile <= 100.0)
-        {
+        let ordered = (0.0..100.0).contains(&c.low_percentile)
+            && c.low_percentile < c.high_percentile
+            && c.high_percentile <= 100.0;
+        if !ordered {
             return Err(
                 "percentiles must satisfy 0 <= low_percentile < high_percentile <= 100".into(),
             );
         }
-        if !(c.gamma > 0.0) || c.every == 0 {
+        if !crate::sources::common::positive(c.gamma) || c.every == 0 {
             return Err("`gamma` must be positive and `every` at least 1".into());
         }
         Ok(NodeImpl::Process(Box::new(WaterfallSink {

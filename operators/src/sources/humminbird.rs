@@ -72,7 +72,7 @@ impl Operator for HumminbirdSource {
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
         let rec = Recording::open(&ctx.resolve_path(&c.path)).map_err(|e| e.to_string())?;
-        if !(c.sample_resolution_m > 0.0) {
+        if !super::common::positive(c.sample_resolution_m) {
             return Err("`sample_resolution_m` must be positive".into());
         }
         NavFrame::new(c.origin)?;

@@ -60,7 +60,7 @@ impl Operator for Source852 {
         let path = ctx.resolve_path(&c.path);
         let data = read_file(&path).map_err(|e| e.to_string())?;
         Reader852::new(&path.display().to_string(), &data).map_err(|e| e.to_string())?;
-        if !(c.ping_interval_s > 0.0) {
+        if !super::common::positive(c.ping_interval_s) {
             return Err("`ping_interval_s` must be positive".into());
         }
         Ok(NodeImpl::Source(Box::new(Source852 { path, data, cfg: c })))

@@ -1,0 +1,191 @@
+//! The log sources in graphs: what they emit from the real files (skipped when absent).
+
+mod common;
+
+use common::shared_data;
+use sonarflow::runtime::graph::{self, SourceMap};
+use sonarflow::runtime::{self as rt, RunReport};
+use std::path::Path;
+
+fn run(text: &str) -> RunReport {
+    let mut sources = SourceMap::new();
+    let registry = sonarflow::registry();
+    let plan = match graph::plan_text(
+        Path::new("tests/log_sources.toml"),
+        text,
+        &[],
+        &registry,
+        &mut sources,
+    ) {
+        Ok(p) => p,
+        Err(d) => panic!(
+            "{}",
+            d.iter().map(|d| d.render(&sources)).collect::<String>()
+        ),
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(rt::run(plan, rt::RunOptions::default()))
+}
+
+fn delivered(r: &RunReport, to: &str) -> u64 {
+    r.edge(to)
+        .map(|e| e.delivered)
+        .unwrap_or_else(|| panic!("no edge into {to}"))
+}
+
+#[test]
+fn humminbird_source_pairs_side_scan_and_emits_down_looking_pings() {
+    let Some(dat) = shared_data("humminbird/R01224.DAT") else {
+        return;
+    };
+    let r = run(&format!(
+        r#"
+        [nodes.hb]
+        operator = "source.humminbird"
+        path = "{}"
+        rate = "max"
+        [nodes.side]
+        operator = "util.null"
+        inputs.in = "hb.sidescan"
+        [nodes.echo]
+        operator = "util.null"
+        inputs.in = "hb.echo"
+        [nodes.nav]
+        operator = "util.null"
+        inputs.in = "hb.nav"
+        "#,
+        dat.display()
+    ));
+    assert!(r.ok(), "{}", r.table());
+    assert_eq!(delivered(&r, "side.in"), 3453);
+    assert_eq!(delivered(&r, "echo.in"), 1726 + 1727);
+    assert_eq!(delivered(&r, "nav.in"), 3453);
+}
+
+#[test]
+fn sl2_source_emits_every_channel() {
+    let Some(p) = shared_data("sl2/arabia_example.sl2") else {
+        return;
+    };
+    let r = run(&format!(
+        r#"
+        [nodes.s]
+        operator = "source.sl2"
+        path = "{}"
+        rate = "max"
+        [nodes.echo]
+        operator = "util.null"
+        inputs.in = "s.echo"
+        [nodes.side]
+        operator = "util.null"
+        inputs.in = "s.sidescan"
+        "#,
+        p.display()
+    ));
+    assert!(r.ok());
+    assert_eq!(
+        delivered(&r, "echo.in"),
+        1308,
+        "channels 0, 1, 2 are echo pings"
+    );
+    assert_eq!(delivered(&r, "side.in"), 0);
+
+    let Some(p) = shared_data("sl2/version-1.sl2") else {
+        return;
+    };
+    let r = run(&format!(
+        r#"
+        [nodes.s]
+        operator = "source.sl2"
+        path = "{}"
+        rate = "max"
+        [nodes.echo]
+        operator = "util.null"
+        inputs.in = "s.echo"
+        [nodes.side]
+        operator = "util.null"
+        inputs.in = "s.sidescan"
+        "#,
+        p.display()
+    ));
+    assert_eq!(
+        delivered(&r, "side.in"),
+        3,
+        "composite channel 5 frames become side-scan pings"
+    );
+    assert_eq!(delivered(&r, "echo.in"), 4);
+}
+
+#[test]
+fn imagenex852_source_stamps_malformed_times_and_says_so() {
+    let Some(p) = shared_data("imagenex852/hydroball.852") else {
+        return;
+    };
+    let r = run(&format!(
+        r#"
+        [nodes.s]
+        operator = "source.imagenex852"
+        path = "{}"
+        rate = "max"
+        [nodes.echo]
+        operator = "util.null"
+        inputs.in = "s.echo"
+        "#,
+        p.display()
+    ));
+    assert!(r.ok());
+    assert_eq!(delivered(&r, "echo.in"), 177);
+}
+
+#[test]
+fn xtf_waterfall_graph_writes_the_image() {
+    if shared_data("xtf/scotsman-iver2.xtf").is_none() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("sonarflow-wf-{}", std::process::id()));
+    let png = dir.join("wf.png");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(["run", "graphs/xtf_waterfall.toml", "--quiet", "--set"])
+        .arg(format!("waterfall.path={}", png.display()))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&png).unwrap().to_luma8();
+    assert_eq!(
+        img.dimensions(),
+        (2048, 461),
+        "2 x 1024 bins, one row per ping"
+    );
+    // Nadir: the water column before the first bottom return is dark on both sides; the
+    // seabed beyond it is bright.
+    let mean = |x0: u32, x1: u32| {
+        let mut s = 0u64;
+        for y in 0..img.height() {
+            for x in x0..x1 {
+                s += img.get_pixel(x, y).0[0] as u64;
+            }
+        }
+        s as f64 / ((x1 - x0) * img.height()) as f64
+    };
+    let water_port = mean(1024 - 90, 1024 - 20);
+    let water_stbd = mean(1024 + 20, 1024 + 90);
+    let seabed_port = mean(100, 500);
+    let seabed_stbd = mean(1548, 1948);
+    assert!(
+        water_port < 0.5 * seabed_port,
+        "{water_port} vs {seabed_port}"
+    );
+    assert!(
+        water_stbd < 0.5 * seabed_stbd,
+        "{water_stbd} vs {seabed_stbd}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
