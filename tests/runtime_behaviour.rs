@@ -550,3 +550,29 @@ fn replay_rate_paces_sources_by_sensor_time() {
     assert!(t0.elapsed() >= Duration::from_millis(240));
     assert_eq!(report.edge("sink.in").unwrap().delivered, 6);
 }
+
+#[test]
+fn a_merge_fed_by_a_sparse_and_a_busy_port_of_one_source_does_not_stall() {
+    // The simulator sends its ground truth once and pings all the time; a node merging both
+    // must not wait for the next truth message while the ping queue fills (watermarks).
+    let report = run_text(
+        r#"
+        [nodes.sim]
+        operator = "source.sim.sidescan"
+        rate = "max"
+        duration_s = 5
+        objects = { count = 2 }
+        [nodes.merge]
+        operator = "test.record"
+        key = "sparse"
+        inputs.in = [{ from = "sim.truth", capacity = 1 }, { from = "sim.nav", capacity = 1 }, { from = "sim.pings", capacity = 1 }]
+        "#,
+    );
+    assert!(report.ok());
+    let s = seen("sparse");
+    assert_eq!(s.items.len(), 1 + 2 * 61);
+    assert!(
+        s.items.windows(2).all(|w| w[0].1 <= w[1].1),
+        "sensor-time order"
+    );
+}

@@ -4,6 +4,7 @@
 pub mod formats;
 pub mod geo;
 pub mod msg;
+pub mod sim;
 pub mod sinks;
 pub mod sources;
 

@@ -12,7 +12,7 @@
 use crate::message::Packet;
 use crossbeam_queue::ArrayQueue;
 use serde::Serialize;
-use std::sync::atomic::{fence, AtomicBool, AtomicU64, Ordering::*};
+use std::sync::atomic::{fence, AtomicBool, AtomicI64, AtomicU64, Ordering::*};
 use std::sync::Arc;
 use tokio::sync::Notify;
 
@@ -47,6 +47,12 @@ struct Shared {
     producer_waiting: AtomicBool,
     /// Wakes the consuming node (shared by all its input queues).
     consumer: Arc<Notify>,
+    /// Set while the consuming node waits; every push then wakes it (its merge may be waiting
+    /// on this producer's watermark rather than on this queue).
+    consumer_waiting: Arc<AtomicBool>,
+    /// Sensor time up to which the producing node has sent (on any output): nothing it sends
+    /// later is earlier. Shared by all edges of that node.
+    watermark: Arc<AtomicI64>,
     /// Wakes a producer waiting for room.
     space: Notify,
     counters: Arc<EdgeCounters>,
@@ -82,11 +88,22 @@ pub enum TryRecv {
     Closed,
 }
 
-/// A new edge queue; `consumer` is the notifier of the node that owns the receiving end.
+/// The waking and time-progress state an edge shares with its two nodes.
+#[derive(Clone, Default)]
+pub struct EdgeLinks {
+    /// Notifier of the consuming node.
+    pub consumer: Arc<Notify>,
+    /// The consuming node's "I am waiting" flag.
+    pub consumer_waiting: Arc<AtomicBool>,
+    /// The producing node's watermark.
+    pub watermark: Arc<AtomicI64>,
+}
+
+/// A new edge queue between the nodes `links` name.
 pub fn edge(
     capacity: usize,
     policy: Policy,
-    consumer: Arc<Notify>,
+    links: EdgeLinks,
     counters: Arc<EdgeCounters>,
 ) -> (EdgeSender, EdgeReceiver) {
     let capacity = if policy == Policy::Latest {
@@ -100,7 +117,9 @@ pub fn edge(
         producer_done: AtomicBool::new(false),
         consumer_gone: AtomicBool::new(false),
         producer_waiting: AtomicBool::new(false),
-        consumer,
+        consumer: links.consumer,
+        consumer_waiting: links.consumer_waiting,
+        watermark: links.watermark,
         space: Notify::new(),
         counters,
     });
@@ -140,9 +159,11 @@ impl EdgeSender {
         self.sent += 1;
         let depth = sh.queue.len();
         self.peak = self.peak.max(depth);
-        // The consumer only sleeps on an empty queue, so waking it on the first message is
-        // enough; `Notify` keeps a permit if it is not waiting yet.
-        if depth <= 1 {
+        // Wake the consumer on the first message of an empty queue, or whenever it is waiting
+        // (it may wait on this producer's watermark). `Notify` keeps a permit if it is not
+        // waiting yet.
+        fence(SeqCst);
+        if depth <= 1 || sh.consumer_waiting.load(Relaxed) {
             sh.consumer.notify_one();
         }
         Ok(())
@@ -184,6 +205,11 @@ impl Drop for EdgeSender {
 }
 
 impl EdgeReceiver {
+    /// The producing node's watermark: it will send nothing earlier than this.
+    pub fn watermark(&self) -> i64 {
+        self.shared.watermark.load(Acquire)
+    }
+
     pub fn try_recv(&mut self) -> TryRecv {
         let sh = &*self.shared;
         let item = sh.queue.pop().or_else(|| {
@@ -237,7 +263,7 @@ mod tests {
     #[test]
     fn block_refuses_when_full_and_counts_balance() {
         let c = Arc::new(EdgeCounters::default());
-        let (mut tx, mut rx) = edge(2, Policy::Block, Arc::new(Notify::new()), c.clone());
+        let (mut tx, mut rx) = edge(2, Policy::Block, EdgeLinks::default(), c.clone());
         assert!(tx.try_send(packet(0)).is_ok());
         assert!(tx.try_send(packet(1)).is_ok());
         assert!(tx.try_send(packet(2)).is_err(), "full under block");
@@ -262,7 +288,7 @@ mod tests {
     #[test]
     fn drop_oldest_evicts_and_counts() {
         let c = Arc::new(EdgeCounters::default());
-        let (mut tx, mut rx) = edge(3, Policy::DropOldest, Arc::new(Notify::new()), c.clone());
+        let (mut tx, mut rx) = edge(3, Policy::DropOldest, EdgeLinks::default(), c.clone());
         for n in 0..10 {
             assert!(tx.try_send(packet(n)).is_ok());
         }
@@ -282,7 +308,7 @@ mod tests {
     #[test]
     fn sends_after_the_consumer_stopped_are_undelivered() {
         let c = Arc::new(EdgeCounters::default());
-        let (mut tx, rx) = edge(4, Policy::Block, Arc::new(Notify::new()), c.clone());
+        let (mut tx, rx) = edge(4, Policy::Block, EdgeLinks::default(), c.clone());
         assert!(tx.try_send(packet(0)).is_ok());
         drop(rx);
         for n in 1..6 {
@@ -299,7 +325,7 @@ mod tests {
     #[tokio::test]
     async fn a_blocked_sender_wakes_when_room_appears() {
         let c = Arc::new(EdgeCounters::default());
-        let (mut tx, mut rx) = edge(1, Policy::Block, Arc::new(Notify::new()), c);
+        let (mut tx, mut rx) = edge(1, Policy::Block, EdgeLinks::default(), c);
         tx.send(packet(0)).await;
         let t = tokio::spawn(async move {
             tx.send(packet(1)).await;

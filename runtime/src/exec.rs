@@ -2,7 +2,7 @@
 //! of inputs, end-of-stream propagation, stop on error, panic or Ctrl-C, and metrics.
 
 pub use crate::channel::Policy;
-use crate::channel::{edge, EdgeCounters, EdgeReceiver, EdgeSender, TryRecv};
+use crate::channel::{edge, EdgeCounters, EdgeLinks, EdgeReceiver, EdgeSender, TryRecv};
 use crate::clock::Clock;
 use crate::graph::Plan;
 use crate::message::{Message, Packet};
@@ -11,7 +11,7 @@ use crate::operator::{NodeImpl, OpError, SourceContext};
 use crate::time::Timestamp;
 use futures::FutureExt;
 use std::panic::AssertUnwindSafe;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{fence, AtomicBool, AtomicI64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 use tokio::sync::Notify;
@@ -101,6 +101,9 @@ impl Progress {
 pub struct Outputs {
     ports: Vec<Vec<EdgeSender>>,
     counters: Arc<NodeCounters>,
+    /// This node's watermark (see [`crate::channel::EdgeLinks`]).
+    watermark: Arc<AtomicI64>,
+    out_of_order: u64,
     // Node-local counts, published to `counters` when the node ends.
     sent: u64,
     unconnected: u64,
@@ -115,6 +118,8 @@ impl Drop for Outputs {
         c.unconnected.fetch_add(self.unconnected, Ordering::Relaxed);
         c.discarded.fetch_add(self.discarded, Ordering::Relaxed);
         c.blocked_ns.fetch_add(self.blocked_ns, Ordering::Relaxed);
+        c.out_of_order
+            .fetch_add(self.out_of_order, Ordering::Relaxed);
     }
 }
 
@@ -123,6 +128,14 @@ impl Outputs {
     /// where a `block` edge is full.
     pub async fn send(&mut self, port: usize, packet: Packet) {
         self.sent += 1;
+        // Sensor time only moves forward across a node's outputs; a node that sends an
+        // earlier message than it already sent is counted (merges downstream rely on it).
+        let wm = self.watermark.load(Ordering::Relaxed);
+        if packet.time.0 > wm {
+            self.watermark.store(packet.time.0, Ordering::Release);
+        } else if packet.time.0 < wm {
+            self.out_of_order += 1;
+        }
         let Some(senders) = self.ports.get_mut(port) else {
             return;
         };
@@ -171,24 +184,36 @@ struct InQueue {
     feedback: bool,
     head: Option<Packet>,
     closed: bool,
+    /// The producer's watermark, read just before the queue was last found empty.
+    watermark: i64,
 }
 
 /// The input queues of one node, merged.
 struct Inputs {
     queues: Vec<InQueue>,
     notify: Arc<Notify>,
+    waiting: Arc<AtomicBool>,
     merge: Merge,
     cursor: usize,
+    /// More than one input to order: watermarks are needed.
+    merging: bool,
 }
 
 impl Inputs {
     fn fill(&mut self) {
         for q in &mut self.queues {
             if q.head.is_none() && !q.closed {
+                // Read the watermark first: a message pushed after the emptiness check below
+                // cannot be earlier than it.
+                let wm = if self.merging {
+                    q.rx.watermark()
+                } else {
+                    i64::MIN
+                };
                 match q.rx.try_recv() {
                     TryRecv::Item(p) => q.head = Some(p),
                     TryRecv::Closed => q.closed = true,
-                    TryRecv::Empty => {}
+                    TryRecv::Empty => q.watermark = wm,
                 }
             }
         }
@@ -206,20 +231,21 @@ impl Inputs {
     fn pick(&mut self) -> Option<usize> {
         match self.merge {
             Merge::Time => {
-                let waiting = self
+                // The earliest head (ties by input order) may go once no empty, open input can
+                // still bring something earlier: its producer's watermark has passed it.
+                let (t, i) = self
                     .queues
                     .iter()
-                    .any(|q| !q.feedback && q.head.is_none() && !q.closed);
-                if waiting {
-                    None
-                } else {
-                    self.queues
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(i, q)| q.head.as_ref().map(|h| (h.time, i)))
-                        .min()
-                        .map(|(_, i)| i)
-                }
+                    .enumerate()
+                    .filter_map(|(i, q)| q.head.as_ref().map(|h| (h.time.0, i)))
+                    .min()?;
+                let blocked = self.queues.iter().enumerate().any(|(j, q)| {
+                    !q.feedback
+                        && q.head.is_none()
+                        && !q.closed
+                        && !(q.watermark > t || (q.watermark == t && j > i))
+                });
+                (!blocked).then_some(i)
             }
             Merge::Arrival => {
                 let n = self.queues.len();
@@ -247,14 +273,26 @@ impl Inputs {
             if !pending_main {
                 return None;
             }
-            let pick = self.pick();
-            if let Some(i) = pick {
+            if let Some(i) = self.pick() {
+                let q = &mut self.queues[i];
+                if let Some(p) = q.head.take() {
+                    return Some((q.port, p));
+                }
+            }
+            // Announce the wait, then look once more before sleeping: a producer that pushed
+            // in between either was seen now or saw the flag and left a permit.
+            self.waiting.store(true, Ordering::SeqCst);
+            fence(Ordering::SeqCst);
+            self.fill();
+            if let Some(i) = self.pick() {
+                self.waiting.store(false, Ordering::Relaxed);
                 let q = &mut self.queues[i];
                 if let Some(p) = q.head.take() {
                     return Some((q.port, p));
                 }
             }
             self.notify.notified().await;
+            self.waiting.store(false, Ordering::Relaxed);
         }
     }
 }
@@ -290,7 +328,7 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
     };
 
     let n = plan.nodes.len();
-    let notifies: Vec<Arc<Notify>> = (0..n).map(|_| Arc::new(Notify::new())).collect();
+    let links: Vec<EdgeLinks> = (0..n).map(|_| EdgeLinks::default()).collect();
     let mut senders: Vec<Vec<Vec<EdgeSender>>> = plan
         .nodes
         .iter()
@@ -300,12 +338,12 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
     let mut edge_counters = Vec::new();
     for e in &plan.edges {
         let counters = Arc::new(EdgeCounters::default());
-        let (tx, rx) = edge(
-            e.capacity,
-            e.policy,
-            notifies[e.to.0].clone(),
-            counters.clone(),
-        );
+        let l = EdgeLinks {
+            consumer: links[e.to.0].consumer.clone(),
+            consumer_waiting: links[e.to.0].consumer_waiting.clone(),
+            watermark: links[e.from.0].watermark.clone(),
+        };
+        let (tx, rx) = edge(e.capacity, e.policy, l, counters.clone());
         senders[e.from.0][e.from.1].push(tx);
         receivers[e.to.0].push(InQueue {
             rx,
@@ -313,6 +351,7 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
             feedback: e.feedback,
             head: None,
             closed: false,
+            watermark: i64::MIN,
         });
         let (from, to) = plan.edge_names(e);
         edge_counters.push((from, to, plan.edge_type(e), e.policy, e.capacity, counters));
@@ -322,12 +361,14 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
     let mut handles = Vec::new();
     let mut receivers = receivers.into_iter();
     let mut senders = senders.into_iter();
-    for (nd, notify) in plan.nodes.into_iter().zip(notifies) {
+    for (nd, link) in plan.nodes.into_iter().zip(links) {
         let counters = Arc::new(NodeCounters::default());
         node_counters.push((nd.id.clone(), nd.spec.name, counters.clone()));
         let outputs = Outputs {
             ports: senders.next().unwrap_or_default(),
             counters: counters.clone(),
+            watermark: link.watermark.clone(),
+            out_of_order: 0,
             sent: 0,
             unconnected: 0,
             discarded: 0,
@@ -363,11 +404,14 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
                 .boxed()
             }
             NodeImpl::Process(mut p) => {
+                let merging = queues.iter().filter(|q| !q.feedback).count() > 1;
                 let mut inputs = Inputs {
                     queues,
-                    notify,
+                    notify: link.consumer.clone(),
+                    waiting: link.consumer_waiting.clone(),
                     merge: nd.merge,
                     cursor: 0,
+                    merging,
                 };
                 let mut out = outputs;
                 let counters = counters.clone();

@@ -19,6 +19,8 @@ pub struct NodeCounters {
     pub busy_ns: AtomicU64,
     /// Time spent waiting for room on `block` edges.
     pub blocked_ns: AtomicU64,
+    /// Messages sent with a sensor time earlier than one the node had already sent.
+    pub out_of_order: AtomicU64,
 }
 
 impl NodeCounters {
@@ -38,6 +40,9 @@ pub struct NodeReport {
     /// Operator time less time blocked by backpressure, seconds.
     pub busy_s: f64,
     pub blocked_s: f64,
+    /// Messages sent earlier in sensor time than one already sent (merges downstream assume
+    /// order; these break it).
+    pub out_of_order: u64,
 }
 
 impl NodeReport {
@@ -53,6 +58,7 @@ impl NodeReport {
             discarded: c.discarded.load(Relaxed),
             busy_s: busy.saturating_sub(blocked) as f64 * 1e-9,
             blocked_s: blocked as f64 * 1e-9,
+            out_of_order: c.out_of_order.load(Relaxed),
         }
     }
 }
@@ -203,6 +209,13 @@ impl RunReport {
                 s,
                 "node `{}` sent {} message(s) on outputs with nothing connected",
                 u.node, u.unconnected_out
+            );
+        }
+        for o in self.nodes.iter().filter(|n| n.out_of_order > 0) {
+            let _ = writeln!(
+                s,
+                "node `{}` sent {} message(s) out of sensor-time order",
+                o.node, o.out_of_order
             );
         }
         for d in self.nodes.iter().filter(|n| n.discarded > 0) {

@@ -3,8 +3,10 @@
 //!
 //! Units are in field names. Positions are WGS84 plus local NED metres (see [`crate::geo`]).
 
+mod landmark;
 mod nav;
 mod ping;
 
+pub use landmark::{Landmark, LandmarkClass, LandmarkList};
 pub use nav::NavState;
 pub use ping::{EchoPing, SampleFormat, SidescanPing};

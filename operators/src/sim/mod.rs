@@ -1,0 +1,6 @@
+//! Simulators: deterministic for a seed, with ground truth.
+
+pub mod path;
+pub mod rng;
+pub mod seabed;
+pub mod sidescan;

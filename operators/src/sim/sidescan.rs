@@ -1,0 +1,554 @@
+//! A physically grounded side-scan simulator with ground truth.
+//!
+//! For each ping and side, the seabed is sampled along the across-track ground line at a
+//! fraction of a bin. Each sample is lit only if nothing nearer rises above its line of sight
+//! (ray casting: its depression angle from the transducer must not exceed the smallest
+//! depression angle met so far, else it lies in a shadow). A lit sample returns Lambertian
+//! backscatter `μ cos²(incidence)` with the incidence measured from the local seabed normal (so
+//! faces turned to the sonar echo brightly), weighted by the vertical beam pattern around the
+//! mounting angle (corrected for roll, sign flipped for port), and attenuated by two-way
+//! spherical spreading and absorption, of which the sonar's time-varied gain gives back
+//! `tvg_spreading_db` log r and the absorption. Samples add up per slant-range bin; the bin's
+//! amplitude carries Rayleigh speckle, plus a Rayleigh noise floor. Bins before the first
+//! bottom return see only the water column (noise): the blind zone.
+//!
+//! Defaults follow the sonar of the side-scan landmark paper (000_d5d68a332894a7fd.txt): a
+//! Deep Vision class system at 640 kHz, 30 m range in 1000 bins per side, about 12 pings per
+//! second, a vertical opening of 60° and a mounting angle of 25° (as in the authors' code),
+//! and a 1° horizontal opening.
+
+use super::path::{Path, PathConfig};
+use super::rng::Rng;
+use super::seabed::{random_objects, Seabed, SeabedConfig, SeabedObject};
+use crate::geo::LocalFrame;
+use crate::msg::{Landmark, LandmarkClass, LandmarkList, NavState, SampleFormat, SidescanPing};
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::Timestamp;
+
+/// The sonar.
+#[derive(Clone, Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct SonarConfig {
+    /// Nominal frequency, Hz. Default 640000.
+    pub frequency_hz: f64,
+    /// Slant range, metres. Default 30.
+    pub range_m: f64,
+    /// Bins per side. Default 1000.
+    pub bins: usize,
+    /// Pings per second. Default 12.
+    pub ping_rate_hz: f64,
+    /// Vertical opening α_v, degrees. Default 60.
+    pub vertical_opening_deg: f64,
+    /// Mounting angle β of the acoustic axis below the body y-axis, degrees. Default 25.
+    pub mounting_angle_deg: f64,
+    /// Horizontal opening α_h, degrees. Default 1.
+    pub horizontal_opening_deg: f64,
+    /// Sound speed, m/s. Default 1500.
+    pub sound_speed_m_s: f64,
+    /// Absorption, dB/km (one way). Default 190 (seawater near 640 kHz).
+    pub absorption_db_per_km: f64,
+    /// Spreading the time-varied gain compensates, dB per decade of range (two-way spherical
+    /// spreading is 40). Default 30.
+    pub tvg_spreading_db: f64,
+    /// Amplitude scale of the output (16-bit counts). Default 6000.
+    pub gain: f64,
+    /// Noise floor, as a fraction of `gain`. Default 0.01.
+    pub noise: f64,
+}
+
+impl Default for SonarConfig {
+    fn default() -> Self {
+        SonarConfig {
+            frequency_hz: 640e3,
+            range_m: 30.0,
+            bins: 1000,
+            ping_rate_hz: 12.0,
+            vertical_opening_deg: 60.0,
+            mounting_angle_deg: 25.0,
+            horizontal_opening_deg: 1.0,
+            sound_speed_m_s: 1500.0,
+            absorption_db_per_km: 190.0,
+            tvg_spreading_db: 30.0,
+            gain: 6000.0,
+            noise: 0.01,
+        }
+    }
+}
+
+/// The vehicle and its attitude perturbations (sinusoids plus white noise).
+#[derive(Clone, Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct VehicleConfig {
+    /// Speed over ground, m/s. Default 1.5.
+    pub speed_m_s: f64,
+    /// Altitude above the (object-free) seabed, metres. Default 10.
+    pub altitude_m: f64,
+    /// Roll amplitude, degrees, and period, seconds. Default 2° over 7 s.
+    pub roll_amplitude_deg: f64,
+    pub roll_period_s: f64,
+    /// Pitch amplitude, degrees, and period, seconds. Default 1° over 11 s.
+    pub pitch_amplitude_deg: f64,
+    pub pitch_period_s: f64,
+    /// Yaw amplitude, degrees, and period, seconds. Default 1.5° over 13 s.
+    pub yaw_amplitude_deg: f64,
+    pub yaw_period_s: f64,
+    /// White attitude noise, degrees (1σ). Default 0.05.
+    pub attitude_noise_deg: f64,
+}
+
+impl Default for VehicleConfig {
+    fn default() -> Self {
+        VehicleConfig {
+            speed_m_s: 1.5,
+            altitude_m: 10.0,
+            roll_amplitude_deg: 2.0,
+            roll_period_s: 7.0,
+            pitch_amplitude_deg: 1.0,
+            pitch_period_s: 11.0,
+            yaw_amplitude_deg: 1.5,
+            yaw_period_s: 13.0,
+            attitude_noise_deg: 0.05,
+        }
+    }
+}
+
+/// Dead-reckoning errors of the noisy navigation output.
+#[derive(Clone, Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct DeadReckoningConfig {
+    /// Constant heading bias, degrees. Default 1.
+    pub heading_bias_deg: f64,
+    /// Heading random walk, degrees per √s. Default 0.05.
+    pub heading_walk_deg_per_sqrt_s: f64,
+    /// Speed scale error (fraction). Default 0.02.
+    pub speed_scale_error: f64,
+    /// White speed noise, m/s (1σ per ping). Default 0.02.
+    pub speed_noise_m_s: f64,
+}
+
+impl Default for DeadReckoningConfig {
+    fn default() -> Self {
+        DeadReckoningConfig {
+            heading_bias_deg: 1.0,
+            heading_walk_deg_per_sqrt_s: 0.05,
+            speed_scale_error: 0.02,
+            speed_noise_m_s: 0.02,
+        }
+    }
+}
+
+/// Objects on the seabed: listed, or placed at random.
+#[derive(Clone, Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObjectsConfig {
+    /// Objects placed at random within the swaths. Default 24.
+    pub count: usize,
+    /// Fraction of random objects that are lowered (holes). Default 0.25.
+    pub lowered_fraction: f64,
+    /// Objects at given places (in addition to the random ones).
+    pub list: Vec<SeabedObject>,
+}
+
+impl Default for ObjectsConfig {
+    fn default() -> Self {
+        ObjectsConfig {
+            count: 24,
+            lowered_fraction: 0.25,
+            list: Vec::new(),
+        }
+    }
+}
+
+/// Everything the simulator takes.
+#[derive(Clone, Debug, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Random seed: the same seed gives the same pings, bit for bit. Default 1.
+    pub seed: u64,
+    /// Sensor time of the first ping, seconds since the Unix epoch. Default 1717243200
+    /// (2024-06-01T12:00:00Z).
+    pub start_time_s: Option<f64>,
+    /// Stop after this much sensor time, seconds. Default: the whole path.
+    pub duration_s: Option<f64>,
+    /// Geographic anchor of the local frame. Default 63.44 N, 10.40 E.
+    pub origin_lat_deg: Option<f64>,
+    pub origin_lon_deg: Option<f64>,
+    pub sonar: SonarConfig,
+    pub vehicle: VehicleConfig,
+    pub seabed: SeabedConfig,
+    pub path: PathConfig,
+    pub objects: ObjectsConfig,
+    pub dead_reckoning: DeadReckoningConfig,
+    /// Navigation attached to each ping: "true" (default) or "dead_reckoning".
+    pub ping_nav: PingNav,
+}
+
+/// Which navigation the pings carry.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PingNav {
+    #[default]
+    True,
+    DeadReckoning,
+}
+
+/// One simulated ping with the true and the dead-reckoned navigation.
+pub struct SimPing {
+    pub ping: SidescanPing,
+    pub truth: NavState,
+    pub dead_reckoning: NavState,
+}
+
+/// The simulator: seabed, path and sonar, ready to produce ping `k`.
+pub struct SideScanSim {
+    cfg: SimConfig,
+    seabed: Seabed,
+    path: Path,
+    frame: LocalFrame,
+    start: Timestamp,
+    pings: u64,
+    truth: Vec<Landmark>,
+    dr: DrState,
+}
+
+/// Dead-reckoning integration state.
+struct DrState {
+    next: u64,
+    north: f64,
+    east: f64,
+    walk: f64,
+    rng: Rng,
+}
+
+impl SideScanSim {
+    pub fn new(cfg: SimConfig) -> Result<Self, String> {
+        let s = &cfg.sonar;
+        let pos = |x: f64| x > 0.0 && x.is_finite();
+        if !(pos(s.range_m)
+            && s.bins > 0
+            && pos(s.ping_rate_hz)
+            && pos(s.vertical_opening_deg)
+            && pos(cfg.vehicle.speed_m_s)
+            && pos(cfg.vehicle.altitude_m))
+        {
+            return Err("sonar range, bins, ping rate, vertical opening and vehicle speed and altitude must be positive".into());
+        }
+        if cfg.vehicle.altitude_m >= s.range_m {
+            return Err(format!(
+                "altitude {} m leaves no seabed within the {} m range",
+                cfg.vehicle.altitude_m, s.range_m
+            ));
+        }
+        let path = Path::new(&cfg.path)?;
+        let frame = LocalFrame::new(
+            cfg.origin_lat_deg.unwrap_or(63.44),
+            cfg.origin_lon_deg.unwrap_or(10.40),
+        );
+        let start = Timestamp::from_secs_f64(cfg.start_time_s.unwrap_or(1_717_243_200.0));
+        let mut pings = (path.length() / cfg.vehicle.speed_m_s * s.ping_rate_hz).floor() as u64 + 1;
+        if let Some(d) = cfg.duration_s {
+            pings = pings.min((d * s.ping_rate_hz).floor() as u64 + 1);
+        }
+        // Ground range of the first bottom return on flat ground, and the usable swath.
+        let alt = cfg.vehicle.altitude_m;
+        let steepest = (s.mounting_angle_deg + s.vertical_opening_deg / 2.0).to_radians();
+        let g_min = alt / steepest.tan();
+        let g_max = (s.range_m.powi(2) - alt.powi(2)).sqrt();
+        let mut rng = Rng::new(cfg.seed);
+        let mut objects = cfg.objects.list.clone();
+        if cfg.objects.count > 0 {
+            // Draw along the covered part of the path so that every object is seen.
+            let candidates = random_objects(
+                &mut rng,
+                cfg.objects.count * 40,
+                (-g_max, path_extent(&path).0 + g_max),
+                (-g_max, path_extent(&path).1 + g_max),
+                cfg.objects.lowered_fraction,
+            );
+            for o in candidates {
+                if objects.len() >= cfg.objects.list.len() + cfg.objects.count {
+                    break;
+                }
+                let d = distance_to_path(&path, o.north_m, o.east_m);
+                let inside = d > g_min + 3.0 + o.radius_m && d < g_max - 4.0 - o.radius_m;
+                let apart = objects.iter().all(|p: &SeabedObject| {
+                    ((p.north_m - o.north_m).powi(2) + (p.east_m - o.east_m).powi(2)).sqrt()
+                        > 4.0 * (p.radius_m + o.radius_m)
+                });
+                if inside && apart {
+                    objects.push(o);
+                }
+            }
+        }
+        let truth = objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let (lat, lon, _) = frame.to_geodetic([o.north_m, o.east_m, 0.0]);
+                Landmark {
+                    id: i as u64,
+                    north_m: o.north_m,
+                    east_m: o.east_m,
+                    lat_deg: lat,
+                    lon_deg: lon,
+                    class: o.class,
+                    height_m: o.height_m,
+                    extent_m: 2.0 * o.radius_m,
+                    area_m2: std::f64::consts::PI * o.radius_m * o.radius_m,
+                    observing_swaths: 0,
+                }
+            })
+            .collect();
+        let seabed = Seabed::new(cfg.seabed.clone(), objects, cfg.seed);
+        let dr = DrState {
+            next: 0,
+            north: 0.0,
+            east: 0.0,
+            walk: 0.0,
+            rng: Rng::derive(cfg.seed, u64::MAX),
+        };
+        Ok(SideScanSim {
+            seabed,
+            path,
+            frame,
+            start,
+            pings,
+            truth,
+            dr,
+            cfg,
+        })
+    }
+
+    pub fn num_pings(&self) -> u64 {
+        self.pings
+    }
+
+    pub fn frame(&self) -> LocalFrame {
+        self.frame
+    }
+
+    pub fn seabed(&self) -> &Seabed {
+        &self.seabed
+    }
+
+    /// The ground-truth landmarks (every object of the seabed).
+    pub fn truth(&self) -> LandmarkList {
+        LandmarkList {
+            time: self.start,
+            landmarks: self.truth.clone(),
+        }
+    }
+
+    pub fn ping_time(&self, k: u64) -> Timestamp {
+        Timestamp(self.start.0 + (k as f64 * 1e9 / self.cfg.sonar.ping_rate_hz).round() as i64)
+    }
+
+    /// True pose at ping `k`: (north, east, depth, roll, pitch, heading) in metres and radians.
+    fn pose(&self, k: u64) -> (f64, f64, f64, f64, f64, f64) {
+        let v = &self.cfg.vehicle;
+        let t = k as f64 / self.cfg.sonar.ping_rate_hz;
+        let (n, e, h) = self.path.at(t * v.speed_m_s);
+        let mut rng = Rng::derive(self.cfg.seed ^ 0x5EED, k);
+        let wave = |amp: f64, period: f64, phase: f64| {
+            amp * (std::f64::consts::TAU * t / period.max(1e-3) + phase).sin()
+        };
+        let noise = v.attitude_noise_deg;
+        let roll = wave(v.roll_amplitude_deg, v.roll_period_s, 0.3) + noise * rng.normal();
+        let pitch = wave(v.pitch_amplitude_deg, v.pitch_period_s, 1.1) + noise * rng.normal();
+        let yaw = wave(v.yaw_amplitude_deg, v.yaw_period_s, 2.0) + noise * rng.normal();
+        let depth = self.seabed.base_depth(n, e) - v.altitude_m;
+        (
+            n,
+            e,
+            depth,
+            roll.to_radians(),
+            pitch.to_radians(),
+            h + yaw.to_radians(),
+        )
+    }
+
+    /// One side of a ping: amplitudes of `bins` slant-range bins.
+    fn side(
+        &self,
+        n: f64,
+        e: f64,
+        z_t: f64,
+        roll: f64,
+        heading: f64,
+        starboard: bool,
+        rng: &mut Rng,
+    ) -> Vec<f32> {
+        let s = &self.cfg.sonar;
+        let bins = s.bins;
+        let bin = s.range_m / bins as f64;
+        let sign = if starboard { 1.0 } else { -1.0 };
+        let dir = heading + sign * std::f64::consts::FRAC_PI_2;
+        let (un, ue) = (dir.cos(), dir.sin());
+        // Axis depression for this side: roll tilts starboard down, port up (eq. 1's sign rule).
+        let axis = s.mounting_angle_deg.to_radians() + sign * roll;
+        let half = (s.vertical_opening_deg / 2.0).to_radians();
+        let dg = bin / 3.0;
+        let alpha = s.absorption_db_per_km / 1000.0;
+        let mut energy = vec![0.0f64; bins];
+        let mut min_depression = f64::INFINITY;
+        let h = 0.05;
+        let mut g = dg * 0.5;
+        loop {
+            let pn = n + g * un;
+            let pe = e + g * ue;
+            let z = self.seabed.depth(pn, pe);
+            let dz = z - z_t;
+            let r = (g * g + dz * dz).sqrt();
+            if r >= s.range_m {
+                break;
+            }
+            let depression = dz.atan2(g);
+            if depression <= min_depression {
+                min_depression = depression;
+                // Local normal (north, east, up) from the depth gradient.
+                let dzn =
+                    (self.seabed.depth(pn + h, pe) - self.seabed.depth(pn - h, pe)) / (2.0 * h);
+                let dze =
+                    (self.seabed.depth(pn, pe + h) - self.seabed.depth(pn, pe - h)) / (2.0 * h);
+                let nrm = (dzn * dzn + dze * dze + 1.0).sqrt();
+                let (vn, ve, vu) = (-g * un / r, -g * ue / r, dz / r);
+                let cos_inc = ((dzn * vn + dze * ve + vu) / nrm).max(0.0);
+                let backscatter = self.seabed.reflectivity(pn, pe) * cos_inc * cos_inc;
+                let off = (depression - axis) / half;
+                let beam = (-std::f64::consts::LN_2 * off * off).exp();
+                // Two-way spreading r^-4 and absorption, less what the TVG gives back.
+                let loss_db = 40.0 * r.log10() + 2.0 * alpha * r;
+                let tvg_db = s.tvg_spreading_db * r.log10() + 2.0 * alpha * r;
+                let k = ((r / bin) as usize).min(bins - 1);
+                energy[k] += backscatter * beam * dg * 10f64.powf((tvg_db - loss_db) / 10.0);
+            }
+            g += dg;
+        }
+        // Reference level: a flat, unit-reflectivity seabed at 10 m gives about `gain`.
+        let norm = 10f64.powf(s.tvg_spreading_db.mul_add(1.0, -40.0) / 10.0);
+        energy
+            .iter()
+            .map(|&en| {
+                let a = (en / bin / norm).sqrt() * rng.rayleigh() + s.noise * rng.rayleigh();
+                (s.gain * a).round().clamp(0.0, 65535.0) as f32
+            })
+            .collect()
+    }
+
+    /// Ping `k` (pings must be asked for in order for the dead reckoning to integrate).
+    pub fn ping(&mut self, k: u64) -> SimPing {
+        let (n, e, z_t, roll, pitch, heading) = self.pose(k);
+        let alt = self.cfg.vehicle.altitude_m;
+        // Pitch moves the swath along track.
+        let shift = alt * pitch.tan();
+        let (sn, se) = (n + shift * heading.cos(), e + shift * heading.sin());
+        let mut rng = Rng::derive(self.cfg.seed, k);
+        let port = self.side(sn, se, z_t, roll, heading, false, &mut rng);
+        let starboard = self.side(sn, se, z_t, roll, heading, true, &mut rng);
+        let time = self.ping_time(k);
+        let speed = self.cfg.vehicle.speed_m_s;
+        let frame = self.frame;
+        let mk = move |north: f64, east: f64, heading: f64| {
+            let (lat, lon, _) = frame.to_geodetic([north, east, 0.0]);
+            let mut s = NavState::at(time, lat, lon, north, east);
+            s.depth_m = Some(z_t);
+            s.altitude_m = Some(alt);
+            s.roll_deg = Some(roll.to_degrees());
+            s.pitch_deg = Some(pitch.to_degrees());
+            s.heading_deg = Some(heading.to_degrees().rem_euclid(360.0));
+            s.speed_m_s = Some(speed);
+            s
+        };
+        let truth = mk(n, e, heading);
+        let dead_reckoning = self.dead_reckon(k, n, e, heading, &mk);
+        let attached = match self.cfg.ping_nav {
+            PingNav::True => truth.clone(),
+            PingNav::DeadReckoning => dead_reckoning.clone(),
+        };
+        let s = &self.cfg.sonar;
+        let ping = SidescanPing {
+            time,
+            ping_number: k,
+            port,
+            starboard,
+            bin_size_m: s.range_m / s.bins as f64,
+            range_m: s.range_m,
+            sample_format: SampleFormat::U16,
+            frequency_hz: s.frequency_hz,
+            sound_speed_m_s: s.sound_speed_m_s,
+            nav: Some(attached),
+        };
+        SimPing {
+            ping,
+            truth,
+            dead_reckoning,
+        }
+    }
+
+    fn dead_reckon(
+        &mut self,
+        k: u64,
+        n: f64,
+        e: f64,
+        heading: f64,
+        mk: &dyn Fn(f64, f64, f64) -> NavState,
+    ) -> NavState {
+        let d = &self.cfg.dead_reckoning;
+        let dt = 1.0 / self.cfg.sonar.ping_rate_hz;
+        if k == 0 || self.dr.next != k {
+            // Start (or restart) at the true position.
+            self.dr.north = n;
+            self.dr.east = e;
+            self.dr.walk = 0.0;
+        } else {
+            self.dr.walk +=
+                d.heading_walk_deg_per_sqrt_s.to_radians() * dt.sqrt() * self.dr.rng.normal();
+            let h = heading + d.heading_bias_deg.to_radians() + self.dr.walk;
+            let v = self.cfg.vehicle.speed_m_s * (1.0 + d.speed_scale_error)
+                + d.speed_noise_m_s * self.dr.rng.normal();
+            self.dr.north += v * dt * h.cos();
+            self.dr.east += v * dt * h.sin();
+        }
+        self.dr.next = k + 1;
+        let h = heading + d.heading_bias_deg.to_radians() + self.dr.walk;
+        mk(self.dr.north, self.dr.east, h)
+    }
+}
+
+fn path_extent(path: &Path) -> (f64, f64) {
+    let mut max = (0.0f64, 0.0f64);
+    let mut s = 0.0;
+    while s <= path.length() {
+        let (n, e, _) = path.at(s);
+        max = (max.0.max(n), max.1.max(e));
+        s += 1.0;
+    }
+    max
+}
+
+/// Distance from a point to the straight parts of the path (sampled every 0.5 m).
+fn distance_to_path(path: &Path, n: f64, e: f64) -> f64 {
+    let mut best = f64::INFINITY;
+    let mut s = 0.0;
+    let mut prev_h = None;
+    while s <= path.length() {
+        let (pn, pe, h) = path.at(s);
+        // Skip turns: swaths recorded while turning are not used to place objects.
+        let straight = prev_h.is_none_or(|p: f64| ((h - p).abs() % std::f64::consts::TAU) < 1e-6);
+        prev_h = Some(h);
+        if straight {
+            best = best.min(((pn - n).powi(2) + (pe - e).powi(2)).sqrt());
+        }
+        s += 0.5;
+    }
+    best
+}
+
+/// Class names for messages and files.
+pub fn class_name(c: LandmarkClass) -> &'static str {
+    match c {
+        LandmarkClass::Elevated => "elevated",
+        LandmarkClass::Lowered => "lowered",
+    }
+}

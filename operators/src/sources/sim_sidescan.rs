@@ -1,0 +1,64 @@
+//! `source.sim.sidescan`: the side-scan simulator (see `sim::sidescan`) as a source.
+
+use crate::msg::{LandmarkList, NavState, SidescanPing};
+use crate::sim::sidescan::{SideScanSim, SimConfig};
+use async_trait::async_trait;
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext,
+};
+
+pub struct SimSidescan {
+    sim: SideScanSim,
+}
+
+pub const PINGS: usize = 0;
+pub const NAV: usize = 1;
+pub const NAV_DR: usize = 2;
+pub const TRUTH: usize = 3;
+
+impl Operator for SimSidescan {
+    const NAME: &'static str = "source.sim.sidescan";
+    const SUMMARY: &'static str = "Simulated side-scan survey with ground truth (seabed, objects, lawnmower, speckle, shadows)";
+    const KIND: Kind = Kind::Source;
+    type Config = SimConfig;
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::of::<SidescanPing>("pings", "side-scan pings"),
+            PortSpec::of::<NavState>("nav", "true navigation at each ping"),
+            PortSpec::of::<NavState>("nav_dr", "dead-reckoned navigation at each ping (drifts)"),
+            PortSpec::of::<LandmarkList>(
+                "truth",
+                "the ground-truth landmarks, once, at the first ping",
+            ),
+        ]
+    }
+
+    fn build(c: SimConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Source(Box::new(SimSidescan {
+            sim: SideScanSim::new(c)?,
+        })))
+    }
+}
+
+#[async_trait]
+impl Source for SimSidescan {
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        let n = self.sim.num_pings();
+        ctx.set_length(n);
+        let t0 = self.sim.ping_time(0);
+        ctx.out.send_msg(TRUTH, t0, self.sim.truth()).await;
+        for k in 0..n {
+            let t = self.sim.ping_time(k);
+            if !ctx.pace(t).await {
+                break;
+            }
+            let p = self.sim.ping(k);
+            ctx.out.send_msg(NAV, t, p.truth).await;
+            ctx.out.send_msg(NAV_DR, t, p.dead_reckoning).await;
+            ctx.out.send_msg(PINGS, t, p.ping).await;
+            ctx.advance(1);
+        }
+        Ok(())
+    }
+}
