@@ -32,6 +32,9 @@ enum Command {
         /// Do not print the metrics table.
         #[arg(long)]
         quiet: bool,
+        /// Record every edge into this MCAP file.
+        #[arg(long, value_name = "FILE")]
+        record: Option<PathBuf>,
     },
     /// Validate graph files without running them: exit 0 when all are valid, 2 when not.
     Check {
@@ -86,7 +89,15 @@ fn main() -> ExitCode {
             set,
             metrics_json,
             quiet,
-        } => run(&registry, graph, &set, metrics_json, quiet),
+            record,
+        } => run(
+            &registry,
+            graph,
+            &set,
+            metrics_json,
+            quiet,
+            record.as_deref(),
+        ),
         Command::Check { graphs, set } => check(&registry, &graphs, &set),
         Command::Operators { name, json } => operators(&registry, name.as_deref(), json),
         Command::Graph { graph, format, set } => draw_graph(&registry, graph, format, &set),
@@ -101,9 +112,14 @@ fn print_diagnostics(diags: &[Diagnostic], sources: &SourceMap) {
     eprintln!("{} error(s)", diags.len());
 }
 
-fn load(registry: &Registry, path: &std::path::Path, set: &[String]) -> Result<rt::Plan, ExitCode> {
+fn load(
+    registry: &Registry,
+    path: &std::path::Path,
+    set: &[String],
+    record: Option<&std::path::Path>,
+) -> Result<rt::Plan, ExitCode> {
     let mut sources = SourceMap::new();
-    graph::load_and_plan(path, set, registry, &mut sources).map_err(|diags| {
+    sonarflow::load_plan(path, set, record, registry, &mut sources).map_err(|diags| {
         print_diagnostics(&diags, &sources);
         ExitCode::from(2)
     })
@@ -115,8 +131,9 @@ fn run(
     set: &[String],
     metrics_json: Option<PathBuf>,
     quiet: bool,
+    record: Option<&std::path::Path>,
 ) -> ExitCode {
-    let plan = match load(registry, &path, set) {
+    let plan = match load(registry, &path, set, record) {
         Ok(p) => p,
         Err(code) => return code,
     };
@@ -175,7 +192,7 @@ fn check(registry: &Registry, graphs: &[PathBuf], set: &[String]) -> ExitCode {
     let mut bad = 0;
     for path in graphs {
         let mut sources = SourceMap::new();
-        match graph::load_and_plan(path, set, registry, &mut sources) {
+        match sonarflow::load_plan(path, set, None, registry, &mut sources) {
             Ok(plan) => println!(
                 "ok: {} ({} nodes, {} edges)",
                 path.display(),
@@ -273,7 +290,7 @@ fn operators(registry: &Registry, name: Option<&str>, json: bool) -> ExitCode {
 }
 
 fn draw_graph(registry: &Registry, path: PathBuf, format: Format, set: &[String]) -> ExitCode {
-    let plan = match load(registry, &path, set) {
+    let plan = match load(registry, &path, set, None) {
         Ok(p) => p,
         Err(code) => return code,
     };
@@ -285,6 +302,23 @@ fn draw_graph(registry: &Registry, path: PathBuf, format: Format, set: &[String]
 }
 
 fn inspect(file: &std::path::Path, json: bool) -> ExitCode {
+    use sonarflow_operators::formats::detect::{detect_path, Format};
+    if let Ok(Some(Format::Mcap)) = detect_path(file) {
+        return match sonarflow_connectors::mcap::inspect::inspect(file) {
+            Ok(r) => {
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&r).unwrap_or_default());
+                } else {
+                    print!("{}", r.text());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        };
+    }
     match sonarflow_operators::formats::inspect::inspect(file) {
         Ok(report) => {
             if json {

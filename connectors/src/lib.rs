@@ -1,6 +1,11 @@
-//! Connectors between sonarflow graphs and the outside world (zenoh, MCAP recordings).
+//! Connectors between sonarflow graphs and the outside world: MCAP recording and replay.
+
+pub mod mcap;
 
 use sonarflow_runtime::Registry;
 
 /// Registers the connector operators of this crate.
-pub fn register(_reg: &mut Registry) {}
+pub fn register(reg: &mut Registry) {
+    reg.register::<mcap::sink::McapSink>()
+        .register::<mcap::source::McapSource>();
+}

@@ -7,7 +7,7 @@ use crate::clock::Clock;
 use crate::graph::Plan;
 use crate::message::{Message, Packet};
 use crate::metrics::{EdgeReport, NodeCounters, NodeReport, RunReport};
-use crate::operator::{NodeImpl, OpError, SourceContext};
+use crate::operator::{InputEdge, NodeImpl, NodeInfo, OpError, SourceContext};
 use crate::time::Timestamp;
 use futures::FutureExt;
 use std::panic::AssertUnwindSafe;
@@ -219,12 +219,12 @@ impl Inputs {
         }
     }
 
-    /// The next message if one can be taken without waiting.
-    fn try_next(&mut self) -> Option<(usize, Packet)> {
+    /// The next message if one can be taken without waiting: (edge index, port, packet).
+    fn try_next(&mut self) -> Option<(usize, usize, Packet)> {
         self.fill();
         let i = self.pick()?;
         let q = &mut self.queues[i];
-        q.head.take().map(|p| (q.port, p))
+        q.head.take().map(|p| (i, q.port, p))
     }
 
     /// Which queue's head to take now, if any may be taken.
@@ -262,7 +262,7 @@ impl Inputs {
 
     /// The next message and its input port, or None at end of stream (every input other than
     /// feedback inputs has ended and been drained).
-    async fn next(&mut self) -> Option<(usize, Packet)> {
+    async fn next(&mut self) -> Option<(usize, usize, Packet)> {
         loop {
             self.fill();
             let pending_main = self
@@ -276,7 +276,7 @@ impl Inputs {
             if let Some(i) = self.pick() {
                 let q = &mut self.queues[i];
                 if let Some(p) = q.head.take() {
-                    return Some((q.port, p));
+                    return Some((i, q.port, p));
                 }
             }
             // Announce the wait, then look once more before sleeping: a producer that pushed
@@ -288,7 +288,7 @@ impl Inputs {
                 self.waiting.store(false, Ordering::Relaxed);
                 let q = &mut self.queues[i];
                 if let Some(p) = q.head.take() {
-                    return Some((q.port, p));
+                    return Some((i, q.port, p));
                 }
             }
             self.notify.notified().await;
@@ -332,11 +332,24 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
     let mut senders: Vec<Vec<Vec<EdgeSender>>> = plan
         .nodes
         .iter()
-        .map(|nd| (0..nd.spec.outputs.len()).map(|_| Vec::new()).collect())
+        .map(|nd| (0..nd.outputs.len()).map(|_| Vec::new()).collect())
         .collect();
     let mut receivers: Vec<Vec<InQueue>> = (0..n).map(|_| Vec::new()).collect();
     let mut edge_counters = Vec::new();
+    let mut infos: Vec<NodeInfo> = plan
+        .nodes
+        .iter()
+        .map(|nd| NodeInfo {
+            id: nd.id.clone(),
+            inputs: Vec::new(),
+        })
+        .collect();
     for e in &plan.edges {
+        infos[e.to.0].inputs.push(InputEdge {
+            port: e.to.1,
+            from: plan.edge_names(e).0,
+            ty: plan.nodes[e.from.0].output_types[e.from.1],
+        });
         let counters = Arc::new(EdgeCounters::default());
         let l = EdgeLinks {
             consumer: links[e.to.0].consumer.clone(),
@@ -361,7 +374,7 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
     let mut handles = Vec::new();
     let mut receivers = receivers.into_iter();
     let mut senders = senders.into_iter();
-    for (nd, link) in plan.nodes.into_iter().zip(links) {
+    for ((nd, link), info) in plan.nodes.into_iter().zip(links).zip(infos) {
         let counters = Arc::new(NodeCounters::default());
         node_counters.push((nd.id.clone(), nd.spec.name, counters.clone()));
         let outputs = Outputs {
@@ -416,6 +429,8 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
                 let mut out = outputs;
                 let counters = counters.clone();
                 async move {
+                    p.on_start(&info).await?;
+                    let by_edge = p.edge_inputs();
                     let mut received = 0u64;
                     let mut busy = std::time::Duration::ZERO;
                     let mut result = Ok(());
@@ -432,9 +447,12 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
                                 n
                             }
                         };
-                        let Some((port, packet)) = next else { break };
+                        let Some((edge, port, packet)) = next else {
+                            break;
+                        };
                         received += 1;
-                        result = p.on_message(port, packet, &mut out).await;
+                        let input = if by_edge { edge } else { port };
+                        result = p.on_message(input, packet, &mut out).await;
                         if result.is_err() {
                             break;
                         }

@@ -17,7 +17,7 @@ pub use graph::{Diagnostic, Plan, SourceMap};
 pub use message::{Message, MsgType, Packet, Payload};
 pub use metrics::RunReport;
 pub use operator::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process, Registry, Source,
-    SourceContext,
+    BuildContext, InputEdge, Kind, NodeImpl, NodeInfo, OpError, Operator, PortSpec, PortType,
+    Process, Registry, Source, SourceContext,
 };
 pub use time::Timestamp;

@@ -33,6 +33,8 @@ pub struct MsgType {
     serialize: SerializeFn,
     deserialize:
         fn(&mut dyn erased_serde::Deserializer<'_>) -> Result<Payload, erased_serde::Error>,
+    to_cbor: fn(&Payload, &mut Vec<u8>) -> Result<(), String>,
+    from_cbor: fn(&[u8]) -> Result<Payload, String>,
 }
 
 impl MsgType {
@@ -50,6 +52,16 @@ impl MsgType {
             },
             deserialize: |de| {
                 let value: T = erased_serde::deserialize(de)?;
+                Ok(Arc::new(value) as Payload)
+            },
+            to_cbor: |payload, buf| {
+                let value = payload
+                    .downcast_ref::<T>()
+                    .ok_or_else(|| format!("payload is not a `{}`", T::TYPE_NAME))?;
+                ciborium::into_writer(value, buf).map_err(|e| e.to_string())
+            },
+            from_cbor: |bytes| {
+                let value: T = ciborium::from_reader(bytes).map_err(|e| e.to_string())?;
                 Ok(Arc::new(value) as Payload)
             },
         }
@@ -84,6 +96,16 @@ impl MsgType {
         f: &mut dyn FnMut(&dyn erased_serde::Serialize),
     ) -> bool {
         (self.serialize)(payload, f)
+    }
+
+    /// The wire encoding of connectors and recordings: CBOR (RFC 8949) of the serde form.
+    pub fn to_cbor(&self, payload: &Payload, buf: &mut Vec<u8>) -> Result<(), String> {
+        (self.to_cbor)(payload, buf)
+    }
+
+    /// Decodes CBOR written by [`MsgType::to_cbor`].
+    pub fn from_cbor(&self, bytes: &[u8]) -> Result<Payload, String> {
+        (self.from_cbor)(bytes)
     }
 
     /// Decodes a payload of this type from any serde deserializer.

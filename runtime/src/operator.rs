@@ -133,12 +133,18 @@ impl Kind {
 pub struct BuildContext {
     /// The node id in the graph.
     pub node: String,
+    /// Message types known to the registry, by name.
+    pub types: BTreeMap<&'static str, MsgType>,
     /// The folder of the graph file that declared the node: relative paths in parameters are
     /// resolved against it.
     pub base_dir: PathBuf,
 }
 
 impl BuildContext {
+    pub fn message_type(&self, name: &str) -> Option<MsgType> {
+        self.types.get(name).copied()
+    }
+
     /// Resolves a path parameter relative to the graph file's folder.
     pub fn resolve_path(&self, p: &str) -> PathBuf {
         let path = PathBuf::from(p);
@@ -161,6 +167,17 @@ pub trait Process: Send + 'static {
         packet: Packet,
         out: &mut Outputs,
     ) -> Result<(), OpError>;
+
+    /// Called once before the first message, with the node's input edges.
+    async fn on_start(&mut self, _info: &NodeInfo) -> Result<(), OpError> {
+        Ok(())
+    }
+
+    /// When true, `on_message`'s `input` is the index of the edge in [`NodeInfo::inputs`]
+    /// rather than the input port (recorders that tell their edges apart).
+    fn edge_inputs(&self) -> bool {
+        false
+    }
 
     /// Every input has ended: flush what is held and finish.
     async fn on_finish(&mut self, _out: &mut Outputs) -> Result<(), OpError> {
@@ -230,6 +247,29 @@ pub trait Source: Send + 'static {
     fn output_type(&self, _output: &str) -> Option<MsgType> {
         None
     }
+
+    /// Outputs chosen by the configuration (a replay source has one per recorded channel);
+    /// None keeps the operator's declared outputs.
+    fn dynamic_outputs(&self) -> Option<Vec<PortSpec>> {
+        None
+    }
+}
+
+/// One input edge of a running node.
+#[derive(Clone, Debug)]
+pub struct InputEdge {
+    /// Index of the input port.
+    pub port: usize,
+    /// The output feeding it, `node.port`.
+    pub from: String,
+    pub ty: Option<MsgType>,
+}
+
+/// What a node learns about itself when it starts.
+#[derive(Clone, Debug)]
+pub struct NodeInfo {
+    pub id: String,
+    pub inputs: Vec<InputEdge>,
 }
 
 /// A built node, ready to run.
@@ -243,6 +283,13 @@ impl NodeImpl {
         match self {
             NodeImpl::Source(s) => s.output_type(output),
             NodeImpl::Process(p) => p.output_type(output),
+        }
+    }
+
+    pub fn dynamic_outputs(&self) -> Option<Vec<PortSpec>> {
+        match self {
+            NodeImpl::Source(s) => s.dynamic_outputs(),
+            NodeImpl::Process(_) => None,
         }
     }
 }
@@ -457,6 +504,7 @@ fn enum_values(v: &serde_json::Value) -> Option<String> {
 #[derive(Clone, Default)]
 pub struct Registry {
     ops: BTreeMap<&'static str, Arc<OperatorSpec>>,
+    types: BTreeMap<&'static str, MsgType>,
 }
 
 impl Registry {
@@ -475,8 +523,31 @@ impl Registry {
             schema: || schemars::schema_for!(O::Config),
             build: build_erased::<O>,
         };
+        for p in spec.inputs.iter().chain(&spec.outputs) {
+            if let PortType::Is(t) = p.ty {
+                self.types.insert(t.name, t);
+            }
+        }
         self.ops.insert(O::NAME, Arc::new(spec));
         self
+    }
+
+    /// Makes a message type known by name (types on registered operators' ports are known
+    /// already).
+    pub fn register_type<T: crate::Message>(&mut self) -> &mut Self {
+        let t = MsgType::of::<T>();
+        self.types.insert(t.name, t);
+        self
+    }
+
+    /// A message type by its name (recordings and connectors name types).
+    pub fn message_type(&self, name: &str) -> Option<MsgType> {
+        self.types.get(name).copied()
+    }
+
+    /// Every known message type, by name.
+    pub fn message_types(&self) -> BTreeMap<&'static str, MsgType> {
+        self.types.clone()
     }
 
     pub fn get(&self, name: &str) -> Option<&Arc<OperatorSpec>> {

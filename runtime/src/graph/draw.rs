@@ -4,7 +4,7 @@ use super::Plan;
 use crate::channel::Policy;
 
 fn edge_label(plan: &Plan, e: &super::PlannedEdge) -> String {
-    let from = plan.nodes[e.from.0].spec.outputs[e.from.1].name;
+    let from = plan.nodes[e.from.0].outputs[e.from.1].name;
     let to = plan.nodes[e.to.0].spec.inputs[e.to.1].name;
     let mut label = format!("{from} → {to}: {}", plan.edge_type(e));
     match e.policy {

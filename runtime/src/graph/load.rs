@@ -23,8 +23,106 @@ pub struct GraphDef {
     pub description: String,
     pub clock: ClockMode,
     pub nodes: Vec<NodeDef>,
-    /// Tables this loader does not interpret itself (`hosts`, `record`, ...), for later stages.
+    /// Tables this loader does not interpret itself, for later stages.
     pub extra: Vec<(String, Span, Value)>,
+    /// `[record]`: edges to record without editing the nodes.
+    pub record: Option<RecordDef>,
+}
+
+/// `[record] path = "run.mcap"  edges = ["sonar.pings", ...]` (all connected outputs when
+/// `edges` is absent).
+#[derive(Debug, Clone)]
+pub struct RecordDef {
+    pub path: String,
+    pub edges: Option<Vec<(String, Span)>>,
+    pub span: Span,
+    pub base_dir: PathBuf,
+}
+
+impl GraphDef {
+    /// Adds a node of `operator` (a recorder such as `sink.mcap`) that writes `path` and takes
+    /// `edges` (`node.port`), or every output that feeds an input when `edges` is None.
+    pub fn attach_recorder(
+        &mut self,
+        operator: &str,
+        path: &str,
+        edges: Option<Vec<(String, Span)>>,
+        span: Span,
+        base_dir: PathBuf,
+    ) -> Result<(), Diagnostic> {
+        let edges = match edges {
+            Some(e) => e,
+            None => {
+                let mut all: Vec<(String, Span)> = Vec::new();
+                for n in &self.nodes {
+                    for i in &n.inputs {
+                        for e in &i.edges {
+                            let name = format!("{}.{}", e.from_node, e.from_port);
+                            if !all.iter().any(|(a, _)| *a == name) {
+                                all.push((name, span.clone()));
+                            }
+                        }
+                    }
+                }
+                all
+            }
+        };
+        if edges.is_empty() {
+            return Err(Diagnostic::error(
+                "bad-record",
+                "nothing to record: the graph has no edges",
+            )
+            .label(span, "recording asked for here"));
+        }
+        let mut id = "record".to_string();
+        let mut k = 1;
+        while self.nodes.iter().any(|n| n.id == id) {
+            k += 1;
+            id = format!("record-{k}");
+        }
+        let mut edge_defs = Vec::new();
+        for (name, s) in edges {
+            let Some((node, port)) = name.split_once('.') else {
+                return Err(Diagnostic::error(
+                    "bad-edge",
+                    format!("`{name}` is not an output reference"),
+                )
+                .label(s, "expected \"node.port\""));
+            };
+            edge_defs.push(EdgeDef {
+                from_node: node.to_string(),
+                from_port: port.to_string(),
+                from_span: s.clone(),
+                capacity: DEFAULT_CAPACITY,
+                policy: Policy::Block,
+                feedback: false,
+                span: s,
+            });
+        }
+        let mut params = DeTable::new();
+        params.insert(
+            Spanned::new(span.clone(), "path".into()),
+            Spanned::new(span.clone(), DeValue::String(path.to_string().into())),
+        );
+        self.nodes.push(NodeDef {
+            id,
+            id_span: span.clone(),
+            operator: operator.to_string(),
+            operator_span: span.clone(),
+            params: Spanned::new(span.clone(), DeValue::Table(params)),
+            inputs: vec![InputDef {
+                port: "in".into(),
+                port_span: span,
+                edges: edge_defs,
+            }],
+            rate: None,
+            merge: Merge::Time,
+            merge_span: None,
+            placement: None,
+            base_dir,
+        });
+        Ok(())
+    }
 }
 
 /// One `[nodes.ID]` table.
@@ -71,7 +169,7 @@ pub struct EdgeDef {
 
 /// Reserved keys of a node table; everything else is a parameter.
 pub const RESERVED_NODE_KEYS: &[&str] = &["operator", "inputs", "rate", "merge", "host"];
-const TOP_LEVEL_KEYS: &[&str] = &["graph", "vars", "nodes", "include"];
+const TOP_LEVEL_KEYS: &[&str] = &["graph", "vars", "nodes", "include", "record"];
 const GRAPH_KEYS: &[&str] = &["name", "description", "clock"];
 
 /// `--set NODE.KEY.KEY=value`: node id and its span, the key path, the value.
@@ -79,6 +177,7 @@ type NodeOverride = (String, Span, Vec<(String, Span)>, Value);
 
 /// What one file contributed.
 struct FileDoc {
+    record: Option<RecordDef>,
     vars: BTreeMap<String, Value>,
     nodes: Vec<(String, Span, Value, PathBuf)>,
     graph: Option<Value>,
@@ -189,6 +288,7 @@ fn load_graph_inner(
         clock: ClockMode::Replay,
         nodes: Vec::new(),
         extra: doc.extra,
+        record: doc.record,
     };
 
     if let Some(mut g) = doc.graph {
@@ -312,6 +412,7 @@ fn load_file(
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
 
     let mut doc = FileDoc {
+        record: None,
         vars: BTreeMap::new(),
         nodes: Vec::new(),
         graph: None,
@@ -359,6 +460,11 @@ fn load_file(
         let key = k.get_ref().to_string();
         match key.as_str() {
             "include" => {}
+            "record" => {
+                if let Some(r) = record_def(&v, k.span(), &dir, diags) {
+                    doc.record = Some(r);
+                }
+            }
             "graph" => {
                 if matches!(v.get_ref(), DeValue::Table(_)) {
                     doc.graph = Some(v);
@@ -416,6 +522,63 @@ fn load_file(
     }
     stack.pop();
     Some(doc)
+}
+
+fn record_def(
+    v: &Value,
+    key_span: Span,
+    dir: &Path,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<RecordDef> {
+    let DeValue::Table(t) = v.get_ref() else {
+        diags.push(
+            Diagnostic::error("bad-value", "`record` is a table")
+                .label(key_span, "expected `[record]`"),
+        );
+        return None;
+    };
+    let mut path = None;
+    let mut edges = None;
+    for (k, val) in t.iter() {
+        match (k.get_ref().as_ref(), val.get_ref()) {
+            ("path", DeValue::String(s)) => path = Some(s.to_string()),
+            ("edges", DeValue::Array(a)) => {
+                let mut list = Vec::new();
+                for item in a.iter() {
+                    match item.get_ref() {
+                        DeValue::String(s) => list.push((s.to_string(), item.span())),
+                        _ => diags.push(
+                            Diagnostic::error(
+                                "bad-value",
+                                "`record.edges` lists outputs as \"node.port\"",
+                            )
+                            .label(item.span(), "expected a string"),
+                        ),
+                    }
+                }
+                edges = Some(list);
+            }
+            (other, _) => diags.push(
+                Diagnostic::error("unknown-key", format!("unknown key `record.{other}`")).label(
+                    k.span(),
+                    "`[record]` takes `path` (string) and `edges` (list of \"node.port\")",
+                ),
+            ),
+        }
+    }
+    let Some(path) = path else {
+        diags.push(
+            Diagnostic::error("bad-record", "`[record]` needs `path`")
+                .label(key_span, "the output file is missing"),
+        );
+        return None;
+    };
+    Some(RecordDef {
+        path,
+        edges,
+        span: v.span(),
+        base_dir: dir.to_path_buf(),
+    })
 }
 
 fn push_node(

@@ -19,6 +19,8 @@ pub struct PlannedNode {
     pub rate: Rate,
     pub merge: Merge,
     pub host: Option<String>,
+    /// Output ports: the operator's, or the ones its configuration chose.
+    pub outputs: Vec<crate::operator::PortSpec>,
     /// Resolved type of each output port (None: not determinable, e.g. unconnected generic).
     pub output_types: Vec<Option<MsgType>>,
     /// Resolved type of each input port.
@@ -54,7 +56,7 @@ impl Plan {
         let a = &self.nodes[e.from.0];
         let b = &self.nodes[e.to.0];
         (
-            format!("{}.{}", a.id, a.spec.outputs[e.from.1].name),
+            format!("{}.{}", a.id, a.outputs[e.from.1].name),
             format!("{}.{}", b.id, b.spec.inputs[e.to.1].name),
         )
     }
@@ -96,8 +98,12 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
 
     // Configurations.
     let mut imps: Vec<Option<NodeImpl>> = Vec::new();
+    let types = registry.message_types();
     for (n, spec) in def.nodes.iter().zip(&specs) {
-        imps.push(spec.as_ref().and_then(|s| build_node(n, s, &mut diags)));
+        imps.push(
+            spec.as_ref()
+                .and_then(|s| build_node(n, s, &types, &mut diags)),
+        );
         if let (Some(spec), Some((_, span))) = (spec, &n.rate) {
             if spec.kind != Kind::Source {
                 diags.push(
@@ -109,6 +115,18 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
             }
         }
     }
+
+    // Output ports of each node (declared, or chosen by its configuration).
+    let outs: Vec<Vec<crate::operator::PortSpec>> = specs
+        .iter()
+        .zip(&imps)
+        .map(|(s, imp)| {
+            imp.as_ref()
+                .and_then(|i| i.dynamic_outputs())
+                .or_else(|| s.as_ref().map(|s| s.outputs.clone()))
+                .unwrap_or_default()
+        })
+        .collect();
 
     // Edges.
     let mut edges = Vec::new();
@@ -171,7 +189,7 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                 let Some(src_spec) = &specs[src] else {
                     continue;
                 };
-                let Some((po, _)) = src_spec.output(&e.from_port) else {
+                let Some(po) = outs[src].iter().position(|p| p.name == e.from_port) else {
                     let d = Diagnostic::error(
                         "unknown-port",
                         format!(
@@ -273,7 +291,7 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
         }
         for (ni, spec) in specs.iter().enumerate() {
             let Some(spec) = spec else { continue };
-            for (po, port) in spec.outputs.iter().enumerate() {
+            for (po, port) in outs[ni].iter().enumerate() {
                 if output_types[ni][po].is_some() {
                     continue;
                 }
@@ -298,7 +316,7 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
         }
     }
     for (e, def_edge) in edges.iter().zip(&edge_spans) {
-        let (Some(src_spec), Some(dst_spec)) = (&specs[e.from.0], &specs[e.to.0]) else {
+        let (Some(_), Some(dst_spec)) = (&specs[e.from.0], &specs[e.to.0]) else {
             continue;
         };
         let Some(have) = output_types[e.from.0][e.from.1] else {
@@ -313,7 +331,7 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
         };
         if let Some(want) = want {
             if want != have {
-                let src = format!("{}.{}", ids[e.from.0], src_spec.outputs[e.from.1].name);
+                let src = format!("{}.{}", ids[e.from.0], outs[e.from.0][e.from.1].name);
                 let dst = format!("{}.{}", ids[e.to.0], dst_port.name);
                 diags.push(
                     Diagnostic::error(
@@ -345,15 +363,17 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
         .zip(specs)
         .zip(imps)
         .zip(output_types.into_iter().zip(input_types))
-        .filter_map(|(((n, spec), imp), (outs, ins))| {
+        .zip(outs)
+        .filter_map(|((((n, spec), imp), (out_types, ins)), outputs)| {
             Some(PlannedNode {
+                outputs,
                 id: n.id,
                 spec: spec?,
                 imp: imp?,
                 rate: n.rate.map(|r| r.0).unwrap_or_default(),
                 merge: n.merge,
                 host: n.placement.map(|p| p.0),
-                output_types: outs,
+                output_types: out_types,
                 input_types: ins,
             })
         })
@@ -374,9 +394,15 @@ fn port_list<'a>(names: impl Iterator<Item = &'a str>) -> String {
         .join(", ")
 }
 
-fn build_node(n: &NodeDef, spec: &OperatorSpec, diags: &mut Vec<Diagnostic>) -> Option<NodeImpl> {
+fn build_node(
+    n: &NodeDef,
+    spec: &OperatorSpec,
+    types: &std::collections::BTreeMap<&'static str, MsgType>,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<NodeImpl> {
     let ctx = BuildContext {
         node: n.id.clone(),
+        types: types.clone(),
         base_dir: n.base_dir.clone(),
     };
     let de = toml::de::ValueDeserializer::from(n.params.clone());
