@@ -33,15 +33,22 @@ pub fn load_plan(
 ) -> Result<Plan, Vec<Diagnostic>> {
     let mut def = graph::load_graph(path, overrides, sources)?;
     if let Some(r) = def.record.clone() {
-        def.attach_recorder(RECORDER, &r.path, r.edges, r.span, r.base_dir)
+        def.attach_recorder(RECORDER, &r.path, r.edges, r.params, r.span, r.base_dir)
             .map_err(|d| vec![d])?;
     }
     if let Some(file) = record_all {
         let base = sources.add("<--record>".into(), None, file.display().to_string());
         let span = base..base + file.display().to_string().len();
         let cwd = std::env::current_dir().unwrap_or_default();
-        def.attach_recorder(RECORDER, &file.display().to_string(), None, span, cwd)
-            .map_err(|d| vec![d])?;
+        def.attach_recorder(
+            RECORDER,
+            &file.display().to_string(),
+            None,
+            Vec::new(),
+            span,
+            cwd,
+        )
+        .map_err(|d| vec![d])?;
     }
     graph::plan(def, registry)
 }

@@ -243,7 +243,7 @@ impl Inputs {
                     !q.feedback
                         && q.head.is_none()
                         && !q.closed
-                        && !(q.watermark > t || (q.watermark == t && j > i))
+                        && (q.watermark < t || (q.watermark == t && j <= i))
                 });
                 (!blocked).then_some(i)
             }

@@ -212,6 +212,16 @@ pub struct SideScanSim {
     dr: DrState,
 }
 
+/// Where the transducers are at one ping: position (m), depth (m), roll and heading (rad).
+#[derive(Clone, Copy)]
+struct Transducer {
+    n: f64,
+    e: f64,
+    z_t: f64,
+    roll: f64,
+    heading: f64,
+}
+
 /// Dead-reckoning integration state.
 struct DrState {
     next: u64,
@@ -369,16 +379,14 @@ impl SideScanSim {
     }
 
     /// One side of a ping: amplitudes of `bins` slant-range bins.
-    fn side(
-        &self,
-        n: f64,
-        e: f64,
-        z_t: f64,
-        roll: f64,
-        heading: f64,
-        starboard: bool,
-        rng: &mut Rng,
-    ) -> Vec<f32> {
+    fn side(&self, pose: &Transducer, starboard: bool, rng: &mut Rng) -> Vec<f32> {
+        let Transducer {
+            n,
+            e,
+            z_t,
+            roll,
+            heading,
+        } = *pose;
         let s = &self.cfg.sonar;
         let bins = s.bins;
         let bin = s.range_m / bins as f64;
@@ -415,8 +423,10 @@ impl SideScanSim {
                 let (vn, ve, vu) = (-g * un / r, -g * ue / r, dz / r);
                 let cos_inc = ((dzn * vn + dze * ve + vu) / nrm).max(0.0);
                 let backscatter = self.seabed.reflectivity(pn, pe) * cos_inc * cos_inc;
+                // Two-way vertical beam pattern: half power at the edges of the opening,
+                // side lobes about 35 dB down towards nadir.
                 let off = (depression - axis) / half;
-                let beam = (-std::f64::consts::LN_2 * off * off).exp();
+                let beam = 1.0 / (1.0 + off.powi(12)) + 3e-4;
                 // Two-way spreading r^-4 and absorption, less what the TVG gives back.
                 let loss_db = 40.0 * r.log10() + 2.0 * alpha * r;
                 let tvg_db = s.tvg_spreading_db * r.log10() + 2.0 * alpha * r;
@@ -444,8 +454,15 @@ impl SideScanSim {
         let shift = alt * pitch.tan();
         let (sn, se) = (n + shift * heading.cos(), e + shift * heading.sin());
         let mut rng = Rng::derive(self.cfg.seed, k);
-        let port = self.side(sn, se, z_t, roll, heading, false, &mut rng);
-        let starboard = self.side(sn, se, z_t, roll, heading, true, &mut rng);
+        let pose = Transducer {
+            n: sn,
+            e: se,
+            z_t,
+            roll,
+            heading,
+        };
+        let port = self.side(&pose, false, &mut rng);
+        let starboard = self.side(&pose, true, &mut rng);
         let time = self.ping_time(k);
         let speed = self.cfg.vehicle.speed_m_s;
         let frame = self.frame;
@@ -527,7 +544,9 @@ fn path_extent(path: &Path) -> (f64, f64) {
     max
 }
 
-/// Distance from a point to the straight parts of the path (sampled every 0.5 m).
+/// Across-track distance from a point to the straight parts of the path: only where a swath
+/// (perpendicular to the track) passes through the point, so objects beyond the ends of the
+/// lines, which no swath sees, are out (sampled every 0.25 m).
 fn distance_to_path(path: &Path, n: f64, e: f64) -> f64 {
     let mut best = f64::INFINITY;
     let mut s = 0.0;
@@ -537,10 +556,12 @@ fn distance_to_path(path: &Path, n: f64, e: f64) -> f64 {
         // Skip turns: swaths recorded while turning are not used to place objects.
         let straight = prev_h.is_none_or(|p: f64| ((h - p).abs() % std::f64::consts::TAU) < 1e-6);
         prev_h = Some(h);
-        if straight {
-            best = best.min(((pn - n).powi(2) + (pe - e).powi(2)).sqrt());
+        let (dn, de) = (n - pn, e - pe);
+        let along = dn * h.cos() + de * h.sin();
+        if straight && along.abs() < 0.25 {
+            best = best.min((dn * h.sin() - de * h.cos()).abs());
         }
-        s += 0.5;
+        s += 0.25;
     }
     best
 }

@@ -34,6 +34,8 @@ pub struct GraphDef {
 #[derive(Debug, Clone)]
 pub struct RecordDef {
     pub path: String,
+    /// Further keys, passed to the recorder as parameters (`chunk_size_bytes`).
+    pub params: Vec<(Spanned<toml::de::DeString<'static>>, Value)>,
     pub edges: Option<Vec<(String, Span)>>,
     pub span: Span,
     pub base_dir: PathBuf,
@@ -42,11 +44,13 @@ pub struct RecordDef {
 impl GraphDef {
     /// Adds a node of `operator` (a recorder such as `sink.mcap`) that writes `path` and takes
     /// `edges` (`node.port`), or every output that feeds an input when `edges` is None.
+    #[allow(clippy::too_many_arguments)]
     pub fn attach_recorder(
         &mut self,
         operator: &str,
         path: &str,
         edges: Option<Vec<(String, Span)>>,
+        extra: Vec<(Spanned<toml::de::DeString<'static>>, Value)>,
         span: Span,
         base_dir: PathBuf,
     ) -> Result<(), Diagnostic> {
@@ -104,6 +108,9 @@ impl GraphDef {
             Spanned::new(span.clone(), "path".into()),
             Spanned::new(span.clone(), DeValue::String(path.to_string().into())),
         );
+        for (k, v) in extra {
+            params.insert(k, v);
+        }
         self.nodes.push(NodeDef {
             id,
             id_span: span.clone(),
@@ -258,6 +265,34 @@ fn load_graph_inner(
         let (first, first_span) = parts.remove(0);
         if first == "vars" && parts.len() == 1 {
             doc.vars.insert(parts[0].0.clone(), value);
+        } else if first == "record"
+            && parts.len() == 1
+            && !doc.nodes.iter().any(|n| n.0 == "record")
+        {
+            let Some(rec) = doc.record.as_mut() else {
+                diags.push(
+                    Diagnostic::error(
+                        "bad-override",
+                        "`--set record.*` but the graph has no `[record]` table",
+                    )
+                    .label(first_span, "no recording to change")
+                    .help("use `sonarflow run --record FILE` to record every edge"),
+                );
+                continue;
+            };
+            let (key, key_span) = parts[0].clone();
+            if key == "path" {
+                match value.get_ref() {
+                    DeValue::String(s) => rec.path = s.to_string(),
+                    _ => diags.push(
+                        Diagnostic::error("bad-value", "`record.path` must be a string")
+                            .label(value.span(), "the MCAP file to write"),
+                    ),
+                }
+            } else {
+                rec.params.retain(|(k, _)| k.get_ref().as_ref() != key);
+                rec.params.push((Spanned::new(key_span, key.into()), value));
+            }
         } else {
             node_overrides.push((first, first_span, parts, value));
         }
@@ -539,6 +574,7 @@ fn record_def(
     };
     let mut path = None;
     let mut edges = None;
+    let mut params = Vec::new();
     for (k, val) in t.iter() {
         match (k.get_ref().as_ref(), val.get_ref()) {
             ("path", DeValue::String(s)) => path = Some(s.to_string()),
@@ -558,12 +594,12 @@ fn record_def(
                 }
                 edges = Some(list);
             }
-            (other, _) => diags.push(
-                Diagnostic::error("unknown-key", format!("unknown key `record.{other}`")).label(
-                    k.span(),
-                    "`[record]` takes `path` (string) and `edges` (list of \"node.port\")",
-                ),
+            ("path", _) => diags.push(
+                Diagnostic::error("bad-value", "`record.path` must be a string")
+                    .label(val.span(), "the MCAP file to write"),
             ),
+            // Anything else is a parameter of the recorder, checked by its configuration.
+            _ => params.push((k.clone(), val.clone())),
         }
     }
     let Some(path) = path else {
@@ -575,6 +611,7 @@ fn record_def(
     };
     Some(RecordDef {
         path,
+        params,
         edges,
         span: v.span(),
         base_dir: dir.to_path_buf(),

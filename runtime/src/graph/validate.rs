@@ -198,17 +198,14 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                         ),
                     )
                     .label(e.from_span.clone(), "no such output");
-                    let d = if src_spec.outputs.is_empty() {
+                    let d = if outs[src].is_empty() {
                         d.help(format!("`{}` is a sink and has no outputs", src_spec.name))
                     } else {
-                        d.help_opt(did_you_mean(
-                            &e.from_port,
-                            src_spec.outputs.iter().map(|p| p.name),
-                        ))
-                        .help(format!(
-                            "its outputs are {}",
-                            port_list(src_spec.outputs.iter().map(|p| p.name))
-                        ))
+                        d.help_opt(did_you_mean(&e.from_port, outs[src].iter().map(|p| p.name)))
+                            .help(format!(
+                                "its outputs are {}",
+                                port_list(outs[src].iter().map(|p| p.name))
+                            ))
                     };
                     diags.push(d);
                     continue;
@@ -263,14 +260,8 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
     }
 
     // Types.
-    let mut output_types: Vec<Vec<Option<MsgType>>> = specs
-        .iter()
-        .map(|s| {
-            s.as_ref()
-                .map(|s| vec![None; s.outputs.len()])
-                .unwrap_or_default()
-        })
-        .collect();
+    let mut output_types: Vec<Vec<Option<MsgType>>> =
+        outs.iter().map(|o| vec![None; o.len()]).collect();
     let mut input_types: Vec<Vec<Option<MsgType>>> = specs
         .iter()
         .map(|s| {

@@ -1,0 +1,197 @@
+//! MCAP recordings: byte-identical for a seed, replayed exactly, readable by the Python `mcap`
+//! package, and readable to the last complete chunk after a SIGKILL.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_sonarflow")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sonarflow-mcap-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn record(seed: u64, file: &Path, duration_s: f64) {
+    let out = Command::new(bin())
+        .args(["run", "graphs/sim_sidescan_record.toml", "--quiet"])
+        .arg("--set")
+        .arg(format!("vars.seed={seed}"))
+        .arg("--set")
+        .arg(format!("sim.duration_s={duration_s}"))
+        .arg("--set")
+        .arg(format!("record.path=\"{}\"", file.display()))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn same_seed_same_bytes_other_seed_other_bytes() {
+    let (a, b, c) = (tmp("a.mcap"), tmp("b.mcap"), tmp("c.mcap"));
+    record(5, &a, 8.0);
+    record(5, &b, 8.0);
+    record(6, &c, 8.0);
+    let (a, b, c) = (
+        std::fs::read(a).unwrap(),
+        std::fs::read(b).unwrap(),
+        std::fs::read(c).unwrap(),
+    );
+    assert!(a.len() > 100_000);
+    assert!(a == b, "two runs with seed 5 differ");
+    assert!(a != c, "seeds 5 and 6 give the same recording");
+}
+
+fn messages(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
+    let data = std::fs::read(path).unwrap();
+    sonarflow_connectors::mcap::source::messages(&data)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .map(|m| (m.channel.topic.clone(), m.log_time, m.data.into_owned()))
+        .collect()
+}
+
+#[test]
+fn replay_gives_exactly_the_recorded_messages() {
+    let original = tmp("orig.mcap");
+    record(3, &original, 6.0);
+    let copy = tmp("copy.mcap");
+    // Replay everything and record the replayed outputs again.
+    let graph = tmp("replay.toml");
+    std::fs::write(
+        &graph,
+        format!(
+            "[nodes.replay]\noperator = \"source.mcap\"\npath = \"{}\"\nrate = \"max\"\n[record]\npath = \"{}\"\n\
+             edges = [\"replay.sim.pings\", \"replay.sim.nav\", \"replay.sim.nav_dr\", \"replay.sim.truth\"]\n",
+            original.display(),
+            copy.display()
+        ),
+    )
+    .unwrap();
+    let out = Command::new(bin())
+        .args(["run", "--quiet"])
+        .arg(&graph)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = messages(&original);
+    let b = messages(&copy);
+    assert_eq!(
+        a.len(),
+        3 * 73 + 1,
+        "6 s at 12 Hz: 73 pings, 73 true and 73 dead-reckoned navs, 1 truth"
+    );
+    assert_eq!(a.len(), b.len());
+    for ((ta, tia, da), (tb, tib, db)) in a.iter().zip(&b) {
+        assert_eq!(format!("replay.{ta}"), *tb);
+        assert_eq!(tia, tib);
+        assert!(da == db, "message on {ta} at {tia} changed in replay");
+    }
+}
+
+#[test]
+fn python_mcap_reads_our_recordings() {
+    let Ok(python) = std::env::var("SONARFLOW_PYTHON") else {
+        println!(
+            "skipping: SONARFLOW_PYTHON is not set (.ci/run sets it to a venv with mcap and cbor2)"
+        );
+        return;
+    };
+    let file = tmp("py.mcap");
+    record(2, &file, 4.0);
+    let out = Command::new(python)
+        .arg("tests/python/read_mcap.py")
+        .arg(&file)
+        .arg("sim.nav")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["counts"]["sim.pings"], 49);
+    assert_eq!(v["counts"]["sim.nav"], 49);
+    assert_eq!(v["counts"]["sim.truth"], 1);
+    assert_eq!(
+        v["types"]["sim.pings"],
+        serde_json::json!(["SidescanPing", "cbor"])
+    );
+    assert_eq!(
+        v["types"]["sim.truth"],
+        serde_json::json!(["Landmarks", "cbor"])
+    );
+    let first = &v["first"];
+    assert_eq!(first["log_time"], 1_717_243_200_000_000_000u64);
+    assert_eq!(first["value"]["time"], 1_717_243_200_000_000_000u64);
+    assert_eq!(first["value"]["north_m"], 0.0);
+    assert_eq!(first["value"]["altitude_m"], 10.0);
+}
+
+#[test]
+fn a_recording_cut_by_sigkill_is_readable_to_its_last_chunk() {
+    let file = tmp("killed.mcap");
+    let mut child = Command::new(bin())
+        .args(["run", "graphs/sim_sidescan_record.toml", "--quiet"])
+        .args([
+            "--set",
+            "sim.rate=4.0",
+            "--set",
+            "sim.duration_s=600",
+            "--set",
+            "record.chunk_size_bytes=65536",
+        ])
+        .arg("--set")
+        .arg(format!("record.path=\"{}\"", file.display()))
+        .spawn()
+        .unwrap();
+    // Wait until several chunks are on disk, then kill without warning.
+    let t0 = std::time::Instant::now();
+    while std::fs::metadata(&file).map(|m| m.len()).unwrap_or(0) < 400_000 {
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(60),
+            "recording did not grow"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let data = std::fs::read(&file).unwrap();
+    assert!(
+        !data.ends_with(b"\x89MCAP0\r\n"),
+        "the recording was not closed"
+    );
+    let mut good = 0;
+    let mut last_time = 0;
+    for m in sonarflow_connectors::mcap::source::messages(&data).unwrap() {
+        match m {
+            Ok(m) => {
+                good += 1;
+                assert!(m.log_time >= last_time);
+                last_time = m.log_time;
+            }
+            Err(_) => break,
+        }
+    }
+    assert!(good >= 30, "only {good} messages survived");
+    // inspect says so, and the replay source accepts it.
+    let out = Command::new(bin())
+        .args(["inspect", "--json"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["complete"], false);
+    assert_eq!(v["messages"], good);
+}

@@ -1,0 +1,178 @@
+//! The side-scan simulator: determinism, blind zone geometry, echo and shadow on objects.
+
+use sonarflow_operators::msg::LandmarkClass;
+use sonarflow_operators::sim::path::PathConfig;
+use sonarflow_operators::sim::seabed::SeabedObject;
+use sonarflow_operators::sim::sidescan::{SideScanSim, SimConfig};
+
+fn calm(objects: Vec<SeabedObject>) -> SimConfig {
+    let mut c = SimConfig::default();
+    c.objects.count = 0;
+    c.objects.list = objects;
+    c.vehicle.roll_amplitude_deg = 0.0;
+    c.vehicle.pitch_amplitude_deg = 0.0;
+    c.vehicle.yaw_amplitude_deg = 0.0;
+    c.vehicle.attitude_noise_deg = 0.0;
+    c.seabed.slope_east = 0.0;
+    c.seabed.patch_contrast = 0.0;
+    c.path = PathConfig::Waypoints {
+        points: vec![[0.0, 0.0], [60.0, 0.0]],
+    };
+    c
+}
+
+fn mean(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len() as f64
+}
+
+#[test]
+fn same_seed_gives_identical_pings() {
+    let mut a = SideScanSim::new(SimConfig::default()).unwrap();
+    let mut b = SideScanSim::new(SimConfig::default()).unwrap();
+    for k in 0..30 {
+        let (pa, pb) = (a.ping(k), b.ping(k));
+        assert!(pa.ping == pb.ping, "ping {k} differs");
+        assert!(pa.dead_reckoning == pb.dead_reckoning);
+    }
+    assert_eq!(a.truth(), b.truth());
+    let mut c = SideScanSim::new(SimConfig {
+        seed: 2,
+        ..SimConfig::default()
+    })
+    .unwrap();
+    assert!(c.ping(5).ping.starboard != a.ping(5).ping.starboard);
+}
+
+#[test]
+fn blind_zone_ends_at_the_first_bottom_return_of_eq_1() {
+    let cfg = calm(Vec::new());
+    let (alt, beta, alpha_v) = (
+        cfg.vehicle.altitude_m,
+        cfg.sonar.mounting_angle_deg,
+        cfg.sonar.vertical_opening_deg,
+    );
+    let bin = cfg.sonar.range_m / cfg.sonar.bins as f64;
+    let mut sim = SideScanSim::new(cfg).unwrap();
+    // eq. (1) with zero roll: r_fbr = h / sin(β + α_v / 2).
+    let r_fbr = alt / (beta + alpha_v / 2.0).to_radians().sin();
+    let k_fbr = (r_fbr / bin) as usize;
+    let water = (alt / bin) as usize;
+    let mut before = 0.0;
+    let mut after = 0.0;
+    let n = 20;
+    for k in 0..n {
+        let p = sim.ping(k).ping;
+        for side in [&p.port, &p.starboard] {
+            // Between the altitude and the first bottom return: only the side lobes see ground.
+            before += mean(&side[water + 5..water + 20]);
+            after += mean(&side[k_fbr + 20..k_fbr + 60]);
+        }
+    }
+    // Bins nearer than the altitude see only water: noise.
+    let p = sim.ping(0).ping;
+    assert!(
+        mean(&p.starboard[..water - 5]) < 200.0,
+        "water column {}",
+        mean(&p.starboard[..water - 5])
+    );
+    assert!(
+        after > 4.0 * before,
+        "seabed {after} vs blind zone {before}"
+    );
+}
+
+#[test]
+fn an_elevated_object_echoes_then_shadows_and_a_hole_the_reverse() {
+    // An object 16 m to starboard of the track at north 30 m (the track runs north on east 0).
+    for class in [LandmarkClass::Elevated, LandmarkClass::Lowered] {
+        let obj = SeabedObject {
+            north_m: 30.0,
+            east_m: 16.0,
+            class,
+            height_m: 1.0,
+            radius_m: 1.2,
+        };
+        let cfg = calm(vec![obj.clone()]);
+        let bin = cfg.sonar.range_m / cfg.sonar.bins as f64;
+        let alt = cfg.vehicle.altitude_m;
+        let rate = cfg.sonar.ping_rate_hz;
+        let speed = cfg.vehicle.speed_m_s;
+        let mut with = SideScanSim::new(cfg).unwrap();
+        let mut without = SideScanSim::new(calm(Vec::new())).unwrap();
+        let k = (30.0 / speed * rate) as u64;
+        // Average a few pings over the object, in slant-range bins.
+        let (mut a, mut b) = (vec![0.0f64; 1000], vec![0.0f64; 1000]);
+        for dk in 0..5 {
+            let pa = with.ping(k + dk).ping;
+            let pb = without.ping(k + dk).ping;
+            for i in 0..1000 {
+                a[i] += pa.starboard[i] as f64;
+                b[i] += pb.starboard[i] as f64;
+            }
+        }
+        let slant = |g: f64| ((g * g + alt * alt).sqrt() / bin) as usize;
+        // Slant-range bin of a point at ground range g, `below` metres below the seabed.
+        let slant_at = |g: f64, below: f64| ((g * g + (alt + below).powi(2)).sqrt() / bin) as usize;
+        let top = ((16.0f64.powi(2) + (alt - 1.0).powi(2)).sqrt() / bin) as usize;
+        let near = match class {
+            // The face towards the sonar: from its foot to its top.
+            LandmarkClass::Elevated => slant(16.0 - 1.2)..top,
+            // The near slope of a hole faces away from the sonar.
+            LandmarkClass::Lowered => slant_at(14.9, 0.1)..slant_at(15.9, 0.95),
+        };
+        // Shadow of a 1 m object at 16 m seen from 10 m up: to 16 · 10 / 9 = 17.8 m.
+        let behind = slant(16.4)..slant(17.6);
+        let ratio = |r: std::ops::Range<usize>| {
+            let s: f64 = r.clone().map(|i| a[i]).sum();
+            let t: f64 = r.map(|i| b[i]).sum();
+            s / t
+        };
+        let (front, back) = (ratio(near), ratio(behind));
+        match class {
+            LandmarkClass::Elevated => {
+                assert!(
+                    front > 1.3,
+                    "elevated: echo on the near face, ratio {front}"
+                );
+                assert!(back < 0.4, "elevated: shadow behind, ratio {back}");
+            }
+            LandmarkClass::Lowered => {
+                assert!(
+                    front < 0.6,
+                    "lowered: shadow on the near slope, ratio {front}"
+                );
+                let far_wall = slant_at(16.4, 0.89)..slant_at(17.1, 0.13);
+                let wall = ratio(far_wall);
+                assert!(wall > 1.2, "lowered: echo on the far wall, ratio {wall}");
+            }
+        }
+        assert_eq!(with.truth().landmarks.len(), 1);
+        assert_eq!(with.truth().landmarks[0].class, class);
+    }
+}
+
+#[test]
+fn random_objects_lie_inside_the_swaths() {
+    let sim = SideScanSim::new(SimConfig::default()).unwrap();
+    let truth = sim.truth();
+    assert_eq!(truth.landmarks.len(), 24);
+    assert!(truth
+        .landmarks
+        .iter()
+        .any(|l| l.class == LandmarkClass::Lowered));
+    for l in &truth.landmarks {
+        // Lines run north along east = 0 and east = 50, 0..120 m.
+        let d = l.east_m.abs().min((l.east_m - 50.0).abs());
+        assert!(
+            d > 7.0 && d < 27.0,
+            "landmark {} at {} m from the track",
+            l.id,
+            d
+        );
+        assert!(
+            l.north_m > 0.0 && l.north_m < 120.0,
+            "landmark {} beyond the lines",
+            l.id
+        );
+    }
+}
