@@ -7,6 +7,7 @@ pub mod msg;
 pub mod sim;
 pub mod sinks;
 pub mod sources;
+pub mod sss;
 
 use sonarflow_runtime::Registry;
 
@@ -14,4 +15,5 @@ use sonarflow_runtime::Registry;
 pub fn register(reg: &mut Registry) {
     sources::register(reg);
     sinks::register(reg);
+    sss::register(reg);
 }

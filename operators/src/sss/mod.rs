@@ -1,0 +1,12 @@
+//! The side-scan landmark pipeline of 000_d5d68a332894a7fd.txt: blind zone, normalisation, map.
+
+pub mod blind_zone;
+pub mod normalize;
+pub mod spline;
+
+use sonarflow_runtime::Registry;
+
+pub fn register(reg: &mut Registry) {
+    reg.register::<blind_zone::BlindZone>()
+        .register::<normalize::Normalize>();
+}
