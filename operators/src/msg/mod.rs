@@ -4,9 +4,11 @@
 //! Units are in field names. Positions are WGS84 plus local NED metres (see [`crate::geo`]).
 
 mod landmark;
+mod map;
 mod nav;
 mod ping;
 
 pub use landmark::{Landmark, LandmarkClass, LandmarkList};
+pub use map::{SonarMap, SwathPose};
 pub use nav::NavState;
 pub use ping::{EchoPing, SampleFormat, SidescanPing};

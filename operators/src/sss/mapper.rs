@@ -1,0 +1,529 @@
+//! Computationally efficient probabilistic map generation (000_d5d68a332894a7fd.txt, Section IV,
+//! eq. 2-8, Algorithm 1).
+//!
+//! Each swath has a deterministic slant range and a Gaussian azimuth, σ = α_h / 2 (eq. 2). A
+//! cell's observation probability is the Gaussian mass between the smallest and largest azimuth
+//! of its four corners (eq. 3); cells with P ≥ ε are observed by the swath (eq. 4). The cells of
+//! a swath are found by a flood fill per side seeded at the first cell beyond the blind zone,
+//! so per-swath work is proportional to the cells it touches; corner geometry is computed once
+//! per corner and shared between neighbouring cells (a per-swath stamp marks what is current,
+//! so nothing is ever reset). A cell's value from one swath is the mean of its corners'
+//! intensities, each linearly interpolated between bins at slant range √(ground² + altitude²)
+//! (eq. 5); cells accumulate probability-weighted values (eq. 6, 7) and the map is their ratio
+//! (eq. 8). Last, unobserved cells inside the swept area that some swath saw with 0 < P < ε
+//! are filled with the mean of their k nearest observed cells within a distance (kNN gap fill).
+//!
+//! Bin `i` is taken to lie at slant range `(i + 0.5) δ_s` (its centre); eq. (5)'s floor/ceil
+//! interpolation is applied to `r / δ_s − 0.5`.
+
+use super::blind_zone::{first_bottom_return, transducer_altitudes, Config as BlindZoneConfig};
+use crate::msg::{SidescanPing, SonarMap, SwathPose};
+use std::collections::VecDeque;
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+/// Sensor and algorithm parameters (Table I: δ_m = 0.1 m, ε = 0.1).
+#[derive(Clone, Debug)]
+pub struct MapParams {
+    pub resolution_m: f64,
+    pub probability_threshold: f64,
+    /// α_h, radians.
+    pub horizontal_opening_rad: f64,
+    pub geometry: BlindZoneConfig,
+    pub knn_k: usize,
+    pub knn_max_distance_m: f64,
+}
+
+/// Counters of how often the equations were evaluated (the paper's Table III).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct EquationCounts {
+    pub eq3: u64,
+    pub eq5: u64,
+    pub eq8: u64,
+}
+
+/// The map area.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid {
+    pub origin_north_m: f64,
+    pub origin_east_m: f64,
+    pub resolution_m: f64,
+    pub rows: usize,
+    pub cols: usize,
+}
+
+impl Grid {
+    /// A grid covering the swaths' positions plus `margin_m` on every side.
+    pub fn around(pings: &[&SidescanPing], resolution_m: f64, margin_m: f64) -> Option<Grid> {
+        let navs: Vec<_> = pings.iter().filter_map(|p| p.nav.as_ref()).collect();
+        let n_max = navs
+            .iter()
+            .map(|n| n.north_m)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let n_min = navs.iter().map(|n| n.north_m).fold(f64::INFINITY, f64::min);
+        let e_max = navs
+            .iter()
+            .map(|n| n.east_m)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let e_min = navs.iter().map(|n| n.east_m).fold(f64::INFINITY, f64::min);
+        if !n_max.is_finite() {
+            return None;
+        }
+        let origin_north_m = ((n_max + margin_m) / resolution_m).ceil() * resolution_m;
+        let origin_east_m = ((e_min - margin_m) / resolution_m).floor() * resolution_m;
+        let rows = ((origin_north_m - (n_min - margin_m)) / resolution_m).ceil() as usize;
+        let cols = ((e_max + margin_m - origin_east_m) / resolution_m).ceil() as usize;
+        Some(Grid {
+            origin_north_m,
+            origin_east_m,
+            resolution_m,
+            rows,
+            cols,
+        })
+    }
+
+    fn corner(&self, r: usize, c: usize) -> (f64, f64) {
+        (
+            self.origin_north_m - r as f64 * self.resolution_m,
+            self.origin_east_m + c as f64 * self.resolution_m,
+        )
+    }
+
+    fn cell_of(&self, n: f64, e: f64) -> Option<(usize, usize)> {
+        let r = ((self.origin_north_m - n) / self.resolution_m).floor();
+        let c = ((e - self.origin_east_m) / self.resolution_m).floor();
+        (r >= 0.0 && c >= 0.0 && (r as usize) < self.rows && (c as usize) < self.cols)
+            .then(|| (r as usize, c as usize))
+    }
+}
+
+/// Standard normal CDF.
+fn phi(x: f64) -> f64 {
+    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
+}
+
+/// eq. (2)-(3): probability that a beam with Gaussian azimuth σ observes the azimuth interval.
+pub fn observation_probability(theta_min: f64, theta_max: f64, sigma: f64) -> f64 {
+    phi(theta_max / sigma) - phi(theta_min / sigma) // eq. (3) with p(θ) of eq. (2)
+}
+
+/// A swath ready for mapping: pose and the two sides.
+struct SwathGeom<'a> {
+    n: f64,
+    e: f64,
+    heading: f64,
+    /// Transducer altitude per side (port, starboard).
+    alt: [f64; 2],
+    /// Ground range of the first bottom return and of the maximum range, per side.
+    g_fbr: [f64; 2],
+    g_max: [f64; 2],
+    /// Slant range of the first bottom return per side.
+    r_fbr: [f64; 2],
+    bins: [&'a [f32]; 2],
+    bin_m: f64,
+}
+
+/// Accumulates swaths into V(q), P(q) and the observing swaths of each cell.
+pub struct ProbabilisticMapper {
+    pub grid: Grid,
+    params: MapParams,
+    v: Vec<f64>,
+    p: Vec<f64>,
+    observers: Vec<Vec<u32>>,
+    /// Cells some swath saw with 0 < P < ε (kNN fill candidates).
+    faint: Vec<bool>,
+    // Per-corner cache (ground range, azimuth) valid when its stamp is the current swath's.
+    corner_stamp: Vec<u32>,
+    corner_geom: Vec<(f64, f64)>,
+    visited: Vec<u32>,
+    stamp: u32,
+    pub counts: EquationCounts,
+    swaths: Vec<SwathPose>,
+    queue: VecDeque<(usize, usize)>,
+}
+
+impl ProbabilisticMapper {
+    pub fn new(grid: Grid, params: MapParams) -> Self {
+        let cells = grid.rows * grid.cols;
+        let corners = (grid.rows + 1) * (grid.cols + 1);
+        ProbabilisticMapper {
+            grid,
+            params,
+            v: vec![0.0; cells],
+            p: vec![0.0; cells],
+            observers: vec![Vec::new(); cells],
+            faint: vec![false; cells],
+            corner_stamp: vec![0; corners],
+            corner_geom: vec![(0.0, 0.0); corners],
+            visited: vec![0; cells],
+            stamp: 0,
+            counts: EquationCounts::default(),
+            swaths: Vec::new(),
+            queue: VecDeque::new(),
+        }
+    }
+
+    fn geometry<'a>(&self, ping: &'a SidescanPing) -> Option<SwathGeom<'a>> {
+        let nav = ping.nav.as_ref()?;
+        let alt = nav.altitude_m?;
+        let roll = nav.roll_deg.unwrap_or(0.0).to_radians();
+        let pitch = nav.pitch_deg.unwrap_or(0.0).to_radians();
+        let g = &self.params.geometry;
+        let (h_port, h_stb) = transducer_altitudes(g, alt, roll, pitch);
+        let (beta, alpha) = (
+            g.mounting_angle_deg.to_radians(),
+            g.vertical_opening_deg.to_radians(),
+        );
+        let r_fbr = [
+            first_bottom_return(h_port, -roll, beta, alpha),
+            first_bottom_return(h_stb, roll, beta, alpha),
+        ];
+        let alt = [h_port, h_stb];
+        let ground = |r: f64, h: f64| (r * r - h * h).max(0.0).sqrt();
+        Some(SwathGeom {
+            n: nav.north_m,
+            e: nav.east_m,
+            heading: nav.heading_deg.unwrap_or(0.0).to_radians(),
+            g_fbr: [ground(r_fbr[0], alt[0]), ground(r_fbr[1], alt[1])],
+            g_max: [ground(ping.range_m, alt[0]), ground(ping.range_m, alt[1])],
+            r_fbr,
+            alt,
+            bins: [&ping.port, &ping.starboard],
+            bin_m: ping.bin_size_m,
+        })
+    }
+
+    /// (ground range, azimuth from the heading in [0, 2π)) of corner (r, c), cached per swath.
+    fn corner_polar(&mut self, s: &SwathGeom<'_>, r: usize, c: usize) -> (f64, f64) {
+        let k = r * (self.grid.cols + 1) + c;
+        if self.corner_stamp[k] != self.stamp {
+            let (cn, ce) = self.grid.corner(r, c);
+            let (dn, de) = (cn - s.n, ce - s.e);
+            let g = (dn * dn + de * de).sqrt();
+            let theta = (de.atan2(dn) - s.heading).rem_euclid(TAU);
+            self.corner_geom[k] = (g, theta);
+            self.corner_stamp[k] = self.stamp;
+        }
+        self.corner_geom[k]
+    }
+
+    /// Adds one swath (Algorithm 1, lines 2-10). Returns false if it has no usable navigation.
+    pub fn add_swath(&mut self, ping: &SidescanPing) -> bool {
+        let Some(s) = self.geometry(ping) else {
+            return false;
+        };
+        self.stamp = self.stamp.wrapping_add(1).max(1);
+        let id = self.swaths.len() as u32;
+        let nav = ping.nav.as_ref().expect("geometry checked the navigation");
+        self.swaths.push(SwathPose {
+            time: ping.time,
+            ping_number: ping.ping_number,
+            north_m: nav.north_m,
+            east_m: nav.east_m,
+            heading_deg: nav.heading_deg.unwrap_or(0.0),
+            altitude_m: nav.altitude_m.unwrap_or(0.0),
+        });
+        let sigma = self.params.horizontal_opening_rad / 2.0;
+        let eps = self.params.probability_threshold;
+        let res = self.grid.resolution_m;
+        for side in 0..2 {
+            // Seeds: the cells around the first cell beyond the blind zone on this side.
+            let dir = s.heading + if side == 1 { FRAC_PI_2 } else { -FRAC_PI_2 };
+            let g0 = s.g_fbr[side] + res;
+            let Some((r0, c0)) = self
+                .grid
+                .cell_of(s.n + g0 * dir.cos(), s.e + g0 * dir.sin())
+            else {
+                continue;
+            };
+            for dr in -1i64..=1 {
+                for dc in -1i64..=1 {
+                    let (r, c) = (r0 as i64 + dr, c0 as i64 + dc);
+                    if r >= 0
+                        && c >= 0
+                        && (r as usize) < self.grid.rows
+                        && (c as usize) < self.grid.cols
+                    {
+                        self.queue.push_back((r as usize, c as usize));
+                    }
+                }
+            }
+            let axis = if side == 1 {
+                FRAC_PI_2
+            } else {
+                3.0 * FRAC_PI_2
+            };
+            while let Some((r, c)) = self.queue.pop_front() {
+                let cell = r * self.grid.cols + c;
+                if self.visited[cell] == self.stamp {
+                    continue;
+                }
+                self.visited[cell] = self.stamp;
+                let corners = [
+                    self.corner_polar(&s, r, c),
+                    self.corner_polar(&s, r, c + 1),
+                    self.corner_polar(&s, r + 1, c),
+                    self.corner_polar(&s, r + 1, c + 1),
+                ];
+                let g_hi = corners.iter().map(|k| k.0).fold(0.0, f64::max);
+                let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for &(_, t) in &corners {
+                    // Azimuth relative to this side's acoustic axis, in (−π, π].
+                    let rel = (t - axis + PI).rem_euclid(TAU) - PI;
+                    t_lo = t_lo.min(rel);
+                    t_hi = t_hi.max(rel);
+                }
+                let inside = g_hi > s.g_fbr[side] && g_hi < s.g_max[side] && t_hi - t_lo < PI;
+                let prob = if inside {
+                    self.counts.eq3 += 1;
+                    observation_probability(t_lo, t_hi, sigma)
+                } else {
+                    0.0
+                };
+                if prob < eps {
+                    if prob > 0.0 {
+                        self.faint[cell] = true;
+                    }
+                    continue;
+                }
+                // eq. (5): mean of the corners' interpolated intensities.
+                self.counts.eq5 += 1;
+                let mut sum = 0.0;
+                let mut valid = 0;
+                for &(g, _) in &corners {
+                    let r_s = (g * g + s.alt[side] * s.alt[side]).sqrt();
+                    if r_s < s.r_fbr[side] {
+                        continue;
+                    }
+                    let idx = r_s / s.bin_m - 0.5;
+                    let lo = idx.floor();
+                    let w1 = idx - lo;
+                    let (lo, hi) = (lo as isize, lo as isize + 1);
+                    let bins = s.bins[side];
+                    if lo < 0 || hi as usize >= bins.len() {
+                        continue;
+                    }
+                    let v = w1 * bins[hi as usize] as f64 + (1.0 - w1) * bins[lo as usize] as f64;
+                    if v.is_finite() {
+                        sum += v;
+                        valid += 1;
+                    }
+                }
+                if valid > 0 {
+                    let vm = sum / valid as f64;
+                    self.v[cell] += prob * vm; // eq. (6)
+                    self.p[cell] += prob; // eq. (7)
+                    self.observers[cell].push(id);
+                }
+                for (dr, dc) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                    let (nr, nc) = (r as i64 + dr, c as i64 + dc);
+                    if nr >= 0
+                        && nc >= 0
+                        && (nr as usize) < self.grid.rows
+                        && (nc as usize) < self.grid.cols
+                    {
+                        let ncell = nr as usize * self.grid.cols + nc as usize;
+                        if self.visited[ncell] != self.stamp {
+                            self.queue.push_back((nr as usize, nc as usize));
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// Finishes the map (Algorithm 1, lines 12-15): eq. (8) and the kNN gap fill.
+    pub fn finish(mut self, batch: u64) -> SonarMap {
+        let cells = self.grid.rows * self.grid.cols;
+        let mut intensity = vec![f32::NAN; cells];
+        for k in 0..cells {
+            if self.p[k] > 0.0 {
+                self.counts.eq8 += 1;
+                intensity[k] = (self.v[k] / self.p[k]) as f32; // eq. (8)
+            }
+        }
+        // kNN gap fill over the faint cells, from observed cells within the distance.
+        let reach = (self.params.knn_max_distance_m / self.grid.resolution_m).ceil() as i64;
+        let (rows, cols) = (self.grid.rows as i64, self.grid.cols as i64);
+        let mut filled = intensity.clone();
+        for k in 0..cells {
+            if !(self.faint[k] && self.p[k] == 0.0) {
+                continue;
+            }
+            let (r, c) = ((k / self.grid.cols) as i64, (k % self.grid.cols) as i64);
+            let mut near: Vec<(i64, f32)> = Vec::new();
+            for dr in -reach..=reach {
+                for dc in -reach..=reach {
+                    let (nr, nc) = (r + dr, c + dc);
+                    let d2 = dr * dr + dc * dc;
+                    if nr < 0 || nc < 0 || nr >= rows || nc >= cols || d2 > reach * reach {
+                        continue;
+                    }
+                    let v = intensity[(nr * cols + nc) as usize];
+                    if v.is_finite() {
+                        near.push((d2, v));
+                    }
+                }
+            }
+            if near.is_empty() {
+                continue;
+            }
+            near.sort_by_key(|x| x.0);
+            let n = near.len().min(self.params.knn_k.max(1));
+            filled[k] = near[..n].iter().map(|x| x.1).sum::<f32>() / n as f32;
+        }
+        let mut offsets = Vec::with_capacity(cells + 1);
+        let mut obs = Vec::new();
+        offsets.push(0u32);
+        for o in &self.observers {
+            obs.extend_from_slice(o);
+            offsets.push(obs.len() as u32);
+        }
+        SonarMap {
+            time: self.swaths.last().map(|s| s.time).unwrap_or_default(),
+            batch,
+            origin_north_m: self.grid.origin_north_m,
+            origin_east_m: self.grid.origin_east_m,
+            resolution_m: self.grid.resolution_m,
+            rows: self.grid.rows,
+            cols: self.grid.cols,
+            intensity: filled,
+            weight: self.p.iter().map(|&p| p as f32).collect(),
+            observer_offsets: offsets,
+            observers: obs,
+            swaths: self.swaths,
+        }
+    }
+}
+
+/// Maps a batch of pings on a grid around them.
+pub fn map_batch(
+    pings: &[&SidescanPing],
+    params: &MapParams,
+    batch: u64,
+) -> Option<(SonarMap, EquationCounts)> {
+    let margin = pings.iter().map(|p| p.range_m).fold(0.0, f64::max) + 1.0;
+    let grid = Grid::around(pings, params.resolution_m, margin)?;
+    let mut m = ProbabilisticMapper::new(grid, params.clone());
+    for p in pings {
+        m.add_swath(p);
+    }
+    let mut counts = m.counts;
+    let map = m.finish(batch);
+    counts.eq8 = map.weight.iter().filter(|&&w| w > 0.0).count() as u64;
+    Some((map, counts))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::{NavState, SampleFormat};
+    use sonarflow_runtime::Timestamp;
+
+    fn params() -> MapParams {
+        MapParams {
+            resolution_m: 0.1,
+            probability_threshold: 0.1,
+            horizontal_opening_rad: 1f64.to_radians(),
+            geometry: BlindZoneConfig::default(),
+            knn_k: 2,
+            knn_max_distance_m: 0.2,
+        }
+    }
+
+    #[test]
+    fn observation_probability_is_a_gaussian_mass() {
+        let s = 0.5f64.to_radians();
+        let total = observation_probability(-10.0 * s, 10.0 * s, s);
+        assert!((total - 1.0).abs() < 1e-12);
+        // Symmetry about the acoustic axis, and ±1σ holds 68.27 %.
+        let a = observation_probability(0.1 * s, 0.4 * s, s);
+        let b = observation_probability(-0.4 * s, -0.1 * s, s);
+        assert!((a - b).abs() < 1e-15);
+        assert!((observation_probability(-s, s, s) - 0.682_689_492).abs() < 1e-8);
+        // Adjacent intervals add up.
+        let (x, y, z) = (-0.3 * s, 0.2 * s, 0.9 * s);
+        let sum = observation_probability(x, y, s) + observation_probability(y, z, s);
+        assert!((sum - observation_probability(x, z, s)).abs() < 1e-15);
+    }
+
+    /// Pings along a straight northward track over flat ground, each bin holding the
+    /// reflectivity of the seabed point it sees.
+    fn synthetic_pings(reflectivity: impl Fn(f64, f64) -> f64) -> Vec<SidescanPing> {
+        let (alt, bin, bins) = (10.0, 0.03, 1000);
+        (0..300)
+            .map(|k| {
+                let n = k as f64 * 0.125;
+                let mut nav = NavState::at(Timestamp(k), 0.0, 0.0, n, 0.0);
+                nav.altitude_m = Some(alt);
+                nav.roll_deg = Some(0.0);
+                nav.pitch_deg = Some(0.0);
+                nav.heading_deg = Some(0.0);
+                let side = |sign: f64| -> Vec<f32> {
+                    (0..bins)
+                        .map(|i| {
+                            let r = (i as f64 + 0.5) * bin;
+                            if r <= alt {
+                                return f32::NAN;
+                            }
+                            let g = (r * r - alt * alt).sqrt();
+                            reflectivity(n, sign * g) as f32
+                        })
+                        .collect()
+                };
+                SidescanPing {
+                    time: Timestamp(k),
+                    ping_number: k as u64,
+                    port: side(-1.0),
+                    starboard: side(1.0),
+                    bin_size_m: bin,
+                    range_m: bin * bins as f64,
+                    sample_format: SampleFormat::F32,
+                    frequency_hz: 640e3,
+                    sound_speed_m_s: 1500.0,
+                    nav: Some(nav),
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_flat_seabed_of_known_reflectivity_is_reproduced_within_2_percent() {
+        let refl = |_n: f64, e: f64| 1.0 + 0.3 * (std::f64::consts::TAU * e / 8.0).sin();
+        let pings = synthetic_pings(refl);
+        let refs: Vec<&SidescanPing> = pings.iter().collect();
+        let (map, counts) = map_batch(&refs, &params(), 0).unwrap();
+        let mut checked = 0;
+        let mut worst: f64 = 0.0;
+        for r in 0..map.rows {
+            for c in 0..map.cols {
+                let (n, e) = map.cell_centre(r, c);
+                // Away from the edges: inside the track's length and the usable swath.
+                let inside = n > 3.0 && n < 34.0 && e.abs() > 9.0 && e.abs() < 26.0;
+                let v = map.intensity[map.index(r, c)];
+                if inside {
+                    assert!(v.is_finite(), "unobserved cell at {n:.2}, {e:.2}");
+                    let rel = ((v as f64) - refl(n, e)).abs() / refl(n, e);
+                    worst = worst.max(rel);
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 50_000, "{checked} cells checked");
+        assert!(worst < 0.02, "worst relative error {worst}");
+        assert!(counts.eq3 > counts.eq5 && counts.eq5 > 0);
+        // Every observed cell knows which swaths saw it.
+        let k = map.index(map.rows / 2, map.cols / 2 + 150);
+        assert!(!map.observers_of(k).is_empty());
+    }
+
+    #[test]
+    fn map_values_stay_within_the_swath_values() {
+        let pings = synthetic_pings(|n, e| 0.5 + 0.5 * ((n * 0.7).sin() * (e * 1.3).cos()).abs());
+        let refs: Vec<&SidescanPing> = pings.iter().collect();
+        let (map, _) = map_batch(&refs, &params(), 0).unwrap();
+        for &v in map.intensity.iter().filter(|v| v.is_finite()) {
+            assert!((0.5 - 1e-6..=1.0 + 1e-6).contains(&(v as f64)), "{v}");
+        }
+    }
+}
