@@ -88,6 +88,8 @@ pub struct PortSpec {
     pub ty: PortType,
     /// An input that may be fed by several outputs (fan-in on one port), one queue each.
     pub many: bool,
+    /// An input that may be left unconnected.
+    pub optional: bool,
     pub doc: &'static str,
 }
 
@@ -97,6 +99,7 @@ impl PortSpec {
             name,
             ty,
             many: false,
+            optional: false,
             doc,
         }
     }
@@ -107,6 +110,11 @@ impl PortSpec {
 
     pub fn many(mut self) -> Self {
         self.many = true;
+        self
+    }
+
+    pub fn optional(mut self) -> Self {
+        self.optional = true;
         self
     }
 }

@@ -1,6 +1,7 @@
 //! The side-scan landmark pipeline of 000_d5d68a332894a7fd.txt: blind zone, normalisation, map.
 
 pub mod blind_zone;
+pub mod map;
 pub mod mapper;
 pub mod normalize;
 pub mod spline;
@@ -9,5 +10,6 @@ use sonarflow_runtime::Registry;
 
 pub fn register(reg: &mut Registry) {
     reg.register::<blind_zone::BlindZone>()
-        .register::<normalize::Normalize>();
+        .register::<normalize::Normalize>()
+        .register::<map::MapOp>();
 }

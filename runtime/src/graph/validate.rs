@@ -222,7 +222,7 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
         }
         // Inputs left unconnected.
         for (pi, port) in spec.inputs.iter().enumerate() {
-            if !fed.contains_key(&(ni, pi)) {
+            if !fed.contains_key(&(ni, pi)) && !port.optional {
                 diags.push(
                     Diagnostic::error(
                         "unconnected-input",
