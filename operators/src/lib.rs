@@ -1,6 +1,7 @@
 //! The sonar domain of sonarflow: message types, log readers and operators, grouped by sensor
 //! and stage.
 
+pub mod eval;
 pub mod formats;
 pub mod geo;
 pub mod msg;
@@ -16,4 +17,5 @@ pub fn register(reg: &mut Registry) {
     sources::register(reg);
     sinks::register(reg);
     sss::register(reg);
+    eval::register(reg);
 }

@@ -11,6 +11,9 @@ pub struct SwathPose {
     pub east_m: f64,
     pub heading_deg: f64,
     pub altitude_m: f64,
+    /// Geographic position of the swath (to place what the map shows on the globe).
+    pub lat_deg: f64,
+    pub lon_deg: f64,
 }
 
 /// A probabilistic 2D intensity map of the seabed from a batch of swaths.

@@ -55,6 +55,9 @@ pub struct SonarConfig {
     pub gain: f64,
     /// Noise floor, as a fraction of `gain`. Default 0.01.
     pub noise: f64,
+    /// Independent looks averaged into each bin (pulse samples decimated to one bin): the
+    /// speckle contrast of a bin's amplitude falls as 0.52/√looks. Default 16.
+    pub looks: u32,
 }
 
 impl Default for SonarConfig {
@@ -72,6 +75,7 @@ impl Default for SonarConfig {
             tvg_spreading_db: 30.0,
             gain: 6000.0,
             noise: 0.01,
+            looks: 16,
         }
     }
 }
@@ -440,7 +444,11 @@ impl SideScanSim {
         energy
             .iter()
             .map(|&en| {
-                let a = (en / bin / norm).sqrt() * rng.rayleigh() + s.noise * rng.rayleigh();
+                // Multi-look speckle: the mean of `looks` exponential intensities.
+                let n = s.looks.max(1);
+                let speckle =
+                    ((0..n).map(|_| rng.rayleigh().powi(2)).sum::<f64>() / n as f64).sqrt();
+                let a = (en / bin / norm).sqrt() * speckle + s.noise * rng.rayleigh();
                 (s.gain * a).round().clamp(0.0, 65535.0) as f32
             })
             .collect()

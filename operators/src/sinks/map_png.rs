@@ -185,7 +185,7 @@ impl Operator for MapPng {
         if c.path.is_none() && c.mosaic_path.is_none() {
             return Err("give `path` (per batch, with {batch}) and/or `mosaic_path`".into());
         }
-        if !(c.high > c.low) {
+        if c.high.partial_cmp(&c.low) != Some(std::cmp::Ordering::Greater) {
             return Err("`high` must exceed `low`".into());
         }
         Ok(NodeImpl::Process(Box::new(MapPng {

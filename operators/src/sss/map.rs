@@ -108,7 +108,7 @@ impl Operator for MapOp {
         vec![PortSpec::of::<SonarMap>("maps", "one map per batch")]
     }
     fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if !(c.resolution_m > 0.0)
+        if !crate::sources::common::positive(c.resolution_m)
             || !(0.0..1.0).contains(&c.probability_threshold)
             || c.batch_swaths < 2
         {

@@ -92,7 +92,7 @@ impl Grid {
         let r = ((self.origin_north_m - n) / self.resolution_m).floor();
         let c = ((e - self.origin_east_m) / self.resolution_m).floor();
         (r >= 0.0 && c >= 0.0 && (r as usize) < self.rows && (c as usize) < self.cols)
-            .then(|| (r as usize, c as usize))
+            .then_some((r as usize, c as usize))
     }
 }
 
@@ -221,6 +221,8 @@ impl ProbabilisticMapper {
             east_m: nav.east_m,
             heading_deg: nav.heading_deg.unwrap_or(0.0),
             altitude_m: nav.altitude_m.unwrap_or(0.0),
+            lat_deg: nav.lat_deg,
+            lon_deg: nav.lon_deg,
         });
         let sigma = self.params.horizontal_opening_rad / 2.0;
         let eps = self.params.probability_threshold;
@@ -333,6 +335,7 @@ impl ProbabilisticMapper {
     }
 
     /// Finishes the map (Algorithm 1, lines 12-15): eq. (8) and the kNN gap fill.
+    #[allow(clippy::needless_range_loop)] // cells are addressed by index in several arrays
     pub fn finish(mut self, batch: u64) -> SonarMap {
         let cells = self.grid.rows * self.grid.cols;
         let mut intensity = vec![f32::NAN; cells];

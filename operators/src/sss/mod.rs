@@ -1,6 +1,9 @@
 //! The side-scan landmark pipeline of 000_d5d68a332894a7fd.txt: blind zone, normalisation, map.
 
 pub mod blind_zone;
+pub mod detector;
+pub mod fit;
+pub mod landmarks;
 pub mod map;
 pub mod mapper;
 pub mod normalize;
@@ -11,5 +14,6 @@ use sonarflow_runtime::Registry;
 pub fn register(reg: &mut Registry) {
     reg.register::<blind_zone::BlindZone>()
         .register::<normalize::Normalize>()
-        .register::<map::MapOp>();
+        .register::<map::MapOp>()
+        .register::<landmarks::Landmarks>();
 }

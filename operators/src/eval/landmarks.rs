@@ -1,0 +1,321 @@
+//! `eval.landmarks`: detections against ground truth with the paper's measures (Tables IV, V).
+//!
+//! Detections from overlapping batches that lie within `merge_m` of each other are one
+//! landmark (the one seen by most swaths stands for it). Then detections and truth are matched
+//! one to one, nearest pairs first, within `gate_m`. Reported: P (truth landmarks), TP, FP, FN,
+//! precision TP/(TP+FP), recall TP/P, the confusion matrix of classes normalised per true class
+//! (columns sum to 1, as Table V), and position and height errors of the matches.
+
+use crate::msg::{Landmark, LandmarkClass, LandmarkList};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Parameters of `eval.landmarks`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Largest distance between a detection and its true landmark, metres. Default 2.
+    pub gate_m: f64,
+    /// Detections closer than this are the same landmark, metres. Default 1.5.
+    pub merge_m: f64,
+    /// Where to write the report as JSON, relative to the graph file. Default: none.
+    pub json_path: Option<String>,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            gate_m: 2.0,
+            merge_m: 1.5,
+            json_path: None,
+        }
+    }
+}
+
+/// The evaluation's figures.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct LandmarkEvaluation {
+    pub positives: usize,
+    pub true_positives: usize,
+    pub false_positives: usize,
+    pub false_negatives: usize,
+    pub precision: f64,
+    pub recall: f64,
+    /// [predicted][true], each true-class column normalised: [[E|E, E|L], [L|E, L|L]].
+    pub confusion: [[f64; 2]; 2],
+    pub confusion_counts: [[usize; 2]; 2],
+    pub position_error_mean_m: f64,
+    pub position_error_median_m: f64,
+    pub position_error_max_m: f64,
+    pub height_error_mean_m: f64,
+    pub detections_before_merging: usize,
+}
+
+fn idx(c: LandmarkClass) -> usize {
+    match c {
+        LandmarkClass::Elevated => 0,
+        LandmarkClass::Lowered => 1,
+    }
+}
+
+fn dist(a: &Landmark, b: &Landmark) -> f64 {
+    ((a.north_m - b.north_m).powi(2) + (a.east_m - b.east_m).powi(2)).sqrt()
+}
+
+/// Merges repeated detections, then matches them to the truth.
+pub fn evaluate(
+    truth: &[Landmark],
+    detections: &[Landmark],
+    gate_m: f64,
+    merge_m: f64,
+) -> LandmarkEvaluation {
+    let mut merged: Vec<Landmark> = Vec::new();
+    for d in detections {
+        match merged.iter_mut().find(|m| dist(m, d) < merge_m) {
+            Some(m) => {
+                if d.observing_swaths > m.observing_swaths {
+                    *m = d.clone();
+                }
+            }
+            None => merged.push(d.clone()),
+        }
+    }
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, t) in truth.iter().enumerate() {
+        for (j, d) in merged.iter().enumerate() {
+            let e = dist(t, d);
+            if e <= gate_m {
+                pairs.push((e, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (mut t_used, mut d_used) = (vec![false; truth.len()], vec![false; merged.len()]);
+    let mut errors = Vec::new();
+    let mut height_errors = Vec::new();
+    let mut counts = [[0usize; 2]; 2];
+    for (e, i, j) in pairs {
+        if t_used[i] || d_used[j] {
+            continue;
+        }
+        t_used[i] = true;
+        d_used[j] = true;
+        errors.push(e);
+        height_errors.push((truth[i].height_m - merged[j].height_m).abs());
+        counts[idx(merged[j].class)][idx(truth[i].class)] += 1;
+    }
+    let tp = errors.len();
+    let mut confusion = [[0.0; 2]; 2];
+    for col in 0..2 {
+        let total = counts[0][col] + counts[1][col];
+        for row in 0..2 {
+            confusion[row][col] = if total > 0 {
+                counts[row][col] as f64 / total as f64
+            } else {
+                f64::NAN
+            };
+        }
+    }
+    let mut sorted = errors.clone();
+    sorted.sort_by(f64::total_cmp);
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    LandmarkEvaluation {
+        positives: truth.len(),
+        true_positives: tp,
+        false_positives: merged.len() - tp,
+        false_negatives: truth.len() - tp,
+        precision: if merged.is_empty() {
+            0.0
+        } else {
+            tp as f64 / merged.len() as f64
+        },
+        recall: if truth.is_empty() {
+            0.0
+        } else {
+            tp as f64 / truth.len() as f64
+        },
+        confusion,
+        confusion_counts: counts,
+        position_error_mean_m: mean(&errors),
+        position_error_median_m: sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN),
+        position_error_max_m: sorted.last().copied().unwrap_or(f64::NAN),
+        height_error_mean_m: mean(&height_errors),
+        detections_before_merging: detections.len(),
+    }
+}
+
+impl LandmarkEvaluation {
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "landmark evaluation (the paper's Tables IV and V)");
+        let _ = writeln!(
+            s,
+            "  P {:>4}   TP {:>4}   FP {:>4}   FN {:>4}",
+            self.positives, self.true_positives, self.false_positives, self.false_negatives
+        );
+        let _ = writeln!(
+            s,
+            "  precision {:.3}   recall {:.3}   (paper: 0.791, 0.705)",
+            self.precision, self.recall
+        );
+        let _ = writeln!(s, "  confusion (columns: true elevated, true lowered)");
+        let _ = writeln!(
+            s,
+            "    predicted elevated  {:.3}  {:.3}",
+            self.confusion[0][0], self.confusion[0][1]
+        );
+        let _ = writeln!(
+            s,
+            "    predicted lowered   {:.3}  {:.3}",
+            self.confusion[1][0], self.confusion[1][1]
+        );
+        let _ = writeln!(
+            s,
+            "  position error mean {:.2} m, median {:.2} m, max {:.2} m; height error mean {:.2} m",
+            self.position_error_mean_m,
+            self.position_error_median_m,
+            self.position_error_max_m,
+            self.height_error_mean_m
+        );
+        s
+    }
+}
+
+pub struct EvalLandmarks {
+    cfg: Config,
+    json: Option<PathBuf>,
+    truth: Vec<Landmark>,
+    detections: Vec<Landmark>,
+}
+
+impl Operator for EvalLandmarks {
+    const NAME: &'static str = "eval.landmarks";
+    const SUMMARY: &'static str =
+        "Detections against ground truth: P, TP, FP, FN, precision, recall, confusion, errors";
+    const KIND: Kind = Kind::Sink;
+    type Config = Config;
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::of::<LandmarkList>("truth", "ground-truth landmarks"),
+            PortSpec::of::<LandmarkList>("detections", "detected landmarks (every batch)"),
+        ]
+    }
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        if !crate::sources::common::positive(c.gate_m) {
+            return Err("`gate_m` must be positive".into());
+        }
+        let json = c.json_path.as_deref().map(|p| ctx.resolve_path(p));
+        Ok(NodeImpl::Process(Box::new(EvalLandmarks {
+            cfg: c,
+            json,
+            truth: Vec::new(),
+            detections: Vec::new(),
+        })))
+    }
+}
+
+#[async_trait]
+impl Process for EvalLandmarks {
+    async fn on_message(
+        &mut self,
+        input: usize,
+        p: Packet,
+        _: &mut Outputs,
+    ) -> Result<(), OpError> {
+        let list = p.get::<LandmarkList>()?;
+        if input == 0 {
+            self.truth.extend(list.landmarks.iter().cloned());
+        } else {
+            self.detections.extend(list.landmarks.iter().cloned());
+        }
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        let e = evaluate(
+            &self.truth,
+            &self.detections,
+            self.cfg.gate_m,
+            self.cfg.merge_m,
+        );
+        print!("{}", e.table());
+        if let Some(path) = &self.json {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|er| {
+                    OpError::new(format!("cannot create `{}`: {er}", dir.display()))
+                })?;
+            }
+            let text =
+                serde_json::to_string_pretty(&e).map_err(|er| OpError::new(er.to_string()))?;
+            std::fs::write(path, text)
+                .map_err(|er| OpError::new(format!("cannot write `{}`: {er}", path.display())))?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lm(n: f64, e: f64, class: LandmarkClass, swaths: u32) -> Landmark {
+        Landmark {
+            id: 0,
+            north_m: n,
+            east_m: e,
+            lat_deg: 0.0,
+            lon_deg: 0.0,
+            class,
+            height_m: 1.0,
+            extent_m: 1.0,
+            area_m2: 1.0,
+            observing_swaths: swaths,
+        }
+    }
+
+    #[test]
+    fn counts_and_confusion() {
+        use LandmarkClass::*;
+        let truth = vec![
+            lm(0.0, 0.0, Elevated, 0),
+            lm(10.0, 0.0, Elevated, 0),
+            lm(20.0, 0.0, Lowered, 0),
+            lm(30.0, 0.0, Lowered, 0),
+        ];
+        let dets = vec![
+            lm(0.5, 0.0, Elevated, 5),
+            lm(0.9, 0.2, Elevated, 9), // the same landmark from the next batch
+            lm(10.0, 1.0, Lowered, 4),
+            lm(21.0, 0.0, Lowered, 4),
+            lm(50.0, 0.0, Elevated, 4), // nothing there
+        ];
+        let e = evaluate(&truth, &dets, 2.0, 1.5);
+        assert_eq!(
+            (
+                e.positives,
+                e.true_positives,
+                e.false_positives,
+                e.false_negatives
+            ),
+            (4, 3, 1, 1)
+        );
+        assert!((e.precision - 0.75).abs() < 1e-12 && (e.recall - 0.75).abs() < 1e-12);
+        assert_eq!(e.confusion_counts, [[1, 0], [1, 1]]);
+        assert_eq!(e.confusion[0][0], 0.5);
+        assert_eq!(e.confusion[1][1], 1.0);
+        assert_eq!(e.detections_before_merging, 5);
+    }
+}

@@ -1,0 +1,135 @@
+//! `sink.geojson` and `sink.csv`: landmarks as files for GIS and spreadsheets.
+
+use crate::msg::{Landmark, LandmarkClass, LandmarkList};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+};
+use std::path::PathBuf;
+
+/// Parameters of `sink.geojson` and `sink.csv`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Output file, relative to the graph file. Required.
+    pub path: String,
+}
+
+fn class(c: LandmarkClass) -> &'static str {
+    match c {
+        LandmarkClass::Elevated => "elevated",
+        LandmarkClass::Lowered => "lowered",
+    }
+}
+
+fn write(path: &PathBuf, text: String) -> Result<(), OpError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| OpError::new(format!("cannot create `{}`: {e}", dir.display())))?;
+    }
+    std::fs::write(path, text)
+        .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
+}
+
+/// The landmarks as a GeoJSON FeatureCollection (WGS84 points, properties in metres).
+pub fn geojson(landmarks: &[(String, Landmark)]) -> serde_json::Value {
+    let features: Vec<serde_json::Value> = landmarks
+        .iter()
+        .map(|(time, l)| {
+            serde_json::json!({
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": [l.lon_deg, l.lat_deg]},
+                "properties": {
+                    "id": l.id, "class": class(l.class), "height_m": l.height_m,
+                    "extent_m": l.extent_m, "area_m2": l.area_m2,
+                    "observing_swaths": l.observing_swaths,
+                    "north_m": l.north_m, "east_m": l.east_m, "time_utc": time,
+                }
+            })
+        })
+        .collect();
+    serde_json::json!({"type": "FeatureCollection", "features": features})
+}
+
+pub struct LandmarkFile {
+    path: PathBuf,
+    csv: bool,
+    all: Vec<(String, Landmark)>,
+}
+
+fn build(c: Config, ctx: &BuildContext, csv: bool) -> Result<NodeImpl, String> {
+    Ok(NodeImpl::Process(Box::new(LandmarkFile {
+        path: ctx.resolve_path(&c.path),
+        csv,
+        all: Vec::new(),
+    })))
+}
+
+pub struct GeoJsonSink;
+pub struct CsvSink;
+
+impl Operator for GeoJsonSink {
+    const NAME: &'static str = "sink.geojson";
+    const SUMMARY: &'static str = "Writes landmarks as GeoJSON points (opens in QGIS)";
+    const KIND: Kind = Kind::Sink;
+    type Config = Config;
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<LandmarkList>("landmarks", "landmarks").many()]
+    }
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        build(c, ctx, false)
+    }
+}
+
+impl Operator for CsvSink {
+    const NAME: &'static str = "sink.csv";
+    const SUMMARY: &'static str = "Writes landmarks as CSV";
+    const KIND: Kind = Kind::Sink;
+    type Config = Config;
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<LandmarkList>("landmarks", "landmarks").many()]
+    }
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        build(c, ctx, true)
+    }
+}
+
+#[async_trait]
+impl Process for LandmarkFile {
+    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+        let list = p.get::<LandmarkList>()?;
+        let t = crate::formats::time::iso8601(list.time);
+        self.all
+            .extend(list.landmarks.iter().map(|l| (t.clone(), l.clone())));
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        let text = if self.csv {
+            let mut s = String::from("id,time_utc,class,lat_deg,lon_deg,north_m,east_m,height_m,extent_m,area_m2,observing_swaths\n");
+            for (t, l) in &self.all {
+                s.push_str(&format!(
+                    "{},{},{},{:.8},{:.8},{:.3},{:.3},{:.3},{:.3},{:.3},{}\n",
+                    l.id,
+                    t,
+                    class(l.class),
+                    l.lat_deg,
+                    l.lon_deg,
+                    l.north_m,
+                    l.east_m,
+                    l.height_m,
+                    l.extent_m,
+                    l.area_m2,
+                    l.observing_swaths
+                ));
+            }
+            s
+        } else {
+            serde_json::to_string_pretty(&geojson(&self.all))
+                .map_err(|e| OpError::new(e.to_string()))?
+        };
+        write(&self.path, text)
+    }
+}

@@ -1,0 +1,341 @@
+//! Semantic shadow landmark detection with height estimation (000_d5d68a332894a7fd.txt,
+//! Section V).
+//!
+//! 1. Candidates by intensity thresholding: cells below `t_i,l` and below `t_i,h`, each mask
+//!    cleaned by a 3×3 opening then closing.
+//! 2. Geometric filter on both masks' connected components (8-connected): area between `t_A,l`
+//!    and `t_A,h` and fill ratio `area / max(w, h)²` of the bounding box at least `t_ρbb`. Area
+//!    is the component's cell count × δ_m² (not OpenCV's `contourArea` through pixel centres,
+//!    which is smaller by about half a perimeter of cells). A `t_i,h` component is kept if it
+//!    shares a cell with a kept `t_i,l` component and touches no unobserved cell.
+//! 3. Class by the vote of the middle half of the swaths that observed it (first and last
+//!    quarters by time dropped; one more middle swath when the count is even): along each
+//!    swath's across-track line through the landmark, the profile (here sampled from the map
+//!    the swaths made, an approximation of fitting the raw swath), smoothed with σ_lc, is
+//!    fitted with the Gaussian derivative of eq. (9) twice, from a < 0 and from a > 0; the two
+//!    agree or the one with the smaller squared error wins; a < 0 (echo before shadow) votes
+//!    elevated.
+//! 4. Height from the shadow's nearest and farthest ground range `g1, g2` seen from the middle
+//!    swath at transducer altitude `H`: `h = H (g2 − g1) / g2` (similar triangles); kept if at
+//!    least `t_h`. Position: the shadow cell nearest the middle swath for elevated landmarks,
+//!    the farthest for lowered ones.
+
+use super::fit::{fit_gaussian_derivative, Bounds};
+use crate::geo::LocalFrame;
+use crate::msg::{Landmark, LandmarkClass, SonarMap};
+
+/// Table I of the paper.
+#[derive(Clone, Debug)]
+pub struct DetectorParams {
+    pub low_threshold: f64,
+    pub high_threshold: f64,
+    pub min_area_m2: f64,
+    pub max_area_m2: f64,
+    pub min_fill_ratio: f64,
+    pub sigma_lc: f64,
+    pub min_height_m: f64,
+}
+
+impl Default for DetectorParams {
+    fn default() -> Self {
+        DetectorParams {
+            low_threshold: 0.96,
+            high_threshold: 0.98,
+            min_area_m2: 0.4,
+            max_area_m2: 10.0,
+            min_fill_ratio: 0.15,
+            sigma_lc: 10.0,
+            min_height_m: 0.15,
+        }
+    }
+}
+
+fn threshold(map: &SonarMap, t: f64) -> Vec<bool> {
+    map.intensity
+        .iter()
+        .map(|&v| v.is_finite() && (v as f64) < t)
+        .collect()
+}
+
+fn morph(mask: &[bool], rows: usize, cols: usize, dilate: bool) -> Vec<bool> {
+    let mut out = vec![false; mask.len()];
+    for r in 0..rows {
+        for c in 0..cols {
+            let mut acc = !dilate;
+            for dr in -1i64..=1 {
+                for dc in -1i64..=1 {
+                    let (nr, nc) = (r as i64 + dr, c as i64 + dc);
+                    let v = nr >= 0
+                        && nc >= 0
+                        && (nr as usize) < rows
+                        && (nc as usize) < cols
+                        && mask[nr as usize * cols + nc as usize];
+                    if dilate {
+                        acc |= v
+                    } else {
+                        acc &= v
+                    }
+                }
+            }
+            out[r * cols + c] = acc;
+        }
+    }
+    out
+}
+
+/// 3×3 opening then closing.
+pub fn open_close(mask: &[bool], rows: usize, cols: usize) -> Vec<bool> {
+    let opened = morph(&morph(mask, rows, cols, false), rows, cols, true);
+    morph(&morph(&opened, rows, cols, true), rows, cols, false)
+}
+
+/// 8-connected components: the cells of each.
+pub fn components(mask: &[bool], rows: usize, cols: usize) -> Vec<Vec<usize>> {
+    let mut seen = vec![false; mask.len()];
+    let mut out = Vec::new();
+    for start in 0..mask.len() {
+        if !mask[start] || seen[start] {
+            continue;
+        }
+        let mut comp = vec![start];
+        seen[start] = true;
+        let mut i = 0;
+        while i < comp.len() {
+            let k = comp[i];
+            i += 1;
+            let (r, c) = ((k / cols) as i64, (k % cols) as i64);
+            for dr in -1..=1 {
+                for dc in -1..=1 {
+                    let (nr, nc) = (r + dr, c + dc);
+                    if nr < 0 || nc < 0 || nr as usize >= rows || nc as usize >= cols {
+                        continue;
+                    }
+                    let n = nr as usize * cols + nc as usize;
+                    if mask[n] && !seen[n] {
+                        seen[n] = true;
+                        comp.push(n);
+                    }
+                }
+            }
+        }
+        out.push(comp);
+    }
+    out
+}
+
+fn geometry_ok(cells: &[usize], cols: usize, res: f64, p: &DetectorParams) -> bool {
+    let area = cells.len() as f64 * res * res;
+    let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
+    for &k in cells {
+        let (r, c) = (k / cols, k % cols);
+        r0 = r0.min(r);
+        r1 = r1.max(r);
+        c0 = c0.min(c);
+        c1 = c1.max(c);
+    }
+    let side = ((r1 - r0 + 1).max(c1 - c0 + 1)) as f64 * res;
+    area >= p.min_area_m2 && area <= p.max_area_m2 && area / (side * side) >= p.min_fill_ratio
+}
+
+fn gaussian_smooth(y: &[f64], sigma: f64) -> Vec<f64> {
+    if sigma <= 0.0 {
+        return y.to_vec();
+    }
+    let half = (3.0 * sigma).ceil() as i64;
+    let w: Vec<f64> = (-half..=half)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    (0..y.len() as i64)
+        .map(|i| {
+            let (mut s, mut n) = (0.0, 0.0);
+            for (j, wj) in (-half..=half).zip(&w) {
+                let k = i + j;
+                if k >= 0 && (k as usize) < y.len() {
+                    s += wj * y[k as usize];
+                    n += wj;
+                }
+            }
+            s / n
+        })
+        .collect()
+}
+
+/// The class vote of one swath, or None when its profile is too short.
+fn vote(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> Option<bool> {
+    let s = &map.swaths[swath];
+    let (sn, se) = (s.north_m, s.east_m);
+    // Ground ranges of the landmark's cells from this swath, and which side it is on.
+    let mut gs: Vec<f64> = cells
+        .iter()
+        .map(|&k| {
+            let (n, e) = map.cell_centre(k / map.cols, k % map.cols);
+            ((n - sn).powi(2) + (e - se).powi(2)).sqrt()
+        })
+        .collect();
+    gs.sort_by(f64::total_cmp);
+    let (g1, g2) = (*gs.first()?, *gs.last()?);
+    let (cn, ce) = cells.iter().fold((0.0, 0.0), |acc, &k| {
+        let (n, e) = map.cell_centre(k / map.cols, k % map.cols);
+        (acc.0 + n, acc.1 + e)
+    });
+    let (cn, ce) = (cn / cells.len() as f64, ce / cells.len() as f64);
+    let dir = (ce - se).atan2(cn - sn);
+    let extent = (g2 - g1).max(map.resolution_m);
+    let (from, to) = ((g1 - 2.0 * extent).max(0.0), g2 + 2.0 * extent);
+    let step = map.resolution_m;
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    let mut g = from;
+    while g <= to {
+        let (n, e) = (sn + g * dir.cos(), se + g * dir.sin());
+        let r = ((map.origin_north_m - n) / map.resolution_m).floor();
+        let c = ((e - map.origin_east_m) / map.resolution_m).floor();
+        if r >= 0.0 && c >= 0.0 && (r as usize) < map.rows && (c as usize) < map.cols {
+            let v = map.intensity[r as usize * map.cols + c as usize];
+            if v.is_finite() {
+                x.push(g);
+                y.push(v as f64);
+            }
+        }
+        g += step;
+    }
+    if x.len() < 8 {
+        return None;
+    }
+    let y = gaussian_smooth(&y, p.sigma_lc);
+    let mean = y.iter().sum::<f64>() / y.len() as f64;
+    let amp = 10.0 * extent.powi(2);
+    let bounds = Bounds {
+        lo: [-amp, from, 0.05, 0.0],
+        hi: [amp, to, to - from, 2.0 * mean.max(1.0)],
+    };
+    let c0 = (extent / 2.0).max(0.1);
+    let scale = extent.powi(2) * 0.5;
+    let mid = 0.5 * (g1 + g2);
+    let (pn, en) = fit_gaussian_derivative(&x, &y, [-scale, mid, c0, mean], bounds);
+    let (pp, ep) = fit_gaussian_derivative(&x, &y, [scale, mid, c0, mean], bounds);
+    // Both starts agree, or the better fit decides.
+    let agree = pn[0].signum() == pp[0].signum();
+    let a = if agree || en <= ep { pn[0] } else { pp[0] };
+    Some(a < 0.0) // a < 0: echo before shadow: elevated
+}
+
+/// Landmarks of one map, with ids from `next_id`.
+pub fn detect(map: &SonarMap, p: &DetectorParams, next_id: &mut u64) -> Vec<Landmark> {
+    let (rows, cols, res) = (map.rows, map.cols, map.resolution_m);
+    let low = open_close(&threshold(map, p.low_threshold), rows, cols);
+    let high = open_close(&threshold(map, p.high_threshold), rows, cols);
+    let mut low_keep = vec![false; low.len()];
+    for comp in components(&low, rows, cols) {
+        if geometry_ok(&comp, cols, res, p) {
+            for k in comp {
+                low_keep[k] = true;
+            }
+        }
+    }
+    let unobserved = |k: usize| -> bool {
+        let (r, c) = ((k / cols) as i64, (k % cols) as i64);
+        [(-1, 0), (1, 0), (0, -1), (0, 1)].iter().any(|(dr, dc)| {
+            let (nr, nc) = (r + dr, c + dc);
+            nr < 0
+                || nc < 0
+                || nr as usize >= rows
+                || nc as usize >= cols
+                || !map.intensity[nr as usize * cols + nc as usize].is_finite()
+        })
+    };
+    let mut out = Vec::new();
+    for comp in components(&high, rows, cols) {
+        if !geometry_ok(&comp, cols, res, p)
+            || !comp.iter().any(|&k| low_keep[k])
+            || comp.iter().any(|&k| unobserved(k))
+        {
+            continue;
+        }
+        let mut swaths: Vec<u32> = comp
+            .iter()
+            .flat_map(|&k| map.observers_of(k).iter().copied())
+            .collect();
+        swaths.sort_unstable();
+        swaths.dedup();
+        if swaths.is_empty() {
+            continue;
+        }
+        // Middle half of the observing swaths (by time), one more if the count is even.
+        let n = swaths.len();
+        let (mut a, b) = (n / 4, n - n / 4);
+        let mut middle: Vec<u32> = swaths[a..b.max(a + 1)].to_vec();
+        if middle.len().is_multiple_of(2) && a > 0 {
+            a -= 1;
+            middle.insert(0, swaths[a]);
+        }
+        let votes: Vec<bool> = middle
+            .iter()
+            .filter_map(|&s| vote(map, &comp, s as usize, p))
+            .collect();
+        if votes.is_empty() {
+            continue;
+        }
+        let elevated = votes.iter().filter(|&&v| v).count() * 2 > votes.len();
+        let class = if elevated {
+            LandmarkClass::Elevated
+        } else {
+            LandmarkClass::Lowered
+        };
+        // Height and position from the middle swath.
+        let centre = swaths[n / 2] as usize;
+        let s = &map.swaths[centre];
+        let seen: Vec<usize> = comp
+            .iter()
+            .copied()
+            .filter(|&k| map.observers_of(k).contains(&(centre as u32)))
+            .collect();
+        let cells = if seen.is_empty() { &comp } else { &seen };
+        let range = |k: usize| {
+            let (nn, ee) = map.cell_centre(k / cols, k % cols);
+            ((nn - s.north_m).powi(2) + (ee - s.east_m).powi(2)).sqrt()
+        };
+        let near = *cells
+            .iter()
+            .min_by(|&&x, &&y| range(x).total_cmp(&range(y)))
+            .expect("non-empty");
+        let far = *cells
+            .iter()
+            .max_by(|&&x, &&y| range(x).total_cmp(&range(y)))
+            .expect("non-empty");
+        let (g1, g2) = (range(near), range(far));
+        let height = s.altitude_m * (g2 - g1) / g2.max(1e-9);
+        if height < p.min_height_m {
+            continue;
+        }
+        let at = if elevated { near } else { far };
+        let (north, east) = map.cell_centre(at / cols, at % cols);
+        let (lat, lon, _) = LocalFrame::new(s.lat_deg, s.lon_deg).to_geodetic([
+            north - s.north_m,
+            east - s.east_m,
+            0.0,
+        ]);
+        let area = comp.len() as f64 * res * res;
+        let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
+        for &k in &comp {
+            r0 = r0.min(k / cols);
+            r1 = r1.max(k / cols);
+            c0 = c0.min(k % cols);
+            c1 = c1.max(k % cols);
+        }
+        out.push(Landmark {
+            id: *next_id,
+            north_m: north,
+            east_m: east,
+            lat_deg: lat,
+            lon_deg: lon,
+            class,
+            height_m: height,
+            extent_m: ((r1 - r0 + 1).max(c1 - c0 + 1)) as f64 * res,
+            area_m2: area,
+            observing_swaths: n as u32,
+        });
+        *next_id += 1;
+    }
+    out
+}
