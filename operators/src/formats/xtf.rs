@@ -4,7 +4,8 @@
 //! further 1024-byte block for every 8 channels beyond 6), then packets. Every packet starts
 //! with magic 0xFACE, a header type and its whole length, so packets of unknown types are
 //! skipped by length and counted. Decoded: sonar pings (type 0, 8- and 16-bit samples), attitude
-//! (3), navigation (42) and raw position (107).
+//! (3) and raw position (107). Navigation packets (42) are skipped and counted like any other
+//! undecoded type: no file at hand carries one to check a decoder against.
 
 use super::bytes::Bytes;
 use super::time::utc;
@@ -251,24 +252,7 @@ impl<'a> XtfReader<'a> {
     }
 
     fn parse_ping(&mut self, at: usize, rec: Bytes<'a>) -> Option<XtfPing> {
-        let date = (
-            rec.u16_le(14)?,
-            rec.u8(16)?,
-            rec.u8(17)?,
-            rec.u8(18)?,
-            rec.u8(19)?,
-            rec.u8(20)?,
-            rec.u8(21)?,
-        );
-        let time = utc(
-            date.0 as i64,
-            date.1 as u32,
-            date.2 as u32,
-            date.3 as u32,
-            date.4 as u32,
-            date.5 as u32,
-            date.6 as u64 * 10_000_000,
-        );
+        let time = calendar(rec, 14, rec.u8(21)? as u64 * 10_000_000)?;
         let n_chans = rec.u16_le(4)? as usize;
         let mut ping = XtfPing {
             offset: at as u64,
@@ -364,15 +348,7 @@ impl<'a> XtfReader<'a> {
 fn attitude(rec: Bytes<'_>) -> Option<XtfAttitude> {
     let ms = rec.u16_le(61)? as u64;
     Some(XtfAttitude {
-        time: utc(
-            rec.u16_le(54)? as i64,
-            rec.u8(56)? as u32,
-            rec.u8(57)? as u32,
-            rec.u8(58)? as u32,
-            rec.u8(59)? as u32,
-            rec.u8(60)? as u32,
-            ms * 1_000_000,
-        ),
+        time: calendar(rec, 54, ms * 1_000_000)?,
         pitch_deg: rec.f32_le(30)? as f64,
         roll_deg: rec.f32_le(34)? as f64,
         heave_m: rec.f32_le(38)? as f64,
@@ -380,39 +356,24 @@ fn attitude(rec: Bytes<'_>) -> Option<XtfAttitude> {
     })
 }
 
+/// Year (u16) at `at`, then month, day, hour, minute and second (u8), plus `nanos`.
+fn calendar(rec: Bytes<'_>, at: usize, nanos: u64) -> Option<Option<Timestamp>> {
+    Some(utc(
+        rec.u16_le(at)? as i64,
+        rec.u8(at + 2)? as u32,
+        rec.u8(at + 3)? as u32,
+        rec.u8(at + 4)? as u32,
+        rec.u8(at + 5)? as u32,
+        rec.u8(at + 6)? as u32,
+        nanos,
+    ))
+}
+
 fn pos_raw(rec: Bytes<'_>) -> Option<XtfPosition> {
     // MicroSeconds holds units of 0.0001 s (0..9999).
     let tenth_ms = rec.u16_le(21)? as u64;
     Some(XtfPosition {
-        time: utc(
-            rec.u16_le(14)? as i64,
-            rec.u8(16)? as u32,
-            rec.u8(17)? as u32,
-            rec.u8(18)? as u32,
-            rec.u8(19)? as u32,
-            rec.u8(20)? as u32,
-            tenth_ms * 100_000,
-        ),
-        y: rec.f64_le(23)?,
-        x: rec.f64_le(31)?,
-        altitude_m: rec.f64_le(39)?,
-    })
-}
-
-/// Navigation packet (type 42, `XTFNAVIGATIONDATA`). Layout from the X41 specification; no
-/// file at hand carries one, so this decoder is not checked against real data.
-fn navigation(rec: Bytes<'_>) -> Option<XtfPosition> {
-    let tenth_ms = rec.u16_le(21)? as u64;
-    Some(XtfPosition {
-        time: utc(
-            rec.u16_le(14)? as i64,
-            rec.u8(16)? as u32,
-            rec.u8(17)? as u32,
-            rec.u8(18)? as u32,
-            rec.u8(19)? as u32,
-            rec.u8(20)? as u32,
-            tenth_ms * 100_000,
-        ),
+        time: calendar(rec, 14, tenth_ms * 100_000)?,
         y: rec.f64_le(23)?,
         x: rec.f64_le(31)?,
         altitude_m: rec.f64_le(39)?,
@@ -492,13 +453,6 @@ impl<'a> Iterator for XtfReader<'a> {
                 }
             },
             TYPE_POS_RAW_NAVIGATION => match pos_raw(rec) {
-                Some(p) => XtfRecord::Position(p),
-                None => {
-                    short(self);
-                    return None;
-                }
-            },
-            TYPE_NAVIGATION => match navigation(rec) {
                 Some(p) => XtfRecord::Position(p),
                 None => {
                     short(self);
