@@ -1,7 +1,7 @@
 //! `source.humminbird`: a Humminbird recording (DAT + Bnnn.SON) as side-scan and echo pings.
 //!
 //! B002 (port) and B003 (starboard) pings are paired by their order in the two files (their
-//! record numbers are checked to agree) into side-scan pings; B000 and B001 are emitted as
+//! times are checked to agree within 200 ms) into side-scan pings; B000 and B001 are emitted as
 //! down-looking echo pings. Everything is emitted in time order.
 //!
 //! Humminbird files do not record the range or sample rate. `sample_resolution_m` defaults to
@@ -140,7 +140,9 @@ impl HumminbirdSource {
         }
         let mut mismatched = 0;
         for (p, s) in port.iter().zip(&stbd) {
-            if p.record != s.record {
+            // The two sides are pinged together (their record numbers interleave): pairs more
+            // than 200 ms apart are flagged.
+            if p.time_ms.abs_diff(s.time_ms) > 200 {
                 mismatched += 1;
             }
             let t = p.time(dat);
