@@ -5,7 +5,7 @@
 //! A last, partial batch is mapped at end of stream.
 
 use super::blind_zone::Config as BlindZoneConfig;
-use super::mapper::{map_batch, MapParams};
+use super::mapper::{map_batch_with, MapParams, Method};
 use crate::msg::{SidescanPing, SonarMap};
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -38,9 +38,13 @@ pub struct Config {
     pub batch_swaths: usize,
     /// Fraction of a batch shared with the next one. Section V: 0.5.
     pub overlap: f64,
-    /// kNN gap fill: neighbours, and the largest distance to them (metres). Default 2, 0.2.
+    /// kNN gap fill (or, for `method = "knn"`, the map itself): neighbours, and the largest
+    /// distance to them (metres). Default 2, 0.2.
     pub knn_k: usize,
     pub knn_max_distance_m: f64,
+    /// "proposed" (the paper's, default), "original" (every cell against every swath, its
+    /// reference [11]) or "knn" (k nearest bins, its reference [20]).
+    pub method: Method,
 }
 
 impl Default for Config {
@@ -58,6 +62,7 @@ impl Default for Config {
             overlap: 0.5,
             knn_k: 2,
             knn_max_distance_m: 0.2,
+            method: Method::Proposed,
         }
     }
 }
@@ -83,6 +88,7 @@ impl Config {
 
 pub struct MapOp {
     params: MapParams,
+    method: Method,
     batch: usize,
     step: usize,
     buffer: VecDeque<Arc<SidescanPing>>,
@@ -122,6 +128,7 @@ impl Operator for MapOp {
         let step = ((c.batch_swaths as f64 * (1.0 - c.overlap)).round() as usize).max(1);
         Ok(NodeImpl::Process(Box::new(MapOp {
             params: c.params(),
+            method: c.method,
             batch: c.batch_swaths,
             step,
             buffer: VecDeque::new(),
@@ -135,7 +142,7 @@ impl Operator for MapOp {
 impl MapOp {
     async fn emit(&mut self, out: &mut Outputs) {
         let pings: Vec<&SidescanPing> = self.buffer.iter().map(|p| p.as_ref()).collect();
-        if let Some((map, _)) = map_batch(&pings, &self.params, self.batches) {
+        if let Some((map, _)) = map_batch_with(&pings, &self.params, self.batches, self.method) {
             let t = map.time;
             out.send_msg(0, t, map).await;
             self.batches += 1;

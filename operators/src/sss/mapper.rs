@@ -206,14 +206,101 @@ impl ProbabilisticMapper {
         self.corner_geom[k]
     }
 
-    /// Adds one swath (Algorithm 1, lines 2-10). Returns false if it has no usable navigation.
-    pub fn add_swath(&mut self, ping: &SidescanPing) -> bool {
-        let Some(s) = self.geometry(ping) else {
-            return false;
+    /// One cell against one side of a swath: eq. (3), and if accepted eq. (5)-(7). Returns
+    /// whether the cell is observed (P ≥ ε). `cached` shares corner geometry between cells.
+    fn evaluate_cell(
+        &mut self,
+        s: &SwathGeom<'_>,
+        side: usize,
+        r: usize,
+        c: usize,
+        id: u32,
+        cached: bool,
+    ) -> bool {
+        let sigma = self.params.horizontal_opening_rad / 2.0;
+        let eps = self.params.probability_threshold;
+        let axis = if side == 1 {
+            FRAC_PI_2
+        } else {
+            3.0 * FRAC_PI_2
         };
-        self.stamp = self.stamp.wrapping_add(1).max(1);
+        let cell = r * self.grid.cols + c;
+        let corner = |m: &mut Self, rr: usize, cc: usize| {
+            if cached {
+                m.corner_polar(s, rr, cc)
+            } else {
+                let (cn, ce) = m.grid.corner(rr, cc);
+                let (dn, de) = (cn - s.n, ce - s.e);
+                (
+                    (dn * dn + de * de).sqrt(),
+                    (de.atan2(dn) - s.heading).rem_euclid(TAU),
+                )
+            }
+        };
+        let corners = [
+            corner(self, r, c),
+            corner(self, r, c + 1),
+            corner(self, r + 1, c),
+            corner(self, r + 1, c + 1),
+        ];
+        let g_hi = corners.iter().map(|k| k.0).fold(0.0, f64::max);
+        let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &(_, t) in &corners {
+            // Azimuth relative to this side's acoustic axis, in (−π, π].
+            let rel = (t - axis + PI).rem_euclid(TAU) - PI;
+            t_lo = t_lo.min(rel);
+            t_hi = t_hi.max(rel);
+        }
+        let inside = g_hi > s.g_fbr[side] && g_hi < s.g_max[side] && t_hi - t_lo < PI;
+        let prob = if inside {
+            self.counts.eq3 += 1;
+            observation_probability(t_lo, t_hi, sigma)
+        } else {
+            0.0
+        };
+        if prob < eps {
+            if prob > 0.0 {
+                self.faint[cell] = true;
+            }
+            return false;
+        }
+        // eq. (5): mean of the corners' interpolated intensities.
+        self.counts.eq5 += 1;
+        let mut sum = 0.0;
+        let mut valid = 0;
+        for &(g, _) in &corners {
+            let r_s = (g * g + s.alt[side] * s.alt[side]).sqrt();
+            if r_s < s.r_fbr[side] {
+                continue;
+            }
+            let idx = r_s / s.bin_m - 0.5;
+            let lo = idx.floor();
+            let w1 = idx - lo;
+            let (lo, hi) = (lo as isize, lo as isize + 1);
+            let bins = s.bins[side];
+            if lo < 0 || hi as usize >= bins.len() {
+                continue;
+            }
+            let v = w1 * bins[hi as usize] as f64 + (1.0 - w1) * bins[lo as usize] as f64;
+            if v.is_finite() {
+                sum += v;
+                valid += 1;
+            }
+        }
+        if valid > 0 {
+            let vm = sum / valid as f64;
+            self.v[cell] += prob * vm; // eq. (6)
+            self.p[cell] += prob; // eq. (7)
+            self.observers[cell].push(id);
+        }
+        true
+    }
+
+    fn push_pose(&mut self, ping: &SidescanPing) -> u32 {
         let id = self.swaths.len() as u32;
-        let nav = ping.nav.as_ref().expect("geometry checked the navigation");
+        let Some(nav) = ping.nav.as_ref() else {
+            return id;
+        };
         self.swaths.push(SwathPose {
             time: ping.time,
             ping_number: ping.ping_number,
@@ -224,8 +311,16 @@ impl ProbabilisticMapper {
             lat_deg: nav.lat_deg,
             lon_deg: nav.lon_deg,
         });
-        let sigma = self.params.horizontal_opening_rad / 2.0;
-        let eps = self.params.probability_threshold;
+        id
+    }
+
+    /// Adds one swath (Algorithm 1, lines 2-10). Returns false if it has no usable navigation.
+    pub fn add_swath(&mut self, ping: &SidescanPing) -> bool {
+        let Some(s) = self.geometry(ping) else {
+            return false;
+        };
+        self.stamp = self.stamp.wrapping_add(1).max(1);
+        let id = self.push_pose(ping);
         let res = self.grid.resolution_m;
         for side in 0..2 {
             // Seeds: the cells around the first cell beyond the blind zone on this side.
@@ -249,72 +344,14 @@ impl ProbabilisticMapper {
                     }
                 }
             }
-            let axis = if side == 1 {
-                FRAC_PI_2
-            } else {
-                3.0 * FRAC_PI_2
-            };
             while let Some((r, c)) = self.queue.pop_front() {
                 let cell = r * self.grid.cols + c;
                 if self.visited[cell] == self.stamp {
                     continue;
                 }
                 self.visited[cell] = self.stamp;
-                let corners = [
-                    self.corner_polar(&s, r, c),
-                    self.corner_polar(&s, r, c + 1),
-                    self.corner_polar(&s, r + 1, c),
-                    self.corner_polar(&s, r + 1, c + 1),
-                ];
-                let g_hi = corners.iter().map(|k| k.0).fold(0.0, f64::max);
-                let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                for &(_, t) in &corners {
-                    // Azimuth relative to this side's acoustic axis, in (−π, π].
-                    let rel = (t - axis + PI).rem_euclid(TAU) - PI;
-                    t_lo = t_lo.min(rel);
-                    t_hi = t_hi.max(rel);
-                }
-                let inside = g_hi > s.g_fbr[side] && g_hi < s.g_max[side] && t_hi - t_lo < PI;
-                let prob = if inside {
-                    self.counts.eq3 += 1;
-                    observation_probability(t_lo, t_hi, sigma)
-                } else {
-                    0.0
-                };
-                if prob < eps {
-                    if prob > 0.0 {
-                        self.faint[cell] = true;
-                    }
+                if !self.evaluate_cell(&s, side, r, c, id, true) {
                     continue;
-                }
-                // eq. (5): mean of the corners' interpolated intensities.
-                self.counts.eq5 += 1;
-                let mut sum = 0.0;
-                let mut valid = 0;
-                for &(g, _) in &corners {
-                    let r_s = (g * g + s.alt[side] * s.alt[side]).sqrt();
-                    if r_s < s.r_fbr[side] {
-                        continue;
-                    }
-                    let idx = r_s / s.bin_m - 0.5;
-                    let lo = idx.floor();
-                    let w1 = idx - lo;
-                    let (lo, hi) = (lo as isize, lo as isize + 1);
-                    let bins = s.bins[side];
-                    if lo < 0 || hi as usize >= bins.len() {
-                        continue;
-                    }
-                    let v = w1 * bins[hi as usize] as f64 + (1.0 - w1) * bins[lo as usize] as f64;
-                    if v.is_finite() {
-                        sum += v;
-                        valid += 1;
-                    }
-                }
-                if valid > 0 {
-                    let vm = sum / valid as f64;
-                    self.v[cell] += prob * vm; // eq. (6)
-                    self.p[cell] += prob; // eq. (7)
-                    self.observers[cell].push(id);
                 }
                 for (dr, dc) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
                     let (nr, nc) = (r as i64 + dr, c as i64 + dc);
@@ -328,6 +365,24 @@ impl ProbabilisticMapper {
                             self.queue.push_back((nr as usize, nc as usize));
                         }
                     }
+                }
+            }
+        }
+        true
+    }
+
+    /// Adds one swath the way the original probabilistic method does (its reference [11]):
+    /// every cell of the map is tested against the swath, each cell's corners computed afresh.
+    /// The baseline of the paper's Tables II and III; same equations, no flood fill, no sharing.
+    pub fn add_swath_exhaustive(&mut self, ping: &SidescanPing) -> bool {
+        let Some(s) = self.geometry(ping) else {
+            return false;
+        };
+        let id = self.push_pose(ping);
+        for side in 0..2 {
+            for r in 0..self.grid.rows {
+                for c in 0..self.grid.cols {
+                    self.evaluate_cell(&s, side, r, c, id, false);
                 }
             }
         }
@@ -399,22 +454,147 @@ impl ProbabilisticMapper {
     }
 }
 
+/// Which map generator.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The paper's: flood fill, shared corners (Algorithm 1).
+    #[default]
+    Proposed,
+    /// Its reference [11]: every cell against every swath.
+    Original,
+    /// Its reference [20]: mean of the k nearest bins within a distance (see [`map_knn`]).
+    Knn,
+}
+
 /// Maps a batch of pings on a grid around them.
 pub fn map_batch(
     pings: &[&SidescanPing],
     params: &MapParams,
     batch: u64,
 ) -> Option<(SonarMap, EquationCounts)> {
+    map_batch_with(pings, params, batch, Method::Proposed)
+}
+
+/// Maps a batch with the chosen method.
+pub fn map_batch_with(
+    pings: &[&SidescanPing],
+    params: &MapParams,
+    batch: u64,
+    method: Method,
+) -> Option<(SonarMap, EquationCounts)> {
     let margin = pings.iter().map(|p| p.range_m).fold(0.0, f64::max) + 1.0;
     let grid = Grid::around(pings, params.resolution_m, margin)?;
+    if method == Method::Knn {
+        let mut map = map_knn(pings, grid, params);
+        map.batch = batch;
+        return Some((map, EquationCounts::default()));
+    }
     let mut m = ProbabilisticMapper::new(grid, params.clone());
     for p in pings {
-        m.add_swath(p);
+        if method == Method::Original {
+            m.add_swath_exhaustive(p);
+        } else {
+            m.add_swath(p);
+        }
     }
     let mut counts = m.counts;
     let map = m.finish(batch);
     counts.eq8 = map.weight.iter().filter(|&&w| w > 0.0).count() as u64;
     Some((map, counts))
+}
+
+/// The kNN map generation of the paper's reference [20]: every valid bin is placed on the
+/// seabed (flat-seabed ground range from slant range and altitude); each cell takes the mean
+/// of its `knn_k` nearest bins if the nearest lies within `knn_max_distance_m`. Bins are
+/// bucketed by cell for the search.
+pub fn map_knn(pings: &[&SidescanPing], grid: Grid, params: &MapParams) -> SonarMap {
+    let cells = grid.rows * grid.cols;
+    let mut buckets: Vec<Vec<(f32, f32, f32)>> = vec![Vec::new(); cells];
+    let mut swaths = Vec::new();
+    for p in pings {
+        let Some(nav) = p.nav.as_ref() else { continue };
+        let Some(alt) = nav.altitude_m else { continue };
+        let h = nav.heading_deg.unwrap_or(0.0).to_radians();
+        swaths.push(SwathPose {
+            time: p.time,
+            ping_number: p.ping_number,
+            north_m: nav.north_m,
+            east_m: nav.east_m,
+            heading_deg: nav.heading_deg.unwrap_or(0.0),
+            altitude_m: alt,
+            lat_deg: nav.lat_deg,
+            lon_deg: nav.lon_deg,
+        });
+        for (side, bins) in [(-1.0, &p.port), (1.0, &p.starboard)] {
+            let dir = h + side * FRAC_PI_2;
+            for (i, &v) in bins.iter().enumerate() {
+                if !v.is_finite() {
+                    continue;
+                }
+                let r = (i as f64 + 0.5) * p.bin_size_m;
+                if r <= alt {
+                    continue;
+                }
+                let g = (r * r - alt * alt).sqrt();
+                let (n, e) = (nav.north_m + g * dir.cos(), nav.east_m + g * dir.sin());
+                if let Some((rr, cc)) = grid.cell_of(n, e) {
+                    buckets[rr * grid.cols + cc].push((n as f32, e as f32, v));
+                }
+            }
+        }
+    }
+    let reach = (params.knn_max_distance_m / grid.resolution_m).ceil() as i64;
+    let max2 = (params.knn_max_distance_m * params.knn_max_distance_m) as f32;
+    let mut intensity = vec![f32::NAN; cells];
+    let mut near: Vec<(f32, f32)> = Vec::new();
+    for r in 0..grid.rows as i64 {
+        for c in 0..grid.cols as i64 {
+            let (cn, ce) = (
+                grid.origin_north_m - (r as f64 + 0.5) * grid.resolution_m,
+                grid.origin_east_m + (c as f64 + 0.5) * grid.resolution_m,
+            );
+            near.clear();
+            for dr in -reach..=reach {
+                for dc in -reach..=reach {
+                    let (nr, nc) = (r + dr, c + dc);
+                    if nr < 0 || nc < 0 || nr >= grid.rows as i64 || nc >= grid.cols as i64 {
+                        continue;
+                    }
+                    for &(n, e, v) in &buckets[(nr * grid.cols as i64 + nc) as usize] {
+                        let d2 = (n - cn as f32).powi(2) + (e - ce as f32).powi(2);
+                        if d2 <= max2 {
+                            near.push((d2, v));
+                        }
+                    }
+                }
+            }
+            if near.is_empty() {
+                continue;
+            }
+            let k = params.knn_k.max(1).min(near.len());
+            near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+            intensity[(r * grid.cols as i64 + c) as usize] =
+                near[..k].iter().map(|x| x.1).sum::<f32>() / k as f32;
+        }
+    }
+    SonarMap {
+        time: swaths.last().map(|s| s.time).unwrap_or_default(),
+        batch: 0,
+        origin_north_m: grid.origin_north_m,
+        origin_east_m: grid.origin_east_m,
+        resolution_m: grid.resolution_m,
+        rows: grid.rows,
+        cols: grid.cols,
+        weight: intensity
+            .iter()
+            .map(|v| if v.is_finite() { 1.0 } else { 0.0 })
+            .collect(),
+        intensity,
+        observer_offsets: vec![0; cells + 1],
+        observers: Vec::new(),
+        swaths,
+    }
 }
 
 #[cfg(test)]
@@ -518,6 +698,49 @@ mod tests {
         // Every observed cell knows which swaths saw it.
         let k = map.index(map.rows / 2, map.cols / 2 + 150);
         assert!(!map.observers_of(k).is_empty());
+    }
+
+    #[test]
+    fn the_baselines_map_the_same_seabed() {
+        let refl = |_n: f64, e: f64| 1.0 + 0.3 * (std::f64::consts::TAU * e / 8.0).sin();
+        let pings = synthetic_pings(refl);
+        let refs: Vec<&SidescanPing> = pings[..60].iter().collect();
+        let (ours, c_ours) = map_batch_with(&refs, &params(), 0, Method::Proposed).unwrap();
+        let (orig, c_orig) = map_batch_with(&refs, &params(), 0, Method::Original).unwrap();
+        // Same equations: where both observed a cell, the same value; the exhaustive method
+        // also reaches the few cells the flood fill cannot (and fills more gaps from them).
+        assert_eq!(ours.intensity.len(), orig.intensity.len());
+        let (mut both, mut only_orig) = (0, 0);
+        for (k, (a, b)) in ours.intensity.iter().zip(&orig.intensity).enumerate() {
+            if ours.weight[k] > 0.0 && orig.weight[k] > 0.0 {
+                assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+                both += 1;
+            } else if orig.weight[k] > 0.0 {
+                only_orig += 1;
+            }
+            assert!(
+                !(ours.weight[k] > 0.0 && orig.weight[k] == 0.0),
+                "flood fill found a cell the exhaustive search did not"
+            );
+        }
+        assert!(
+            only_orig * 100 < both,
+            "{only_orig} of {both} cells missed by the flood fill"
+        );
+        assert!(c_ours.eq5 <= c_orig.eq5);
+        assert!(c_orig.eq3 > 2 * c_ours.eq3, "{c_orig:?} vs {c_ours:?}");
+        let (knn, _) = map_batch_with(&refs, &params(), 0, Method::Knn).unwrap();
+        let mut worst: f64 = 0.0;
+        for r in 0..knn.rows {
+            for c in 0..knn.cols {
+                let (n, e) = knn.cell_centre(r, c);
+                let v = knn.intensity[knn.index(r, c)];
+                if n > 1.0 && n < 6.0 && e.abs() > 9.0 && e.abs() < 26.0 && v.is_finite() {
+                    worst = worst.max(((v as f64) - refl(n, e)).abs() / refl(n, e));
+                }
+            }
+        }
+        assert!(worst < 0.05, "kNN worst relative error {worst}");
     }
 
     #[test]
