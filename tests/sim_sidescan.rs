@@ -176,3 +176,13 @@ fn random_objects_lie_inside_the_swaths() {
         );
     }
 }
+
+#[test]
+fn object_density_scales_the_count() {
+    let mut c = SimConfig::default();
+    c.objects.density_per_1000_m2 = Some(1.0);
+    let sim = SideScanSim::new(c).unwrap();
+    // Path 2 × 120 m + turn ≈ 319 m; usable swath 2 × (26.1 − 7.0 − 7) m: about 7.7 objects/1000 m².
+    let n = sim.truth().landmarks.len();
+    assert!((6..=9).contains(&n), "{n} objects");
+}

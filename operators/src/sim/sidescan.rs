@@ -148,6 +148,8 @@ impl Default for DeadReckoningConfig {
 pub struct ObjectsConfig {
     /// Objects placed at random within the swaths. Default 24.
     pub count: usize,
+    /// Instead of `count`: objects per 1000 m² of swept seabed (both swaths along the path).
+    pub density_per_1000_m2: Option<f64>,
     /// Fraction of random objects that are lowered (holes). Default 0.25.
     pub lowered_fraction: f64,
     /// Objects at given places (in addition to the random ones).
@@ -158,6 +160,7 @@ impl Default for ObjectsConfig {
     fn default() -> Self {
         ObjectsConfig {
             count: 24,
+            density_per_1000_m2: None,
             lowered_fraction: 0.25,
             list: Vec::new(),
         }
@@ -271,17 +274,24 @@ impl SideScanSim {
         let g_max = (s.range_m.powi(2) - alt.powi(2)).sqrt();
         let mut rng = Rng::new(cfg.seed);
         let mut objects = cfg.objects.list.clone();
-        if cfg.objects.count > 0 {
+        let count = match cfg.objects.density_per_1000_m2 {
+            // Usable swath on both sides of the whole path.
+            Some(d) => {
+                (d * path.length() * 2.0 * (g_max - g_min - 7.0).max(0.0) / 1000.0).round() as usize
+            }
+            None => cfg.objects.count,
+        };
+        if count > 0 {
             // Draw along the covered part of the path so that every object is seen.
             let candidates = random_objects(
                 &mut rng,
-                cfg.objects.count * 40,
+                count * 40,
                 (-g_max, path_extent(&path).0 + g_max),
                 (-g_max, path_extent(&path).1 + g_max),
                 cfg.objects.lowered_fraction,
             );
             for o in candidates {
-                if objects.len() >= cfg.objects.list.len() + cfg.objects.count {
+                if objects.len() >= cfg.objects.list.len() + count {
                     break;
                 }
                 let d = distance_to_path(&path, o.north_m, o.east_m);
