@@ -2,7 +2,9 @@
 
 pub mod diagnostic;
 pub mod draw;
+mod edges;
 pub mod load;
+mod record;
 pub mod validate;
 
 pub use diagnostic::{Diagnostic, SourceMap, Span};
