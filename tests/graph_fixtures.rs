@@ -5,6 +5,19 @@ use sonarflow::runtime::graph::{self, SourceMap};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// `graphs/mcap_replay.toml` replays what `graphs/sim_sidescan_record.toml` records: make the
+/// recording once before the shipped graphs are checked.
+fn ensure_recording() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+            .args(["run", "graphs/sim_sidescan_record.toml", "--quiet"])
+            .output()
+            .expect("run the recording graph");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    });
+}
+
 /// Graphs that read `../shared/data` are checked only where that data is present.
 fn needs_absent_data(path: &Path) -> bool {
     let text = std::fs::read_to_string(path).unwrap_or_default();
@@ -45,6 +58,7 @@ fn valid_fixtures_and_shipped_graphs_are_accepted() {
     files.extend(toml_files("graphs"));
     assert!(files.len() >= 4, "expected fixtures, found {files:?}");
     files.retain(|f| !needs_absent_data(f));
+    ensure_recording();
     for f in files {
         if let Err(text) = render(&f) {
             panic!("{} was rejected:\n{text}", f.display());
@@ -81,6 +95,7 @@ fn check_command_exit_codes() {
     let mut valid = toml_files("tests/graphs/valid");
     valid.extend(toml_files("graphs"));
     valid.retain(|f| !needs_absent_data(f));
+    ensure_recording();
     let out = Command::new(bin)
         .arg("check")
         .args(&valid)
