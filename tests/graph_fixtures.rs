@@ -14,7 +14,11 @@ fn ensure_recording() {
             .args(["run", "graphs/sim_sidescan_record.toml", "--quiet"])
             .output()
             .expect("run the recording graph");
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     });
 }
 
