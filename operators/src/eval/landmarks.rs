@@ -253,15 +253,9 @@ impl Process for EvalLandmarks {
         );
         print!("{}", e.table());
         if let Some(path) = &self.json {
-            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|er| {
-                    OpError::new(format!("cannot create `{}`: {er}", dir.display()))
-                })?;
-            }
             let text =
                 serde_json::to_string_pretty(&e).map_err(|er| OpError::new(er.to_string()))?;
-            std::fs::write(path, text)
-                .map_err(|er| OpError::new(format!("cannot write `{}`: {er}", path.display())))?;
+            crate::sinks::write_file(path, text)?;
         }
         Ok(())
     }

@@ -25,6 +25,17 @@ pub struct ReadWarning {
     pub message: String,
 }
 
+impl ReadWarning {
+    /// A fault in `file` at byte `offset` (a reader stops there).
+    pub fn at(file: &str, offset: usize, message: String) -> Self {
+        ReadWarning {
+            file: file.to_string(),
+            offset: offset as u64,
+            message,
+        }
+    }
+}
+
 impl fmt::Display for ReadWarning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}: byte {}: {}", self.file, self.offset, self.message)

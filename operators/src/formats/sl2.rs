@@ -134,11 +134,8 @@ impl<'a> Sl2Reader<'a> {
     }
 
     fn warn(&mut self, offset: usize, message: String) {
-        self.warnings.push(ReadWarning {
-            file: self.name.clone(),
-            offset: offset as u64,
-            message,
-        });
+        self.warnings
+            .push(ReadWarning::at(&self.name, offset, message));
         self.done = true;
     }
 }

@@ -243,11 +243,8 @@ impl<'a> XtfReader<'a> {
     }
 
     fn warn(&mut self, offset: usize, message: String) {
-        self.warnings.push(ReadWarning {
-            file: self.name.clone(),
-            offset: offset as u64,
-            message,
-        });
+        self.warnings
+            .push(ReadWarning::at(&self.name, offset, message));
         self.done = true;
     }
 

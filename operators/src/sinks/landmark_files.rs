@@ -24,15 +24,6 @@ fn class(c: LandmarkClass) -> &'static str {
     }
 }
 
-fn write(path: &PathBuf, text: String) -> Result<(), OpError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| OpError::new(format!("cannot create `{}`: {e}", dir.display())))?;
-    }
-    std::fs::write(path, text)
-        .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
-}
-
 /// The landmarks as a GeoJSON FeatureCollection (WGS84 points, properties in metres).
 pub fn geojson(landmarks: &[(String, Landmark)]) -> serde_json::Value {
     let features: Vec<serde_json::Value> = landmarks
@@ -130,6 +121,6 @@ impl Process for LandmarkFile {
             serde_json::to_string_pretty(&geojson(&self.all))
                 .map_err(|e| OpError::new(e.to_string()))?
         };
-        write(&self.path, text)
+        super::write_file(&self.path, text)
     }
 }

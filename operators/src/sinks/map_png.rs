@@ -200,13 +200,8 @@ impl Operator for MapPng {
     }
 }
 
-fn save(img: &RgbImage, path: &Path) -> Result<(), OpError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| OpError::new(format!("cannot create `{}`: {e}", dir.display())))?;
-    }
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
+fn save(img: RgbImage, path: &Path) -> Result<(), OpError> {
+    super::save_png(image::DynamicImage::ImageRgb8(img), path)
 }
 
 #[async_trait]
@@ -234,13 +229,13 @@ impl Process for MapPng {
                     .base
                     .join(pattern.replace("{batch}", &format!("{:03}", m.batch)));
                 save(
-                    &Canvas::from_map(m).render(self.low, self.high, &lists),
+                    Canvas::from_map(m).render(self.low, self.high, &lists),
                     &file,
                 )?;
             }
         }
         if let (Some(file), Some(canvas)) = (&self.mosaic, Canvas::mosaic(&self.maps)) {
-            save(&canvas.render(self.low, self.high, &lists), file)?;
+            save(canvas.render(self.low, self.high, &lists), file)?;
             tracing::info!("wrote mosaic {} ({} maps)", file.display(), self.maps.len());
         }
         Ok(())

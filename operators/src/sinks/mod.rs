@@ -4,7 +4,31 @@ pub mod landmark_files;
 pub mod map_png;
 pub mod waterfall;
 
-use sonarflow_runtime::Registry;
+use sonarflow_runtime::{OpError, Registry};
+use std::path::Path;
+
+/// Creates the folder of an output file (if it has one).
+pub fn create_parent(path: &Path) -> Result<(), OpError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| OpError::new(format!("cannot create `{}`: {e}", dir.display())))?;
+    }
+    Ok(())
+}
+
+/// Writes an output file, creating its folder, naming the file in any error.
+pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), OpError> {
+    create_parent(path)?;
+    std::fs::write(path, contents)
+        .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
+}
+
+/// Writes an image as PNG, creating its folder.
+pub fn save_png(img: image::DynamicImage, path: &Path) -> Result<(), OpError> {
+    create_parent(path)?;
+    img.save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
+}
 
 pub fn register(reg: &mut Registry) {
     reg.register::<waterfall::WaterfallSink>()

@@ -191,16 +191,10 @@ impl Process for WaterfallSink {
     }
 
     async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
-        if let Some(dir) = self.path.parent() {
-            if !dir.as_os_str().is_empty() {
-                std::fs::create_dir_all(dir)
-                    .map_err(|e| OpError::new(format!("cannot create `{}`: {e}", dir.display())))?;
-            }
-        }
-        self.waterfall
-            .image()
-            .save_with_format(&self.path, image::ImageFormat::Png)
-            .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", self.path.display())))?;
+        super::save_png(
+            image::DynamicImage::ImageLuma8(self.waterfall.image()),
+            &self.path,
+        )?;
         tracing::info!(
             "wrote {} ({} pings)",
             self.path.display(),
