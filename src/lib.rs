@@ -22,8 +22,18 @@ use std::path::Path;
 /// The recorder operator that `[record]` and `--record` attach.
 pub const RECORDER: &str = "sink.mcap";
 
+/// The bridge operators that carry edges between hosts.
+pub fn bridge() -> graph::Bridge<'static> {
+    use sonarflow_connectors::zenoh;
+    graph::Bridge {
+        publish: zenoh::PUBLISH,
+        subscribe: zenoh::SUBSCRIBE,
+        session_users: &[zenoh::PUBLISH, zenoh::SUBSCRIBE],
+    }
+}
+
 /// Loads a graph, attaches the recorder its `[record]` table or `record_all` asks for, and
-/// validates it.
+/// validates it. A graph with hosts runs whole, in this one process.
 pub fn load_plan(
     path: &Path,
     overrides: &[String],
@@ -31,10 +41,38 @@ pub fn load_plan(
     registry: &Registry,
     sources: &mut SourceMap,
 ) -> Result<Plan, Vec<Diagnostic>> {
+    load_plan_on(path, overrides, record_all, None, registry, sources)
+}
+
+/// Like [`load_plan`], for the part of a deployment that runs on `host` (its nodes and the
+/// bridges of its edges to other hosts).
+pub fn load_plan_on(
+    path: &Path,
+    overrides: &[String],
+    record_all: Option<&Path>,
+    host: Option<&str>,
+    registry: &Registry,
+    sources: &mut SourceMap,
+) -> Result<Plan, Vec<Diagnostic>> {
     let mut def = graph::load_graph(path, overrides, sources)?;
     if let Some(r) = def.record.clone() {
         def.attach_recorder(RECORDER, &r.path, r.edges, r.params, r.span, r.base_dir)
             .map_err(|d| vec![d])?;
+        if let Some(n) = def.nodes.last_mut() {
+            n.placement = r.host;
+        }
+    }
+    match host {
+        Some(h) => {
+            let base = sources.add("<--host>".into(), None, h.to_string());
+            def = def.for_host(h, base..base + h.len(), registry, &bridge())?;
+        }
+        None => {
+            let diags = def.check_placement();
+            if !diags.is_empty() {
+                return Err(diags);
+            }
+        }
     }
     if let Some(file) = record_all {
         let base = sources.add("<--record>".into(), None, file.display().to_string());
@@ -51,4 +89,38 @@ pub fn load_plan(
         .map_err(|d| vec![d])?;
     }
     graph::plan(def, registry)
+}
+
+/// Validates a graph and, when it declares hosts, every host's part of it with its bridges.
+/// Returns a one-line summary.
+pub fn check_deployment(
+    path: &Path,
+    overrides: &[String],
+    registry: &Registry,
+    sources: &mut SourceMap,
+) -> Result<String, Vec<Diagnostic>> {
+    let plan = load_plan(path, overrides, None, registry, sources)?;
+    let mut summary = format!("{} nodes, {} edges", plan.nodes.len(), plan.edges.len());
+    drop(plan);
+    let hosts: Vec<String> = graph::load_graph(path, overrides, sources)?
+        .hosts
+        .iter()
+        .map(|h| h.name.clone())
+        .collect();
+    for h in &hosts {
+        let part = load_plan_on(path, overrides, None, Some(h), registry, sources)?;
+        let bridges = part
+            .nodes
+            .iter()
+            .filter(|n| {
+                n.spec.name == sonarflow_connectors::zenoh::PUBLISH
+                    || n.spec.name == sonarflow_connectors::zenoh::SUBSCRIBE
+            })
+            .count();
+        summary += &format!(
+            "; host `{h}`: {} nodes, {bridges} bridges",
+            part.nodes.len()
+        );
+    }
+    Ok(summary)
 }

@@ -35,6 +35,9 @@ enum Command {
         /// Record every edge into this MCAP file.
         #[arg(long, value_name = "FILE")]
         record: Option<PathBuf>,
+        /// Run only this host's part of a deployment (edges to other hosts go over zenoh).
+        #[arg(long, value_name = "NAME")]
+        host: Option<String>,
     },
     /// Validate graph files without running them: exit 0 when all are valid, 2 when not.
     Check {
@@ -90,6 +93,7 @@ fn main() -> ExitCode {
             metrics_json,
             quiet,
             record,
+            host,
         } => run(
             &registry,
             graph,
@@ -97,6 +101,7 @@ fn main() -> ExitCode {
             metrics_json,
             quiet,
             record.as_deref(),
+            host.as_deref(),
         ),
         Command::Check { graphs, set } => check(&registry, &graphs, &set),
         Command::Operators { name, json } => operators(&registry, name.as_deref(), json),
@@ -117,9 +122,10 @@ fn load(
     path: &std::path::Path,
     set: &[String],
     record: Option<&std::path::Path>,
+    host: Option<&str>,
 ) -> Result<rt::Plan, ExitCode> {
     let mut sources = SourceMap::new();
-    sonarflow::load_plan(path, set, record, registry, &mut sources).map_err(|diags| {
+    sonarflow::load_plan_on(path, set, record, host, registry, &mut sources).map_err(|diags| {
         print_diagnostics(&diags, &sources);
         ExitCode::from(2)
     })
@@ -132,8 +138,9 @@ fn run(
     metrics_json: Option<PathBuf>,
     quiet: bool,
     record: Option<&std::path::Path>,
+    host: Option<&str>,
 ) -> ExitCode {
-    let plan = match load(registry, &path, set, record) {
+    let plan = match load(registry, &path, set, record, host) {
         Ok(p) => p,
         Err(code) => return code,
     };
@@ -192,13 +199,8 @@ fn check(registry: &Registry, graphs: &[PathBuf], set: &[String]) -> ExitCode {
     let mut bad = 0;
     for path in graphs {
         let mut sources = SourceMap::new();
-        match sonarflow::load_plan(path, set, None, registry, &mut sources) {
-            Ok(plan) => println!(
-                "ok: {} ({} nodes, {} edges)",
-                path.display(),
-                plan.nodes.len(),
-                plan.edges.len()
-            ),
+        match sonarflow::check_deployment(path, set, registry, &mut sources) {
+            Ok(summary) => println!("ok: {} ({summary})", path.display()),
             Err(diags) => {
                 bad += 1;
                 print_diagnostics(&diags, &sources);
@@ -290,7 +292,7 @@ fn operators(registry: &Registry, name: Option<&str>, json: bool) -> ExitCode {
 }
 
 fn draw_graph(registry: &Registry, path: PathBuf, format: Format, set: &[String]) -> ExitCode {
-    let plan = match load(registry, &path, set, None) {
+    let plan = match load(registry, &path, set, None, None) {
         Ok(p) => p,
         Err(code) => return code,
     };

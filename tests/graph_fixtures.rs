@@ -46,8 +46,8 @@ fn toml_files(dir: &str) -> Vec<PathBuf> {
 fn render(path: &Path) -> Result<usize, String> {
     let registry = sonarflow::registry();
     let mut sources = SourceMap::new();
-    match graph::load_and_plan(path, &[], &registry, &mut sources) {
-        Ok(plan) => Ok(plan.nodes.len()),
+    match sonarflow::check_deployment(path, &[], &registry, &mut sources) {
+        Ok(summary) => Ok(summary.len()),
         Err(diags) => Err(diags
             .iter()
             .map(|d| d.render(&sources))

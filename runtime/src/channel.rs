@@ -192,6 +192,17 @@ impl EdgeSender {
     }
 }
 
+impl EdgeSender {
+    /// Wakes the consumer if it is waiting: the producer's watermark moved without a message
+    /// (see [`crate::exec::Outputs::advance_to`]).
+    pub fn nudge(&self) {
+        fence(SeqCst);
+        if self.shared.consumer_waiting.load(Relaxed) {
+            self.shared.consumer.notify_one();
+        }
+    }
+}
+
 impl Drop for EdgeSender {
     fn drop(&mut self) {
         let c = &self.shared.counters;

@@ -108,6 +108,7 @@ pub struct Outputs {
     sent: u64,
     unconnected: u64,
     discarded: u64,
+    link_lost: u64,
     blocked_ns: u64,
 }
 
@@ -117,6 +118,7 @@ impl Drop for Outputs {
         c.sent.fetch_add(self.sent, Ordering::Relaxed);
         c.unconnected.fetch_add(self.unconnected, Ordering::Relaxed);
         c.discarded.fetch_add(self.discarded, Ordering::Relaxed);
+        c.link_lost.fetch_add(self.link_lost, Ordering::Relaxed);
         c.blocked_ns.fetch_add(self.blocked_ns, Ordering::Relaxed);
         c.out_of_order
             .fetch_add(self.out_of_order, Ordering::Relaxed);
@@ -160,6 +162,24 @@ impl Outputs {
         self.discarded += n;
     }
 
+    /// Counts `n` messages a bridge knows were lost on its link: sent while nothing was
+    /// listening, or missing from the sequence it received.
+    pub fn link_lost(&mut self, n: u64) {
+        self.link_lost += n;
+    }
+
+    /// Promises that nothing earlier than `time` will be sent (a bridge passing on a remote
+    /// producer's progress): merges downstream may take messages up to it.
+    pub fn advance_to(&mut self, time: Timestamp) {
+        let wm = self.watermark.load(Ordering::Relaxed);
+        if time.0 > wm {
+            self.watermark.store(time.0, Ordering::Release);
+            for s in self.ports.iter().flatten() {
+                s.nudge();
+            }
+        }
+    }
+
     /// Whether anything listens on `port`.
     pub fn is_connected(&self, port: usize) -> bool {
         self.ports.get(port).is_some_and(|p| !p.is_empty())
@@ -195,7 +215,7 @@ struct Inputs {
     waiting: Arc<AtomicBool>,
     merge: Merge,
     cursor: usize,
-    /// More than one input to order: watermarks are needed.
+    /// More than one input to order, or the node asked for them: watermarks are needed.
     merging: bool,
 }
 
@@ -217,6 +237,17 @@ impl Inputs {
                 }
             }
         }
+    }
+
+    /// The time up to which every input is known to be complete while all are empty: the
+    /// least watermark of the open ones (None while a message waits or nothing is open).
+    fn idle_watermark(&mut self) -> Option<i64> {
+        self.fill();
+        let open = self.queues.iter().filter(|q| !q.feedback && !q.closed);
+        if self.queues.iter().any(|q| q.head.is_some()) {
+            return None;
+        }
+        open.map(|q| q.watermark).min()
     }
 
     /// The next message if one can be taken without waiting: (edge index, port, packet).
@@ -317,10 +348,41 @@ pub struct NodeFailure {
 
 /// Runs the plan to completion: until every node has finished, after end of stream, a stop, or
 /// a failure (which stops the sources and lets the rest drain).
-pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
+pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
     let stop = opts.stop.clone().unwrap_or_default();
-    let clock = Clock::new(plan.clock);
     let started = Instant::now();
+    let prepared = futures::future::join_all(plan.nodes.iter_mut().map(|nd| {
+        let stop = stop.clone();
+        async move {
+            let r = match &mut nd.imp {
+                NodeImpl::Source(s) => s.prepare(&stop).await,
+                NodeImpl::Process(p) => p.prepare(&stop).await,
+            };
+            r.err().map(|e| NodeFailure {
+                node: nd.id.clone(),
+                operator: nd.spec.name.to_string(),
+                error: e.message,
+                panicked: false,
+            })
+        }
+    }))
+    .await;
+    let failures: Vec<NodeFailure> = prepared.into_iter().flatten().collect();
+    if !failures.is_empty() {
+        for f in &failures {
+            tracing::error!(node = %f.node, "node failed to start: {}", f.error);
+        }
+        return RunReport {
+            graph: plan.name,
+            wall_s: started.elapsed().as_secs_f64(),
+            stopped: false,
+            nodes: Vec::new(),
+            edges: Vec::new(),
+            failures,
+        };
+    }
+    // The clock starts once every node is ready.
+    let clock = Clock::new(plan.clock);
     let multi = if opts.progress {
         indicatif::MultiProgress::new()
     } else {
@@ -385,6 +447,7 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
             sent: 0,
             unconnected: 0,
             discarded: 0,
+            link_lost: 0,
             blocked_ns: 0,
         };
         let queues = receivers.next().unwrap_or_default();
@@ -417,7 +480,8 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
                 .boxed()
             }
             NodeImpl::Process(mut p) => {
-                let merging = queues.iter().filter(|q| !q.feedback).count() > 1;
+                let tick = p.watermark_interval();
+                let merging = queues.iter().filter(|q| !q.feedback).count() > 1 || tick.is_some();
                 let mut inputs = Inputs {
                     queues,
                     notify: link.consumer.clone(),
@@ -437,12 +501,39 @@ pub async fn run(plan: Plan, opts: RunOptions) -> RunReport {
                     // The clock is read when the node wakes and when it goes back to waiting,
                     // not per message: back-to-back messages are one busy stretch.
                     let mut batch_start = Instant::now();
+                    let mut forwarded = i64::MIN;
                     loop {
                         let next = match inputs.try_next() {
                             Some(n) => Some(n),
                             None => {
                                 busy += batch_start.elapsed();
-                                let n = inputs.next().await;
+                                let n = match tick {
+                                    None => inputs.next().await,
+                                    Some(every) => {
+                                        let r = tokio::select! {
+                                            n = inputs.next() => Some(n),
+                                            _ = tokio::time::sleep(every) => None,
+                                        };
+                                        match r {
+                                            Some(n) => n,
+                                            None => {
+                                                batch_start = Instant::now();
+                                                if let Some(wm) = inputs.idle_watermark() {
+                                                    if wm > forwarded {
+                                                        forwarded = wm;
+                                                        result = p
+                                                            .on_watermark(Timestamp(wm), &mut out)
+                                                            .await;
+                                                        if result.is_err() {
+                                                            break;
+                                                        }
+                                                    }
+                                                }
+                                                continue;
+                                            }
+                                        }
+                                    }
+                                };
                                 batch_start = Instant::now();
                                 n
                             }

@@ -21,6 +21,8 @@ pub struct NodeCounters {
     pub blocked_ns: AtomicU64,
     /// Messages sent with a sensor time earlier than one the node had already sent.
     pub out_of_order: AtomicU64,
+    /// Messages a bridge knows were lost on its link (see [`crate::Outputs::link_lost`]).
+    pub link_lost: AtomicU64,
 }
 
 impl NodeCounters {
@@ -43,6 +45,8 @@ pub struct NodeReport {
     /// Messages sent earlier in sensor time than one already sent (merges downstream assume
     /// order; these break it).
     pub out_of_order: u64,
+    /// Messages lost on a link between hosts, as the bridge at this end counted them.
+    pub link_lost: u64,
 }
 
 impl NodeReport {
@@ -59,6 +63,7 @@ impl NodeReport {
             busy_s: busy.saturating_sub(blocked) as f64 * 1e-9,
             blocked_s: blocked as f64 * 1e-9,
             out_of_order: c.out_of_order.load(Relaxed),
+            link_lost: c.link_lost.load(Relaxed),
         }
     }
 }
@@ -216,6 +221,13 @@ impl RunReport {
                 s,
                 "node `{}` sent {} message(s) out of sensor-time order",
                 o.node, o.out_of_order
+            );
+        }
+        for l in self.nodes.iter().filter(|n| n.link_lost > 0) {
+            let _ = writeln!(
+                s,
+                "node `{}` counted {} message(s) lost on its link to another host",
+                l.node, l.link_lost
             );
         }
         for d in self.nodes.iter().filter(|n| n.discarded > 0) {

@@ -176,6 +176,12 @@ pub trait Process: Send + 'static {
         out: &mut Outputs,
     ) -> Result<(), OpError>;
 
+    /// Called on every node before any node runs: a bridge opens its link here and may wait
+    /// for its peer (until `stop`). An error stops the run before it starts.
+    async fn prepare(&mut self, _stop: &StopSignal) -> Result<(), OpError> {
+        Ok(())
+    }
+
     /// Called once before the first message, with the node's input edges.
     async fn on_start(&mut self, _info: &NodeInfo) -> Result<(), OpError> {
         Ok(())
@@ -195,6 +201,19 @@ pub trait Process: Send + 'static {
     /// The type of an output declared [`PortType::FromConfig`].
     fn output_type(&self, _output: &str) -> Option<MsgType> {
         None
+    }
+
+    /// How often to look at the inputs' watermarks while no message is waiting; None (the
+    /// default) never does. Bridges to other processes use it to pass time progress on.
+    fn watermark_interval(&self) -> Option<std::time::Duration> {
+        None
+    }
+
+    /// Every input is empty and the producers have moved on to sensor time `time` (nothing
+    /// earlier will arrive). Called at most every [`Process::watermark_interval`], only when
+    /// `time` advanced.
+    async fn on_watermark(&mut self, _time: Timestamp, _out: &mut Outputs) -> Result<(), OpError> {
+        Ok(())
     }
 }
 
@@ -248,6 +267,11 @@ impl SourceContext {
 /// A node with no inputs.
 #[async_trait]
 pub trait Source: Send + 'static {
+    /// Called on every node before any node runs (see [`Process::prepare`]).
+    async fn prepare(&mut self, _stop: &StopSignal) -> Result<(), OpError> {
+        Ok(())
+    }
+
     /// Emits messages until done (return `Ok`) or until `ctx.stop` fires.
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError>;
 

@@ -63,6 +63,7 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
                 policy: Policy::Block,
                 feedback: false,
                 span: v.span(),
+                link: None,
             })
         }
         DeValue::Table(t) => {
@@ -71,6 +72,7 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
             let mut policy = Policy::Block;
             let mut policy_span = None;
             let mut feedback = false;
+            let mut link = None;
             let mut ok = true;
             for (k, val) in t.iter() {
                 match (k.get_ref().as_ref(), val.get_ref()) {
@@ -120,12 +122,14 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
                         }
                     }
                     ("feedback", DeValue::Boolean(b)) => feedback = *b,
-                    (key @ ("from" | "capacity" | "policy" | "feedback"), other) => {
+                    ("link", DeValue::Table(_)) => link = Some(val.clone()),
+                    (key @ ("from" | "capacity" | "policy" | "feedback" | "link"), other) => {
                         ok = false;
                         let want = match key {
                             "from" => "a string \"node.port\"",
                             "capacity" => "an integer",
                             "policy" => "a string",
+                            "link" => "a table of link options",
                             _ => "a boolean",
                         };
                         diags.push(
@@ -143,9 +147,11 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
                             .label(k.span(), "not an edge option")
                             .help_opt(did_you_mean(
                                 other,
-                                ["from", "capacity", "policy", "feedback"],
+                                ["from", "capacity", "policy", "feedback", "link"],
                             ))
-                            .help("an edge takes `from`, `capacity`, `policy` and `feedback`"),
+                            .help(
+                                "an edge takes `from`, `capacity`, `policy`, `feedback` and `link`",
+                            ),
                         );
                     }
                 }
@@ -190,6 +196,7 @@ fn edge_def(v: &Value, diags: &mut Vec<Diagnostic>) -> Option<EdgeDef> {
                 policy,
                 feedback,
                 span: v.span(),
+                link,
             })
         }
         other => {

@@ -30,6 +30,17 @@ pub struct GraphDef {
     pub extra: Vec<(String, Span, Value)>,
     /// `[record]`: edges to record without editing the nodes.
     pub record: Option<RecordDef>,
+    /// `[hosts.NAME]`: the machines of a deployment (empty: one process).
+    pub hosts: Vec<HostDef>,
+}
+
+/// One `[hosts.NAME]` table. Its keys (session settings) belong to the transport and are
+/// checked by the bridge operators that receive them.
+#[derive(Debug, Clone)]
+pub struct HostDef {
+    pub name: String,
+    pub name_span: Span,
+    pub params: Value,
 }
 
 /// One `[nodes.ID]` table.
@@ -72,11 +83,13 @@ pub struct EdgeDef {
     pub feedback: bool,
     /// Where the edge is declared (string or inline table).
     pub span: Span,
+    /// `link = { ... }`: transport options of an edge between hosts, for the bridge.
+    pub link: Option<Value>,
 }
 
 /// Reserved keys of a node table; everything else is a parameter.
 pub const RESERVED_NODE_KEYS: &[&str] = &["operator", "inputs", "rate", "merge", "host"];
-const TOP_LEVEL_KEYS: &[&str] = &["graph", "vars", "nodes", "include", "record"];
+const TOP_LEVEL_KEYS: &[&str] = &["graph", "vars", "hosts", "nodes", "include", "record"];
 const GRAPH_KEYS: &[&str] = &["name", "description", "clock"];
 
 /// `--set NODE.KEY.KEY=value`: node id and its span, the key path, the value.
@@ -89,6 +102,7 @@ struct FileDoc {
     nodes: Vec<(String, Span, Value, PathBuf)>,
     graph: Option<Value>,
     extra: Vec<(String, Span, Value)>,
+    hosts: Vec<(String, Span, Value)>,
 }
 
 /// Loads `path` and everything it includes, applies `--set` overrides and variables.
@@ -224,7 +238,31 @@ fn load_graph_inner(
         nodes: Vec::new(),
         extra: doc.extra,
         record: doc.record,
+        hosts: Vec::new(),
     };
+    for (name, name_span, mut params) in doc.hosts {
+        substitute(&mut params, &doc.vars, &mut diags);
+        if let Some(bad) = invalid_chunk(&name) {
+            diags.push(
+                Diagnostic::error(
+                    "invalid-id",
+                    format!("host name `{name}` is not a valid zenoh key-expression chunk: {bad}"),
+                )
+                .label(name_span.clone(), "host name")
+                .help("use letters, digits, `_` and `-` only"),
+            );
+        }
+        graph.hosts.push(HostDef {
+            name,
+            name_span,
+            params,
+        });
+    }
+    if let Some(rec) = graph.record.as_mut() {
+        for (_, v) in rec.params.iter_mut() {
+            substitute(v, &doc.vars, &mut diags);
+        }
+    }
 
     if let Some(mut g) = doc.graph {
         substitute(&mut g, &doc.vars, &mut diags);
@@ -352,6 +390,7 @@ fn load_file(
         nodes: Vec::new(),
         graph: None,
         extra: Vec::new(),
+        hosts: Vec::new(),
     };
     stack.push(canonical);
 
@@ -387,6 +426,7 @@ fn load_file(
                     doc.graph = sub_doc.graph;
                 }
                 doc.extra.extend(sub_doc.extra);
+                doc.hosts.extend(sub_doc.hosts);
             }
         }
     }
@@ -419,6 +459,40 @@ fn load_file(
                 _ => diags.push(
                     Diagnostic::error("bad-value", "`vars` is a table")
                         .label(k.span(), "expected `[vars]`"),
+                ),
+            },
+            "hosts" => match v.into_inner() {
+                DeValue::Table(t) => {
+                    for (name, table) in t {
+                        if !matches!(table.get_ref(), DeValue::Table(_)) {
+                            diags.push(
+                                Diagnostic::error(
+                                    "bad-value",
+                                    format!("host `{}` must be a table", name.get_ref()),
+                                )
+                                .label(name.span(), "expected `[hosts.NAME]` with its session"),
+                            );
+                            continue;
+                        }
+                        let span = name.span();
+                        let name = name.into_inner().to_string();
+                        if let Some(prev) = doc.hosts.iter().find(|h| h.0 == name) {
+                            diags.push(
+                                Diagnostic::error(
+                                    "duplicate-id",
+                                    format!("host `{name}` is declared twice"),
+                                )
+                                .label(span, "declared again here")
+                                .label(prev.1.clone(), "first declared here"),
+                            );
+                            continue;
+                        }
+                        doc.hosts.push((name, span, table));
+                    }
+                }
+                _ => diags.push(
+                    Diagnostic::error("bad-value", "`hosts` is a table of host tables")
+                        .label(k.span(), "expected `[hosts.NAME]`"),
                 ),
             },
             "nodes" => match v.into_inner() {

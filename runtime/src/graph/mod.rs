@@ -1,5 +1,6 @@
 //! Graph files: loading, validation and drawing.
 
+pub mod deploy;
 pub mod diagnostic;
 pub mod draw;
 mod edges;
@@ -7,8 +8,9 @@ pub mod load;
 mod record;
 pub mod validate;
 
+pub use deploy::Bridge;
 pub use diagnostic::{Diagnostic, SourceMap, Span};
-pub use load::{load_graph, load_graph_text, GraphDef, NodeDef};
+pub use load::{load_graph, load_graph_text, GraphDef, HostDef, NodeDef};
 pub use validate::{plan, Plan, PlannedEdge, PlannedNode};
 
 use crate::operator::Registry;

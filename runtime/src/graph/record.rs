@@ -17,6 +17,8 @@ pub struct RecordDef {
     pub edges: Option<Vec<(String, Span)>>,
     pub span: Span,
     pub base_dir: PathBuf,
+    /// `host = "..."`: where the recorder runs in a deployment.
+    pub host: Option<(String, Span)>,
 }
 
 impl GraphDef {
@@ -79,6 +81,7 @@ impl GraphDef {
                 policy: Policy::Block,
                 feedback: false,
                 span: s,
+                link: None,
             });
         }
         let mut params = DeTable::new();
@@ -124,11 +127,13 @@ pub(super) fn record_def(
         return None;
     };
     let mut path = None;
+    let mut host = None;
     let mut edges = None;
     let mut params = Vec::new();
     for (k, val) in t.iter() {
         match (k.get_ref().as_ref(), val.get_ref()) {
             ("path", DeValue::String(s)) => path = Some(s.to_string()),
+            ("host", DeValue::String(s)) => host = Some((s.to_string(), val.span())),
             ("edges", DeValue::Array(a)) => {
                 let mut list = Vec::new();
                 for item in a.iter() {
@@ -166,5 +171,6 @@ pub(super) fn record_def(
         edges,
         span: v.span(),
         base_dir: dir.to_path_buf(),
+        host,
     })
 }

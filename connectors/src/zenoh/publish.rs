@@ -1,0 +1,380 @@
+//! `zenoh.publish`: publishes its input on a zenoh key expression.
+//!
+//! The header of every sample, the watermarks passed on while the input is quiet and the
+//! end-of-stream marker are described in the module above. Messages published while no
+//! subscriber matches are counted as lost on the link (`link_lost` in the metrics); with
+//! `link.wait_for_subscriber` the graph does not start until one matches.
+
+use super::session::{self, SessionConfig};
+use super::{
+    check_key, fingerprint_hex, message_type, zerr, Congestion, Header, LinkConfig, Priority,
+    Reliability, SampleKind,
+};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, MsgType, NodeImpl, NodeInfo, OpError, Operator, Outputs, Packet, PortSpec,
+    PortType, Process, StopSignal, Timestamp,
+};
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tokio::sync::Notify;
+
+/// Parameters of `zenoh.publish`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Key expression to publish on, e.g. "vehicle/landmarks". Required.
+    pub key: String,
+    /// Message type of the input, e.g. "Landmarks" (`sonarflow operators` lists the types).
+    /// Required.
+    #[serde(rename = "type")]
+    pub type_name: String,
+    /// Zenoh session (on a host of a deployment: that host's table).
+    #[serde(default)]
+    pub session: SessionConfig,
+    /// Link options.
+    #[serde(default)]
+    pub link: LinkConfig,
+}
+
+pub struct ZenohPublish {
+    key: String,
+    ty: MsgType,
+    session_cfg: SessionConfig,
+    config_path: Option<PathBuf>,
+    link: LinkConfig,
+    queue: Arc<SendQueue>,
+    worker: Option<tokio::task::JoinHandle<Result<(), OpError>>>,
+    matched: Arc<AtomicBool>,
+    seq: u64,
+    seen: u64,
+    last_sent: Option<Timestamp>,
+    last_mark: i64,
+}
+
+/// One sample on its way out.
+struct Outgoing {
+    payload: Vec<u8>,
+    header: Vec<u8>,
+}
+
+/// The samples between the node and the link. Under `congestion = "drop"` the node never
+/// waits: a full queue loses its oldest sample (counted here, and seen as a gap in the
+/// sequence numbers by the subscriber). Under `"block"` the node waits for room.
+struct SendQueue {
+    items: Mutex<VecDeque<Outgoing>>,
+    capacity: usize,
+    ready: Notify,
+    space: Notify,
+}
+
+impl SendQueue {
+    /// Queues a sample; returns how many were evicted to make room.
+    async fn push(&self, item: Outgoing, block: bool) -> u64 {
+        let mut item = Some(item);
+        loop {
+            let space = self.space.notified();
+            {
+                let mut q = self.items.lock().unwrap_or_else(|e| e.into_inner());
+                let mut evicted = 0;
+                if q.len() >= self.capacity && !block {
+                    while q.len() >= self.capacity {
+                        // Watermarks (no payload) are not messages: not counted.
+                        if q.pop_front().is_some_and(|o| !o.payload.is_empty()) {
+                            evicted += 1;
+                        }
+                    }
+                }
+                if q.len() < self.capacity {
+                    if let Some(it) = item.take() {
+                        q.push_back(it);
+                    }
+                    drop(q);
+                    self.ready.notify_one();
+                    return evicted;
+                }
+            }
+            space.await;
+        }
+    }
+
+    async fn pop(&self) -> Outgoing {
+        loop {
+            let ready = self.ready.notified();
+            if let Some(it) = self
+                .items
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .pop_front()
+            {
+                self.space.notify_one();
+                return it;
+            }
+            ready.await;
+        }
+    }
+}
+
+impl Operator for ZenohPublish {
+    const NAME: &'static str = "zenoh.publish";
+    const SUMMARY: &'static str =
+        "Publishes its input on a zenoh key expression (CBOR payload, sonarflow header)";
+    const KIND: Kind = Kind::Sink;
+    type Config = Config;
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::new(
+            "in",
+            PortType::FromConfig,
+            "the messages to publish, of type `type`",
+        )]
+    }
+
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        check_key(&c.key)?;
+        c.session.check()?;
+        c.link.check()?;
+        let ty = message_type(&c.type_name, &ctx.types)?;
+        Ok(NodeImpl::Process(Box::new(ZenohPublish {
+            key: c.key,
+            ty,
+            config_path: c.session.config.as_deref().map(|p| ctx.resolve_path(p)),
+            session_cfg: c.session,
+            queue: Arc::new(SendQueue {
+                items: Mutex::new(VecDeque::new()),
+                capacity: c.link.queue,
+                ready: Notify::new(),
+                space: Notify::new(),
+            }),
+            link: c.link,
+            worker: None,
+            matched: Arc::new(AtomicBool::new(false)),
+            seq: 0,
+            seen: 0,
+            last_sent: None,
+            last_mark: i64::MIN,
+        })))
+    }
+}
+
+impl ZenohPublish {
+    fn header(&self, kind: SampleKind, time: i64) -> Vec<u8> {
+        Header {
+            kind,
+            type_name: self.ty.name.to_string(),
+            fingerprint: fingerprint_hex(&self.ty),
+            time_ns: time,
+            seq: self.seq,
+        }
+        .encode()
+    }
+
+    /// Queues a sample for the link; counts what the queue had to drop.
+    async fn send(&self, payload: Vec<u8>, header: Vec<u8>, out: &mut Outputs) {
+        let block = self.link.congestion == Congestion::Block;
+        let evicted = self.queue.push(Outgoing { payload, header }, block).await;
+        out.link_lost(evicted);
+    }
+
+    /// Whether the message at `time` passes decimation and the rate limit.
+    fn admit(&mut self, time: Timestamp) -> bool {
+        self.seen += 1;
+        if !(self.seen - 1).is_multiple_of(self.link.decimate as u64) {
+            return false;
+        }
+        if let (Some(rate), Some(last)) = (self.link.max_rate_hz, self.last_sent) {
+            let min_gap_ns = (1e9 / rate) as i64;
+            if time.0 - last.0 < min_gap_ns {
+                return false;
+            }
+        }
+        self.last_sent = Some(time);
+        true
+    }
+}
+
+#[async_trait]
+impl Process for ZenohPublish {
+    async fn prepare(&mut self, stop: &StopSignal) -> Result<(), OpError> {
+        let s = session::shared(&self.session_cfg, self.config_path.as_ref()).await?;
+        let reliability = match self.link.reliability {
+            Reliability::Reliable => ::zenoh::qos::Reliability::Reliable,
+            Reliability::BestEffort => ::zenoh::qos::Reliability::BestEffort,
+        };
+        // The transport waits rather than dropping unseen: losses happen in the queue above,
+        // where they are counted.
+        let publisher = s
+            .declare_publisher(self.key.clone())
+            .encoding(::zenoh::bytes::Encoding::APPLICATION_CBOR.with_schema(self.ty.name))
+            .congestion_control(::zenoh::qos::CongestionControl::Block)
+            .reliability(reliability)
+            .priority(priority(self.link.priority))
+            .express(self.link.express)
+            .await
+            .map_err(zerr(&self.key))?;
+        let publisher = Arc::new(publisher);
+        // Whether a subscriber matches, looked up every 20 ms. (A matching listener missed
+        // subscribers that left with their process in testing; the lookup does not.)
+        let matched = self.matched.clone();
+        let watched = Arc::downgrade(&publisher);
+        tokio::spawn(async move {
+            while let Some(p) = watched.upgrade() {
+                let m = p
+                    .matching_status()
+                    .await
+                    .map(|m| m.matching())
+                    .unwrap_or(false);
+                matched.store(m, Ordering::Release);
+                drop(p);
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+        });
+        let token = s
+            .liveliness()
+            .declare_token(self.key.clone())
+            .await
+            .map_err(zerr(&self.key))?;
+        let queue = self.queue.clone();
+        let key = self.key.clone();
+        let linger = Duration::from_secs_f64(self.link.linger_s);
+        self.worker = Some(tokio::spawn(async move {
+            let result = loop {
+                let item = queue.pop().await;
+                let end = item.payload.is_empty() && is_end(&item.header);
+                if let Err(e) = publisher.put(item.payload).attachment(item.header).await {
+                    break Err(OpError::new(format!("{key}: {e}")));
+                }
+                if end {
+                    // Subscribers leave when they have taken the end marker; until then what
+                    // is queued towards them must not die with this process.
+                    let deadline = Instant::now() + linger;
+                    let mut attached = true;
+                    while Instant::now() < deadline {
+                        attached = publisher
+                            .matching_status()
+                            .await
+                            .map(|m| m.matching())
+                            .unwrap_or(false);
+                        if !attached {
+                            break;
+                        }
+                        tokio::time::sleep(Duration::from_millis(10)).await;
+                    }
+                    if attached {
+                        tracing::warn!(
+                            key = %key,
+                            "a subscriber was still attached {} s after the end of the stream",
+                            linger.as_secs_f64()
+                        );
+                    }
+                    break Ok(());
+                }
+            };
+            drop(publisher);
+            drop(token);
+            drop(s);
+            result
+        }));
+        if self.link.wait_for_subscriber {
+            tracing::info!(key = %self.key, "waiting for a subscriber");
+            while !self.matched.load(Ordering::Acquire) && !stop.is_stopped() {
+                tokio::select! {
+                    _ = tokio::time::sleep(Duration::from_millis(20)) => {}
+                    _ = stop.wait() => {}
+                }
+            }
+            tracing::info!(key = %self.key, "subscriber found");
+        }
+        Ok(())
+    }
+
+    async fn on_start(&mut self, info: &NodeInfo) -> Result<(), OpError> {
+        for e in &info.inputs {
+            if let Some(t) = e.ty {
+                if t != self.ty {
+                    return Err(OpError::new(format!(
+                        "`{}` gives `{}` but this publisher is declared `type = \"{}\"`",
+                        e.from, t.name, self.ty.name
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+        if !self.admit(p.time) {
+            out.discard(1);
+            return Ok(());
+        }
+        let mut payload = Vec::new();
+        self.ty
+            .to_cbor(&p.data, &mut payload)
+            .map_err(OpError::new)?;
+        let header = self.header(SampleKind::Data, p.time.0);
+        if !self.matched.load(Ordering::Acquire) {
+            // Nobody listens: zenoh sends nothing, and nothing will be received.
+            out.link_lost(1);
+        }
+        self.send(payload, header, out).await;
+        self.seq += 1;
+        self.last_mark = self.last_mark.max(p.time.0);
+        Ok(())
+    }
+
+    fn watermark_interval(&self) -> Option<Duration> {
+        Some(Duration::from_millis(20))
+    }
+
+    async fn on_watermark(&mut self, time: Timestamp, out: &mut Outputs) -> Result<(), OpError> {
+        if time.0 > self.last_mark {
+            self.last_mark = time.0;
+            let header = self.header(SampleKind::Watermark, time.0);
+            self.send(Vec::new(), header, out).await;
+        }
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        let header = self.header(SampleKind::End, self.last_mark.max(0));
+        // The end marker is never evicted: wait for room.
+        let evicted = self
+            .queue
+            .push(
+                Outgoing {
+                    payload: Vec::new(),
+                    header,
+                },
+                true,
+            )
+            .await;
+        out.link_lost(evicted);
+        if let Some(w) = self.worker.take() {
+            w.await
+                .map_err(|e| OpError::new(format!("{}: {e}", self.key)))??;
+        }
+        Ok(())
+    }
+}
+
+fn is_end(header: &[u8]) -> bool {
+    Header::decode(header).is_ok_and(|h| h.kind == SampleKind::End)
+}
+
+fn priority(p: Priority) -> ::zenoh::qos::Priority {
+    use ::zenoh::qos::Priority as Z;
+    match p {
+        Priority::RealTime => Z::RealTime,
+        Priority::InteractiveHigh => Z::InteractiveHigh,
+        Priority::InteractiveLow => Z::InteractiveLow,
+        Priority::DataHigh => Z::DataHigh,
+        Priority::Data => Z::Data,
+        Priority::DataLow => Z::DataLow,
+        Priority::Background => Z::Background,
+    }
+}

@@ -1,0 +1,242 @@
+//! `zenoh.subscribe`: emits the messages published on a zenoh key expression.
+//!
+//! It refuses samples of another type or schema (naming both), counts gaps in the sequence
+//! numbers as lost on the link, passes the producer's watermarks on, ends with the producer's
+//! end-of-stream marker, and watches the producer's liveliness: when it is lost the node
+//! fails with "link lost" (`link.on_lost = "exit"`) or waits for it to come back.
+
+use super::session::{self, SessionConfig};
+use super::{
+    check_key, fingerprint_hex, message_type, zerr, Header, LinkConfig, OnLost, SampleKind,
+};
+use ::zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use ::zenoh::sample::Sample;
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, MsgType, NodeImpl, OpError, Operator, Packet, PortSpec, PortType, Source,
+    SourceContext, StopSignal, Timestamp,
+};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Parameters of `zenoh.subscribe`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Key expression to subscribe to. Required.
+    pub key: String,
+    /// Message type expected, e.g. "Landmarks". Required.
+    #[serde(rename = "type")]
+    pub type_name: String,
+    /// Zenoh session (on a host of a deployment: that host's table).
+    #[serde(default)]
+    pub session: SessionConfig,
+    /// Link options (`on_lost`, `queue`).
+    #[serde(default)]
+    pub link: LinkConfig,
+    /// The host that publishes, for messages. Default: none.
+    #[serde(default)]
+    pub from_host: Option<String>,
+}
+
+pub struct ZenohSubscribe {
+    key: String,
+    ty: MsgType,
+    fingerprint: String,
+    session_cfg: SessionConfig,
+    config_path: Option<PathBuf>,
+    link: LinkConfig,
+    from: String,
+    session: Option<Arc<::zenoh::Session>>,
+    subscriber: Option<::zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>>,
+    liveliness: Option<::zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>>,
+}
+
+impl Operator for ZenohSubscribe {
+    const NAME: &'static str = "zenoh.subscribe";
+    const SUMMARY: &'static str =
+        "Emits the messages published on a zenoh key expression (checks type and schema)";
+    const KIND: Kind = Kind::Source;
+    type Config = Config;
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::new(
+            "out",
+            PortType::FromConfig,
+            "the messages received, of type `type`",
+        )]
+    }
+
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        check_key(&c.key)?;
+        c.session.check()?;
+        c.link.check()?;
+        let ty = message_type(&c.type_name, &ctx.types)?;
+        let from = match &c.from_host {
+            Some(h) => format!("`{}` from host `{h}`", c.key),
+            None => format!("`{}`", c.key),
+        };
+        Ok(NodeImpl::Source(Box::new(ZenohSubscribe {
+            fingerprint: fingerprint_hex(&ty),
+            ty,
+            config_path: c.session.config.as_deref().map(|p| ctx.resolve_path(p)),
+            key: c.key,
+            session_cfg: c.session,
+            link: c.link,
+            from,
+            session: None,
+            subscriber: None,
+            liveliness: None,
+        })))
+    }
+}
+
+/// What one sample means for the stream.
+enum Step {
+    Data(Packet, u64),
+    Watermark(Timestamp),
+    End,
+}
+
+impl ZenohSubscribe {
+    fn decode(&self, sample: &Sample) -> Result<Step, OpError> {
+        let Some(att) = sample.attachment() else {
+            return Err(OpError::new(format!(
+                "{}: a sample without a sonarflow header (is the publisher a sonarflow graph?)",
+                self.from
+            )));
+        };
+        let h = Header::decode(&att.to_bytes())
+            .map_err(|e| OpError::new(format!("{}: bad sample header: {e}", self.from)))?;
+        if h.type_name != self.ty.name || h.fingerprint != self.fingerprint {
+            return Err(OpError::new(format!(
+                "{}: received `{}` (schema {}), but this link carries `{}` (schema {}); \
+                 the two sides disagree on the message type or were built from different versions",
+                self.from, h.type_name, h.fingerprint, self.ty.name, self.fingerprint
+            )));
+        }
+        Ok(match h.kind {
+            SampleKind::Data => {
+                let bytes = sample.payload().to_bytes();
+                let data = self.ty.from_cbor(&bytes).map_err(|e| {
+                    OpError::new(format!(
+                        "{}: message {} does not decode as `{}`: {e}",
+                        self.from, h.seq, self.ty.name
+                    ))
+                })?;
+                let packet = Packet {
+                    time: Timestamp(h.time_ns),
+                    data,
+                    type_name: self.ty.name,
+                };
+                Step::Data(packet, h.seq)
+            }
+            SampleKind::Watermark => Step::Watermark(Timestamp(h.time_ns)),
+            SampleKind::End => Step::End,
+        })
+    }
+}
+
+#[async_trait]
+impl Source for ZenohSubscribe {
+    fn output_type(&self, _: &str) -> Option<MsgType> {
+        Some(self.ty)
+    }
+
+    async fn prepare(&mut self, _stop: &StopSignal) -> Result<(), OpError> {
+        let s = session::shared(&self.session_cfg, self.config_path.as_ref()).await?;
+        let sub = s
+            .declare_subscriber(self.key.clone())
+            .with(FifoChannel::new(self.link.queue))
+            .await
+            .map_err(zerr(&self.key))?;
+        let live = s
+            .liveliness()
+            .declare_subscriber(self.key.clone())
+            .history(true)
+            .with(FifoChannel::new(16))
+            .await
+            .map_err(zerr(&self.key))?;
+        self.subscriber = Some(sub);
+        self.liveliness = Some(live);
+        self.session = Some(s);
+        Ok(())
+    }
+
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        let (Some(sub), Some(live)) = (self.subscriber.take(), self.liveliness.take()) else {
+            return Err(OpError::new("zenoh.subscribe run before it was prepared"));
+        };
+        let mut alive = false;
+        let mut next_seq: Option<u64> = None;
+        let mut received = 0u64;
+        let stop = ctx.stop.clone();
+        loop {
+            tokio::select! {
+                biased;
+                // Data first: what the producer sent before it went away is still taken.
+                sample = sub.recv_async() => {
+                    let Ok(sample) = sample else {
+                        return Err(OpError::new(format!("{}: subscription closed", self.from)));
+                    };
+                    match self.decode(&sample)? {
+                        Step::Data(packet, seq) => {
+                            match next_seq {
+                                None if seq > 0 => tracing::info!(
+                                    "{}: joined at message {seq}", self.from
+                                ),
+                                Some(n) if seq > n => ctx.out.link_lost(seq - n),
+                                Some(n) if seq < n => tracing::warn!(
+                                    "{}: the producer restarted (message {seq} after {})",
+                                    self.from, n - 1
+                                ),
+                                _ => {}
+                            }
+                            next_seq = Some(seq + 1);
+                            received += 1;
+                            ctx.out.send(0, packet).await;
+                        }
+                        Step::Watermark(t) => ctx.out.advance_to(t),
+                        Step::End => {
+                            tracing::info!("{}: end of stream after {received} message(s)", self.from);
+                            break;
+                        }
+                    }
+                }
+                event = live.recv_async() => {
+                    let Ok(event) = event else { continue };
+                    match event.kind() {
+                        ::zenoh::sample::SampleKind::Put => {
+                            if !alive {
+                                tracing::info!("{}: link up", self.from);
+                            }
+                            alive = true;
+                        }
+                        ::zenoh::sample::SampleKind::Delete => {
+                            alive = false;
+                            match self.link.on_lost {
+                                OnLost::Exit => {
+                                    return Err(OpError::new(format!(
+                                        "link lost: the producer of {} went away after {received} message(s)",
+                                        self.from
+                                    )));
+                                }
+                                OnLost::Wait => tracing::warn!(
+                                    "{}: link lost after {received} message(s); waiting for it to come back",
+                                    self.from
+                                ),
+                            }
+                        }
+                    }
+                }
+                _ = stop.wait() => break,
+            }
+        }
+        // Leaving tells the producer that everything was taken.
+        drop(sub);
+        drop(live);
+        Ok(())
+    }
+}
