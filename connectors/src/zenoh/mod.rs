@@ -66,6 +66,126 @@ impl Header {
     }
 }
 
+impl SampleKind {
+    fn as_str(self) -> &'static str {
+        match self {
+            SampleKind::Data => "data",
+            SampleKind::Watermark => "watermark",
+            SampleKind::End => "end",
+        }
+    }
+}
+
+/// Writes and reads the headers of one stream quickly: the part that never changes (kind,
+/// type, fingerprint) is encoded once; time and sequence number are appended per sample. The
+/// bytes are the same CBOR map [`Header::encode`] writes (a test checks it), in that key order.
+pub struct HeaderCodec {
+    prefixes: [Vec<u8>; 3],
+}
+
+impl HeaderCodec {
+    pub fn new(ty: &MsgType) -> Self {
+        let fp = fingerprint_hex(ty);
+        let prefix = |kind: SampleKind| {
+            let mut v = vec![0xa5]; // a map of 5 pairs
+            for s in ["kind", kind.as_str(), "type", ty.name, "fingerprint", &fp] {
+                cbor_text(&mut v, s);
+            }
+            v
+        };
+        HeaderCodec {
+            prefixes: [
+                prefix(SampleKind::Data),
+                prefix(SampleKind::Watermark),
+                prefix(SampleKind::End),
+            ],
+        }
+    }
+
+    fn prefix(&self, kind: SampleKind) -> &[u8] {
+        &self.prefixes[kind as usize]
+    }
+
+    pub fn write(&self, kind: SampleKind, time_ns: i64, seq: u64) -> Vec<u8> {
+        let p = self.prefix(kind);
+        let mut v = Vec::with_capacity(p.len() + 32);
+        v.extend_from_slice(p);
+        cbor_text(&mut v, "time_ns");
+        if time_ns >= 0 {
+            cbor_head(&mut v, 0, time_ns as u64);
+        } else {
+            cbor_head(&mut v, 1, (-1 - time_ns) as u64);
+        }
+        cbor_text(&mut v, "seq");
+        cbor_head(&mut v, 0, seq);
+        v
+    }
+
+    /// (time, seq) of a data sample of exactly this stream's type and schema, without a full
+    /// decode; None for anything else (which then takes [`Header::decode`]).
+    pub fn read_data(&self, bytes: &[u8]) -> Option<(i64, u64)> {
+        let rest = bytes.strip_prefix(self.prefix(SampleKind::Data))?;
+        let rest = rest.strip_prefix(b"\x67time_ns")?;
+        let (major, t, rest) = cbor_read_head(rest)?;
+        let time = match major {
+            0 => i64::try_from(t).ok()?,
+            1 => -1 - i64::try_from(t).ok()?,
+            _ => return None,
+        };
+        let rest = rest.strip_prefix(b"\x63seq")?;
+        let (major, seq, rest) = cbor_read_head(rest)?;
+        (major == 0 && rest.is_empty()).then_some((time, seq))
+    }
+}
+
+fn cbor_head(v: &mut Vec<u8>, major: u8, n: u64) {
+    let m = major << 5;
+    match n {
+        0..=23 => v.push(m | n as u8),
+        24..=0xff => v.extend_from_slice(&[m | 24, n as u8]),
+        0x100..=0xffff => {
+            v.push(m | 25);
+            v.extend_from_slice(&(n as u16).to_be_bytes());
+        }
+        0x1_0000..=0xffff_ffff => {
+            v.push(m | 26);
+            v.extend_from_slice(&(n as u32).to_be_bytes());
+        }
+        _ => {
+            v.push(m | 27);
+            v.extend_from_slice(&n.to_be_bytes());
+        }
+    }
+}
+
+fn cbor_text(v: &mut Vec<u8>, s: &str) {
+    cbor_head(v, 3, s.len() as u64);
+    v.extend_from_slice(s.as_bytes());
+}
+
+fn cbor_read_head(b: &[u8]) -> Option<(u8, u64, &[u8])> {
+    let (&first, rest) = b.split_first()?;
+    let major = first >> 5;
+    let (n, rest) = match first & 0x1f {
+        n @ 0..=23 => (n as u64, rest),
+        24 => (*rest.first()? as u64, &rest[1..]),
+        25 => (
+            u16::from_be_bytes(rest.get(..2)?.try_into().ok()?) as u64,
+            &rest[2..],
+        ),
+        26 => (
+            u32::from_be_bytes(rest.get(..4)?.try_into().ok()?) as u64,
+            &rest[4..],
+        ),
+        27 => (
+            u64::from_be_bytes(rest.get(..8)?.try_into().ok()?),
+            &rest[8..],
+        ),
+        _ => return None,
+    };
+    Some((major, n, rest))
+}
+
 /// The fingerprint of a type as the header writes it.
 pub fn fingerprint_hex(ty: &MsgType) -> String {
     format!("{:016x}", ty.fingerprint())
@@ -233,4 +353,60 @@ fn check_key(key: &str) -> Result<(), String> {
 
 fn zerr(what: &str) -> impl Fn(::zenoh::Error) -> OpError + '_ {
     move |e| OpError::new(format!("{what}: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sonarflow_runtime::ops::Tick;
+
+    #[test]
+    fn the_fast_header_is_the_cbor_map_of_the_header() {
+        let ty = MsgType::of::<Tick>();
+        let codec = HeaderCodec::new(&ty);
+        for kind in [SampleKind::Data, SampleKind::Watermark, SampleKind::End] {
+            for (time, seq) in [
+                (0, 0),
+                (23, 24),
+                (-1, 255),
+                (-1_000_000_000, 65_536),
+                (i64::MAX, u64::MAX),
+                (i64::MIN, 7),
+            ] {
+                let bytes = codec.write(kind, time, seq);
+                let slow = Header {
+                    kind,
+                    type_name: "Tick".into(),
+                    fingerprint: fingerprint_hex(&ty),
+                    time_ns: time,
+                    seq,
+                };
+                assert_eq!(bytes, slow.encode(), "{kind:?} {time} {seq}");
+                assert_eq!(Header::decode(&bytes).unwrap(), slow);
+                let fast = codec.read_data(&bytes);
+                if kind == SampleKind::Data {
+                    assert_eq!(fast, Some((time, seq)));
+                } else {
+                    assert_eq!(fast, None);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_fast_reader_refuses_other_types_and_truncations() {
+        let tick = HeaderCodec::new(&MsgType::of::<Tick>());
+        let bytes = tick.write(SampleKind::Data, 5, 6);
+        for cut in 0..bytes.len() {
+            assert_eq!(tick.read_data(&bytes[..cut]), None, "cut at {cut}");
+        }
+        let other = Header {
+            kind: SampleKind::Data,
+            type_name: "Tick".into(),
+            fingerprint: "0000000000000000".into(),
+            time_ns: 5,
+            seq: 6,
+        };
+        assert_eq!(tick.read_data(&other.encode()), None);
+    }
 }

@@ -7,7 +7,7 @@
 
 use super::session::{self, SessionConfig};
 use super::{
-    check_key, fingerprint_hex, message_type, zerr, Congestion, Header, LinkConfig, Priority,
+    check_key, message_type, zerr, Congestion, Header, HeaderCodec, LinkConfig, Priority,
     Reliability, SampleKind,
 };
 use async_trait::async_trait;
@@ -51,6 +51,8 @@ pub struct ZenohPublish {
     queue: Arc<SendQueue>,
     worker: Option<tokio::task::JoinHandle<Result<(), OpError>>>,
     matched: Arc<AtomicBool>,
+    codec: HeaderCodec,
+    last_size: usize,
     seq: u64,
     seen: u64,
     last_sent: Option<Timestamp>,
@@ -154,6 +156,8 @@ impl Operator for ZenohPublish {
             link: c.link,
             worker: None,
             matched: Arc::new(AtomicBool::new(false)),
+            codec: HeaderCodec::new(&ty),
+            last_size: 0,
             seq: 0,
             seen: 0,
             last_sent: None,
@@ -164,14 +168,7 @@ impl Operator for ZenohPublish {
 
 impl ZenohPublish {
     fn header(&self, kind: SampleKind, time: i64) -> Vec<u8> {
-        Header {
-            kind,
-            type_name: self.ty.name.to_string(),
-            fingerprint: fingerprint_hex(&self.ty),
-            time_ns: time,
-            seq: self.seq,
-        }
-        .encode()
+        self.codec.write(kind, time, self.seq)
     }
 
     /// Queues a sample for the link; counts what the queue had to drop.
@@ -312,10 +309,12 @@ impl Process for ZenohPublish {
             out.discard(1);
             return Ok(());
         }
-        let mut payload = Vec::new();
+        // Sized like the last message: growing a large buffer step by step copies it each time.
+        let mut payload = Vec::with_capacity(self.last_size + self.last_size / 8);
         self.ty
             .to_cbor(&p.data, &mut payload)
             .map_err(OpError::new)?;
+        self.last_size = payload.len();
         let header = self.header(SampleKind::Data, p.time.0);
         if !self.matched.load(Ordering::Acquire) {
             // Nobody listens: zenoh sends nothing, and nothing will be received.

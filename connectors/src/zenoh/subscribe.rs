@@ -7,7 +7,8 @@
 
 use super::session::{self, SessionConfig};
 use super::{
-    check_key, fingerprint_hex, message_type, zerr, Header, LinkConfig, OnLost, SampleKind,
+    check_key, fingerprint_hex, message_type, zerr, Header, HeaderCodec, LinkConfig, OnLost,
+    SampleKind,
 };
 use ::zenoh::handlers::{FifoChannel, FifoChannelHandler};
 use ::zenoh::sample::Sample;
@@ -45,6 +46,7 @@ pub struct ZenohSubscribe {
     key: String,
     ty: MsgType,
     fingerprint: String,
+    codec: HeaderCodec,
     session_cfg: SessionConfig,
     config_path: Option<PathBuf>,
     link: LinkConfig,
@@ -80,6 +82,7 @@ impl Operator for ZenohSubscribe {
         };
         Ok(NodeImpl::Source(Box::new(ZenohSubscribe {
             fingerprint: fingerprint_hex(&ty),
+            codec: HeaderCodec::new(&ty),
             ty,
             config_path: c.session.config.as_deref().map(|p| ctx.resolve_path(p)),
             key: c.key,
@@ -108,7 +111,11 @@ impl ZenohSubscribe {
                 self.from
             )));
         };
-        let h = Header::decode(&att.to_bytes())
+        let att = att.to_bytes();
+        if let Some((time, seq)) = self.codec.read_data(&att) {
+            return self.data(sample, time, seq);
+        }
+        let h = Header::decode(&att)
             .map_err(|e| OpError::new(format!("{}: bad sample header: {e}", self.from)))?;
         if h.type_name != self.ty.name || h.fingerprint != self.fingerprint {
             return Err(OpError::new(format!(
@@ -118,24 +125,26 @@ impl ZenohSubscribe {
             )));
         }
         Ok(match h.kind {
-            SampleKind::Data => {
-                let bytes = sample.payload().to_bytes();
-                let data = self.ty.from_cbor(&bytes).map_err(|e| {
-                    OpError::new(format!(
-                        "{}: message {} does not decode as `{}`: {e}",
-                        self.from, h.seq, self.ty.name
-                    ))
-                })?;
-                let packet = Packet {
-                    time: Timestamp(h.time_ns),
-                    data,
-                    type_name: self.ty.name,
-                };
-                Step::Data(packet, h.seq)
-            }
+            SampleKind::Data => return self.data(sample, h.time_ns, h.seq),
             SampleKind::Watermark => Step::Watermark(Timestamp(h.time_ns)),
             SampleKind::End => Step::End,
         })
+    }
+
+    fn data(&self, sample: &Sample, time_ns: i64, seq: u64) -> Result<Step, OpError> {
+        let bytes = sample.payload().to_bytes();
+        let data = self.ty.from_cbor(&bytes).map_err(|e| {
+            OpError::new(format!(
+                "{}: message {seq} does not decode as `{}`: {e}",
+                self.from, self.ty.name
+            ))
+        })?;
+        let packet = Packet {
+            time: Timestamp(time_ns),
+            data,
+            type_name: self.ty.name,
+        };
+        Ok(Step::Data(packet, seq))
     }
 }
 

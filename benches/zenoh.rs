@@ -1,0 +1,358 @@
+//! The zenoh connector against bare zenoh, measured in the same run, across two zenoh
+//! sessions of this process linked over loopback TCP:
+//!
+//! - `zenoh_latency/*`: one message at a time (send, wait until it is received, repeat), 64 B
+//!   and 64 KB. Ours: a graph source → `zenoh.publish` | `zenoh.subscribe` → a sink that
+//!   acknowledges; bare: `put` → subscriber → acknowledge.
+//! - `zenoh_throughput/*`: a stream of messages, as fast as the link takes them (congestion
+//!   "block" on both, so nothing is dropped).
+//!
+//! Ours carries more than bare zenoh does: the message as CBOR, the sonarflow header
+//! (type, schema fingerprint, time, sequence number) and two graph edges. Ratios are printed
+//! at the end (`ratio:` lines) from criterion's estimates.
+
+use async_trait::async_trait;
+use criterion::{Criterion, Throughput};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use sonarflow::runtime::graph::{self, SourceMap};
+use sonarflow::runtime::{
+    self as rt, BuildContext, Kind, Message, NodeImpl, OpError, Operator, Outputs, Packet,
+    PortSpec, PortType, Process, Registry, Source, SourceContext, Timestamp,
+};
+use std::path::Path;
+use std::sync::atomic::{AtomicU16, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tokio::sync::Notify;
+
+const SIZES: [(&str, usize); 2] = [("64B", 64), ("64KB", 64 << 10)];
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("tokio runtime")
+}
+
+/// A fresh loopback port per run (a closed listener's port may linger).
+fn port() -> u16 {
+    static NEXT: AtomicU16 = AtomicU16::new(17600);
+    NEXT.fetch_add(1, Ordering::Relaxed)
+}
+
+/// A payload of a given size (a CBOR byte string on the wire).
+#[derive(Clone, Serialize, Deserialize, JsonSchema)]
+struct Blob {
+    #[serde(with = "serde_bytes")]
+    #[schemars(with = "Vec<u8>")]
+    bytes: Vec<u8>,
+}
+impl Message for Blob {
+    const TYPE_NAME: &'static str = "Blob";
+}
+
+/// Shared between the source and the sink of one run.
+struct Shared {
+    blob: Arc<Blob>,
+    /// Wait for each message to arrive before sending the next.
+    ping_pong: bool,
+    ack: Notify,
+    received: AtomicU64,
+    started: Mutex<Option<Instant>>,
+    elapsed: Mutex<Duration>,
+}
+
+static SHARED: Mutex<Option<Arc<Shared>>> = Mutex::new(None);
+
+fn shared() -> Arc<Shared> {
+    SHARED.lock().unwrap().clone().expect("bench state set")
+}
+
+#[derive(Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct CountConfig {
+    count: u64,
+}
+
+struct BlobSource {
+    count: u64,
+}
+impl Operator for BlobSource {
+    const NAME: &'static str = "bench.blobs";
+    const SUMMARY: &'static str = "sends `count` blobs (one at a time in ping-pong mode)";
+    const KIND: Kind = Kind::Source;
+    type Config = CountConfig;
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<Blob>("out", "")]
+    }
+    fn build(c: CountConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Source(Box::new(BlobSource { count: c.count })))
+    }
+}
+#[async_trait]
+impl Source for BlobSource {
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        let s = shared();
+        *s.started.lock().unwrap() = Some(Instant::now());
+        for k in 0..self.count {
+            ctx.out
+                .send(0, Packet::from_arc(Timestamp(k as i64), s.blob.clone()))
+                .await;
+            if s.ping_pong {
+                s.ack.notified().await;
+            }
+        }
+        Ok(())
+    }
+}
+
+struct BlobSink {
+    count: u64,
+}
+impl Operator for BlobSink {
+    const NAME: &'static str = "bench.received";
+    const SUMMARY: &'static str = "counts blobs; the last one stops the clock";
+    const KIND: Kind = Kind::Sink;
+    type Config = CountConfig;
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("in", PortType::Any, "")]
+    }
+    fn build(c: CountConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Process(Box::new(BlobSink { count: c.count })))
+    }
+}
+#[async_trait]
+impl Process for BlobSink {
+    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+        std::hint::black_box(p.as_ref::<Blob>()?.bytes.len());
+        let s = shared();
+        let n = s.received.fetch_add(1, Ordering::AcqRel) + 1;
+        if n == self.count {
+            if let Some(t0) = *s.started.lock().unwrap() {
+                *s.elapsed.lock().unwrap() = t0.elapsed();
+            }
+        }
+        s.ack.notify_one();
+        Ok(())
+    }
+}
+
+fn plan(registry: &Registry, text: &str) -> rt::Plan {
+    let mut sources = SourceMap::new();
+    graph::plan_text(Path::new("bench.toml"), text, &[], registry, &mut sources)
+        .unwrap_or_else(|d| panic!("{}", d[0].render(&sources)))
+}
+
+/// Our connector: `count` blobs from one graph to another, returns the time from the first
+/// send to the last arrival.
+fn ours(registry: &Registry, rt: &tokio::runtime::Runtime, count: u64, shared: Shared) -> Duration {
+    *SHARED.lock().unwrap() = Some(Arc::new(shared));
+    let p = port();
+    let link = r#"link = { congestion = "block", wait_for_subscriber = true, linger_s = 10.0 }"#;
+    let publisher = format!(
+        r#"
+        [nodes.src]
+        operator = "bench.blobs"
+        count = {count}
+        [nodes.out]
+        operator = "zenoh.publish"
+        key = "bench/blobs"
+        type = "Blob"
+        session = {{ listen = ["tcp/127.0.0.1:{p}"] }}
+        {link}
+        inputs.in = "src.out"
+        "#
+    );
+    let subscriber = format!(
+        r#"
+        [nodes.in]
+        operator = "zenoh.subscribe"
+        key = "bench/blobs"
+        type = "Blob"
+        session = {{ connect = ["tcp/127.0.0.1:{p}"] }}
+        [nodes.sink]
+        operator = "bench.received"
+        count = {count}
+        inputs.in = "in.out"
+        "#
+    );
+    let a = plan(registry, &publisher);
+    let b = plan(registry, &subscriber);
+    let (ra, rb) = rt.block_on(async {
+        // The subscriber first, so the publisher finds it while it prepares.
+        let sub = tokio::spawn(rt::run(b, rt::RunOptions::default()));
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let r = rt::run(a, rt::RunOptions::default()).await;
+        (r, sub.await.expect("subscriber run"))
+    });
+    assert!(ra.ok() && rb.ok(), "{:?} {:?}", ra.failures, rb.failures);
+    let s = self::shared();
+    assert_eq!(s.received.load(Ordering::Acquire), count);
+    let elapsed = *s.elapsed.lock().unwrap();
+    if std::env::var_os("ZENOH_BENCH_TRACE").is_some() {
+        eprintln!("ours: {count} messages in {elapsed:?}");
+    }
+    elapsed
+}
+
+/// Two bare sessions linked over loopback, with a publisher and a subscriber.
+struct Bare {
+    _a: zenoh::Session,
+    _b: zenoh::Session,
+    publisher: zenoh::pubsub::Publisher<'static>,
+    received: Arc<AtomicU64>,
+    ack: Arc<Notify>,
+    _sub: zenoh::pubsub::Subscriber<()>,
+}
+
+async fn bare() -> Bare {
+    let p = port();
+    let cfg = |key: &str, value: String| {
+        let mut c = zenoh::Config::default();
+        c.insert_json5("listen/endpoints", "[]").unwrap();
+        c.insert_json5("scouting/multicast/enabled", "false")
+            .unwrap();
+        c.insert_json5(key, &value).unwrap();
+        c
+    };
+    let a = zenoh::open(cfg("listen/endpoints", format!(r#"["tcp/127.0.0.1:{p}"]"#)))
+        .await
+        .unwrap();
+    let b = zenoh::open(cfg(
+        "connect/endpoints",
+        format!(r#"["tcp/127.0.0.1:{p}"]"#),
+    ))
+    .await
+    .unwrap();
+    let received = Arc::new(AtomicU64::new(0));
+    let ack = Arc::new(Notify::new());
+    let (r, n) = (received.clone(), ack.clone());
+    let sub = b
+        .declare_subscriber("bench/bare")
+        .callback(move |s| {
+            std::hint::black_box(s.payload().len());
+            r.fetch_add(1, Ordering::AcqRel);
+            n.notify_one();
+        })
+        .await
+        .unwrap();
+    let publisher = a
+        .declare_publisher("bench/bare")
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .await
+        .unwrap();
+    while !publisher.matching_status().await.unwrap().matching() {
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    Bare {
+        _a: a,
+        _b: b,
+        publisher,
+        received,
+        ack,
+        _sub: sub,
+    }
+}
+
+impl Bare {
+    async fn send(&self, count: u64, bytes: &[u8], ping_pong: bool) -> Duration {
+        self.received.store(0, Ordering::Release);
+        let t0 = Instant::now();
+        for _ in 0..count {
+            self.publisher.put(bytes.to_vec()).await.unwrap();
+            if ping_pong {
+                self.ack.notified().await;
+            }
+        }
+        while self.received.load(Ordering::Acquire) < count {
+            self.ack.notified().await;
+        }
+        t0.elapsed()
+    }
+}
+
+fn state(bytes: &[u8], ping_pong: bool) -> Shared {
+    Shared {
+        blob: Arc::new(Blob {
+            bytes: bytes.to_vec(),
+        }),
+        ping_pong,
+        ack: Notify::new(),
+        received: AtomicU64::new(0),
+        started: Mutex::new(None),
+        elapsed: Mutex::new(Duration::ZERO),
+    }
+}
+
+fn bench(c: &mut Criterion, group: &str, ping_pong: bool) {
+    let mut registry = sonarflow::registry();
+    registry.register::<BlobSource>().register::<BlobSink>();
+    let rt = runtime();
+    let mut g = c.benchmark_group(group);
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(6));
+    g.warm_up_time(Duration::from_secs(1));
+    for (name, size) in SIZES {
+        let bytes = vec![7u8; size];
+        g.throughput(Throughput::Elements(1));
+        let link = rt.block_on(bare());
+        // Each sample sends one batch of messages and reports the mean per message (a graph
+        // takes a while to start, so criterion's own iteration counts would stay at 1).
+        let batch = match (ping_pong, size) {
+            (true, _) => 300,
+            (false, 64) => 5000,
+            (false, _) => 1000,
+        };
+        let batch = std::env::var("ZENOH_BENCH_BATCH")
+            .ok()
+            .and_then(|b| b.parse().ok())
+            .unwrap_or(batch);
+        let per = |d: Duration, iters: u64| d.mul_f64(iters as f64 / batch as f64);
+        g.bench_function(format!("bare_{name}"), |b| {
+            b.iter_custom(|iters| per(rt.block_on(link.send(batch, &bytes, ping_pong)), iters))
+        });
+        drop(link);
+        g.bench_function(format!("sonarflow_{name}"), |b| {
+            b.iter_custom(|iters| per(ours(&registry, &rt, batch, state(&bytes, ping_pong)), iters))
+        });
+    }
+    g.finish();
+}
+
+// ---------------------------------------------------------------- ratios
+
+fn mean_ns(group: &str, function: &str) -> Option<f64> {
+    let dir = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into());
+    let path = format!("{dir}/criterion/{group}/{function}/new/estimates.json");
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["mean"]["point_estimate"].as_f64()
+}
+
+fn print_ratios() {
+    for group in ["zenoh_latency", "zenoh_throughput"] {
+        for (name, _) in SIZES {
+            if let (Some(ours), Some(bare)) = (
+                mean_ns(group, &format!("sonarflow_{name}")),
+                mean_ns(group, &format!("bare_{name}")),
+            ) {
+                println!(
+                    "ratio: {group} {name} sonarflow / bare zenoh = {:.2} ({:.1} us vs {:.1} us per message, target <= 1.2)",
+                    ours / bare,
+                    ours / 1e3,
+                    bare / 1e3
+                );
+            }
+        }
+    }
+}
+
+fn main() {
+    let mut c = Criterion::default().configure_from_args();
+    bench(&mut c, "zenoh_latency", true);
+    bench(&mut c, "zenoh_throughput", false);
+    c.final_summary();
+    print_ratios();
+}
