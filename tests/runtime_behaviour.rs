@@ -191,11 +191,84 @@ impl Process for Fail {
     }
 }
 
+/// `test.sparse`: one item on `quiet` at time 0, then `count` items on `busy`, 1 ms apart.
+#[derive(Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct SparseConfig {
+    count: u64,
+}
+struct Sparse(u64);
+impl Operator for Sparse {
+    const NAME: &'static str = "test.sparse";
+    const SUMMARY: &'static str = "a busy and a quiet output";
+    const KIND: Kind = Kind::Source;
+    type Config = SparseConfig;
+    fn outputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::of::<Item>("quiet", ""),
+            PortSpec::of::<Item>("busy", ""),
+        ]
+    }
+    fn build(c: SparseConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Source(Box::new(Sparse(c.count))))
+    }
+}
+#[async_trait]
+impl Source for Sparse {
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        let item = |n| Item {
+            source: "s".into(),
+            n,
+        };
+        ctx.out.send_msg(0, Timestamp(0), item(0)).await;
+        for n in 1..=self.0 {
+            tokio::time::sleep(Duration::from_millis(1)).await;
+            ctx.out.send_msg(1, Timestamp(n as i64 * 10), item(n)).await;
+        }
+        Ok(())
+    }
+}
+
+/// `test.marks`: records the watermarks it is told of (as items tagged "mark").
+struct Marks {
+    key: String,
+}
+impl Operator for Marks {
+    const NAME: &'static str = "test.marks";
+    const SUMMARY: &'static str = "records watermarks";
+    const KIND: Kind = Kind::Sink;
+    type Config = RecordConfig;
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("in", PortType::Any, "")]
+    }
+    fn build(c: RecordConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Process(Box::new(Marks { key: c.key })))
+    }
+}
+#[async_trait]
+impl Process for Marks {
+    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+        record(&self.key, |s| {
+            s.items.push((0, p.time.0, 0, "message".into()))
+        });
+        Ok(())
+    }
+    fn watermark_interval(&self) -> Option<Duration> {
+        Some(Duration::from_millis(2))
+    }
+    async fn on_watermark(&mut self, t: Timestamp, _: &mut Outputs) -> Result<(), OpError> {
+        record(&self.key, |s| s.items.push((0, t.0, 0, "mark".into())));
+        Ok(())
+    }
+}
+
 fn registry() -> Registry {
     let mut reg = sonarflow::registry();
     reg.register::<Recorder>()
         .register::<Jitter>()
-        .register::<Fail>();
+        .register::<Fail>()
+        .register::<Sparse>()
+        .register::<Marks>();
     reg
 }
 
@@ -575,4 +648,37 @@ fn a_merge_fed_by_a_sparse_and_a_busy_port_of_one_source_does_not_stall() {
         s.items.windows(2).all(|w| w[0].1 <= w[1].1),
         "sensor-time order"
     );
+}
+
+#[test]
+fn a_quiet_input_passes_on_its_producers_progress() {
+    let report = run_text(
+        r#"
+        [nodes.src]
+        operator = "test.sparse"
+        count = 200
+        [nodes.marks]
+        operator = "test.marks"
+        key = "marks"
+        inputs.in = "src.quiet"
+        [nodes.rest]
+        operator = "util.null"
+        inputs.in = "src.busy"
+        "#,
+    );
+    assert!(report.ok());
+    let items = seen("marks").items;
+    assert_eq!(items[0].1, 0, "the one message comes first");
+    assert_eq!(items[0].3, "message");
+    let marks: Vec<i64> = items[1..].iter().map(|i| i.1).collect();
+    assert!(items[1..].iter().all(|i| i.3 == "mark"));
+    assert!(
+        marks.len() >= 3,
+        "watermarks while the busy output ran: {marks:?}"
+    );
+    assert!(
+        marks.windows(2).all(|w| w[0] < w[1]),
+        "strictly rising: {marks:?}"
+    );
+    assert!(marks.iter().all(|&t| t > 0 && t <= 2000), "{marks:?}");
 }

@@ -377,3 +377,57 @@ fn priority(p: Priority) -> ::zenoh::qos::Priority {
         Priority::Background => Z::Background,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn queue(capacity: usize) -> SendQueue {
+        SendQueue {
+            items: Mutex::new(VecDeque::new()),
+            capacity,
+            ready: Notify::new(),
+            space: Notify::new(),
+        }
+    }
+
+    fn item(n: u8) -> Outgoing {
+        Outgoing {
+            payload: vec![n],
+            header: Vec::new(),
+        }
+    }
+
+    #[tokio::test]
+    async fn a_full_queue_drops_its_oldest_and_counts_them() {
+        let q = queue(2);
+        assert_eq!(q.push(item(1), false).await, 0);
+        assert_eq!(q.push(item(2), false).await, 0);
+        assert_eq!(q.push(item(3), false).await, 1);
+        // A watermark (no payload) evicted is not a lost message.
+        let mark = Outgoing {
+            payload: Vec::new(),
+            header: Vec::new(),
+        };
+        assert_eq!(q.push(mark, false).await, 1); // evicts 2
+        assert_eq!(q.push(item(4), false).await, 1); // evicts 3
+        assert_eq!(q.push(item(5), false).await, 0); // evicts the watermark
+        assert_eq!(q.pop().await.payload, vec![4]);
+        assert_eq!(q.pop().await.payload, vec![5]);
+    }
+
+    #[tokio::test]
+    async fn a_blocking_queue_waits_for_room_and_loses_nothing() {
+        let q = Arc::new(queue(1));
+        assert_eq!(q.push(item(1), true).await, 0);
+        let producer = {
+            let q = q.clone();
+            tokio::spawn(async move { q.push(item(2), true).await })
+        };
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        assert!(!producer.is_finished(), "the second push waits");
+        assert_eq!(q.pop().await.payload, vec![1]);
+        assert_eq!(producer.await.unwrap(), 0);
+        assert_eq!(q.pop().await.payload, vec![2]);
+    }
+}

@@ -455,3 +455,104 @@ fn quoted(names: &[&str]) -> String {
         .collect::<Vec<_>>()
         .join(", ")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::{load_graph_text, SourceMap};
+    use std::path::Path;
+
+    const BRIDGE: Bridge = Bridge {
+        publish: "test.publish",
+        subscribe: "test.subscribe",
+        session_users: &[],
+    };
+
+    const GRAPH: &str = r#"
+        [graph]
+        name = "two hosts"
+        [hosts.a]
+        listen = ["tcp/127.0.0.1:1"]
+        [hosts.b]
+        connect = ["tcp/127.0.0.1:1"]
+        [nodes.ticks]
+        operator = "util.tick"
+        host = "a"
+        [nodes.copy]
+        operator = "util.passthrough"
+        host = "a"
+        inputs.in = "ticks.out"
+        [nodes.sink]
+        operator = "util.null"
+        host = "b"
+        inputs.in = [{ from = "copy.out", link = { decimate = 2 } }, "ticks.out"]
+    "#;
+
+    fn registry() -> Registry {
+        let mut r = Registry::new();
+        crate::ops::register(&mut r);
+        r
+    }
+
+    fn part(host: &str) -> GraphDef {
+        let mut sources = SourceMap::new();
+        let def = load_graph_text(Path::new("g.toml"), GRAPH.into(), &[], &mut sources).unwrap();
+        def.for_host(host, 0..0, &registry(), &BRIDGE)
+            .unwrap_or_else(|d| panic!("{}", d[0].render(&sources)))
+    }
+
+    fn param<'a>(n: &'a NodeDef, key: &str) -> Option<&'a DeValue<'static>> {
+        match n.params.get_ref() {
+            DeValue::Table(t) => t.get(key).map(|v| v.get_ref()),
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn the_producing_host_gets_a_publisher_per_crossing_output() {
+        let a = part("a");
+        let ids: Vec<&str> = a.nodes.iter().map(|n| n.id.as_str()).collect();
+        assert_eq!(ids, ["ticks", "copy", "copy.out>link", "ticks.out>link"]);
+        let p = &a.nodes[2];
+        assert_eq!(p.operator, "test.publish");
+        assert_eq!(p.inputs[0].edges[0].from_node, "copy");
+        // `copy.out` is `SameAs(in)`: its type follows from `ticks.out`, without building.
+        assert!(matches!(param(p, "type"), Some(DeValue::String(s)) if s == "Tick"));
+        assert!(
+            matches!(param(p, "key"), Some(DeValue::String(s)) if s == "sonarflow/two_hosts/copy/out")
+        );
+        assert!(param(p, "link").is_some(), "the edge's link table");
+        assert!(param(p, "session").is_some(), "the host's session table");
+        assert!(param(&a.nodes[3], "link").is_none());
+    }
+
+    #[test]
+    fn the_consuming_host_gets_subscribers_in_place_of_remote_outputs() {
+        let b = part("b");
+        let ids: Vec<&str> = b.nodes.iter().map(|n| n.id.as_str()).collect();
+        assert_eq!(ids, ["sink", "link>copy.out", "link>ticks.out"]);
+        let from: Vec<(&str, &str)> = b.nodes[0].inputs[0]
+            .edges
+            .iter()
+            .map(|e| (e.from_node.as_str(), e.from_port.as_str()))
+            .collect();
+        assert_eq!(from, [("link>copy.out", "out"), ("link>ticks.out", "out")]);
+        assert!(b.nodes[0].inputs[0].edges.iter().all(|e| e.link.is_none()));
+        let s = &b.nodes[1];
+        assert_eq!(s.operator, "test.subscribe");
+        assert!(matches!(param(s, "from_host"), Some(DeValue::String(h)) if h == "a"));
+    }
+
+    #[test]
+    fn an_unknown_host_is_refused_with_a_suggestion() {
+        let mut sources = SourceMap::new();
+        let def = load_graph_text(Path::new("g.toml"), GRAPH.into(), &[], &mut sources).unwrap();
+        let d = def.for_host("bb", 0..0, &registry(), &BRIDGE).unwrap_err();
+        assert_eq!(d[0].code, "unknown-host");
+        assert!(
+            d[0].help.iter().any(|h| h.contains("`b`")),
+            "{:?}",
+            d[0].help
+        );
+    }
+}
