@@ -311,6 +311,9 @@ fn wrong_credentials_receive_nothing() {
         "vars.count=50",
         "--set",
         "vars.vehicle_config=../../zenoh/vehicle_auth.json5",
+        // The publisher that may wait (it puts from the node, without a send queue).
+        "--set",
+        "vars.congestion=block",
     ];
     // Wrong password: the vehicle refuses the session, so the topside sees no data at all.
     let wrong = "vars.topside_config=../../zenoh/topside_wrong_password.json5";

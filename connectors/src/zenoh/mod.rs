@@ -272,7 +272,8 @@ pub struct LinkConfig {
     /// When the producer goes away: "exit" (default) or "wait".
     #[serde(default)]
     pub on_lost: OnLost,
-    /// The subscriber's receive queue, samples. Default 256.
+    /// Samples held: the publisher's send queue under "drop", the subscriber's receive
+    /// queue. Default 256.
     #[serde(default = "default_queue")]
     pub queue: usize,
     /// The message type, where the graph cannot tell it (read by the graph loader).

@@ -50,6 +50,7 @@ pub struct ZenohPublish {
     link: LinkConfig,
     queue: Arc<SendQueue>,
     worker: Option<tokio::task::JoinHandle<Result<(), OpError>>>,
+    direct: Option<Direct>,
     matched: Arc<AtomicBool>,
     codec: HeaderCodec,
     last_size: usize,
@@ -57,6 +58,13 @@ pub struct ZenohPublish {
     seen: u64,
     last_sent: Option<Timestamp>,
     last_mark: i64,
+}
+
+/// The link of a publisher that may wait (`congestion = "block"`): puts go out from the node.
+struct Direct {
+    publisher: Arc<::zenoh::pubsub::Publisher<'static>>,
+    _token: ::zenoh::liveliness::LivelinessToken,
+    _session: Arc<::zenoh::Session>,
 }
 
 /// One sample on its way out.
@@ -155,6 +163,7 @@ impl Operator for ZenohPublish {
             }),
             link: c.link,
             worker: None,
+            direct: None,
             matched: Arc::new(AtomicBool::new(false)),
             codec: HeaderCodec::new(&ty),
             last_size: 0,
@@ -171,11 +180,24 @@ impl ZenohPublish {
         self.codec.write(kind, time, self.seq)
     }
 
-    /// Queues a sample for the link; counts what the queue had to drop.
-    async fn send(&self, payload: Vec<u8>, header: Vec<u8>, out: &mut Outputs) {
-        let block = self.link.congestion == Congestion::Block;
-        let evicted = self.queue.push(Outgoing { payload, header }, block).await;
+    /// Sends a sample, or queues it for the link and counts what the queue had to drop.
+    async fn send(
+        &self,
+        payload: Vec<u8>,
+        header: Vec<u8>,
+        out: &mut Outputs,
+    ) -> Result<(), OpError> {
+        if let Some(d) = &self.direct {
+            return d
+                .publisher
+                .put(payload)
+                .attachment(header)
+                .await
+                .map_err(zerr(&self.key));
+        }
+        let evicted = self.queue.push(Outgoing { payload, header }, false).await;
         out.link_lost(evicted);
+        Ok(())
     }
 
     /// Whether the message at `time` passes decimation and the rate limit.
@@ -239,44 +261,16 @@ impl Process for ZenohPublish {
         let queue = self.queue.clone();
         let key = self.key.clone();
         let linger = Duration::from_secs_f64(self.link.linger_s);
-        self.worker = Some(tokio::spawn(async move {
-            let result = loop {
-                let item = queue.pop().await;
-                let end = item.payload.is_empty() && is_end(&item.header);
-                if let Err(e) = publisher.put(item.payload).attachment(item.header).await {
-                    break Err(OpError::new(format!("{key}: {e}")));
-                }
-                if end {
-                    // Subscribers leave when they have taken the end marker; until then what
-                    // is queued towards them must not die with this process.
-                    let deadline = Instant::now() + linger;
-                    let mut attached = true;
-                    while Instant::now() < deadline {
-                        attached = publisher
-                            .matching_status()
-                            .await
-                            .map(|m| m.matching())
-                            .unwrap_or(false);
-                        if !attached {
-                            break;
-                        }
-                        tokio::time::sleep(Duration::from_millis(10)).await;
-                    }
-                    if attached {
-                        tracing::warn!(
-                            key = %key,
-                            "a subscriber was still attached {} s after the end of the stream",
-                            linger.as_secs_f64()
-                        );
-                    }
-                    break Ok(());
-                }
-            };
-            drop(publisher);
-            drop(token);
-            drop(s);
-            result
-        }));
+        if self.link.congestion == Congestion::Block {
+            // Waiting is allowed: put straight from the node, one hand-over fewer.
+            self.direct = Some(Direct {
+                publisher,
+                _token: token,
+                _session: s,
+            });
+        } else {
+            self.worker = Some(spawn_worker(queue, publisher, token, s, key, linger));
+        }
         if self.link.wait_for_subscriber {
             tracing::info!(key = %self.key, "waiting for a subscriber");
             while !self.matched.load(Ordering::Acquire) && !stop.is_stopped() {
@@ -320,7 +314,7 @@ impl Process for ZenohPublish {
             // Nobody listens: zenoh sends nothing, and nothing will be received.
             out.link_lost(1);
         }
-        self.send(payload, header, out).await;
+        self.send(payload, header, out).await?;
         self.seq += 1;
         self.last_mark = self.last_mark.max(p.time.0);
         Ok(())
@@ -334,13 +328,23 @@ impl Process for ZenohPublish {
         if time.0 > self.last_mark {
             self.last_mark = time.0;
             let header = self.header(SampleKind::Watermark, time.0);
-            self.send(Vec::new(), header, out).await;
+            self.send(Vec::new(), header, out).await?;
         }
         Ok(())
     }
 
     async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
         let header = self.header(SampleKind::End, self.last_mark.max(0));
+        if let Some(d) = self.direct.take() {
+            d.publisher
+                .put(Vec::new())
+                .attachment(header)
+                .await
+                .map_err(zerr(&self.key))?;
+            let linger = Duration::from_secs_f64(self.link.linger_s);
+            linger_for_subscribers(&d.publisher, &self.key, linger).await;
+            return Ok(());
+        }
         // The end marker is never evicted: wait for room.
         let evicted = self
             .queue
@@ -358,6 +362,63 @@ impl Process for ZenohPublish {
                 .map_err(|e| OpError::new(format!("{}: {e}", self.key)))??;
         }
         Ok(())
+    }
+}
+
+/// The task that takes samples from the queue to the link (`congestion = "drop"`).
+fn spawn_worker(
+    queue: Arc<SendQueue>,
+    publisher: Arc<::zenoh::pubsub::Publisher<'static>>,
+    token: ::zenoh::liveliness::LivelinessToken,
+    s: Arc<::zenoh::Session>,
+    key: String,
+    linger: Duration,
+) -> tokio::task::JoinHandle<Result<(), OpError>> {
+    tokio::spawn(async move {
+        let result = loop {
+            let item = queue.pop().await;
+            let end = item.payload.is_empty() && is_end(&item.header);
+            if let Err(e) = publisher.put(item.payload).attachment(item.header).await {
+                break Err(OpError::new(format!("{key}: {e}")));
+            }
+            if end {
+                linger_for_subscribers(&publisher, &key, linger).await;
+                break Ok(());
+            }
+        };
+        drop(publisher);
+        drop(token);
+        drop(s);
+        result
+    })
+}
+
+/// Subscribers leave when they have taken the end marker; until then what is queued towards
+/// them must not die with this process.
+async fn linger_for_subscribers(
+    publisher: &::zenoh::pubsub::Publisher<'static>,
+    key: &str,
+    linger: Duration,
+) {
+    let deadline = Instant::now() + linger;
+    let mut attached = true;
+    while Instant::now() < deadline {
+        attached = publisher
+            .matching_status()
+            .await
+            .map(|m| m.matching())
+            .unwrap_or(false);
+        if !attached {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    if attached {
+        tracing::warn!(
+            key = %key,
+            "a subscriber was still attached {} s after the end of the stream",
+            linger.as_secs_f64()
+        );
     }
 }
 

@@ -103,7 +103,46 @@ enum Step {
     End,
 }
 
+/// Where a stream is: the sequence number expected next, messages received.
+#[derive(Default)]
+struct Stream {
+    next_seq: Option<u64>,
+    received: u64,
+}
+
 impl ZenohSubscribe {
+    /// Passes one sample on; true at the end of the stream.
+    async fn take(
+        &self,
+        sample: &Sample,
+        ctx: &mut SourceContext,
+        stream: &mut Stream,
+    ) -> Result<bool, OpError> {
+        match self.decode(sample)? {
+            Step::Data(packet, seq) => {
+                match stream.next_seq {
+                    None if seq > 0 => tracing::info!("{}: joined at message {seq}", self.from),
+                    Some(n) if seq > n => ctx.out.link_lost(seq - n),
+                    Some(n) if seq < n => tracing::warn!(
+                        "{}: the producer restarted (message {seq} after {})",
+                        self.from,
+                        n - 1
+                    ),
+                    _ => {}
+                }
+                stream.next_seq = Some(seq + 1);
+                stream.received += 1;
+                ctx.out.send(0, packet).await;
+                Ok(false)
+            }
+            Step::Watermark(t) => {
+                ctx.out.advance_to(t);
+                Ok(false)
+            }
+            Step::End => Ok(true),
+        }
+    }
+
     fn decode(&self, sample: &Sample) -> Result<Step, OpError> {
         let Some(att) = sample.attachment() else {
             return Err(OpError::new(format!(
@@ -179,39 +218,33 @@ impl Source for ZenohSubscribe {
             return Err(OpError::new("zenoh.subscribe run before it was prepared"));
         };
         let mut alive = false;
-        let mut next_seq: Option<u64> = None;
-        let mut received = 0u64;
+        let mut stream = Stream::default();
         let stop = ctx.stop.clone();
         loop {
             tokio::select! {
                 biased;
                 // Data first: what the producer sent before it went away is still taken.
                 sample = sub.recv_async() => {
-                    let Ok(sample) = sample else {
+                    let Ok(mut sample) = sample else {
                         return Err(OpError::new(format!("{}: subscription closed", self.from)));
                     };
-                    match self.decode(&sample)? {
-                        Step::Data(packet, seq) => {
-                            match next_seq {
-                                None if seq > 0 => tracing::info!(
-                                    "{}: joined at message {seq}", self.from
-                                ),
-                                Some(n) if seq > n => ctx.out.link_lost(seq - n),
-                                Some(n) if seq < n => tracing::warn!(
-                                    "{}: the producer restarted (message {seq} after {})",
-                                    self.from, n - 1
-                                ),
-                                _ => {}
-                            }
-                            next_seq = Some(seq + 1);
-                            received += 1;
-                            ctx.out.send(0, packet).await;
+                    // Take everything already queued before looking at the other events.
+                    let ended = loop {
+                        if self.take(&sample, ctx, &mut stream).await? {
+                            break true;
                         }
-                        Step::Watermark(t) => ctx.out.advance_to(t),
-                        Step::End => {
-                            tracing::info!("{}: end of stream after {received} message(s)", self.from);
-                            break;
+                        match sub.try_recv() {
+                            Ok(Some(next)) => sample = next,
+                            _ => break false,
                         }
+                    };
+                    if ended {
+                        tracing::info!(
+                            "{}: end of stream after {} message(s)",
+                            self.from,
+                            stream.received
+                        );
+                        break;
                     }
                 }
                 event = live.recv_async() => {
@@ -228,13 +261,13 @@ impl Source for ZenohSubscribe {
                             match self.link.on_lost {
                                 OnLost::Exit => {
                                     return Err(OpError::new(format!(
-                                        "link lost: the producer of {} went away after {received} message(s)",
-                                        self.from
+                                        "link lost: the producer of {} went away after {} message(s)",
+                                        self.from, stream.received
                                     )));
                                 }
                                 OnLost::Wait => tracing::warn!(
-                                    "{}: link lost after {received} message(s); waiting for it to come back",
-                                    self.from
+                                    "{}: link lost after {} message(s); waiting for it to come back",
+                                    self.from, stream.received
                                 ),
                             }
                         }
