@@ -19,7 +19,7 @@
 use super::blind_zone::{first_bottom_return, transducer_altitudes, Config as BlindZoneConfig};
 use crate::msg::{SidescanPing, SonarMap, SwathPose};
 use std::collections::VecDeque;
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Sensor and algorithm parameters (Table I: δ_m = 0.1 m, ε = 0.1).
 #[derive(Clone, Debug)]
@@ -111,6 +111,8 @@ struct SwathGeom<'a> {
     n: f64,
     e: f64,
     heading: f64,
+    cos_h: f64,
+    sin_h: f64,
     /// Transducer altitude per side (port, starboard).
     alt: [f64; 2],
     /// Ground range of the first bottom return and of the maximum range, per side.
@@ -120,6 +122,18 @@ struct SwathGeom<'a> {
     r_fbr: [f64; 2],
     bins: [&'a [f32]; 2],
     bin_m: f64,
+}
+
+/// Ground range and azimuth relative to the starboard acoustic axis, in (−π, π], of corner
+/// (r, c) seen from a swath. In the swath frame (ahead along the heading, across to
+/// starboard) the azimuth from the heading is atan2(across, along) and the starboard axis is
+/// at +π/2, so the relative azimuth is atan2(−along, across): no angle wrapping needed.
+fn corner_polar(grid: &Grid, s: &SwathGeom<'_>, r: usize, c: usize) -> (f64, f64) {
+    let (cn, ce) = grid.corner(r, c);
+    let (dn, de) = (cn - s.n, ce - s.e);
+    let along = dn * s.cos_h + de * s.sin_h;
+    let across = de * s.cos_h - dn * s.sin_h;
+    ((dn * dn + de * de).sqrt(), (-along).atan2(across))
 }
 
 /// Accumulates swaths into V(q), P(q) and the observing swaths of each cell.
@@ -183,6 +197,8 @@ impl ProbabilisticMapper {
             n: nav.north_m,
             e: nav.east_m,
             heading: nav.heading_deg.unwrap_or(0.0).to_radians(),
+            cos_h: nav.heading_deg.unwrap_or(0.0).to_radians().cos(),
+            sin_h: nav.heading_deg.unwrap_or(0.0).to_radians().sin(),
             g_fbr: [ground(r_fbr[0], alt[0]), ground(r_fbr[1], alt[1])],
             g_max: [ground(ping.range_m, alt[0]), ground(ping.range_m, alt[1])],
             r_fbr,
@@ -192,15 +208,12 @@ impl ProbabilisticMapper {
         })
     }
 
-    /// (ground range, azimuth from the heading in [0, 2π)) of corner (r, c), cached per swath.
+    /// (ground range, azimuth relative to the starboard acoustic axis in (−π, π]) of corner
+    /// (r, c), cached per swath.
     fn corner_polar(&mut self, s: &SwathGeom<'_>, r: usize, c: usize) -> (f64, f64) {
         let k = r * (self.grid.cols + 1) + c;
         if self.corner_stamp[k] != self.stamp {
-            let (cn, ce) = self.grid.corner(r, c);
-            let (dn, de) = (cn - s.n, ce - s.e);
-            let g = (dn * dn + de * de).sqrt();
-            let theta = (de.atan2(dn) - s.heading).rem_euclid(TAU);
-            self.corner_geom[k] = (g, theta);
+            self.corner_geom[k] = corner_polar(&self.grid, s, r, c);
             self.corner_stamp[k] = self.stamp;
         }
         self.corner_geom[k]
@@ -219,22 +232,12 @@ impl ProbabilisticMapper {
     ) -> bool {
         let sigma = self.params.horizontal_opening_rad / 2.0;
         let eps = self.params.probability_threshold;
-        let axis = if side == 1 {
-            FRAC_PI_2
-        } else {
-            3.0 * FRAC_PI_2
-        };
         let cell = r * self.grid.cols + c;
         let corner = |m: &mut Self, rr: usize, cc: usize| {
             if cached {
                 m.corner_polar(s, rr, cc)
             } else {
-                let (cn, ce) = m.grid.corner(rr, cc);
-                let (dn, de) = (cn - s.n, ce - s.e);
-                (
-                    (dn * dn + de * de).sqrt(),
-                    (de.atan2(dn) - s.heading).rem_euclid(TAU),
-                )
+                corner_polar(&m.grid, s, rr, cc)
             }
         };
         let corners = [
@@ -245,9 +248,14 @@ impl ProbabilisticMapper {
         ];
         let g_hi = corners.iter().map(|k| k.0).fold(0.0, f64::max);
         let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for &(_, t) in &corners {
-            // Azimuth relative to this side's acoustic axis, in (−π, π].
-            let rel = (t - axis + PI).rem_euclid(TAU) - PI;
+        for &(_, star) in &corners {
+            // Azimuth relative to this side's acoustic axis, in (−π, π]: the port axis is the
+            // starboard axis turned by π.
+            let rel = match (side, star > 0.0) {
+                (1, _) => star,
+                (_, true) => star - PI,
+                (_, false) => star + PI,
+            };
             t_lo = t_lo.min(rel);
             t_hi = t_hi.max(rel);
         }
