@@ -1,6 +1,7 @@
 //! The sonar domain of sonarflow: message types, log readers and operators, grouped by sensor
 //! and stage.
 
+pub mod classify;
 pub mod eval;
 pub mod formats;
 pub mod geo;

@@ -1,0 +1,3 @@
+//! Classifiers: the support vector machine of the scanning-sonar papers.
+
+pub mod svm;
