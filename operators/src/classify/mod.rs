@@ -1,3 +1,4 @@
 //! Classifiers: the support vector machine of the scanning-sonar papers.
 
+pub mod grid;
 pub mod svm;
