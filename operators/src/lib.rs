@@ -6,6 +6,7 @@ pub mod eval;
 pub mod formats;
 pub mod geo;
 pub mod msg;
+pub mod msis;
 pub mod sim;
 pub mod sinks;
 pub mod sources;
