@@ -153,12 +153,8 @@ mod tests {
     fn the_candidate_is_the_farthest_crossing() {
         // Two echoes above the threshold: the far one is the wall (dark behind it).
         let mut v = vec![1.0; 100];
-        for i in 20..24 {
-            v[i] = 10.0;
-        }
-        for i in 60..64 {
-            v[i] = 10.0;
-        }
+        v[20..24].fill(10.0);
+        v[60..64].fill(10.0);
         let c = wall_candidate(&v, 1.0, 4.0).unwrap();
         assert!((60..=64).contains(&c), "{c}");
         assert_eq!(wall_candidate(&[1.0; 50], 1.0, 4.0), None);
