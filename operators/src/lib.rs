@@ -9,6 +9,7 @@ pub mod msg;
 pub mod msis;
 pub mod sim;
 pub mod sinks;
+pub mod slam;
 pub mod sources;
 pub mod sss;
 
