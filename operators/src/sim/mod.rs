@@ -1,5 +1,6 @@
 //! Simulators: deterministic for a seed, with ground truth.
 
+pub mod msis;
 pub mod path;
 pub mod rng;
 pub mod seabed;

@@ -1,0 +1,375 @@
+//! A mechanically scanned imaging sonar in a 2-D basin, for the wall pipeline of
+//! 002_3bd69f195c20e491.txt: deterministic for a seed, with ground truth.
+//!
+//! - **Basin**: walls as polylines (straight, corners, and curved walls as arcs sampled into
+//!   segments) and pillars as circles.
+//! - **Vehicle**: waypoints at constant speed; the pose is taken at every beam's own time, so
+//!   the vehicle's motion during a revolution distorts the scan as it does at sea.
+//! - **Sonar** (defaults of the paper's Imagenex 852 class head): 50 m in 0.2 m bins, 6° steps,
+//!   8 s per revolution. Each bin holds the background noise of the setting, which rises
+//!   with range ([`noise_level`], the "known noise levels" the SNR step divides by), with
+//!   Rayleigh speckle; a wall returns a strong echo spread over its range; behind it the
+//!   beam is dark (shadow); the wide vertical beam adds returns from the ground beyond the
+//!   altitude; side lobes see walls at the neighbouring bearings, weaker; clutter (fish,
+//!   debris) adds occasional point echoes in the water.
+//!
+//! Approximations, stated: 2-D geometry (walls are vertical, the ground is flat), echo
+//! strength by the cosine of the incidence angle, no multipath.
+
+use super::rng::Rng;
+use std::f64::consts::{PI, TAU};
+
+/// A circle (pillar): centre (north, east) and radius.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pillar {
+    pub center: [f64; 2],
+    pub radius_m: f64,
+}
+
+/// The basin: wall polylines and pillars, metres north-east.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Basin {
+    pub walls: Vec<Vec<[f64; 2]>>,
+    pub pillars: Vec<Pillar>,
+}
+
+impl Basin {
+    /// The default scenario: a harbour basin 60 m by 40 m with a quay wall curved as an arc
+    /// along its east side, a corner at each end, and two pillars.
+    pub fn harbour() -> Basin {
+        let mut east: Vec<[f64; 2]> = Vec::new();
+        // A quarter-circle quay from (0, 40) to (60, 40) bulging east by 8 m.
+        for k in 0..=24 {
+            let t = k as f64 / 24.0;
+            east.push([60.0 * t, 40.0 + 8.0 * (PI * t).sin()]);
+        }
+        Basin {
+            walls: vec![
+                vec![[60.0, 40.0], [60.0, 0.0], [0.0, 0.0], [0.0, 40.0]],
+                east,
+            ],
+            pillars: vec![
+                Pillar {
+                    center: [20.0, 30.0],
+                    radius_m: 0.6,
+                },
+                Pillar {
+                    center: [40.0, 30.0],
+                    radius_m: 0.6,
+                },
+            ],
+        }
+    }
+
+    /// One straight wall only (the along-wall drift scenario of the paper's discussion).
+    pub fn one_wall() -> Basin {
+        Basin {
+            walls: vec![vec![[-200.0, 20.0], [400.0, 20.0]]],
+            pillars: Vec::new(),
+        }
+    }
+
+    /// Distance along the ray from `o` in direction `a` (clockwise from north) to the first
+    /// wall or pillar, and the cosine of the incidence angle there.
+    pub fn cast(&self, o: [f64; 2], a: f64) -> Option<(f64, f64)> {
+        let d = [a.cos(), a.sin()];
+        let mut best: Option<(f64, f64)> = None;
+        let mut take = |t: f64, normal: [f64; 2]| {
+            if t > 1e-6 && best.is_none_or(|b| t < b.0) {
+                let nl = (normal[0] * normal[0] + normal[1] * normal[1])
+                    .sqrt()
+                    .max(1e-12);
+                let cos = ((d[0] * normal[0] + d[1] * normal[1]) / nl).abs();
+                best = Some((t, cos));
+            }
+        };
+        for w in &self.walls {
+            for s in w.windows(2) {
+                let (p, q) = (s[0], s[1]);
+                let e = [q[0] - p[0], q[1] - p[1]];
+                let den = d[0] * e[1] - d[1] * e[0];
+                if den.abs() < 1e-12 {
+                    continue;
+                }
+                let w0 = [p[0] - o[0], p[1] - o[1]];
+                let t = (w0[0] * e[1] - w0[1] * e[0]) / den;
+                let u = (w0[0] * d[1] - w0[1] * d[0]) / den;
+                if (0.0..=1.0).contains(&u) {
+                    take(t, [-e[1], e[0]]);
+                }
+            }
+        }
+        for c in &self.pillars {
+            let f = [o[0] - c.center[0], o[1] - c.center[1]];
+            let b = f[0] * d[0] + f[1] * d[1];
+            let disc = b * b - (f[0] * f[0] + f[1] * f[1] - c.radius_m * c.radius_m);
+            if disc >= 0.0 {
+                let t = -b - disc.sqrt();
+                let hit = [o[0] + t * d[0] - c.center[0], o[1] + t * d[1] - c.center[1]];
+                take(t, hit);
+            }
+        }
+        best
+    }
+}
+
+/// Sonar settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MsisSonar {
+    pub range_m: f64,
+    pub bin_m: f64,
+    pub step_deg: f64,
+    pub revolution_s: f64,
+    /// Noise level at the head and its rise per metre of range (the TVG lifts the noise).
+    pub noise_base: f64,
+    pub noise_per_m: f64,
+    /// Echo of a wall hit square on, as a multiple of the noise level (an SNR).
+    pub wall_snr: f64,
+    /// Range spread of a wall echo (1σ), metres.
+    pub wall_spread_m: f64,
+    /// What is left behind a wall, as a fraction of the noise level.
+    pub shadow_level: f64,
+    /// Height of the head above the ground, metres: ground returns start at this range.
+    pub altitude_m: f64,
+    /// Ground return just beyond the altitude (SNR) and its decay length.
+    pub ground_snr: f64,
+    pub ground_decay_m: f64,
+    /// Side lobe: a wall seen at ± this angle returns this fraction of the main lobe.
+    pub side_lobe_deg: f64,
+    pub side_lobe_gain: f64,
+    /// Chance of a clutter echo per beam, and its SNR.
+    pub clutter_per_beam: f64,
+    pub clutter_snr: f64,
+}
+
+impl Default for MsisSonar {
+    fn default() -> Self {
+        MsisSonar {
+            range_m: 50.0,
+            bin_m: 0.2,
+            step_deg: 6.0,
+            revolution_s: 8.0,
+            noise_base: 4.0,
+            noise_per_m: 0.4,
+            wall_snr: 12.0,
+            wall_spread_m: 0.3,
+            shadow_level: 0.3,
+            altitude_m: 3.0,
+            ground_snr: 3.0,
+            ground_decay_m: 4.0,
+            side_lobe_deg: 6.0,
+            side_lobe_gain: 0.2,
+            clutter_per_beam: 0.05,
+            clutter_snr: 6.0,
+        }
+    }
+}
+
+/// The known noise level of bin `i` for these settings.
+pub fn noise_level(s: &MsisSonar, i: usize) -> f64 {
+    s.noise_base + s.noise_per_m * (i as f64 + 0.5) * s.bin_m
+}
+
+/// One simulated beam with its truth.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimBeam {
+    pub time_s: f64,
+    /// Bearing of the beam clockwise from the vehicle's heading.
+    pub bearing_rad: f64,
+    pub bins: Vec<f32>,
+    /// The true pose (north, east, heading) at the beam's time.
+    pub pose: [f64; 3],
+    /// The true range of the wall or pillar the main lobe hits, within the sonar's range.
+    pub wall_range_m: Option<f64>,
+}
+
+/// A vehicle path: waypoints at constant speed, heading along the leg.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Route {
+    pub points: Vec<[f64; 2]>,
+    pub speed_m_s: f64,
+}
+
+impl Route {
+    /// Pose at time `t` (it stops at the last waypoint).
+    pub fn pose(&self, t: f64) -> [f64; 3] {
+        let mut left = t.max(0.0) * self.speed_m_s;
+        for s in self.points.windows(2) {
+            let (dn, de) = (s[1][0] - s[0][0], s[1][1] - s[0][1]);
+            let len = (dn * dn + de * de).sqrt();
+            let heading = de.atan2(dn);
+            if left <= len || len == 0.0 {
+                let f = if len > 0.0 { left / len } else { 0.0 };
+                return [s[0][0] + f * dn, s[0][1] + f * de, heading];
+            }
+            left -= len;
+        }
+        let n = self.points.len();
+        let (a, b) = (self.points[n.saturating_sub(2)], self.points[n - 1]);
+        [b[0], b[1], (b[1] - a[1]).atan2(b[0] - a[0])]
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        let len: f64 = self
+            .points
+            .windows(2)
+            .map(|s| ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt())
+            .sum();
+        len / self.speed_m_s
+    }
+}
+
+/// The simulator.
+#[derive(Clone, Debug)]
+pub struct MsisSim {
+    pub basin: Basin,
+    pub route: Route,
+    pub sonar: MsisSonar,
+    pub seed: u64,
+}
+
+impl MsisSim {
+    /// Seconds between beams.
+    pub fn beam_period_s(&self) -> f64 {
+        self.sonar.revolution_s * self.sonar.step_deg / 360.0
+    }
+
+    /// Number of beams over the route.
+    pub fn beams(&self) -> u64 {
+        (self.route.duration_s() / self.beam_period_s()).floor() as u64
+    }
+
+    /// Beam `k` (deterministic: its own random stream).
+    pub fn beam(&self, k: u64) -> SimBeam {
+        let s = &self.sonar;
+        let mut rng = Rng::derive(self.seed, k);
+        let time_s = k as f64 * self.beam_period_s();
+        let bearing = (k as f64 * s.step_deg).to_radians().rem_euclid(TAU);
+        let pose = self.route.pose(time_s);
+        let o = [pose[0], pose[1]];
+        let world = pose[2] + bearing;
+        let main = self.basin.cast(o, world).filter(|h| h.0 < s.range_m);
+        let lobe = s.side_lobe_deg.to_radians();
+        let sides = [world - lobe, world + lobe].map(|a| self.basin.cast(o, a));
+        let n = (s.range_m / s.bin_m).round() as usize;
+        let clutter = (rng.uniform() < s.clutter_per_beam)
+            .then(|| rng.range(1.0, main.map_or(s.range_m, |h| h.0)));
+        let bins = (0..n)
+            .map(|i| {
+                let r = (i as f64 + 0.5) * s.bin_m;
+                let noise = noise_level(s, i);
+                // Background: the setting's noise with speckle; dark behind the wall.
+                let behind = main.is_some_and(|h| r > h.0 + 2.0 * s.wall_spread_m);
+                let mut v = noise * if behind { s.shadow_level } else { 1.0 } * rng.rayleigh();
+                let echo = |range: f64, snr: f64| {
+                    snr * noise * (-0.5 * ((r - range) / s.wall_spread_m).powi(2)).exp()
+                };
+                if let Some((range, cos)) = main {
+                    v += echo(range, s.wall_snr * (0.3 + 0.7 * cos)) * rng.rayleigh();
+                }
+                for (range, cos) in sides.iter().flatten() {
+                    if main.is_none_or(|h| *range <= h.0 + s.wall_spread_m) {
+                        v += echo(*range, s.wall_snr * s.side_lobe_gain * cos) * rng.rayleigh();
+                    }
+                }
+                if r > s.altitude_m && !behind {
+                    let g = s.ground_snr * noise * (-(r - s.altitude_m) / s.ground_decay_m).exp();
+                    v += g * rng.rayleigh();
+                }
+                if let Some(c) = clutter {
+                    v += echo(c, s.clutter_snr) * rng.rayleigh();
+                }
+                v as f32
+            })
+            .collect();
+        SimBeam {
+            time_s,
+            bearing_rad: if bearing > PI { bearing - TAU } else { bearing },
+            bins,
+            pose,
+            wall_range_m: main.map(|h| h.0),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msis::chain::{snr, wall_candidate};
+
+    fn sim() -> MsisSim {
+        MsisSim {
+            basin: Basin::harbour(),
+            route: Route {
+                points: vec![[10.0, 10.0], [50.0, 10.0], [50.0, 30.0], [10.0, 30.0]],
+                speed_m_s: 0.3,
+            },
+            sonar: MsisSonar::default(),
+            seed: 5,
+        }
+    }
+
+    #[test]
+    fn rays_hit_segments_and_pillars_at_the_right_distance() {
+        let b = Basin::harbour();
+        // Due south from (10, 10): the south wall n = 0, square on.
+        let (t, cos) = b.cast([10.0, 10.0], PI).unwrap();
+        assert!((t - 10.0).abs() < 1e-9 && (cos - 1.0).abs() < 1e-9);
+        // Due east from (20, 20): the pillar at (20, 30), radius 0.6.
+        let (t, _) = b.cast([20.0, 20.0], PI / 2.0).unwrap();
+        assert!((t - 9.4).abs() < 1e-9, "{t}");
+        // Along a wall at 45° the incidence cosine is √½.
+        let (_, cos) = b.cast([10.0, 10.0], 1.25 * PI).unwrap();
+        assert!((cos - 0.5f64.sqrt()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn beams_are_deterministic_and_show_the_wall_then_shadow() {
+        let s = sim();
+        assert_eq!(s.beam(17), s.beam(17));
+        assert_ne!(s.beam(17).bins, s.beam(18).bins);
+        let noise: Vec<f32> = (0..250).map(|i| noise_level(&s.sonar, i) as f32).collect();
+        let (mut found, mut near, mut darker) = (0, 0, 0);
+        for k in 0..120 {
+            let b = s.beam(k);
+            let Some(range) = b.wall_range_m else {
+                continue;
+            };
+            found += 1;
+            let v = snr(&b.bins, &noise);
+            if let Some(c) = wall_candidate(&v, 2.0, 4.0) {
+                if ((c as f64 + 0.5) * 0.2 - range).abs() < 1.0 {
+                    near += 1;
+                }
+            }
+            let w = (range / 0.2) as usize;
+            if w + 20 <= v.len() {
+                let front: f64 = v[w.saturating_sub(20)..w.saturating_sub(5)].iter().sum();
+                let back: f64 = v[w + 5..w + 20].iter().sum();
+                darker += (back < front) as usize;
+            }
+        }
+        println!(
+            "{found} beams hit a wall; candidate within 1 m in {near}, darker behind in {darker}"
+        );
+        assert!(found > 60, "{found} beams hit a wall");
+        assert!(
+            near * 10 > found * 8,
+            "candidate at the wall in {near} of {found}"
+        );
+        assert!(
+            darker * 10 > found * 8,
+            "darker behind in {darker} of {found}"
+        );
+    }
+
+    #[test]
+    fn the_pose_follows_the_route_and_moves_during_a_revolution() {
+        let s = sim();
+        let a = s.beam(0).pose;
+        let b = s.beam(59).pose; // the last beam of the first revolution
+        assert_eq!(a, [10.0, 10.0, 0.0]);
+        assert!((b[0] - (10.0 + 0.3 * 59.0 * s.beam_period_s())).abs() < 1e-9);
+        assert!(s.beams() > 1000);
+    }
+}
