@@ -21,4 +21,5 @@ pub fn register(reg: &mut Registry) {
     sinks::register(reg);
     sss::register(reg);
     eval::register(reg);
+    msis::register(reg);
 }

@@ -5,10 +5,12 @@
 
 mod landmark;
 mod map;
+mod msis;
 mod nav;
 mod ping;
 
 pub use landmark::{Landmark, LandmarkClass, LandmarkList};
 pub use map::{SonarMap, SwathPose};
+pub use msis::{BeamTruth, SonarBeam, WallCandidate};
 pub use nav::NavState;
 pub use ping::{EchoPing, SampleFormat, SidescanPing};

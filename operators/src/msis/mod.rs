@@ -2,3 +2,14 @@
 //! 002_3bd69f195c20e491.txt.
 
 pub mod chain;
+pub mod features_csv;
+pub mod snr;
+pub mod wall_candidates;
+
+use sonarflow_runtime::Registry;
+
+pub fn register(reg: &mut Registry) {
+    reg.register::<snr::Snr>()
+        .register::<wall_candidates::WallCandidates>()
+        .register::<features_csv::FeaturesCsv>();
+}

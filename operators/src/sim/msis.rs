@@ -34,18 +34,20 @@ pub struct Basin {
 }
 
 impl Basin {
-    /// The default scenario: a harbour basin 60 m by 40 m with a quay wall curved as an arc
-    /// along its east side, a corner at each end, and two pillars.
+    /// The default scenario: a harbour basin 80 m by 40 m open to the north through a 20 m
+    /// entrance, with a quay wall curved as an arc along its east side, corners, and two
+    /// pillars. Beams through the entrance and along the basin's length see no wall in range.
     pub fn harbour() -> Basin {
         let mut east: Vec<[f64; 2]> = Vec::new();
-        // A quarter-circle quay from (0, 40) to (60, 40) bulging east by 8 m.
-        for k in 0..=24 {
-            let t = k as f64 / 24.0;
-            east.push([60.0 * t, 40.0 + 8.0 * (PI * t).sin()]);
+        // A quay from (0, 40) to (80, 40) bulging east by 8 m.
+        for k in 0..=32 {
+            let t = k as f64 / 32.0;
+            east.push([80.0 * t, 40.0 + 8.0 * (PI * t).sin()]);
         }
         Basin {
             walls: vec![
-                vec![[60.0, 40.0], [60.0, 0.0], [0.0, 0.0], [0.0, 40.0]],
+                vec![[80.0, 40.0], [80.0, 30.0]],
+                vec![[80.0, 10.0], [80.0, 0.0], [0.0, 0.0], [0.0, 40.0]],
                 east,
             ],
             pillars: vec![
@@ -155,12 +157,12 @@ impl Default for MsisSonar {
             wall_spread_m: 0.3,
             shadow_level: 0.3,
             altitude_m: 3.0,
-            ground_snr: 3.0,
+            ground_snr: 6.0,
             ground_decay_m: 4.0,
             side_lobe_deg: 6.0,
             side_lobe_gain: 0.2,
-            clutter_per_beam: 0.05,
-            clutter_snr: 6.0,
+            clutter_per_beam: 0.2,
+            clutter_snr: 10.0,
         }
     }
 }

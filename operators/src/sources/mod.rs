@@ -3,6 +3,7 @@
 pub mod common;
 pub mod humminbird;
 pub mod imagenex852;
+pub mod sim_msis;
 pub mod sim_sidescan;
 pub mod sl2;
 pub mod xtf;
@@ -14,5 +15,6 @@ pub fn register(reg: &mut Registry) {
         .register::<humminbird::HumminbirdSource>()
         .register::<sl2::Sl2Source>()
         .register::<imagenex852::Source852>()
-        .register::<sim_sidescan::SimSidescan>();
+        .register::<sim_sidescan::SimSidescan>()
+        .register::<sim_msis::SimMsis>();
 }

@@ -1,0 +1,50 @@
+//! Messages of the scanning-sonar (MSIS) wall pipeline.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use sonarflow_runtime::{Message, Timestamp};
+
+/// One beam of a mechanically scanned sonar: bin 0 nearest the head.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct SonarBeam {
+    pub time: Timestamp,
+    /// Bearing of the beam clockwise from the vehicle's heading, radians in (−π, π].
+    pub bearing_rad: f64,
+    /// Echo intensity per bin (after `msis.snr`: the signal-to-noise ratio).
+    pub bins: Vec<f32>,
+    pub bin_size_m: f64,
+    /// True when `bins` hold SNR rather than intensity.
+    pub snr: bool,
+    /// Ground truth of a simulator; None from real sonars.
+    pub truth: Option<BeamTruth>,
+}
+
+/// What a simulated beam really saw.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct BeamTruth {
+    /// Range of the wall or pillar the main lobe hits; None when none is within range.
+    pub wall_range_m: Option<f64>,
+}
+
+impl Message for SonarBeam {
+    const TYPE_NAME: &'static str = "SonarBeam";
+}
+
+/// A wall candidate of one beam (Section IV-A step 2) with its SVM features (step 3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct WallCandidate {
+    pub time: Timestamp,
+    pub bearing_rad: f64,
+    /// Bin of the candidate and its range, metres.
+    pub bin: u32,
+    pub range_m: f64,
+    /// F1-F9 of eq. (5)-(14), once `msis.wall_features` has run.
+    pub features: Option<[f64; 9]>,
+    /// Ground truth of a simulator: whether the candidate lies on a wall (within
+    /// `msis.wall_candidates`' `truth_tolerance_m`); None from real sonars.
+    pub truth_is_wall: Option<bool>,
+}
+
+impl Message for WallCandidate {
+    const TYPE_NAME: &'static str = "WallCandidate";
+}

@@ -1,0 +1,137 @@
+//! `msis.wall_candidates`: Section IV-A step 2 of 002_3bd69f195c20e491.txt (Fig. 3): the SNR
+//! smoothed with a Gaussian kernel is swept from far to near, and the first bin reaching the
+//! threshold is the beam's wall candidate (see [`super::chain::wall_candidate`]); step 3, the
+//! features F1-F9 of eq. (5)-(14), is computed here too, since it needs the beam's SNR and the
+//! previous beam's candidate (F5).
+//!
+//! The paper gives neither the smoothing nor the threshold; the defaults (σ = 2 bins, SNR 4)
+//! are ours. A beam without a candidate sends nothing (counted as discarded).
+
+use super::chain::{wall_candidate, wall_features, Windows};
+use crate::msg::{SonarBeam, WallCandidate};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+};
+
+/// Parameters of `msis.wall_candidates`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// SNR a candidate must reach. Default 4.
+    #[serde(default = "threshold")]
+    pub threshold: f64,
+    /// Smoothing σ, bins. Default 2.
+    #[serde(default = "sigma")]
+    pub sigma_bins: f64,
+    /// Window of the peak search, eq. (5), bins (the paper's k). Default 20.
+    #[serde(default = "k")]
+    pub k: usize,
+    /// Window around the peak, eq. (11)-(12), bins (k_p). Default 5.
+    #[serde(default = "k_p")]
+    pub k_p: usize,
+    /// Window around the candidate, eq. (13)-(14), bins (k_m). Default 3.
+    #[serde(default = "k_m")]
+    pub k_m: usize,
+    /// With simulator truth: a candidate within this range of the true wall is a wall,
+    /// metres. Default 1.
+    #[serde(default = "tolerance")]
+    pub truth_tolerance_m: f64,
+}
+
+fn threshold() -> f64 {
+    4.0
+}
+fn sigma() -> f64 {
+    2.0
+}
+fn k() -> usize {
+    Windows::default().k
+}
+fn k_p() -> usize {
+    Windows::default().k_p
+}
+fn k_m() -> usize {
+    Windows::default().k_m
+}
+fn tolerance() -> f64 {
+    1.0
+}
+
+pub struct WallCandidates {
+    c: Config,
+    previous: Option<usize>,
+}
+
+impl Operator for WallCandidates {
+    const NAME: &'static str = "msis.wall_candidates";
+    const SUMMARY: &'static str =
+        "Wall candidate per beam (first SNR crossing from far to near) with features F1-F9";
+    const KIND: Kind = Kind::Transform;
+    type Config = Config;
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<SonarBeam>(
+            "beams",
+            "beams in SNR (from msis.snr)",
+        )]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<WallCandidate>(
+            "candidates",
+            "one per beam that has one, with its features",
+        )]
+    }
+
+    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
+        if c.k == 0 || c.sigma_bins < 0.0 {
+            return Err("`k` must be at least 1 and `sigma_bins` not negative".into());
+        }
+        Ok(NodeImpl::Process(Box::new(WallCandidates {
+            c,
+            previous: None,
+        })))
+    }
+}
+
+#[async_trait]
+impl Process for WallCandidates {
+    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+        let b = p.as_ref::<SonarBeam>()?;
+        if !b.snr {
+            return Err(OpError::new(
+                "msis.wall_candidates needs beams in SNR: put msis.snr before it",
+            ));
+        }
+        let snr: Vec<f64> = b.bins.iter().map(|&v| v as f64).collect();
+        let Some(bin) = wall_candidate(&snr, self.c.sigma_bins, self.c.threshold) else {
+            self.previous = None;
+            out.discard(1);
+            return Ok(());
+        };
+        let w = Windows {
+            k: self.c.k,
+            k_p: self.c.k_p,
+            k_m: self.c.k_m,
+        };
+        let features = wall_features(&snr, bin, self.previous, &w);
+        self.previous = Some(bin);
+        let range_m = (bin as f64 + 0.5) * b.bin_size_m;
+        let cand = WallCandidate {
+            time: b.time,
+            bearing_rad: b.bearing_rad,
+            bin: bin as u32,
+            range_m,
+            features: Some(features),
+            truth_is_wall: b.truth.map(|t| {
+                t.wall_range_m
+                    .is_some_and(|r| (r - range_m).abs() <= self.c.truth_tolerance_m)
+            }),
+        };
+        out.send_msg(0, p.time, cand).await;
+        Ok(())
+    }
+}
