@@ -22,4 +22,5 @@ pub fn register(reg: &mut Registry) {
     sss::register(reg);
     eval::register(reg);
     msis::register(reg);
+    classify::register(reg);
 }

@@ -2,3 +2,10 @@
 
 pub mod grid;
 pub mod svm;
+pub mod svm_op;
+
+use sonarflow_runtime::Registry;
+
+pub fn register(reg: &mut Registry) {
+    reg.register::<svm_op::SvmFilter>();
+}
