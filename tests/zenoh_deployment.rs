@@ -44,6 +44,11 @@ fn start(dir: &Path, name: &str, graph: &str, args: &[&str]) -> Run {
     }
 }
 
+/// `sonarflow run` of the ticks deployment on one host.
+fn on_host(dir: &Path, name: &str, args: &[&str], host: &str) -> Run {
+    start(dir, name, TICKS, &[args, &["--host", host]].concat())
+}
+
 impl Run {
     /// Waits for the process to end (at most `limit`, then it is killed and the test fails).
     fn wait(&mut self, limit: Duration) -> ExitStatus {
@@ -179,18 +184,8 @@ fn two_hosts_reproduce_the_single_process_outputs() {
 fn killing_the_topside_does_not_stall_the_vehicle_and_a_new_topside_resumes() {
     let dir = scratch("kill-topside");
     let args = ["--set", "vars.port=17472", "--set", "vars.count=600"];
-    let mut first = start(
-        &dir,
-        "topside1",
-        TICKS,
-        &[&args[..], &["--host", "topside"]].concat(),
-    );
-    let mut vehicle = start(
-        &dir,
-        "vehicle",
-        TICKS,
-        &[&args[..], &["--host", "vehicle"]].concat(),
-    );
+    let mut first = on_host(&dir, "topside1", &args, "topside");
+    let mut vehicle = on_host(&dir, "vehicle", &args, "vehicle");
     until(
         Duration::from_secs(30),
         "the first topside to receive",
@@ -201,12 +196,7 @@ fn killing_the_topside_does_not_stall_the_vehicle_and_a_new_topside_resumes() {
     let _ = first.child.wait();
     std::thread::sleep(Duration::from_millis(1000));
     assert!(vehicle.running(), "the vehicle stopped with its topside");
-    let mut second = start(
-        &dir,
-        "topside2",
-        TICKS,
-        &[&args[..], &["--host", "topside"]].concat(),
-    );
+    let mut second = on_host(&dir, "topside2", &args, "topside");
 
     assert!(
         vehicle.wait(Duration::from_secs(60)).success(),
@@ -236,18 +226,8 @@ fn killing_the_topside_does_not_stall_the_vehicle_and_a_new_topside_resumes() {
 fn killing_the_vehicle_is_reported_as_a_lost_link() {
     let dir = scratch("kill-vehicle");
     let args = ["--set", "vars.port=17473", "--set", "vars.count=100000"];
-    let mut topside = start(
-        &dir,
-        "topside",
-        TICKS,
-        &[&args[..], &["--host", "topside"]].concat(),
-    );
-    let mut vehicle = start(
-        &dir,
-        "vehicle",
-        TICKS,
-        &[&args[..], &["--host", "vehicle"]].concat(),
-    );
+    let mut topside = on_host(&dir, "topside", &args, "topside");
+    let mut vehicle = on_host(&dir, "vehicle", &args, "vehicle");
     until(Duration::from_secs(30), "the topside to receive", || {
         topside.stderr().contains("link up")
     });
@@ -271,18 +251,8 @@ fn a_topside_told_to_wait_keeps_waiting_for_a_lost_vehicle() {
         "--set",
         "vars.on_lost=wait",
     ];
-    let mut topside = start(
-        &dir,
-        "topside",
-        TICKS,
-        &[&args[..], &["--host", "topside"]].concat(),
-    );
-    let mut vehicle = start(
-        &dir,
-        "vehicle",
-        TICKS,
-        &[&args[..], &["--host", "vehicle"]].concat(),
-    );
+    let mut topside = on_host(&dir, "topside", &args, "topside");
+    let mut vehicle = on_host(&dir, "vehicle", &args, "vehicle");
     until(Duration::from_secs(30), "the topside to receive", || {
         topside.stderr().contains("link up")
     });
@@ -317,12 +287,7 @@ fn wrong_credentials_receive_nothing() {
     ];
     // Wrong password: the vehicle refuses the session, so the topside sees no data at all.
     let wrong = "vars.topside_config=../../zenoh/topside_wrong_password.json5";
-    let mut vehicle = start(
-        &dir,
-        "vehicle",
-        TICKS,
-        &[&common[..], &["--host", "vehicle"]].concat(),
-    );
+    let mut vehicle = on_host(&dir, "vehicle", &common, "vehicle");
     let mut intruder = start(
         &dir,
         "intruder",

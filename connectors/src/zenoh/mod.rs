@@ -331,6 +331,37 @@ impl LinkConfig {
     }
 }
 
+/// What both connectors are built from: a checked key, the message type, the session (its
+/// zenoh config file resolved against the graph file) and the link options.
+pub(crate) struct Endpoint {
+    pub key: String,
+    pub ty: MsgType,
+    pub session: SessionConfig,
+    pub config_path: Option<std::path::PathBuf>,
+    pub link: LinkConfig,
+}
+
+impl Endpoint {
+    pub fn new(
+        key: String,
+        type_name: &str,
+        session: SessionConfig,
+        link: LinkConfig,
+        ctx: &sonarflow_runtime::BuildContext,
+    ) -> Result<Endpoint, String> {
+        check_key(&key)?;
+        session.check()?;
+        link.check()?;
+        Ok(Endpoint {
+            ty: message_type(type_name, &ctx.types)?,
+            config_path: session.config.as_deref().map(|p| ctx.resolve_path(p)),
+            key,
+            session,
+            link,
+        })
+    }
+}
+
 /// The message type `name`, or an error listing the known ones.
 fn message_type(
     name: &str,

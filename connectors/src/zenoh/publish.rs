@@ -7,8 +7,7 @@
 
 use super::session::{self, SessionConfig};
 use super::{
-    check_key, message_type, zerr, Congestion, Header, HeaderCodec, LinkConfig, Priority,
-    Reliability, SampleKind,
+    zerr, Congestion, Endpoint, Header, HeaderCodec, LinkConfig, Priority, Reliability, SampleKind,
 };
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -146,22 +145,20 @@ impl Operator for ZenohPublish {
     }
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
-        check_key(&c.key)?;
-        c.session.check()?;
-        c.link.check()?;
-        let ty = message_type(&c.type_name, &ctx.types)?;
+        let e = Endpoint::new(c.key, &c.type_name, c.session, c.link, ctx)?;
+        let ty = e.ty;
         Ok(NodeImpl::Process(Box::new(ZenohPublish {
-            key: c.key,
+            key: e.key,
             ty,
-            config_path: c.session.config.as_deref().map(|p| ctx.resolve_path(p)),
-            session_cfg: c.session,
+            config_path: e.config_path,
+            session_cfg: e.session,
             queue: Arc::new(SendQueue {
                 items: Mutex::new(VecDeque::new()),
-                capacity: c.link.queue,
+                capacity: e.link.queue,
                 ready: Notify::new(),
                 space: Notify::new(),
             }),
-            link: c.link,
+            link: e.link,
             worker: None,
             direct: None,
             matched: Arc::new(AtomicBool::new(false)),

@@ -6,10 +6,7 @@
 //! fails with "link lost" (`link.on_lost = "exit"`) or waits for it to come back.
 
 use super::session::{self, SessionConfig};
-use super::{
-    check_key, fingerprint_hex, message_type, zerr, Header, HeaderCodec, LinkConfig, OnLost,
-    SampleKind,
-};
+use super::{fingerprint_hex, zerr, Endpoint, Header, HeaderCodec, LinkConfig, OnLost, SampleKind};
 use ::zenoh::handlers::{FifoChannel, FifoChannelHandler};
 use ::zenoh::sample::Sample;
 use async_trait::async_trait;
@@ -72,22 +69,19 @@ impl Operator for ZenohSubscribe {
     }
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
-        check_key(&c.key)?;
-        c.session.check()?;
-        c.link.check()?;
-        let ty = message_type(&c.type_name, &ctx.types)?;
         let from = match &c.from_host {
             Some(h) => format!("`{}` from host `{h}`", c.key),
             None => format!("`{}`", c.key),
         };
+        let e = Endpoint::new(c.key, &c.type_name, c.session, c.link, ctx)?;
         Ok(NodeImpl::Source(Box::new(ZenohSubscribe {
-            fingerprint: fingerprint_hex(&ty),
-            codec: HeaderCodec::new(&ty),
-            ty,
-            config_path: c.session.config.as_deref().map(|p| ctx.resolve_path(p)),
-            key: c.key,
-            session_cfg: c.session,
-            link: c.link,
+            fingerprint: fingerprint_hex(&e.ty),
+            codec: HeaderCodec::new(&e.ty),
+            ty: e.ty,
+            config_path: e.config_path,
+            key: e.key,
+            session_cfg: e.session,
+            link: e.link,
             from,
             session: None,
             subscriber: None,
