@@ -23,4 +23,5 @@ pub fn register(reg: &mut Registry) {
     eval::register(reg);
     msis::register(reg);
     classify::register(reg);
+    slam::register(reg);
 }

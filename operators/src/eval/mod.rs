@@ -1,9 +1,11 @@
 //! Evaluation against simulator ground truth.
 
 pub mod landmarks;
+pub mod trajectory;
 
 use sonarflow_runtime::Registry;
 
 pub fn register(reg: &mut Registry) {
-    reg.register::<landmarks::EvalLandmarks>();
+    reg.register::<landmarks::EvalLandmarks>()
+        .register::<trajectory::EvalTrajectory>();
 }

@@ -11,6 +11,6 @@ mod ping;
 
 pub use landmark::{Landmark, LandmarkClass, LandmarkList};
 pub use map::{SonarMap, SwathPose};
-pub use msis::{BeamTruth, SonarBeam, WallCandidate};
+pub use msis::{BeamTruth, SonarBeam, WallCandidate, WallObservation};
 pub use nav::NavState;
 pub use ping::{EchoPing, SampleFormat, SidescanPing};

@@ -48,3 +48,16 @@ pub struct WallCandidate {
 impl Message for WallCandidate {
     const TYPE_NAME: &'static str = "WallCandidate";
 }
+
+/// A group of adjacent wall points, the observation FastSLAM takes (Section IV-A step 5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct WallObservation {
+    /// Time of the group's last point.
+    pub time: Timestamp,
+    /// (range m, bearing rad clockwise from the heading) of each point.
+    pub points: Vec<[f64; 2]>,
+}
+
+impl Message for WallObservation {
+    const TYPE_NAME: &'static str = "WallObservation";
+}

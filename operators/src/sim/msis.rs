@@ -185,39 +185,66 @@ pub struct SimBeam {
     pub wall_range_m: Option<f64>,
 }
 
-/// A vehicle path: waypoints at constant speed, heading along the leg.
+/// A vehicle path: waypoints at constant speed, heading along the leg; at each waypoint the
+/// vehicle stops and turns in place at `turn_rate_deg_s` (an instant turn would be beyond any
+/// motion model's reach).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Route {
     pub points: Vec<[f64; 2]>,
     pub speed_m_s: f64,
+    pub turn_rate_deg_s: f64,
 }
 
 impl Route {
+    fn legs(&self) -> Vec<([f64; 2], [f64; 2], f64, f64)> {
+        self.points
+            .windows(2)
+            .map(|s| {
+                let (dn, de) = (s[1][0] - s[0][0], s[1][1] - s[0][1]);
+                (s[0], s[1], (dn * dn + de * de).sqrt(), de.atan2(dn))
+            })
+            .collect()
+    }
+
+    fn turn_s(&self, from: f64, to: f64) -> f64 {
+        let d = (to - from + PI).rem_euclid(TAU) - PI;
+        d.abs().to_degrees() / self.turn_rate_deg_s.max(1e-9)
+    }
+
     /// Pose at time `t` (it stops at the last waypoint).
     pub fn pose(&self, t: f64) -> [f64; 3] {
-        let mut left = t.max(0.0) * self.speed_m_s;
-        for s in self.points.windows(2) {
-            let (dn, de) = (s[1][0] - s[0][0], s[1][1] - s[0][1]);
-            let len = (dn * dn + de * de).sqrt();
-            let heading = de.atan2(dn);
-            if left <= len || len == 0.0 {
-                let f = if len > 0.0 { left / len } else { 0.0 };
-                return [s[0][0] + f * dn, s[0][1] + f * de, heading];
+        let mut left = t.max(0.0);
+        let legs = self.legs();
+        for (i, &(a, b, len, heading)) in legs.iter().enumerate() {
+            let drive = len / self.speed_m_s;
+            if left <= drive {
+                let f = if len > 0.0 {
+                    left * self.speed_m_s / len
+                } else {
+                    0.0
+                };
+                return [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), heading];
             }
-            left -= len;
+            left -= drive;
+            if let Some(&(_, _, _, next)) = legs.get(i + 1) {
+                let turn = self.turn_s(heading, next);
+                if left <= turn {
+                    let d = (next - heading + PI).rem_euclid(TAU) - PI;
+                    let h = heading + d * left / turn.max(1e-9);
+                    return [b[0], b[1], (h + PI).rem_euclid(TAU) - PI];
+                }
+                left -= turn;
+            }
         }
-        let n = self.points.len();
-        let (a, b) = (self.points[n.saturating_sub(2)], self.points[n - 1]);
-        [b[0], b[1], (b[1] - a[1]).atan2(b[0] - a[0])]
+        let &(_, b, _, heading) = legs.last().expect("a route has a leg");
+        [b[0], b[1], heading]
     }
 
     pub fn duration_s(&self) -> f64 {
-        let len: f64 = self
-            .points
-            .windows(2)
-            .map(|s| ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt())
-            .sum();
-        len / self.speed_m_s
+        let legs = self.legs();
+        let drive: f64 = legs.iter().map(|l| l.2 / self.speed_m_s).sum();
+        let turns: f64 = legs.windows(2).map(|w| self.turn_s(w[0].3, w[1].3)).sum();
+        drive + turns
     }
 }
 
@@ -305,6 +332,7 @@ mod tests {
             route: Route {
                 points: vec![[10.0, 10.0], [50.0, 10.0], [50.0, 30.0], [10.0, 30.0]],
                 speed_m_s: 0.3,
+                turn_rate_deg_s: 3.0,
             },
             sonar: MsisSonar::default(),
             seed: 5,

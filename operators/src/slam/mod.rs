@@ -1,3 +1,10 @@
 //! SLAM sinks: FastSLAM 1.0 on point landmarks (002_3bd69f195c20e491.txt).
 
 pub mod fastslam;
+pub mod fastslam_op;
+
+use sonarflow_runtime::Registry;
+
+pub fn register(reg: &mut Registry) {
+    reg.register::<fastslam_op::SlamNode>();
+}

@@ -28,6 +28,9 @@ pub struct Config {
     /// Vehicle speed, m/s. Default 0.3.
     #[serde(default = "speed")]
     pub speed_m_s: f64,
+    /// Turn rate at the waypoints (the vehicle turns in place), deg/s. Default 3.
+    #[serde(default = "turn")]
+    pub turn_rate_deg_s: f64,
     /// Seconds of sensor time since the Unix epoch at the first beam. Default 1717243200
     /// (2024-06-01).
     #[serde(default = "epoch")]
@@ -43,6 +46,9 @@ fn harbour() -> String {
 fn speed() -> f64 {
     0.3
 }
+fn turn() -> f64 {
+    3.0
+}
 fn epoch() -> i64 {
     1_717_243_200
 }
@@ -52,6 +58,9 @@ pub struct SimMsis {
     start_ns: i64,
     frame: LocalFrame,
 }
+
+/// Where the basin's corner (north 0, east 0) lies.
+pub const ORIGIN_DEG: [f64; 2] = [53.8695, 10.7035];
 
 pub const BEAMS: usize = 0;
 pub const POSE: usize = 1;
@@ -93,8 +102,12 @@ impl Operator for SimMsis {
         if points.len() < 2 {
             return Err("`route` needs two waypoints or more".into());
         }
-        if c.speed_m_s.is_nan() || c.speed_m_s <= 0.0 {
-            return Err("`speed_m_s` must be positive".into());
+        if c.speed_m_s.is_nan()
+            || c.speed_m_s <= 0.0
+            || c.turn_rate_deg_s.is_nan()
+            || c.turn_rate_deg_s <= 0.0
+        {
+            return Err("`speed_m_s` and `turn_rate_deg_s` must be positive".into());
         }
         Ok(NodeImpl::Source(Box::new(SimMsis {
             sim: MsisSim {
@@ -102,13 +115,14 @@ impl Operator for SimMsis {
                 route: Route {
                     points,
                     speed_m_s: c.speed_m_s,
+                    turn_rate_deg_s: c.turn_rate_deg_s,
                 },
                 sonar: MsisSonar::default(),
                 seed: c.seed,
             },
             start_ns: c.start_unix_s * 1_000_000_000,
             // The basin's corner (0, 0) at the paper's test site, the Media docks in Lübeck.
-            frame: LocalFrame::new(53.8695, 10.7035),
+            frame: LocalFrame::new(ORIGIN_DEG[0], ORIGIN_DEG[1]),
         })))
     }
 }

@@ -1,0 +1,199 @@
+//! `eval.trajectory`: the pose error of an estimate against the truth over time, the measure
+//! of 002_3bd69f195c20e491.txt's Fig. 5 (distance between estimated and true position):
+//! mean, median, largest and percentiles, as JSON and a table; both trajectories in the TUM
+//! format (`time x y z qx qy qz qw`, x north, y east, z 0, heading as a yaw quaternion) that
+//! SLAM evaluation tools read.
+//!
+//! Each estimate is compared with the latest true pose at or before its time (inputs are
+//! merged in sensor-time order, truth first on ties).
+
+use crate::msg::NavState;
+use crate::sinks::write_file;
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Parameters of `eval.trajectory`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The error summary (JSON), relative to the graph file. Required.
+    pub json_path: String,
+    /// The estimate and the truth in TUM format; none when absent.
+    #[serde(default)]
+    pub tum_estimate_path: Option<String>,
+    #[serde(default)]
+    pub tum_truth_path: Option<String>,
+}
+
+/// The error summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrajectoryError {
+    pub poses: usize,
+    pub mean_m: f64,
+    pub median_m: f64,
+    pub p90_m: f64,
+    pub p95_m: f64,
+    pub max_m: f64,
+    /// (time s since the first estimate, error m) of every estimate.
+    pub series: Vec<[f64; 2]>,
+}
+
+/// Summary of position errors over time.
+pub fn summarise(series: Vec<[f64; 2]>) -> TrajectoryError {
+    let mut e: Vec<f64> = series.iter().map(|s| s[1]).collect();
+    e.sort_by(f64::total_cmp);
+    let q = |f: f64| {
+        if e.is_empty() {
+            0.0
+        } else {
+            e[((e.len() - 1) as f64 * f).round() as usize]
+        }
+    };
+    TrajectoryError {
+        poses: e.len(),
+        mean_m: if e.is_empty() {
+            0.0
+        } else {
+            e.iter().sum::<f64>() / e.len() as f64
+        },
+        median_m: q(0.5),
+        p90_m: q(0.9),
+        p95_m: q(0.95),
+        max_m: e.last().copied().unwrap_or(0.0),
+        series,
+    }
+}
+
+fn tum_line(s: &mut String, n: &NavState) {
+    let yaw = n.heading_deg.unwrap_or(0.0).to_radians();
+    let _ = writeln!(
+        s,
+        "{:.9} {:.4} {:.4} 0 0 0 {:.9} {:.9}",
+        n.time.0 as f64 * 1e-9,
+        n.north_m,
+        n.east_m,
+        (yaw / 2.0).sin(),
+        (yaw / 2.0).cos()
+    );
+}
+
+pub struct EvalTrajectory {
+    json: PathBuf,
+    tum: [Option<PathBuf>; 2],
+    truth: Option<NavState>,
+    series: Vec<[f64; 2]>,
+    t0: Option<i64>,
+    text: [String; 2],
+}
+
+impl Operator for EvalTrajectory {
+    const NAME: &'static str = "eval.trajectory";
+    const SUMMARY: &'static str =
+        "Position error of an estimated trajectory against the truth (JSON, TUM files)";
+    const KIND: Kind = Kind::Sink;
+    type Config = Config;
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![
+            PortSpec::of::<NavState>("truth", "the true poses"),
+            PortSpec::of::<NavState>("estimate", "the estimated poses"),
+        ]
+    }
+
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Process(Box::new(EvalTrajectory {
+            json: ctx.resolve_path(&c.json_path),
+            tum: [
+                c.tum_estimate_path.map(|p| ctx.resolve_path(&p)),
+                c.tum_truth_path.map(|p| ctx.resolve_path(&p)),
+            ],
+            truth: None,
+            series: Vec::new(),
+            t0: None,
+            text: [String::new(), String::new()],
+        })))
+    }
+}
+
+#[async_trait]
+impl Process for EvalTrajectory {
+    async fn on_message(
+        &mut self,
+        input: usize,
+        p: Packet,
+        _: &mut Outputs,
+    ) -> Result<(), OpError> {
+        let n = p.as_ref::<NavState>()?;
+        if input == 0 {
+            self.truth = Some(n.clone());
+            return Ok(());
+        }
+        let Some(t) = &self.truth else {
+            return Ok(());
+        };
+        let t0 = *self.t0.get_or_insert(n.time.0);
+        let err = ((n.north_m - t.north_m).powi(2) + (n.east_m - t.east_m).powi(2)).sqrt();
+        self.series.push([(n.time.0 - t0) as f64 * 1e-9, err]);
+        tum_line(&mut self.text[0], n);
+        let t = t.clone();
+        tum_line(&mut self.text[1], &t);
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        let s = summarise(std::mem::take(&mut self.series));
+        eprintln!(
+            "trajectory error over {} poses: mean {:.2} m, median {:.2} m, 90% {:.2} m, 95% {:.2} m, max {:.2} m",
+            s.poses, s.mean_m, s.median_m, s.p90_m, s.p95_m, s.max_m
+        );
+        let json = serde_json::to_string_pretty(&s).unwrap_or_default();
+        write_file(&self.json, json)?;
+        for (path, text) in self.tum.iter().zip(&self.text) {
+            if let Some(p) = path {
+                write_file(p, text)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_summary_has_the_order_statistics() {
+        let s = summarise((0..=10).map(|k| [k as f64, k as f64]).collect());
+        assert_eq!(s.poses, 11);
+        assert_eq!(s.mean_m, 5.0);
+        assert_eq!(s.median_m, 5.0);
+        assert_eq!(s.p90_m, 9.0);
+        assert_eq!(s.max_m, 10.0);
+        let empty = summarise(Vec::new());
+        assert_eq!((empty.poses, empty.max_m), (0, 0.0));
+    }
+
+    #[test]
+    fn tum_lines_carry_the_yaw_as_a_quaternion() {
+        let mut n = NavState::at(
+            sonarflow_runtime::Timestamp(1_500_000_000),
+            0.0,
+            0.0,
+            1.0,
+            2.0,
+        );
+        n.heading_deg = Some(90.0);
+        let mut s = String::new();
+        tum_line(&mut s, &n);
+        assert_eq!(
+            s,
+            "1.500000000 1.0000 2.0000 0 0 0 0.707106781 0.707106781\n"
+        );
+    }
+}

@@ -1,0 +1,181 @@
+//! `msis.walls`: Section IV-A steps 4 and 5 of 002_3bd69f195c20e491.txt. The candidates the
+//! classifier kept are cut into segments of adjacent beams whose ranges do not jump; segments
+//! shorter than `min_points` are removed (the heuristics: very short walls, and points with a
+//! large jump to their neighbours, which end up alone); each remaining segment is one
+//! observation, a cloud of points for FastSLAM.
+//!
+//! The paper gives the rules but no numbers: `max_jump_m` (2 m) and `min_points` (3) are ours.
+//! Segments are closed once per revolution (where the bearing wraps from +180° to −180°, so a
+//! wall straight behind is cut in two) and at the end
+//! of the stream; every point of a group is taken as seen from the pose at the group's last
+//! beam (the vehicle moves a little during a segment: an approximation).
+
+use crate::msg::{WallCandidate, WallObservation};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+};
+
+/// Parameters of `msis.walls`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Largest range step between neighbouring wall points of one segment, metres. Default 2.
+    #[serde(default = "jump")]
+    pub max_jump_m: f64,
+    /// Fewest points a segment keeps. Default 3.
+    #[serde(default = "min_points")]
+    pub min_points: usize,
+    /// Largest bearing step between neighbouring points, degrees (one sonar step, with
+    /// slack). Default 9.
+    #[serde(default = "step")]
+    pub max_step_deg: f64,
+}
+
+fn jump() -> f64 {
+    2.0
+}
+fn min_points() -> usize {
+    3
+}
+fn step() -> f64 {
+    9.0
+}
+
+/// Cuts a run of candidates (in scan order) into segments; returns those long enough.
+pub fn segments(c: &[WallCandidate], cfg: &Config) -> Vec<Vec<WallCandidate>> {
+    let mut out: Vec<Vec<WallCandidate>> = Vec::new();
+    let mut cur: Vec<WallCandidate> = Vec::new();
+    let max_step = cfg.max_step_deg.to_radians();
+    for p in c {
+        let joins = cur.last().is_some_and(|q| {
+            let mut d = (p.bearing_rad - q.bearing_rad).abs();
+            if d > std::f64::consts::PI {
+                d = std::f64::consts::TAU - d;
+            }
+            d <= max_step && (p.range_m - q.range_m).abs() <= cfg.max_jump_m
+        });
+        if !joins && !cur.is_empty() {
+            out.push(std::mem::take(&mut cur));
+        }
+        cur.push(p.clone());
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out.retain(|s| s.len() >= cfg.min_points);
+    out
+}
+
+pub struct Walls {
+    cfg: Config,
+    run: Vec<WallCandidate>,
+}
+
+impl Operator for Walls {
+    const NAME: &'static str = "msis.walls";
+    const SUMMARY: &'static str =
+        "Wall heuristics (short segments, jumps) and grouping into point-cloud observations";
+    const KIND: Kind = Kind::Transform;
+    type Config = Config;
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<WallCandidate>(
+            "walls",
+            "the candidates classified as walls",
+        )]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<WallObservation>(
+            "observations",
+            "one per wall segment: its points",
+        )]
+    }
+
+    fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, String> {
+        if cfg.min_points == 0 || cfg.max_jump_m.is_nan() || cfg.max_jump_m <= 0.0 {
+            return Err("`min_points` must be at least 1 and `max_jump_m` positive".into());
+        }
+        Ok(NodeImpl::Process(Box::new(Walls {
+            cfg,
+            run: Vec::new(),
+        })))
+    }
+}
+
+impl Walls {
+    async fn flush(&mut self, out: &mut Outputs) {
+        let run = std::mem::take(&mut self.run);
+        let kept = segments(&run, &self.cfg);
+        let used: usize = kept.iter().map(Vec::len).sum();
+        out.discard((run.len() - used) as u64);
+        for s in kept {
+            let time = s.last().map(|p| p.time).unwrap_or_default();
+            let points = s.iter().map(|p| [p.range_m, p.bearing_rad]).collect();
+            out.send_msg(0, time, WallObservation { time, points })
+                .await;
+        }
+    }
+}
+
+#[async_trait]
+impl Process for Walls {
+    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+        let c = p.as_ref::<WallCandidate>()?;
+        // A new revolution: the bearing went back past its start.
+        if self
+            .run
+            .last()
+            .is_some_and(|q| c.bearing_rad < q.bearing_rad - std::f64::consts::PI)
+        {
+            self.flush(out).await;
+        }
+        self.run.push(c.clone());
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        self.flush(out).await;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sonarflow_runtime::Timestamp;
+
+    fn cand(k: i64, range_m: f64) -> WallCandidate {
+        WallCandidate {
+            time: Timestamp(k),
+            bearing_rad: (k as f64 * 6.0).to_radians(),
+            bin: 0,
+            range_m,
+            features: None,
+            truth_is_wall: None,
+        }
+    }
+
+    #[test]
+    fn short_segments_and_lone_jumps_are_removed() {
+        let cfg = Config {
+            max_jump_m: 2.0,
+            min_points: 3,
+            max_step_deg: 9.0,
+        };
+        // A wall at 10 m over 5 beams, a lone point at 30 m, a 2-point stub at 20 m, then a
+        // beam gap and a wall at 12 m over 4 beams.
+        let mut c: Vec<WallCandidate> = (0..5).map(|k| cand(k, 10.0 + 0.2 * k as f64)).collect();
+        c.push(cand(5, 30.0));
+        c.push(cand(6, 20.0));
+        c.push(cand(7, 20.5));
+        c.extend((10..14).map(|k| cand(k, 12.0)));
+        let s = segments(&c, &cfg);
+        let lens: Vec<usize> = s.iter().map(Vec::len).collect();
+        assert_eq!(lens, [5, 4]);
+        assert_eq!(s[1][0].time, Timestamp(10));
+    }
+}
