@@ -394,6 +394,22 @@ mod tests {
     }
 
     #[test]
+    fn the_vehicle_turns_in_place_at_its_turn_rate() {
+        let r = Route {
+            points: vec![[0.0, 0.0], [3.0, 0.0], [3.0, 3.0]],
+            speed_m_s: 1.0,
+            turn_rate_deg_s: 9.0,
+        };
+        // 3 s north, then 10 s turning 90° to the east, then 3 s east.
+        assert_eq!(r.duration_s(), 16.0);
+        let mid = r.pose(8.0);
+        assert_eq!([mid[0], mid[1]], [3.0, 0.0]);
+        assert!((mid[2].to_degrees() - 45.0).abs() < 1e-9);
+        let end = r.pose(16.0);
+        assert!((end[1] - 3.0).abs() < 1e-9 && (end[2].to_degrees() - 90.0).abs() < 1e-9);
+    }
+
+    #[test]
     fn the_pose_follows_the_route_and_moves_during_a_revolution() {
         let s = sim();
         let a = s.beam(0).pose;
