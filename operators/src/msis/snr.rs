@@ -8,6 +8,7 @@
 use super::chain::snr;
 use crate::msg::SonarBeam;
 use crate::sim::msis::MsisSonar;
+use crate::sources::common::positive;
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -55,7 +56,7 @@ impl Operator for Snr {
     }
 
     fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if c.noise_base.is_nan() || c.noise_base <= 0.0 || c.noise_per_m < 0.0 {
+        if !positive(c.noise_base) || c.noise_per_m < 0.0 || !c.noise_per_m.is_finite() {
             return Err("noise levels must be positive".into());
         }
         Ok(NodeImpl::Process(Box::new(Snr(c))))

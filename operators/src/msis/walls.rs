@@ -11,6 +11,7 @@
 //! beam (the vehicle moves a little during a segment: an approximation).
 
 use crate::msg::{WallCandidate, WallObservation};
+use crate::sources::common::positive;
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -96,7 +97,7 @@ impl Operator for Walls {
     }
 
     fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if cfg.min_points == 0 || cfg.max_jump_m.is_nan() || cfg.max_jump_m <= 0.0 {
+        if cfg.min_points == 0 || !positive(cfg.max_jump_m) {
             return Err("`min_points` must be at least 1 and `max_jump_m` positive".into());
         }
         Ok(NodeImpl::Process(Box::new(Walls {

@@ -3,6 +3,7 @@
 use crate::geo::LocalFrame;
 use crate::msg::{BeamTruth, NavState, SonarBeam};
 use crate::sim::msis::{Basin, MsisSim, MsisSonar, Route};
+use crate::sources::common::positive;
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -102,11 +103,7 @@ impl Operator for SimMsis {
         if points.len() < 2 {
             return Err("`route` needs two waypoints or more".into());
         }
-        if c.speed_m_s.is_nan()
-            || c.speed_m_s <= 0.0
-            || c.turn_rate_deg_s.is_nan()
-            || c.turn_rate_deg_s <= 0.0
-        {
+        if !positive(c.speed_m_s) || !positive(c.turn_rate_deg_s) {
             return Err("`speed_m_s` and `turn_rate_deg_s` must be positive".into());
         }
         Ok(NodeImpl::Source(Box::new(SimMsis {
