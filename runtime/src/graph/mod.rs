@@ -5,6 +5,7 @@ pub mod diagnostic;
 pub mod draw;
 mod edges;
 pub mod load;
+mod overrides;
 mod record;
 pub mod validate;
 
