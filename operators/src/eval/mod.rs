@@ -2,6 +2,7 @@
 
 pub mod landmarks;
 pub mod trajectory;
+pub mod trajectory_plot;
 
 use sonarflow_runtime::Registry;
 

@@ -7,8 +7,9 @@
 //! Each estimate is compared with the latest true pose at or before its time (inputs are
 //! merged in sensor-time order, truth first on ties).
 
-use crate::msg::NavState;
-use crate::sinks::write_file;
+use super::trajectory_plot::{render, Plot};
+use crate::msg::{MapPoint, NavState, PointMap};
+use crate::sinks::{save_png, write_file};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -29,6 +30,10 @@ pub struct Config {
     pub tum_estimate_path: Option<String>,
     #[serde(default)]
     pub tum_truth_path: Option<String>,
+    /// The paper's Fig. 5 as PNG (see [`super::trajectory_plot`]): both paths with the
+    /// landmark map from the `map` input, and the error over time; none when absent.
+    #[serde(default)]
+    pub png_path: Option<String>,
 }
 
 /// The error summary.
@@ -86,6 +91,10 @@ fn tum_line(s: &mut String, n: &NavState) {
 pub struct EvalTrajectory {
     json: PathBuf,
     tum: [Option<PathBuf>; 2],
+    png: Option<PathBuf>,
+    /// (north, east) of the estimates and of the truth at each.
+    paths: [Vec<[f64; 2]>; 2],
+    map: Vec<MapPoint>,
     truth: Option<NavState>,
     series: Vec<[f64; 2]>,
     t0: Option<i64>,
@@ -103,6 +112,7 @@ impl Operator for EvalTrajectory {
         vec![
             PortSpec::of::<NavState>("truth", "the true poses"),
             PortSpec::of::<NavState>("estimate", "the estimated poses"),
+            PortSpec::of::<PointMap>("map", "a landmark map to draw").optional(),
         ]
     }
 
@@ -113,6 +123,9 @@ impl Operator for EvalTrajectory {
                 c.tum_estimate_path.map(|p| ctx.resolve_path(&p)),
                 c.tum_truth_path.map(|p| ctx.resolve_path(&p)),
             ],
+            png: c.png_path.map(|p| ctx.resolve_path(&p)),
+            paths: [Vec::new(), Vec::new()],
+            map: Vec::new(),
             truth: None,
             series: Vec::new(),
             t0: None,
@@ -129,6 +142,10 @@ impl Process for EvalTrajectory {
         p: Packet,
         _: &mut Outputs,
     ) -> Result<(), OpError> {
+        if input == 2 {
+            self.map = p.as_ref::<PointMap>()?.landmarks.clone();
+            return Ok(());
+        }
         let n = p.as_ref::<NavState>()?;
         if input == 0 {
             self.truth = Some(n.clone());
@@ -140,6 +157,8 @@ impl Process for EvalTrajectory {
         let t0 = *self.t0.get_or_insert(n.time.0);
         let err = ((n.north_m - t.north_m).powi(2) + (n.east_m - t.east_m).powi(2)).sqrt();
         self.series.push([(n.time.0 - t0) as f64 * 1e-9, err]);
+        self.paths[0].push([n.north_m, n.east_m]);
+        self.paths[1].push([t.north_m, t.east_m]);
         tum_line(&mut self.text[0], n);
         let t = t.clone();
         tum_line(&mut self.text[1], &t);
@@ -147,6 +166,15 @@ impl Process for EvalTrajectory {
     }
 
     async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        if let Some(path) = &self.png {
+            let img = render(&Plot {
+                truth: &self.paths[1],
+                estimate: &self.paths[0],
+                map: &self.map,
+                errors: std::slice::from_ref(&self.series),
+            });
+            save_png(img.into(), path)?;
+        }
         let s = summarise(std::mem::take(&mut self.series));
         eprintln!(
             "trajectory error over {} poses: mean {:.2} m, median {:.2} m, 90% {:.2} m, 95% {:.2} m, max {:.2} m",

@@ -11,6 +11,8 @@ mod ping;
 
 pub use landmark::{Landmark, LandmarkClass, LandmarkList};
 pub use map::{SonarMap, SwathPose};
-pub use msis::{BeamTruth, SonarBeam, WallCandidate, WallObservation};
+pub use msis::{
+    BeamTruth, MapPoint, ParticleCloud, PointMap, SonarBeam, WallCandidate, WallObservation,
+};
 pub use nav::NavState;
 pub use ping::{EchoPing, SampleFormat, SidescanPing};

@@ -54,10 +54,44 @@ impl Message for WallCandidate {
 pub struct WallObservation {
     /// Time of the group's last point.
     pub time: Timestamp,
-    /// (range m, bearing rad clockwise from the heading) of each point.
-    pub points: Vec<[f64; 2]>,
+    /// (range m, bearing rad clockwise from the heading, seconds before `time` the point was
+    /// seen) of each point, in scan order.
+    pub points: Vec<[f64; 3]>,
 }
 
 impl Message for WallObservation {
     const TYPE_NAME: &'static str = "WallObservation";
+}
+
+/// One landmark of a FastSLAM map: its EKF mean and covariance and how often it was seen.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct MapPoint {
+    pub north_m: f64,
+    pub east_m: f64,
+    /// Covariance (north², north·east, east²), m².
+    pub cov_m2: [f64; 3],
+    pub hits: u32,
+}
+
+/// A landmark map: the heaviest particle's at `time`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct PointMap {
+    pub time: Timestamp,
+    pub landmarks: Vec<MapPoint>,
+}
+
+impl Message for PointMap {
+    const TYPE_NAME: &'static str = "PointMap";
+}
+
+/// The particles of a filter: (north m, east m, heading deg) and normalised weight of each.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ParticleCloud {
+    pub time: Timestamp,
+    pub poses: Vec<[f64; 3]>,
+    pub weights: Vec<f64>,
+}
+
+impl Message for ParticleCloud {
+    const TYPE_NAME: &'static str = "ParticleCloud";
 }

@@ -28,6 +28,15 @@ pub struct Config {
     pub noise_per_m: f64,
 }
 
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            noise_base: base(),
+            noise_per_m: per_m(),
+        }
+    }
+}
+
 fn base() -> f64 {
     MsisSonar::default().noise_base
 }
@@ -36,6 +45,27 @@ fn per_m() -> f64 {
 }
 
 pub struct Snr(Config);
+
+impl Snr {
+    pub fn new(c: Config) -> Self {
+        Snr(c)
+    }
+
+    /// The beam in SNR.
+    pub fn apply(&self, b: &SonarBeam) -> SonarBeam {
+        let noise: Vec<f32> = (0..b.bins.len())
+            .map(|i| {
+                (self.0.noise_base + self.0.noise_per_m * (i as f64 + 0.5) * b.bin_size_m) as f32
+            })
+            .collect();
+        let v = snr(&b.bins, &noise);
+        SonarBeam {
+            bins: v.iter().map(|&x| x as f32).collect(),
+            snr: true,
+            ..b.clone()
+        }
+    }
+}
 
 impl Operator for Snr {
     const NAME: &'static str = "msis.snr";
@@ -70,18 +100,7 @@ impl Process for Snr {
         if b.snr {
             return Err(OpError::new("msis.snr received a beam already in SNR"));
         }
-        let noise: Vec<f32> = (0..b.bins.len())
-            .map(|i| {
-                (self.0.noise_base + self.0.noise_per_m * (i as f64 + 0.5) * b.bin_size_m) as f32
-            })
-            .collect();
-        let v = snr(&b.bins, &noise);
-        let beam = SonarBeam {
-            bins: v.iter().map(|&x| x as f32).collect(),
-            snr: true,
-            ..b.clone()
-        };
-        out.send_msg(0, p.time, beam).await;
+        out.send_msg(0, p.time, self.apply(b)).await;
         Ok(())
     }
 }

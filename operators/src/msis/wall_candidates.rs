@@ -41,6 +41,19 @@ pub struct Config {
     pub truth_tolerance_m: f64,
 }
 
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            threshold: threshold(),
+            sigma_bins: sigma(),
+            k: k(),
+            k_p: k_p(),
+            k_m: k_m(),
+            truth_tolerance_m: tolerance(),
+        }
+    }
+}
+
 fn threshold() -> f64 {
     4.0
 }
@@ -63,6 +76,40 @@ fn tolerance() -> f64 {
 pub struct WallCandidates {
     c: Config,
     previous: Option<usize>,
+}
+
+impl WallCandidates {
+    pub fn new(c: Config) -> Self {
+        WallCandidates { c, previous: None }
+    }
+
+    /// The candidate of a beam in SNR, with its features and, from a simulator, its label.
+    pub fn candidate(&mut self, b: &SonarBeam) -> Option<WallCandidate> {
+        let snr: Vec<f64> = b.bins.iter().map(|&v| v as f64).collect();
+        let Some(bin) = wall_candidate(&snr, self.c.sigma_bins, self.c.threshold) else {
+            self.previous = None;
+            return None;
+        };
+        let w = Windows {
+            k: self.c.k,
+            k_p: self.c.k_p,
+            k_m: self.c.k_m,
+        };
+        let features = wall_features(&snr, bin, self.previous, &w);
+        self.previous = Some(bin);
+        let range_m = (bin as f64 + 0.5) * b.bin_size_m;
+        Some(WallCandidate {
+            time: b.time,
+            bearing_rad: b.bearing_rad,
+            bin: bin as u32,
+            range_m,
+            features: Some(features),
+            truth_is_wall: b.truth.map(|t| {
+                t.wall_range_m
+                    .is_some_and(|r| (r - range_m).abs() <= self.c.truth_tolerance_m)
+            }),
+        })
+    }
 }
 
 impl Operator for WallCandidates {
@@ -90,10 +137,7 @@ impl Operator for WallCandidates {
         if c.k == 0 || c.sigma_bins < 0.0 {
             return Err("`k` must be at least 1 and `sigma_bins` not negative".into());
         }
-        Ok(NodeImpl::Process(Box::new(WallCandidates {
-            c,
-            previous: None,
-        })))
+        Ok(NodeImpl::Process(Box::new(WallCandidates::new(c))))
     }
 }
 
@@ -106,30 +150,9 @@ impl Process for WallCandidates {
                 "msis.wall_candidates needs beams in SNR: put msis.snr before it",
             ));
         }
-        let snr: Vec<f64> = b.bins.iter().map(|&v| v as f64).collect();
-        let Some(bin) = wall_candidate(&snr, self.c.sigma_bins, self.c.threshold) else {
-            self.previous = None;
+        let Some(cand) = self.candidate(b) else {
             out.discard(1);
             return Ok(());
-        };
-        let w = Windows {
-            k: self.c.k,
-            k_p: self.c.k_p,
-            k_m: self.c.k_m,
-        };
-        let features = wall_features(&snr, bin, self.previous, &w);
-        self.previous = Some(bin);
-        let range_m = (bin as f64 + 0.5) * b.bin_size_m;
-        let cand = WallCandidate {
-            time: b.time,
-            bearing_rad: b.bearing_rad,
-            bin: bin as u32,
-            range_m,
-            features: Some(features),
-            truth_is_wall: b.truth.map(|t| {
-                t.wall_range_m
-                    .is_some_and(|r| (r - range_m).abs() <= self.c.truth_tolerance_m)
-            }),
         };
         out.send_msg(0, p.time, cand).await;
         Ok(())

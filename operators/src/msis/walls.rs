@@ -7,8 +7,8 @@
 //! The paper gives the rules but no numbers: `max_jump_m` (2 m) and `min_points` (3) are ours.
 //! Segments are closed once per revolution (where the bearing wraps from +180° to −180°, so a
 //! wall straight behind is cut in two) and at the end
-//! of the stream; every point of a group is taken as seen from the pose at the group's last
-//! beam (the vehicle moves a little during a segment: an approximation).
+//! of the stream. Each point keeps how long before the group's last point it was seen, so
+//! FastSLAM can take it from the pose of its own time.
 
 use crate::msg::{WallCandidate, WallObservation};
 use crate::sources::common::positive;
@@ -33,6 +33,16 @@ pub struct Config {
     /// slack). Default 9.
     #[serde(default = "step")]
     pub max_step_deg: f64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            max_jump_m: jump(),
+            min_points: min_points(),
+            max_step_deg: step(),
+        }
+    }
 }
 
 fn jump() -> f64 {
@@ -70,10 +80,62 @@ pub fn segments(c: &[WallCandidate], cfg: &Config) -> Vec<Vec<WallCandidate>> {
     out
 }
 
-pub struct Walls {
-    cfg: Config,
+/// One segment as an observation: time of its last point, each point's range, bearing and
+/// age.
+pub fn observation(seg: &[WallCandidate]) -> WallObservation {
+    let time = seg.last().map(|p| p.time).unwrap_or_default();
+    let points = seg
+        .iter()
+        .map(|p| [p.range_m, p.bearing_rad, (time.0 - p.time.0) as f64 * 1e-9])
+        .collect();
+    WallObservation { time, points }
+}
+
+/// The grouping as a state machine over candidates in scan order: segments are closed once
+/// per revolution (where the bearing wraps) and at the end.
+#[derive(Debug, Default)]
+pub struct Grouper {
+    pub cfg: Config,
     run: Vec<WallCandidate>,
 }
+
+impl Grouper {
+    pub fn new(cfg: Config) -> Self {
+        Grouper {
+            cfg,
+            run: Vec::new(),
+        }
+    }
+
+    /// Takes a candidate; returns the observations of the revolution it closes, and how
+    /// many candidates the heuristics removed from it.
+    pub fn push(&mut self, c: &WallCandidate) -> (Vec<WallObservation>, usize) {
+        let wraps = self
+            .run
+            .last()
+            .is_some_and(|q| c.bearing_rad < q.bearing_rad - std::f64::consts::PI);
+        let out = if wraps {
+            self.finish()
+        } else {
+            (Vec::new(), 0)
+        };
+        self.run.push(c.clone());
+        out
+    }
+
+    /// Closes the current revolution.
+    pub fn finish(&mut self) -> (Vec<WallObservation>, usize) {
+        let run = std::mem::take(&mut self.run);
+        let kept = segments(&run, &self.cfg);
+        let used: usize = kept.iter().map(Vec::len).sum();
+        (
+            kept.iter().map(|s| observation(s)).collect(),
+            run.len() - used,
+        )
+    }
+}
+
+pub struct Walls(Grouper);
 
 impl Operator for Walls {
     const NAME: &'static str = "msis.walls";
@@ -100,24 +162,15 @@ impl Operator for Walls {
         if cfg.min_points == 0 || !positive(cfg.max_jump_m) {
             return Err("`min_points` must be at least 1 and `max_jump_m` positive".into());
         }
-        Ok(NodeImpl::Process(Box::new(Walls {
-            cfg,
-            run: Vec::new(),
-        })))
+        Ok(NodeImpl::Process(Box::new(Walls(Grouper::new(cfg)))))
     }
 }
 
 impl Walls {
-    async fn flush(&mut self, out: &mut Outputs) {
-        let run = std::mem::take(&mut self.run);
-        let kept = segments(&run, &self.cfg);
-        let used: usize = kept.iter().map(Vec::len).sum();
-        out.discard((run.len() - used) as u64);
-        for s in kept {
-            let time = s.last().map(|p| p.time).unwrap_or_default();
-            let points = s.iter().map(|p| [p.range_m, p.bearing_rad]).collect();
-            out.send_msg(0, time, WallObservation { time, points })
-                .await;
+    async fn send(out: &mut Outputs, (obs, removed): (Vec<WallObservation>, usize)) {
+        out.discard(removed as u64);
+        for o in obs {
+            out.send_msg(0, o.time, o).await;
         }
     }
 }
@@ -126,20 +179,12 @@ impl Walls {
 impl Process for Walls {
     async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
         let c = p.as_ref::<WallCandidate>()?;
-        // A new revolution: the bearing went back past its start.
-        if self
-            .run
-            .last()
-            .is_some_and(|q| c.bearing_rad < q.bearing_rad - std::f64::consts::PI)
-        {
-            self.flush(out).await;
-        }
-        self.run.push(c.clone());
+        Walls::send(out, self.0.push(c)).await;
         Ok(())
     }
 
     async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        self.flush(out).await;
+        Walls::send(out, self.0.finish()).await;
         Ok(())
     }
 }
@@ -178,5 +223,33 @@ mod tests {
         let lens: Vec<usize> = s.iter().map(Vec::len).collect();
         assert_eq!(lens, [5, 4]);
         assert_eq!(s[1][0].time, Timestamp(10));
+    }
+
+    #[test]
+    fn groups_close_at_each_revolution_and_points_keep_their_age() {
+        let mut g = Grouper::new(Config::default());
+        // Beams every 0.1 s from -30° to +30° see a wall at 10 m; then the bearing wraps.
+        let at = |k: i64, deg: f64| WallCandidate {
+            time: Timestamp(k * 100_000_000),
+            bearing_rad: deg.to_radians(),
+            ..cand(0, 10.0)
+        };
+        for k in 0..11 {
+            assert!(g.push(&at(k, -30.0 + 6.0 * k as f64)).0.is_empty());
+        }
+        assert!(g.push(&at(11, 170.0)).0.is_empty());
+        let (obs, removed) = g.push(&at(12, -170.0));
+        assert_eq!(
+            (obs.len(), removed),
+            (1, 1),
+            "the lone point at 170° is removed"
+        );
+        let o = &obs[0];
+        assert_eq!(o.time, Timestamp(1_000_000_000));
+        assert_eq!(o.points.len(), 11);
+        assert!((o.points[0][2] - 1.0).abs() < 1e-12 && o.points[10][2] == 0.0);
+        assert!((o.points[0][1] + 30f64.to_radians()).abs() < 1e-12);
+        let (rest, removed) = g.finish();
+        assert_eq!((rest.len(), removed), (0, 1));
     }
 }

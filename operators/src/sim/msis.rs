@@ -71,6 +71,25 @@ impl Basin {
         }
     }
 
+    /// A named scenario with its default route: "harbour" (a loop inside the basin) or
+    /// "one_wall" (150 m along the wall, 15 m from it).
+    pub fn scenario(name: &str) -> Option<(Basin, Vec<[f64; 2]>)> {
+        match name {
+            "harbour" => Some((
+                Basin::harbour(),
+                vec![
+                    [10.0, 10.0],
+                    [70.0, 10.0],
+                    [70.0, 30.0],
+                    [10.0, 30.0],
+                    [10.0, 10.0],
+                ],
+            )),
+            "one_wall" => Some((Basin::one_wall(), vec![[0.0, 5.0], [150.0, 5.0]])),
+            _ => None,
+        }
+    }
+
     /// Distance along the ray from `o` in direction `a` (clockwise from north) to the first
     /// wall or pillar, and the cosine of the incidence angle there.
     pub fn cast(&self, o: [f64; 2], a: f64) -> Option<(f64, f64)> {
@@ -258,6 +277,22 @@ pub struct MsisSim {
 }
 
 impl MsisSim {
+    /// A named scenario ([`Basin::scenario`]) with the default sonar, speed 0.3 m/s and turns
+    /// of 3°/s.
+    pub fn named(name: &str, seed: u64) -> Option<MsisSim> {
+        let (basin, points) = Basin::scenario(name)?;
+        Some(MsisSim {
+            basin,
+            route: Route {
+                points,
+                speed_m_s: 0.3,
+                turn_rate_deg_s: 3.0,
+            },
+            sonar: MsisSonar::default(),
+            seed,
+        })
+    }
+
     /// Seconds between beams.
     pub fn beam_period_s(&self) -> f64 {
         self.sonar.revolution_s * self.sonar.step_deg / 360.0

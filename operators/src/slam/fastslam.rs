@@ -13,6 +13,27 @@
 //! - landmark maps shared between particles copy-on-write (`Arc`), each with a grid index for
 //!   the nearest-landmark search; a seeded generator, so a run is reproducible.
 //!
+//! Where this departs from the textbook filter, and why (each measured on the simulator's
+//! harbour, 2000 particles, SVM-classified walls; the README has the figures):
+//!
+//! 1. **Motion.** eq. (3)'s pose random walk ([`Motion::RandomWalk`]) has zero mean, so the
+//!    filter can follow a vehicle moving steadily at 0.3 m/s only by selecting, at every
+//!    update, the particles that happened to step forward; it lags, and the heading noise
+//!    it needs for the turns rotates the early map. The default [`Motion::Velocity`] puts
+//!    the random walk on the surge speed and turn rate instead: still no odometry, and the
+//!    velocity is estimated from the walls alone. It also lets each point of a group be
+//!    taken from the pose of its own time (the motion during a revolution).
+//! 2. **Wall points.** A point is a sample of a wall, not an object: R gets a variance along
+//!    the wall's local tangent ([`observation_noise`]); otherwise the fixed 6° beam pattern
+//!    makes the stationary hypothesis fit each revolution best.
+//! 3. **Correlated points.** A group's log likelihood is tempered by n^(−τ)
+//!    ([`FastSlamConfig::tempering`]): with the product over 5-25 points the effective
+//!    sample size fell to 1-10 of 2000 at each update and the filter degenerated.
+//!
+//! Association: the nearest landmark within `gate_m` (through the grid index), accepted when
+//! the innovation's squared Mahalanobis distance is at most `gate_chi2`; otherwise the point
+//! starts a landmark and scores the likelihood of an innovation on the gate's edge.
+//!
 //! Frames: north-east, heading clockwise from north, bearings clockwise from the heading.
 
 use crate::sim::rng::Rng;
@@ -112,23 +133,60 @@ impl Map {
 #[derive(Clone, Debug)]
 pub struct Particle {
     pub pose: [f64; 3],
+    /// Surge speed (m/s) and turn rate (rad/s): zero under the random walk.
+    pub vel: [f64; 2],
     pub log_w: f64,
     pub map: Arc<Map>,
 }
 
-/// Parameters; the defaults are the paper's where it gives them (2000 particles).
+/// How a particle moves between updates. Neither uses odometry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    /// The paper's eq. (3): the pose itself takes a random step as large as the vehicle
+    /// could have moved (σ = largest speed · Δt, largest turn rate · Δt).
+    RandomWalk,
+    /// A random walk one level down: each particle carries a surge speed and a turn rate,
+    /// which take random steps (σ = `accel_m_s2` · Δt, `yaw_accel_rad_s2` · Δt) bounded by
+    /// the largest speed and turn rate, and the pose integrates them, plus a small drift
+    /// (`drift_m_s` · Δt) for sway and current. The vehicle's velocity is then estimated from
+    /// the walls alone, and each point is taken from the pose of its own time.
+    Velocity,
+}
+
+/// Parameters; the defaults are the paper's where it gives them (2000 particles) and ours,
+/// measured on the simulator (see the README), where it does not.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FastSlamConfig {
     pub particles: usize,
-    /// Largest speed over ground, m/s: the motion noise is this times the time step.
+    pub motion: Motion,
+    /// Largest speed over ground, m/s (eq. 3's step under the random walk; the bound of the
+    /// speed under the velocity walk). Default 0.5.
     pub max_speed_m_s: f64,
-    /// Largest turn rate, rad/s (heading noise per step).
+    /// Largest turn rate, rad/s. Default 0.07 (4°/s).
     pub max_turn_rad_s: f64,
+    /// Random steps of the surge speed and the turn rate per second (velocity walk).
+    pub accel_m_s2: f64,
+    pub yaw_accel_rad_s2: f64,
+    /// Random drift of the position per second (velocity walk).
+    pub drift_m_s: f64,
     /// Range and bearing noise of an observed point (1σ).
     pub range_sigma_m: f64,
     pub bearing_sigma_rad: f64,
-    /// Association gate: a point farther than this from every landmark makes a new one.
+    /// Association gate: the nearest landmark within this distance is the candidate.
     pub gate_m: f64,
+    /// Acceptance of the candidate: the innovation's squared Mahalanobis distance at most
+    /// this (9: 3σ). A point with no accepted landmark starts one.
+    pub gate_chi2: f64,
+    /// Along-wall spread of a point, as a fraction of the spacing to its neighbours (see
+    /// [`observation_noise`]).
+    pub footprint_fraction: f64,
+    /// The sonar's step between beams, rad (a lone point's piece of wall).
+    pub step_rad: f64,
+    /// The points of one group are not independent (they share the pose, and one wall's
+    /// map errors): a group of n points adds n^(−τ) times the sum of its points' log
+    /// likelihoods to a particle's weight. 0 treats them as independent (the textbook
+    /// product), 1 as one observation. Default 0.7.
+    pub tempering: f64,
     /// Resample when N_eff falls below this fraction of the particles.
     pub resample_fraction: f64,
     pub seed: u64,
@@ -138,11 +196,19 @@ impl Default for FastSlamConfig {
     fn default() -> Self {
         FastSlamConfig {
             particles: 2000,
+            motion: Motion::Velocity,
             max_speed_m_s: 0.5,
-            max_turn_rad_s: 0.05,
+            max_turn_rad_s: 4f64.to_radians(),
+            accel_m_s2: 0.05,
+            yaw_accel_rad_s2: 0.005,
+            drift_m_s: 0.05,
             range_sigma_m: 0.3,
             bearing_sigma_rad: 1.5f64.to_radians(),
             gate_m: 1.5,
+            gate_chi2: 9.0,
+            footprint_fraction: 0.5,
+            step_rad: 6f64.to_radians(),
+            tempering: 0.7,
             resample_fraction: 0.5,
             seed: 1,
         }
@@ -154,6 +220,8 @@ impl Default for FastSlamConfig {
 pub struct PointObs {
     pub range_m: f64,
     pub bearing_rad: f64,
+    /// How long before the update's time the point was seen, s.
+    pub age_s: f64,
 }
 
 /// The filter.
@@ -162,6 +230,8 @@ pub struct FastSlam {
     pub particles: Vec<Particle>,
     rng: Rng,
     pub resamplings: u64,
+    /// The effective sample size before the last update's resampling.
+    pub last_n_eff: f64,
 }
 
 /// log Σ exp(xᵢ), stable for very negative values.
@@ -200,6 +270,191 @@ fn wrap(a: f64) -> f64 {
     a
 }
 
+/// The noise of one observed point in (range, bearing) and the log likelihood given to a
+/// point that starts a landmark.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointNoise {
+    pub cov: Sym2,
+    pub new_log_lik: f64,
+}
+
+/// The pose `age_s` seconds before `pose` at surge speed and turn rate `vel`.
+fn back(pose: [f64; 3], vel: [f64; 2], age_s: f64) -> [f64; 3] {
+    if age_s == 0.0 || vel == [0.0; 2] {
+        return pose;
+    }
+    let psi_mid = pose[2] - 0.5 * vel[1] * age_s;
+    [
+        pose[0] - vel[0] * age_s * psi_mid.cos(),
+        pose[1] - vel[0] * age_s * psi_mid.sin(),
+        pose[2] - vel[1] * age_s,
+    ]
+}
+
+/// G A Gᵀ for a 2×2 G and symmetric A.
+fn congruence(g: [[f64; 2]; 2], a: Sym2) -> Sym2 {
+    let ga = [
+        [g[0][0] * a.a + g[0][1] * a.b, g[0][0] * a.b + g[0][1] * a.d],
+        [g[1][0] * a.a + g[1][1] * a.b, g[1][0] * a.b + g[1][1] * a.d],
+    ];
+    Sym2 {
+        a: ga[0][0] * g[0][0] + ga[0][1] * g[0][1],
+        b: ga[0][0] * g[1][0] + ga[0][1] * g[1][1],
+        d: ga[1][0] * g[1][0] + ga[1][1] * g[1][1],
+    }
+}
+
+/// The observation noise R of each point of a group (eq. 4's δ).
+///
+/// A wall point is not a point object: the sonar steps `Δθ` between beams, so each point
+/// stands for the piece of wall between its neighbours, and where along that piece the next
+/// revolution's beam lands is not known. So R is the range and bearing noise plus a
+/// variance along the wall, `(f · spacing)²` on the wall's tangent, the tangent and the
+/// spacing taken from the point's neighbours in the group (half the distance between them;
+/// one neighbour at the ends; a lone point uses `range · step`). Without this term, the point
+/// landmarks on a wall sampled every 1-3 m penalise the true pose for the along-wall offset
+/// of its samples as much as a wrong pose, and the filter prefers to stay where its map was
+/// made.
+pub fn observation_noise(points: &[PointObs], c: &FastSlamConfig) -> Vec<PointNoise> {
+    let xy: Vec<[f64; 2]> = points
+        .iter()
+        .map(|z| {
+            [
+                z.range_m * z.bearing_rad.cos(),
+                z.range_m * z.bearing_rad.sin(),
+            ]
+        })
+        .collect();
+    let (sr2, sb2) = (c.range_sigma_m.powi(2), c.bearing_sigma_rad.powi(2));
+    (0..points.len())
+        .map(|i| {
+            let z = points[i];
+            let r = z.range_m.max(1e-3);
+            let (prev, next) = (i.checked_sub(1).map(|k| xy[k]), xy.get(i + 1).copied());
+            let (t, spacing) = match (prev, next) {
+                (Some(p), Some(q)) => ([q[0] - p[0], q[1] - p[1]], 0.5),
+                (Some(p), None) => ([xy[i][0] - p[0], xy[i][1] - p[1]], 1.0),
+                (None, Some(q)) => ([q[0] - xy[i][0], q[1] - xy[i][1]], 1.0),
+                (None, None) => {
+                    let (cb, sb) = (z.bearing_rad.cos(), z.bearing_rad.sin());
+                    ([-sb * r * c.step_rad, cb * r * c.step_rad], 1.0)
+                }
+            };
+            let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
+            let sigma_t = c.footprint_fraction * spacing * len;
+            // The tangent in (range, bearing): J t with J = ∂(r, θ)/∂(x, y) at the point.
+            let (cb, sb) = (z.bearing_rad.cos(), z.bearing_rad.sin());
+            let jt = if len > 0.0 {
+                let u = [t[0] / len, t[1] / len];
+                [cb * u[0] + sb * u[1], (-sb * u[0] + cb * u[1]) / r]
+            } else {
+                [0.0, 0.0]
+            };
+            let s2 = sigma_t * sigma_t;
+            let cov = Sym2 {
+                a: sr2 + s2 * jt[0] * jt[0],
+                b: s2 * jt[0] * jt[1],
+                d: sb2 + s2 * jt[1] * jt[1],
+            };
+            // The likelihood of an innovation on the gate's edge (Mahalanobis² = gate_chi2)
+            // for a landmark as uncertain as the point itself: new landmarks are neither
+            // free nor forbidden.
+            let det2 = 4.0 * cov.det().max(1e-300);
+            let new_log_lik = -0.5 * c.gate_chi2 - 0.5 * (4.0 * PI * PI * det2).ln();
+            PointNoise { cov, new_log_lik }
+        })
+        .collect()
+}
+
+/// One landmark's EKF update by an observed point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EkfUpdate {
+    pub mean: [f64; 2],
+    pub cov: Sym2,
+    pub log_lik: f64,
+}
+
+/// The EKF update of landmark `lm` by point `z` seen from `pose` with noise `r`, or None when
+/// the innovation's squared Mahalanobis distance exceeds `gate_chi2`.
+pub fn ekf_update(
+    lm: &Landmark,
+    pose: [f64; 3],
+    z: &PointObs,
+    r: &PointNoise,
+    gate_chi2: f64,
+) -> Option<EkfUpdate> {
+    let [n, e, psi] = pose;
+    let (dn, de) = (lm.mean[0] - n, lm.mean[1] - e);
+    let q = (dn * dn + de * de).max(1e-12);
+    let rr = q.sqrt();
+    // eq. (4): predicted range and bearing, and the Jacobian H of
+    // h(θ) = (√q, atan2(de, dn) − ψ) with respect to the landmark.
+    let zb = wrap(de.atan2(dn) - psi);
+    let h = [[dn / rr, de / rr], [-de / q, dn / q]];
+    let pc = lm.cov;
+    let hp = [
+        [
+            h[0][0] * pc.a + h[0][1] * pc.b,
+            h[0][0] * pc.b + h[0][1] * pc.d,
+        ],
+        [
+            h[1][0] * pc.a + h[1][1] * pc.b,
+            h[1][0] * pc.b + h[1][1] * pc.d,
+        ],
+    ];
+    // S = H P Hᵀ + R.
+    let s = Sym2 {
+        a: hp[0][0] * h[0][0] + hp[0][1] * h[0][1] + r.cov.a,
+        b: hp[0][0] * h[1][0] + hp[0][1] * h[1][1] + r.cov.b,
+        d: hp[1][0] * h[1][0] + hp[1][1] * h[1][1] + r.cov.d,
+    };
+    let det = s.det().max(1e-300);
+    let si = Sym2 {
+        a: s.d / det,
+        b: -s.b / det,
+        d: s.a / det,
+    };
+    let nu = [z.range_m - rr, wrap(z.bearing_rad - zb)];
+    let maha = nu[0] * (si.a * nu[0] + si.b * nu[1]) + nu[1] * (si.b * nu[0] + si.d * nu[1]);
+    if maha > gate_chi2 {
+        return None;
+    }
+    // K = P Hᵀ S⁻¹ = (HP)ᵀ S⁻¹.
+    let k = [
+        [
+            hp[0][0] * si.a + hp[1][0] * si.b,
+            hp[0][0] * si.b + hp[1][0] * si.d,
+        ],
+        [
+            hp[0][1] * si.a + hp[1][1] * si.b,
+            hp[0][1] * si.b + hp[1][1] * si.d,
+        ],
+    ];
+    let mean = [
+        lm.mean[0] + k[0][0] * nu[0] + k[0][1] * nu[1],
+        lm.mean[1] + k[1][0] * nu[0] + k[1][1] * nu[1],
+    ];
+    // P ← P − K H P (kept symmetric).
+    let khp = [
+        [
+            k[0][0] * hp[0][0] + k[0][1] * hp[1][0],
+            k[0][0] * hp[0][1] + k[0][1] * hp[1][1],
+        ],
+        [
+            k[1][0] * hp[0][0] + k[1][1] * hp[1][0],
+            k[1][0] * hp[0][1] + k[1][1] * hp[1][1],
+        ],
+    ];
+    let cov = Sym2 {
+        a: pc.a - khp[0][0],
+        b: pc.b - 0.5 * (khp[0][1] + khp[1][0]),
+        d: pc.d - khp[1][1],
+    };
+    // The importance weight: the innovation's Gaussian likelihood.
+    let log_lik = -0.5 * maha - 0.5 * (4.0 * PI * PI * det).ln();
+    Some(EkfUpdate { mean, cov, log_lik })
+}
+
 impl FastSlam {
     /// All particles at `pose`, with empty maps.
     pub fn new(config: FastSlamConfig, pose: [f64; 3]) -> Self {
@@ -209,6 +464,7 @@ impl FastSlam {
             particles: (0..n)
                 .map(|_| Particle {
                     pose,
+                    vel: [0.0; 2],
                     log_w: -(n as f64).ln(),
                     map: map.clone(),
                 })
@@ -216,14 +472,45 @@ impl FastSlam {
             rng: Rng::new(config.seed),
             config,
             resamplings: 0,
+            last_n_eff: n as f64,
         }
+    }
+
+    /// All particles at `pose`, sharing a prior map (localisation against known walls).
+    pub fn with_map(config: FastSlamConfig, pose: [f64; 3], landmarks: Vec<Landmark>) -> Self {
+        let mut f = FastSlam::new(config, pose);
+        let mut map = Map::new(f.config.gate_m.max(0.1));
+        for lm in landmarks {
+            map.add(lm);
+        }
+        let map = Arc::new(map);
+        for p in &mut f.particles {
+            p.map = map.clone();
+        }
+        f
     }
 
     /// eq. (3): every pose moves by a random step of the size the vehicle could have made
     /// in `dt_s`.
     pub fn predict(&mut self, dt_s: f64) {
-        let s_xy = self.config.max_speed_m_s * dt_s;
-        let s_psi = self.config.max_turn_rad_s * dt_s;
+        let c = &self.config;
+        if c.motion == Motion::Velocity {
+            let (su, sw) = (c.accel_m_s2 * dt_s, c.yaw_accel_rad_s2 * dt_s);
+            let s_xy = c.drift_m_s * dt_s;
+            for p in &mut self.particles {
+                p.vel[0] =
+                    (p.vel[0] + su * self.rng.normal()).clamp(-c.max_speed_m_s, c.max_speed_m_s);
+                p.vel[1] =
+                    (p.vel[1] + sw * self.rng.normal()).clamp(-c.max_turn_rad_s, c.max_turn_rad_s);
+                let psi_mid = p.pose[2] + 0.5 * p.vel[1] * dt_s;
+                p.pose[0] += p.vel[0] * dt_s * psi_mid.cos() + s_xy * self.rng.normal();
+                p.pose[1] += p.vel[0] * dt_s * psi_mid.sin() + s_xy * self.rng.normal();
+                p.pose[2] = wrap(p.pose[2] + p.vel[1] * dt_s);
+            }
+            return;
+        }
+        let s_xy = c.max_speed_m_s * dt_s;
+        let s_psi = c.max_turn_rad_s * dt_s;
         for p in &mut self.particles {
             p.pose[0] += s_xy * self.rng.normal();
             p.pose[1] += s_xy * self.rng.normal();
@@ -231,92 +518,29 @@ impl FastSlam {
         }
     }
 
-    /// Observes a group of points (one wall's cloud) and resamples if needed.
+    /// Observes a group of points (one wall's cloud, in scan order) and resamples if needed.
     pub fn observe(&mut self, points: &[PointObs]) {
         let c = self.config.clone();
-        let (sr2, sb2) = (c.range_sigma_m.powi(2), c.bearing_sigma_rad.powi(2));
-        // The weight of a point that starts a landmark: the likelihood of an innovation at
-        // the gate's edge, so new landmarks are neither free nor forbidden.
-        let new_log_lik = -0.5 * (c.gate_m * c.gate_m / sr2) - (2.0 * PI * c.range_sigma_m).ln();
+        let noise = observation_noise(points, &c);
+        let temper = (points.len().max(1) as f64).powf(-c.tempering);
         for p in &mut self.particles {
             let map = Arc::make_mut(&mut p.map);
-            let [n, e, psi] = p.pose;
-            for z in points {
+            let mut log_w = 0.0;
+            for (z, r) in points.iter().zip(&noise) {
+                // The pose when the point was seen, back along the particle's own motion.
+                let [n, e, psi] = back(p.pose, p.vel, z.age_s);
                 let a = psi + z.bearing_rad;
                 let w = [n + z.range_m * a.cos(), e + z.range_m * a.sin()];
-                match map.nearest(w, c.gate_m) {
-                    Some(id) => {
-                        let lm = &map.landmarks[id];
-                        let (dn, de) = (lm.mean[0] - n, lm.mean[1] - e);
-                        let q = dn * dn + de * de;
-                        let r = q.sqrt().max(1e-6);
-                        // eq. (4): predicted range and bearing, and the Jacobian H of
-                        // h(θ) = (√q, atan2(de, dn) − ψ) with respect to the landmark.
-                        let zr = r;
-                        let zb = wrap(de.atan2(dn) - psi);
-                        let h = [[dn / r, de / r], [-de / q, dn / q]];
-                        let pc = lm.cov;
-                        // HP (2×2) and S = H P Hᵀ + R.
-                        let hp = [
-                            [
-                                h[0][0] * pc.a + h[0][1] * pc.b,
-                                h[0][0] * pc.b + h[0][1] * pc.d,
-                            ],
-                            [
-                                h[1][0] * pc.a + h[1][1] * pc.b,
-                                h[1][0] * pc.b + h[1][1] * pc.d,
-                            ],
-                        ];
-                        let s = Sym2 {
-                            a: hp[0][0] * h[0][0] + hp[0][1] * h[0][1] + sr2,
-                            b: hp[0][0] * h[1][0] + hp[0][1] * h[1][1],
-                            d: hp[1][0] * h[1][0] + hp[1][1] * h[1][1] + sb2,
-                        };
-                        let det = s.det().max(1e-300);
-                        let si = Sym2 {
-                            a: s.d / det,
-                            b: -s.b / det,
-                            d: s.a / det,
-                        };
-                        let nu = [z.range_m - zr, wrap(z.bearing_rad - zb)];
-                        // K = P Hᵀ S⁻¹ = (HP)ᵀ S⁻¹.
-                        let k = [
-                            [
-                                hp[0][0] * si.a + hp[1][0] * si.b,
-                                hp[0][0] * si.b + hp[1][0] * si.d,
-                            ],
-                            [
-                                hp[0][1] * si.a + hp[1][1] * si.b,
-                                hp[0][1] * si.b + hp[1][1] * si.d,
-                            ],
-                        ];
-                        let mean = [
-                            lm.mean[0] + k[0][0] * nu[0] + k[0][1] * nu[1],
-                            lm.mean[1] + k[1][0] * nu[0] + k[1][1] * nu[1],
-                        ];
-                        // P ← P − K H P (kept symmetric).
-                        let kh_p = [
-                            [
-                                k[0][0] * hp[0][0] + k[0][1] * hp[1][0],
-                                k[0][0] * hp[0][1] + k[0][1] * hp[1][1],
-                            ],
-                            [
-                                k[1][0] * hp[0][0] + k[1][1] * hp[1][0],
-                                k[1][0] * hp[0][1] + k[1][1] * hp[1][1],
-                            ],
-                        ];
-                        let cov = Sym2 {
-                            a: pc.a - kh_p[0][0],
-                            b: pc.b - 0.5 * (kh_p[0][1] + kh_p[1][0]),
-                            d: pc.d - kh_p[1][1],
-                        };
-                        let maha = nu[0] * (si.a * nu[0] + si.b * nu[1])
-                            + nu[1] * (si.b * nu[0] + si.d * nu[1]);
-                        p.log_w += -0.5 * maha - 0.5 * (4.0 * PI * PI * det).ln();
+                let update = map.nearest(w, c.gate_m).and_then(|id| {
+                    ekf_update(&map.landmarks[id], [n, e, psi], z, r, c.gate_chi2).map(|u| (id, u))
+                });
+                match update {
+                    Some((id, u)) => {
+                        log_w += u.log_lik;
                         let lm = &mut map.landmarks[id];
-                        lm.cov = cov;
+                        lm.cov = u.cov;
                         lm.hits += 1;
-                        map.set_mean(id, mean);
+                        map.set_mean(id, u.mean);
                     }
                     None => {
                         // A new landmark at the observed point, its covariance the
@@ -324,20 +548,16 @@ impl FastSlam {
                         let (ca, sa) = (a.cos(), a.sin());
                         let rr = z.range_m;
                         let g = [[ca, -rr * sa], [sa, rr * ca]];
-                        let cov = Sym2 {
-                            a: g[0][0] * g[0][0] * sr2 + g[0][1] * g[0][1] * sb2,
-                            b: g[0][0] * g[1][0] * sr2 + g[0][1] * g[1][1] * sb2,
-                            d: g[1][0] * g[1][0] * sr2 + g[1][1] * g[1][1] * sb2,
-                        };
                         map.add(Landmark {
                             mean: w,
-                            cov,
+                            cov: congruence(g, r.cov),
                             hits: 1,
                         });
-                        p.log_w += new_log_lik;
+                        log_w += r.new_log_lik;
                     }
                 }
             }
+            p.log_w += temper * log_w;
         }
         self.normalise_and_resample();
     }
@@ -361,6 +581,7 @@ impl FastSlam {
         }
         let n = self.particles.len();
         let n_eff = 1.0 / w.iter().map(|x| x * x).sum::<f64>();
+        self.last_n_eff = n_eff;
         if n_eff < self.config.resample_fraction * n as f64 {
             let picks = stratified_resample(&w, &mut self.rng);
             let old = std::mem::take(&mut self.particles);
@@ -368,6 +589,7 @@ impl FastSlam {
                 .into_iter()
                 .map(|i| Particle {
                     pose: old[i].pose,
+                    vel: old[i].vel,
                     log_w: -(n as f64).ln(),
                     map: old[i].map.clone(), // shared until written
                 })
@@ -400,15 +622,21 @@ impl FastSlam {
         ([n, e, s.atan2(c)], cov)
     }
 
-    /// The particle of largest weight.
+    /// The particle of largest weight; among equals (all of them, just after a
+    /// resampling) the one nearest the weighted mean.
     pub fn best(&self) -> &Particle {
-        let mut best = &self.particles[0];
-        for p in &self.particles {
-            if p.log_w > best.log_w {
-                best = p;
-            }
-        }
-        best
+        let (mean, _) = self.mean_pose();
+        let d2 = |p: &Particle| (p.pose[0] - mean[0]).powi(2) + (p.pose[1] - mean[1]).powi(2);
+        let top = self
+            .particles
+            .iter()
+            .map(|p| p.log_w)
+            .fold(f64::NEG_INFINITY, f64::max);
+        self.particles
+            .iter()
+            .filter(|p| p.log_w >= top - 1e-9)
+            .min_by(|a, b| d2(a).total_cmp(&d2(b)))
+            .unwrap_or(&self.particles[0])
     }
 }
 
@@ -441,14 +669,14 @@ mod tests {
         assert!((heavy as i64 - 500).abs() <= 1, "{heavy}");
     }
 
-    fn walls() -> Vec<[f64; 2]> {
-        // Points along two walls of a corner: north wall at n = 20 and east wall at e = 15.
-        let mut v = Vec::new();
-        for k in -20..=20 {
-            v.push([20.0, k as f64 * 0.75]);
-            v.push([k as f64 * 0.75, 15.0]);
-        }
-        v
+    fn walls() -> [Vec<[f64; 2]>; 2] {
+        // Points along two walls of a corner, each in scan order: the north wall at n = 20
+        // and the east wall at e = 15.
+        let k = -20..=20;
+        [
+            k.clone().map(|k| [20.0, k as f64 * 0.75]).collect(),
+            k.map(|k| [k as f64 * 0.75, 15.0]).collect(),
+        ]
     }
 
     fn observe_from(pose: [f64; 3], world: &[[f64; 2]], rng: &mut Rng) -> Vec<PointObs> {
@@ -460,25 +688,36 @@ mod tests {
                 (r < 30.0).then(|| PointObs {
                     range_m: r + 0.1 * rng.normal(),
                     bearing_rad: wrap(de.atan2(dn) - pose[2]) + 0.01 * rng.normal(),
+                    age_s: 0.0,
                 })
             })
             .collect()
     }
 
     fn run(seed: u64) -> Vec<[f64; 3]> {
+        run_with(seed, Motion::Velocity)
+    }
+
+    fn run_with(seed: u64, motion: Motion) -> Vec<[f64; 3]> {
         let cfg = FastSlamConfig {
             particles: 200,
+            motion,
             seed,
             ..FastSlamConfig::default()
         };
-        let mut slam = FastSlam::new(cfg, [0.0, 0.0, 0.0]);
+        // The vehicle moves along its heading (north-north-east), as a vehicle does.
+        let heading = 0.1f64.atan2(0.25);
+        let mut slam = FastSlam::new(cfg, [0.0, 0.0, heading]);
         let world = walls();
         let mut rng = Rng::new(seed + 100);
         let mut out = Vec::new();
         for t in 0..40 {
-            let truth = [0.25 * t as f64, 0.1 * t as f64, 0.0];
-            slam.predict(1.0);
-            slam.observe(&observe_from(truth, &world, &mut rng));
+            let truth = [0.25 * t as f64, 0.1 * t as f64, heading];
+            // One group per wall, as the chain sends them.
+            for (k, wall) in world.iter().enumerate() {
+                slam.predict(0.5 * k as f64 + 0.5);
+                slam.observe(&observe_from(truth, wall, &mut rng));
+            }
             let w: f64 = slam.weights().iter().sum();
             assert!((w - 1.0).abs() < 1e-9, "weights sum to {w}");
             out.push(slam.mean_pose().0);
@@ -488,7 +727,13 @@ mod tests {
 
     #[test]
     fn the_filter_follows_a_vehicle_past_a_corner_without_odometry() {
-        let path = run(7);
+        for motion in [Motion::Velocity, Motion::RandomWalk] {
+            follows(motion);
+        }
+    }
+
+    fn follows(motion: Motion) {
+        let path = run_with(7, motion);
         let errors: Vec<f64> = path
             .iter()
             .enumerate()
@@ -501,7 +746,7 @@ mod tests {
         let worst = errors.iter().copied().fold(0.0, f64::max);
         // Without the walls the estimate would stay where it started while the vehicle
         // moves 10.8 m; with them it follows.
-        println!("mean position error {mean:.2} m, largest {worst:.2} m");
+        println!("{motion:?}: mean position error {mean:.2} m, largest {worst:.2} m");
         assert!(mean < 0.6, "mean position error {mean:.2} m: {errors:.2?}");
         assert!(
             worst < 1.5,
@@ -530,12 +775,15 @@ mod tests {
         slam.observe(&[PointObs {
             range_m: 5.0,
             bearing_rad: 0.0,
+            age_s: 0.0,
         }]);
         assert!(slam.particles.iter().all(|p| p.map.landmarks.len() == 1));
         let m = &slam.particles[0].map.landmarks[0];
         assert!((m.mean[0] - 5.0).abs() < 1e-12 && m.mean[1].abs() < 1e-12);
-        // Range noise along north, bearing noise (r·σ_b) along east.
+        // Range noise along north; across the beam, bearing noise (r·σ_b) and the piece of
+        // wall a lone point stands for (half of r·Δθ, the sonar's step).
         assert!((m.cov.a - 0.09).abs() < 1e-12);
-        assert!((m.cov.d - (5.0 * 1.5f64.to_radians()).powi(2)).abs() < 1e-12);
+        let across = (5.0 * 1.5f64.to_radians()).powi(2) + (0.5 * 5.0 * 6f64.to_radians()).powi(2);
+        assert!((m.cov.d - across).abs() < 1e-12, "{} vs {across}", m.cov.d);
     }
 }

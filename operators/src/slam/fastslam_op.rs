@@ -5,9 +5,10 @@
 //! fix). Outputs the pose estimate (weighted mean or best particle) with the covariance of
 //! its position after every update.
 
-use super::fastslam::{FastSlam, FastSlamConfig, PointObs};
+use super::fastslam::{FastSlam, FastSlamConfig, Motion, PointObs};
 use crate::geo::LocalFrame;
-use crate::msg::{NavState, WallObservation};
+use crate::msg::{MapPoint, NavState, ParticleCloud, PointMap, WallObservation};
+use crate::sources::common::positive;
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -22,21 +23,48 @@ pub struct Config {
     /// Particles. Default 2000 (the paper's).
     #[serde(default = "particles")]
     pub particles: usize,
-    /// Largest speed over ground, m/s: the motion noise per second. Default 0.5.
+    /// "velocity" (default: a random walk on surge speed and turn rate) or "random_walk"
+    /// (the paper's eq. 3, a random walk on the pose). Neither uses odometry.
+    #[serde(default = "velocity")]
+    pub motion: String,
+    /// Largest speed over ground, m/s. Default 0.5.
     #[serde(default = "speed")]
     pub max_speed_m_s: f64,
-    /// Largest turn rate, deg/s. Default 3.
+    /// Largest turn rate, deg/s. Default 4.
     #[serde(default = "turn")]
     pub max_turn_deg_s: f64,
+    /// Random step of the surge speed per second (velocity walk), m/s². Default 0.05.
+    #[serde(default = "accel")]
+    pub accel_m_s2: f64,
+    /// Random step of the turn rate per second (velocity walk), deg/s². Default 0.29.
+    #[serde(default = "yaw_accel")]
+    pub yaw_accel_deg_s2: f64,
+    /// Random drift of the position per second (velocity walk), m/s. Default 0.05.
+    #[serde(default = "drift")]
+    pub drift_m_s: f64,
     /// Range noise of a wall point (1σ), m. Default 0.3.
     #[serde(default = "range_sigma")]
     pub range_sigma_m: f64,
     /// Bearing noise (1σ), degrees. Default 1.5.
     #[serde(default = "bearing_sigma")]
     pub bearing_sigma_deg: f64,
+    /// Along-wall spread of a point, as a fraction of the spacing to its neighbours.
+    /// Default 0.5.
+    #[serde(default = "footprint")]
+    pub footprint_fraction: f64,
+    /// The sonar's step between beams, degrees. Default 6.
+    #[serde(default = "step")]
+    pub step_deg: f64,
     /// Association gate, m. Default 1.5.
     #[serde(default = "gate")]
     pub gate_m: f64,
+    /// Association acceptance, squared Mahalanobis distance. Default 9.
+    #[serde(default = "chi2")]
+    pub gate_chi2: f64,
+    /// A group of n points weighs n^(−tempering) times the sum of its log likelihoods.
+    /// Default 0.7.
+    #[serde(default = "tempering")]
+    pub tempering: f64,
     /// Resample below this fraction of effective particles. Default 0.5.
     #[serde(default = "half")]
     pub resample_fraction: f64,
@@ -46,6 +74,10 @@ pub struct Config {
     /// "mean" (default: the weighted mean) or "best" (the heaviest particle).
     #[serde(default = "mean")]
     pub estimate: String,
+    /// Send the particle cloud (poses and weights) after every update on `particles`.
+    /// Default false.
+    #[serde(default)]
+    pub send_particles: bool,
     /// Seed of the particle filter. Default 1.
     #[serde(default = "one")]
     pub seed: u64,
@@ -59,26 +91,53 @@ fn origin() -> [f64; 2] {
     [53.8695, 10.7035]
 }
 
+fn d() -> FastSlamConfig {
+    FastSlamConfig::default()
+}
 fn particles() -> usize {
-    2000
+    d().particles
+}
+fn velocity() -> String {
+    "velocity".into()
 }
 fn speed() -> f64 {
-    0.5
+    d().max_speed_m_s
 }
 fn turn() -> f64 {
-    3.0
+    d().max_turn_rad_s.to_degrees()
+}
+fn accel() -> f64 {
+    d().accel_m_s2
+}
+fn yaw_accel() -> f64 {
+    d().yaw_accel_rad_s2.to_degrees()
+}
+fn drift() -> f64 {
+    d().drift_m_s
 }
 fn range_sigma() -> f64 {
-    0.3
+    d().range_sigma_m
 }
 fn bearing_sigma() -> f64 {
-    1.5
+    d().bearing_sigma_rad.to_degrees()
+}
+fn footprint() -> f64 {
+    d().footprint_fraction
+}
+fn step() -> f64 {
+    d().step_rad.to_degrees()
 }
 fn gate() -> f64 {
-    1.5
+    d().gate_m
+}
+fn chi2() -> f64 {
+    d().gate_chi2
+}
+fn tempering() -> f64 {
+    d().tempering
 }
 fn half() -> f64 {
-    0.5
+    d().resample_fraction
 }
 fn start() -> [f64; 3] {
     [10.0, 10.0, 0.0]
@@ -90,10 +149,23 @@ fn one() -> u64 {
     1
 }
 
+/// The points of an observation as the filter takes them.
+pub fn points_of(o: &WallObservation) -> Vec<PointObs> {
+    o.points
+        .iter()
+        .map(|&[range_m, bearing_rad, age_s]| PointObs {
+            range_m,
+            bearing_rad,
+            age_s,
+        })
+        .collect()
+}
+
 pub struct SlamNode {
     slam: FastSlam,
     frame: LocalFrame,
     best: bool,
+    send_particles: bool,
     last: Option<Timestamp>,
 }
 
@@ -111,15 +183,49 @@ impl Operator for SlamNode {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<NavState>(
-            "pose",
-            "the estimate after each update, with its position covariance",
-        )]
+        vec![
+            PortSpec::of::<NavState>(
+                "pose",
+                "the estimate after each update, with its position covariance",
+            ),
+            PortSpec::of::<PointMap>("map", "the heaviest particle's landmarks, at the end"),
+            PortSpec::of::<ParticleCloud>(
+                "particles",
+                "every particle after each update (with `send_particles`)",
+            ),
+        ]
     }
 
     fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
         if c.particles == 0 {
             return Err("`particles` must be at least 1".into());
+        }
+        let positives = [
+            ("max_speed_m_s", c.max_speed_m_s),
+            ("max_turn_deg_s", c.max_turn_deg_s),
+            ("range_sigma_m", c.range_sigma_m),
+            ("bearing_sigma_deg", c.bearing_sigma_deg),
+            ("step_deg", c.step_deg),
+            ("gate_m", c.gate_m),
+            ("gate_chi2", c.gate_chi2),
+        ];
+        if let Some((name, v)) = positives.iter().find(|(_, v)| !positive(*v)) {
+            return Err(format!("`{name}` must be positive, not {v}"));
+        }
+        let non_negative = [
+            ("accel_m_s2", c.accel_m_s2),
+            ("yaw_accel_deg_s2", c.yaw_accel_deg_s2),
+            ("drift_m_s", c.drift_m_s),
+            ("footprint_fraction", c.footprint_fraction),
+        ];
+        if let Some((name, v)) = non_negative
+            .iter()
+            .find(|(_, v)| !(*v >= 0.0 && v.is_finite()))
+        {
+            return Err(format!("`{name}` must be zero or more, not {v}"));
+        }
+        if !(0.0..=1.0).contains(&c.tempering) || !(0.0..=1.0).contains(&c.resample_fraction) {
+            return Err("`tempering` and `resample_fraction` lie in [0, 1]".into());
         }
         let best = match c.estimate.as_str() {
             "mean" => false,
@@ -130,13 +236,30 @@ impl Operator for SlamNode {
                 ))
             }
         };
+        let motion = match c.motion.as_str() {
+            "velocity" => Motion::Velocity,
+            "random_walk" => Motion::RandomWalk,
+            other => {
+                return Err(format!(
+                    "`motion` is \"velocity\" or \"random_walk\", not \"{other}\""
+                ))
+            }
+        };
         let cfg = FastSlamConfig {
             particles: c.particles,
+            motion,
             max_speed_m_s: c.max_speed_m_s,
             max_turn_rad_s: c.max_turn_deg_s.to_radians(),
+            accel_m_s2: c.accel_m_s2,
+            yaw_accel_rad_s2: c.yaw_accel_deg_s2.to_radians(),
+            drift_m_s: c.drift_m_s,
             range_sigma_m: c.range_sigma_m,
             bearing_sigma_rad: c.bearing_sigma_deg.to_radians(),
             gate_m: c.gate_m,
+            gate_chi2: c.gate_chi2,
+            footprint_fraction: c.footprint_fraction,
+            step_rad: c.step_deg.to_radians(),
+            tempering: c.tempering,
             resample_fraction: c.resample_fraction,
             seed: c.seed,
         };
@@ -145,6 +268,7 @@ impl Operator for SlamNode {
             slam: FastSlam::new(cfg, start),
             frame: LocalFrame::new(c.origin_deg[0], c.origin_deg[1]),
             best,
+            send_particles: c.send_particles,
             last: None,
         })))
     }
@@ -157,15 +281,7 @@ impl Process for SlamNode {
         let dt = self.last.map_or(0.0, |t| (o.time.0 - t.0) as f64 * 1e-9);
         self.last = Some(o.time);
         self.slam.predict(dt.max(0.0));
-        let points: Vec<PointObs> = o
-            .points
-            .iter()
-            .map(|&[range_m, bearing_rad]| PointObs {
-                range_m,
-                bearing_rad,
-            })
-            .collect();
-        self.slam.observe(&points);
+        self.slam.observe(&points_of(o));
         let (mean, cov) = self.slam.mean_pose();
         let pose = if self.best {
             self.slam.best().pose
@@ -177,6 +293,43 @@ impl Process for SlamNode {
         nav.heading_deg = Some(pose[2].to_degrees().rem_euclid(360.0));
         nav.position_cov_m2 = Some([cov.a, cov.b, cov.b, cov.d]);
         out.send_msg(0, o.time, nav).await;
+        if self.send_particles {
+            let cloud = ParticleCloud {
+                time: o.time,
+                poses: self
+                    .slam
+                    .particles
+                    .iter()
+                    .map(|p| [p.pose[0], p.pose[1], p.pose[2].to_degrees()])
+                    .collect(),
+                weights: self.slam.weights(),
+            };
+            out.send_msg(2, o.time, cloud).await;
+        }
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        let Some(time) = self.last else {
+            return Ok(());
+        };
+        let map = PointMap {
+            time,
+            landmarks: self
+                .slam
+                .best()
+                .map
+                .landmarks
+                .iter()
+                .map(|l| MapPoint {
+                    north_m: l.mean[0],
+                    east_m: l.mean[1],
+                    cov_m2: [l.cov.a, l.cov.b, l.cov.d],
+                    hits: l.hits,
+                })
+                .collect(),
+        };
+        out.send_msg(1, time, map).await;
         Ok(())
     }
 }

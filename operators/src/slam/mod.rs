@@ -2,6 +2,7 @@
 
 pub mod fastslam;
 pub mod fastslam_op;
+pub mod scenario;
 
 use sonarflow_runtime::Registry;
 

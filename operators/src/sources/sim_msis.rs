@@ -2,7 +2,7 @@
 
 use crate::geo::LocalFrame;
 use crate::msg::{BeamTruth, NavState, SonarBeam};
-use crate::sim::msis::{Basin, MsisSim, MsisSonar, Route};
+use crate::sim::msis::{Basin, MsisSim, MsisSonar, Route, SimBeam};
 use crate::sources::common::positive;
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -63,6 +63,20 @@ pub struct SimMsis {
 /// Where the basin's corner (north 0, east 0) lies.
 pub const ORIGIN_DEG: [f64; 2] = [53.8695, 10.7035];
 
+/// A simulated beam as the message the source sends.
+pub fn sonar_beam(b: SimBeam, time: Timestamp, bin_size_m: f64) -> SonarBeam {
+    SonarBeam {
+        time,
+        bearing_rad: b.bearing_rad,
+        bins: b.bins,
+        bin_size_m,
+        snr: false,
+        truth: Some(BeamTruth {
+            wall_range_m: b.wall_range_m,
+        }),
+    }
+}
+
 pub const BEAMS: usize = 0;
 pub const POSE: usize = 1;
 
@@ -81,23 +95,11 @@ impl Operator for SimMsis {
     }
 
     fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        let (basin, default_route) = match c.scenario.as_str() {
-            "harbour" => (
-                Basin::harbour(),
-                vec![
-                    [10.0, 10.0],
-                    [70.0, 10.0],
-                    [70.0, 30.0],
-                    [10.0, 30.0],
-                    [10.0, 10.0],
-                ],
-            ),
-            "one_wall" => (Basin::one_wall(), vec![[0.0, 5.0], [150.0, 5.0]]),
-            other => {
-                return Err(format!(
-                    "unknown scenario \"{other}\": \"harbour\" or \"one_wall\""
-                ))
-            }
+        let Some((basin, default_route)) = Basin::scenario(&c.scenario) else {
+            return Err(format!(
+                "unknown scenario \"{}\": \"harbour\" or \"one_wall\"",
+                c.scenario
+            ));
         };
         let points = c.route.unwrap_or(default_route);
         if points.len() < 2 {
@@ -154,17 +156,7 @@ impl Source for SimMsis {
                 attitude_var_deg2: None,
             };
             ctx.out.send_msg(POSE, t, pose).await;
-            let beam = SonarBeam {
-                time: t,
-                bearing_rad: b.bearing_rad,
-                bins: b.bins,
-                bin_size_m: bin,
-                snr: false,
-                truth: Some(BeamTruth {
-                    wall_range_m: b.wall_range_m,
-                }),
-            };
-            ctx.out.send_msg(BEAMS, t, beam).await;
+            ctx.out.send_msg(BEAMS, t, sonar_beam(b, t, bin)).await;
             ctx.advance(1);
         }
         Ok(())
