@@ -7,6 +7,8 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod sweep;
+
 #[derive(Parser)]
 #[command(
     name = "sonarflow",
@@ -65,6 +67,26 @@ enum Command {
     Train {
         #[command(subcommand)]
         what: Train,
+    },
+    /// Run a graph once per value of a variable (e.g. seeds) and summarise a result file's
+    /// numeric fields over the runs.
+    Sweep {
+        graph: PathBuf,
+        /// The variable and its values: `seed=1..10` (inclusive) or `name=a,b,c`.
+        #[arg(long, value_name = "NAME=VALUES")]
+        var: String,
+        /// Each run's result (JSON), `{NAME}` standing for the value:
+        /// `out/msis/trajectory_seed{seed}.json`.
+        #[arg(long, value_name = "PATH")]
+        collect: String,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Write every run's fields and their mean, sd, min and max as JSON.
+        #[arg(long, value_name = "FILE")]
+        summary: Option<PathBuf>,
+        /// Draw the `series` ([time, error] pairs) of every result in one PNG.
+        #[arg(long, value_name = "FILE")]
+        series_png: Option<PathBuf>,
     },
     /// Draw a graph.
     Graph {
@@ -140,6 +162,30 @@ fn main() -> ExitCode {
             host.as_deref(),
         ),
         Command::Check { graphs, set } => check(&registry, &graphs, &set),
+        Command::Sweep {
+            graph,
+            var,
+            collect,
+            set,
+            summary,
+            series_png,
+        } => {
+            let s = sweep::Sweep {
+                graph: &graph,
+                var: &var,
+                set: &set,
+                collect: &collect,
+                summary: summary.as_deref(),
+                series_png: series_png.as_deref(),
+            };
+            match sweep::sweep(&registry, &s) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Command::Operators { name, json } => operators(&registry, name.as_deref(), json),
         Command::Graph { graph, format, set } => draw_graph(&registry, graph, format, &set),
         Command::Inspect { file, json } => inspect(&file, json),

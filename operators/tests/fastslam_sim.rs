@@ -32,7 +32,7 @@ fn the_harbour_is_localised_well_below_the_papers_seven_metres() {
         println!(
             "seed {seed}: {} updates, mean error {mean:.2} m, largest {worst:.2} m, {} landmarks",
             e.len(),
-            f.best().map.landmarks.len()
+            f.best().map.len()
         );
         assert!(e.len() > 200, "{} updates", e.len());
         assert!(mean < 3.0, "seed {seed}: mean error {mean:.2} m");

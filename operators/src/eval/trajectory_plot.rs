@@ -4,7 +4,7 @@
 //! time, one curve per run (several seeds in one plot), the first in black.
 //!
 //! No text is drawn (no font): panel (a) has a 10 m scale bar; panel (b) has grid lines every
-//! metre of error and every minute of time.
+//! minute of time and every metre of error (every k metres, 10 lines at most).
 
 use crate::msg::MapPoint;
 use image::{Rgb, RgbImage};
@@ -103,15 +103,27 @@ pub fn render(p: &Plot) -> RgbImage {
         Rgb([0, 0, 0]),
         3,
     );
-    // (b): error over time.
-    let top = map_h as f64;
-    let h = ERROR_PANEL as f64 - 20.0;
-    let t_max = p.errors.iter().flatten().map(|e| e[0]).fold(1.0, f64::max);
-    let e_max = p
-        .errors
+    draw_errors(&mut img, map_h, p.errors);
+    img
+}
+
+/// Panel (b) alone: the error over time of several runs (seeds), the first in black.
+pub fn render_errors(errors: &[Vec<[f64; 2]>]) -> RgbImage {
+    let mut img = RgbImage::from_pixel(800, ERROR_PANEL + 100, Rgb([255; 3]));
+    draw_errors(&mut img, 0, errors);
+    img
+}
+
+/// Draws the error curves over the image's full width, below row `top`.
+fn draw_errors(img: &mut RgbImage, top: u32, errors: &[Vec<[f64; 2]>]) {
+    let top = top as f64;
+    let h = img.height() as f64 - top - 20.0;
+    let t_max = errors.iter().flatten().map(|e| e[0]).fold(1.0, f64::max);
+    let e_max = errors
         .iter()
         .flatten()
         .map(|e| e[1])
+        .filter(|e| e.is_finite())
         .fold(1.0, f64::max)
         .ceil();
     let w = img.width() as f64 - 20.0;
@@ -120,25 +132,24 @@ pub fn render(p: &Plot) -> RgbImage {
     let step_m = (e_max / 10.0).ceil().max(1.0);
     let mut m = 0.0;
     while m <= e_max {
-        line(&mut img, to_px([0.0, m]), to_px([t_max, m]), grid, 1);
+        line(img, to_px([0.0, m]), to_px([t_max, m]), grid, 1);
         m += step_m;
     }
     let mut t = 0.0;
     while t <= t_max {
-        line(&mut img, to_px([t, 0.0]), to_px([t, e_max]), grid, 1);
+        line(img, to_px([t, 0.0]), to_px([t, e_max]), grid, 1);
         t += 60.0;
     }
-    for (k, run) in p.errors.iter().enumerate().rev() {
+    for (k, run) in errors.iter().enumerate().rev() {
         let c = if k == 0 {
             Rgb([0, 0, 0])
         } else {
             Rgb([200, 120, 60])
         };
         for s in run.windows(2) {
-            line(&mut img, to_px(s[0]), to_px(s[1]), c, 1);
+            line(img, to_px(s[0]), to_px(s[1]), c, 1);
         }
     }
-    img
 }
 
 #[cfg(test)]

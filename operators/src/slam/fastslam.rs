@@ -63,46 +63,103 @@ pub struct Landmark {
     pub hits: u32,
 }
 
-/// A particle's map with a grid index (cells of the association gate) for the nearest search.
-#[derive(Clone, Debug, Default)]
-pub struct Map {
-    pub landmarks: Vec<Landmark>,
-    cell_m: f64,
-    index: HashMap<(i64, i64), Vec<u32>>,
-}
+/// A hasher for tile keys: one multiply per word (the default SipHash was a fifth of the
+/// filter's time, in the nearest-landmark search's nine tile lookups per point).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TileHasher(u64);
 
-impl Map {
-    fn new(cell_m: f64) -> Self {
-        Map {
-            landmarks: Vec::new(),
-            cell_m,
-            index: HashMap::new(),
+impl std::hash::Hasher for TileHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
         }
     }
 
-    fn cell(&self, p: [f64; 2]) -> (i64, i64) {
-        (
-            (p[0] / self.cell_m).floor() as i64,
-            (p[1] / self.cell_m).floor() as i64,
-        )
+    fn write_i32(&mut self, v: i32) {
+        self.write_u64(v as u32 as u64);
     }
 
-    /// The landmark nearest `p` within `gate` metres.
-    pub fn nearest(&self, p: [f64; 2], gate: f64) -> Option<usize> {
-        let (ci, cj) = self.cell(p);
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+type Tiles = HashMap<(i32, i32), Arc<Vec<Landmark>>, std::hash::BuildHasherDefault<TileHasher>>;
+
+/// Where a landmark is in a [`Map`]: its tile and its place in the tile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LandmarkRef {
+    tile: (i32, i32),
+    index: u32,
+}
+
+/// A particle's map: landmarks in square tiles at least as wide as the association gate, each
+/// tile shared copy-on-write (`Arc`) on its own. The tiles are the spatial index (the nearest
+/// landmark within the gate lies in the point's tile or one of its 8 neighbours), and a
+/// particle that changes a few landmarks copies only their tiles: copying a whole map after
+/// each resampling would cost every particle O(landmarks) per update.
+#[derive(Clone, Debug, Default)]
+pub struct Map {
+    tile_m: f64,
+    tiles: Tiles,
+    len: usize,
+}
+
+impl Map {
+    /// An empty map with tiles `tile_m` wide (at least the association gate).
+    pub fn new(tile_m: f64) -> Self {
+        Map {
+            tile_m,
+            tiles: Tiles::default(),
+            len: 0,
+        }
+    }
+
+    fn tile(&self, p: [f64; 2]) -> (i32, i32) {
+        let t = |x: f64| (x / self.tile_m).floor().clamp(-1e9, 1e9) as i32;
+        (t(p[0]), t(p[1]))
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Every landmark (in no particular order).
+    pub fn landmarks(&self) -> impl Iterator<Item = &Landmark> {
+        self.tiles.values().flat_map(|t| t.iter())
+    }
+
+    pub fn get(&self, r: LandmarkRef) -> &Landmark {
+        &self.tiles[&r.tile][r.index as usize]
+    }
+
+    /// The landmark nearest `p` within `gate` metres (`gate` at most the tile width).
+    pub fn nearest(&self, p: [f64; 2], gate: f64) -> Option<LandmarkRef> {
+        let (ci, cj) = self.tile(p);
         let mut best = None;
         let mut best_d2 = gate * gate;
         for di in -1..=1 {
             for dj in -1..=1 {
-                let Some(ids) = self.index.get(&(ci + di, cj + dj)) else {
+                let key = (ci + di, cj + dj);
+                let Some(tile) = self.tiles.get(&key) else {
                     continue;
                 };
-                for &id in ids {
-                    let m = self.landmarks[id as usize].mean;
-                    let d2 = (m[0] - p[0]).powi(2) + (m[1] - p[1]).powi(2);
+                for (k, lm) in tile.iter().enumerate() {
+                    let d2 = (lm.mean[0] - p[0]).powi(2) + (lm.mean[1] - p[1]).powi(2);
                     if d2 <= best_d2 {
                         best_d2 = d2;
-                        best = Some(id as usize);
+                        best = Some(LandmarkRef {
+                            tile: key,
+                            index: k as u32,
+                        });
                     }
                 }
             }
@@ -110,24 +167,53 @@ impl Map {
         best
     }
 
-    fn add(&mut self, lm: Landmark) {
-        let id = self.landmarks.len() as u32;
-        let c = self.cell(lm.mean);
-        self.index.entry(c).or_default().push(id);
-        self.landmarks.push(lm);
+    /// [`Map::nearest`] by scanning every landmark (the benchmark's baseline).
+    pub fn nearest_linear(&self, p: [f64; 2], gate: f64) -> Option<LandmarkRef> {
+        let mut best = None;
+        let mut best_d2 = gate * gate;
+        for (key, tile) in &self.tiles {
+            for (k, lm) in tile.iter().enumerate() {
+                let d2 = (lm.mean[0] - p[0]).powi(2) + (lm.mean[1] - p[1]).powi(2);
+                if d2 <= best_d2 {
+                    best_d2 = d2;
+                    best = Some(LandmarkRef {
+                        tile: *key,
+                        index: k as u32,
+                    });
+                }
+            }
+        }
+        best
     }
 
-    fn set_mean(&mut self, id: usize, mean: [f64; 2]) {
-        let (old, new) = (self.cell(self.landmarks[id].mean), self.cell(mean));
-        if old != new {
-            if let Some(v) = self.index.get_mut(&old) {
-                v.retain(|&k| k as usize != id);
-            }
-            self.index.entry(new).or_default().push(id as u32);
+    pub fn add(&mut self, lm: Landmark) {
+        let key = self.tile(lm.mean);
+        Arc::make_mut(self.tiles.entry(key).or_default()).push(lm);
+        self.len += 1;
+    }
+
+    /// Replaces a landmark (moving it to another tile if its mean left its own).
+    pub fn set(&mut self, r: LandmarkRef, lm: Landmark) {
+        let key = self.tile(lm.mean);
+        let Some(tile) = self.tiles.get_mut(&r.tile) else {
+            return;
+        };
+        let tile = Arc::make_mut(tile);
+        if key == r.tile {
+            tile[r.index as usize] = lm;
+            return;
         }
-        self.landmarks[id].mean = mean;
+        tile.swap_remove(r.index as usize);
+        if tile.is_empty() {
+            self.tiles.remove(&r.tile);
+        }
+        self.len -= 1;
+        self.add(lm);
     }
 }
+
+/// The narrowest tile: a few landmarks of a wall each (they lie 1-3 m apart).
+const TILE_MIN_M: f64 = 4.0;
 
 /// One hypothesis: pose (north, east, heading rad), log weight, and its map.
 #[derive(Clone, Debug)]
@@ -189,6 +275,9 @@ pub struct FastSlamConfig {
     pub tempering: f64,
     /// Resample when N_eff falls below this fraction of the particles.
     pub resample_fraction: f64,
+    /// Find the nearest landmark by scanning the whole map instead of the grid index (the
+    /// benchmark's baseline; same results).
+    pub linear_search: bool,
     pub seed: u64,
 }
 
@@ -210,6 +299,7 @@ impl Default for FastSlamConfig {
             step_rad: 6f64.to_radians(),
             tempering: 0.7,
             resample_fraction: 0.5,
+            linear_search: false,
             seed: 1,
         }
     }
@@ -458,7 +548,7 @@ pub fn ekf_update(
 impl FastSlam {
     /// All particles at `pose`, with empty maps.
     pub fn new(config: FastSlamConfig, pose: [f64; 3]) -> Self {
-        let map = Arc::new(Map::new(config.gate_m.max(0.1)));
+        let map = Arc::new(Map::new(config.gate_m.max(TILE_MIN_M)));
         let n = config.particles.max(1);
         FastSlam {
             particles: (0..n)
@@ -476,10 +566,22 @@ impl FastSlam {
         }
     }
 
+    /// A copy of the filter in its current state (maps shared until written), to run
+    /// alternatives from one state.
+    pub fn clone_filter(&self) -> FastSlam {
+        FastSlam {
+            config: self.config.clone(),
+            particles: self.particles.clone(),
+            rng: self.rng.clone(),
+            resamplings: self.resamplings,
+            last_n_eff: self.last_n_eff,
+        }
+    }
+
     /// All particles at `pose`, sharing a prior map (localisation against known walls).
     pub fn with_map(config: FastSlamConfig, pose: [f64; 3], landmarks: Vec<Landmark>) -> Self {
         let mut f = FastSlam::new(config, pose);
-        let mut map = Map::new(f.config.gate_m.max(0.1));
+        let mut map = Map::new(f.config.gate_m.max(TILE_MIN_M));
         for lm in landmarks {
             map.add(lm);
         }
@@ -531,16 +633,26 @@ impl FastSlam {
                 let [n, e, psi] = back(p.pose, p.vel, z.age_s);
                 let a = psi + z.bearing_rad;
                 let w = [n + z.range_m * a.cos(), e + z.range_m * a.sin()];
-                let update = map.nearest(w, c.gate_m).and_then(|id| {
-                    ekf_update(&map.landmarks[id], [n, e, psi], z, r, c.gate_chi2).map(|u| (id, u))
+                let near = if c.linear_search {
+                    map.nearest_linear(w, c.gate_m)
+                } else {
+                    map.nearest(w, c.gate_m)
+                };
+                let update = near.and_then(|id| {
+                    let lm = map.get(id);
+                    ekf_update(lm, [n, e, psi], z, r, c.gate_chi2).map(|u| (id, lm.hits, u))
                 });
                 match update {
-                    Some((id, u)) => {
+                    Some((id, hits, u)) => {
                         log_w += u.log_lik;
-                        let lm = &mut map.landmarks[id];
-                        lm.cov = u.cov;
-                        lm.hits += 1;
-                        map.set_mean(id, u.mean);
+                        map.set(
+                            id,
+                            Landmark {
+                                mean: u.mean,
+                                cov: u.cov,
+                                hits: hits + 1,
+                            },
+                        );
                     }
                     None => {
                         // A new landmark at the observed point, its covariance the
@@ -643,6 +755,47 @@ impl FastSlam {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_grid_index_finds_what_a_full_scan_finds() {
+        let mut rng = Rng::new(9);
+        let mut map = Map::new(4.0);
+        for _ in 0..500 {
+            map.add(Landmark {
+                mean: [rng.range(-20.0, 20.0), rng.range(-20.0, 20.0)],
+                cov: Sym2 {
+                    a: 1.0,
+                    b: 0.0,
+                    d: 1.0,
+                },
+                hits: 1,
+            });
+        }
+        // Move some, some of them to other tiles.
+        for _ in 0..70 {
+            let p = [rng.range(-20.0, 20.0), rng.range(-20.0, 20.0)];
+            if let Some(r) = map.nearest(p, 4.0) {
+                let lm = map.get(r).clone();
+                let mean = [lm.mean[0] + rng.range(-3.0, 3.0), lm.mean[1]];
+                map.set(r, Landmark { mean, ..lm });
+            }
+        }
+        assert_eq!((map.len(), map.landmarks().count()), (500, 500));
+        let mut found = 0;
+        for _ in 0..2000 {
+            let p = [rng.range(-22.0, 22.0), rng.range(-22.0, 22.0)];
+            let (a, b) = (map.nearest(p, 1.5), map.nearest_linear(p, 1.5));
+            let d = |id: Option<LandmarkRef>| {
+                id.map(|i| {
+                    let m = map.get(i).mean;
+                    (m[0] - p[0]).hypot(m[1] - p[1])
+                })
+            };
+            assert_eq!(d(a), d(b), "at {p:?}");
+            found += a.is_some() as usize;
+        }
+        assert!(found > 500, "{found} of 2000 queries near a landmark");
+    }
 
     #[test]
     fn log_sum_exp_is_stable() {
@@ -777,8 +930,8 @@ mod tests {
             bearing_rad: 0.0,
             age_s: 0.0,
         }]);
-        assert!(slam.particles.iter().all(|p| p.map.landmarks.len() == 1));
-        let m = &slam.particles[0].map.landmarks[0];
+        assert!(slam.particles.iter().all(|p| p.map.len() == 1));
+        let m = slam.particles[0].map.landmarks().next().unwrap();
         assert!((m.mean[0] - 5.0).abs() < 1e-12 && m.mean[1].abs() < 1e-12);
         // Range noise along north; across the beam, bearing noise (r·σ_b) and the piece of
         // wall a lone point stands for (half of r·Δθ, the sonar's step).

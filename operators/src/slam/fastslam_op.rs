@@ -261,6 +261,7 @@ impl Operator for SlamNode {
             step_rad: c.step_deg.to_radians(),
             tempering: c.tempering,
             resample_fraction: c.resample_fraction,
+            linear_search: false,
             seed: c.seed,
         };
         let start = [c.start[0], c.start[1], c.start[2].to_radians()];
@@ -319,8 +320,7 @@ impl Process for SlamNode {
                 .slam
                 .best()
                 .map
-                .landmarks
-                .iter()
+                .landmarks()
                 .map(|l| MapPoint {
                     north_m: l.mean[0],
                     east_m: l.mean[1],
