@@ -55,6 +55,21 @@ pub struct LandmarkEvaluation {
     pub position_error_max_m: f64,
     pub height_error_mean_m: f64,
     pub detections_before_merging: usize,
+    /// Each false positive: where it is, its class, and how far the nearest true landmark
+    /// is (NaN without truth), metres.
+    pub false_positive_list: Vec<FalsePositive>,
+    /// Each true landmark no detection matched: (north m, east m, class).
+    pub false_negative_list: Vec<(f64, f64, String)>,
+}
+
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct FalsePositive {
+    pub north_m: f64,
+    pub east_m: f64,
+    pub class: String,
+    pub nearest_truth_m: f64,
+    /// Where the nearest true landmark is and its class.
+    pub nearest_truth: Option<(f64, f64, String)>,
 }
 
 fn idx(c: LandmarkClass) -> usize {
@@ -153,6 +168,27 @@ pub fn evaluate(
         position_error_max_m: sorted.last().copied().unwrap_or(f64::NAN),
         height_error_mean_m: mean(&height_errors),
         detections_before_merging: detections.len(),
+        false_positive_list: merged
+            .iter()
+            .zip(&d_used)
+            .filter(|(_, used)| !**used)
+            .map(|(d, _)| FalsePositive {
+                north_m: d.north_m,
+                east_m: d.east_m,
+                class: format!("{:?}", d.class).to_lowercase(),
+                nearest_truth_m: truth.iter().map(|t| dist(t, d)).fold(f64::NAN, f64::min),
+                nearest_truth: truth
+                    .iter()
+                    .min_by(|a, b| dist(a, d).total_cmp(&dist(b, d)))
+                    .map(|t| (t.north_m, t.east_m, format!("{:?}", t.class).to_lowercase())),
+            })
+            .collect(),
+        false_negative_list: truth
+            .iter()
+            .zip(&t_used)
+            .filter(|(_, used)| !**used)
+            .map(|(t, _)| (t.north_m, t.east_m, format!("{:?}", t.class).to_lowercase()))
+            .collect(),
     }
 }
 

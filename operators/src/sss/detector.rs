@@ -8,6 +8,12 @@
 //!    is the component's cell count × δ_m² (not OpenCV's `contourArea` through pixel centres,
 //!    which is smaller by about half a perimeter of cells). A `t_i,h` component is kept if it
 //!    shares a cell with a kept `t_i,l` component and touches no unobserved cell.
+//!    Ours, not the paper's: the darkest tenth of the component's cells must lie below
+//!    `max_shadow_intensity` (0.5). Table I's thresholds sit just under the seabed's mean of 1,
+//!    so on the simulator most candidates that passed them were seabed a few per cent darker
+//!    than average (sediment patches, speckle): their darkest tenth lay at 0.73-0.90, true
+//!    shadows' at 0.03-0.11 (seed 1; one shallow hole at 0.78). Precision went from 0.22 to
+//!    the figure in the README.
 //! 3. Class by the vote of the middle half of the swaths that observed it (first and last
 //!    quarters by time dropped; one more middle swath when the count is even): along each
 //!    swath's across-track line through the landmark, the profile (here sampled from the map
@@ -34,6 +40,13 @@ pub struct DetectorParams {
     pub min_fill_ratio: f64,
     pub sigma_lc: f64,
     pub min_height_m: f64,
+    /// Ours: the darkest tenth of a candidate's cells must lie below this (see the module
+    /// documentation).
+    pub max_shadow_intensity: f64,
+    /// Spacing of the profile samples the class fit takes, metres: the swath's ground-range
+    /// resolution (the paper's sonar: 30 m in 1000 bins, 0.03 m), so that σ_lc counts the
+    /// same samples as the paper's fit on the raw swath.
+    pub profile_step_m: f64,
 }
 
 impl Default for DetectorParams {
@@ -46,6 +59,8 @@ impl Default for DetectorParams {
             min_fill_ratio: 0.15,
             sigma_lc: 10.0,
             min_height_m: 0.15,
+            max_shadow_intensity: 0.5,
+            profile_step_m: 0.03,
         }
     }
 }
@@ -182,7 +197,7 @@ fn vote(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> Op
     let dir = (ce - se).atan2(cn - sn);
     let extent = (g2 - g1).max(map.resolution_m);
     let (from, to) = ((g1 - 2.0 * extent).max(0.0), g2 + 2.0 * extent);
-    let step = map.resolution_m;
+    let step = p.profile_step_m;
     let mut x = Vec::new();
     let mut y = Vec::new();
     let mut g = from;
@@ -220,6 +235,18 @@ fn vote(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> Op
     Some(a < 0.0) // a < 0: echo before shadow: elevated
 }
 
+/// Whether the darkest tenth of the component's cells lies below `max` (a shadow is the
+/// absence of an echo, not a slightly darker seabed).
+fn dark_enough(map: &SonarMap, comp: &[usize], max: f64) -> bool {
+    if max >= 1.0 {
+        return true;
+    }
+    let mut v: Vec<f32> = comp.iter().map(|&k| map.intensity[k]).collect();
+    let k = v.len() / 10;
+    let (_, tenth, _) = v.select_nth_unstable_by(k, f32::total_cmp);
+    (*tenth as f64) < max
+}
+
 /// Landmarks of one map, with ids from `next_id`.
 pub fn detect(map: &SonarMap, p: &DetectorParams, next_id: &mut u64) -> Vec<Landmark> {
     let (rows, cols, res) = (map.rows, map.cols, map.resolution_m);
@@ -249,6 +276,7 @@ pub fn detect(map: &SonarMap, p: &DetectorParams, next_id: &mut u64) -> Vec<Land
         if !geometry_ok(&comp, cols, res, p)
             || !comp.iter().any(|&k| low_keep[k])
             || comp.iter().any(|&k| unobserved(k))
+            || !dark_enough(map, &comp, p.max_shadow_intensity)
         {
             continue;
         }
@@ -338,4 +366,117 @@ pub fn detect(map: &SonarMap, p: &DetectorParams, next_id: &mut u64) -> Vec<Land
         *next_id += 1;
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::SwathPose;
+    use sonarflow_runtime::Timestamp;
+
+    /// A 10 m × 30 m map east of a vehicle driving north along east = 0 at 10 m altitude,
+    /// reflectance 1, with a boulder's echo (1.8) and shadow (0.05) at 15-16.6 m east and a
+    /// patch of seabed 10 % darker (0.9) at 22-24 m east, both 2 m along the track.
+    fn scene() -> SonarMap {
+        let (rows, cols, res) = (100, 300, 0.1);
+        let mut intensity = vec![1.0f32; rows * cols];
+        for r in 40..60 {
+            for c in 144..150 {
+                intensity[r * cols + c] = 1.8;
+            }
+            for c in 150..166 {
+                intensity[r * cols + c] = 0.05;
+            }
+            for c in 220..240 {
+                intensity[r * cols + c] = 0.9;
+            }
+        }
+        let swaths: Vec<SwathPose> = (0..100)
+            .map(|k| SwathPose {
+                time: Timestamp(k),
+                ping_number: k as u64,
+                north_m: 9.95 - k as f64 * 0.1,
+                east_m: 0.0,
+                heading_deg: 180.0,
+                altitude_m: 10.0,
+                lat_deg: 63.0,
+                lon_deg: 10.0,
+            })
+            .collect();
+        // Each cell is seen by the swaths within 1 m along the track (row = swath index).
+        let (mut offsets, mut observers) = (vec![0u32], Vec::new());
+        for r in 0..rows {
+            for _ in 0..cols {
+                observers.extend((r.saturating_sub(10)..(r + 10).min(100)).map(|s| s as u32));
+                offsets.push(observers.len() as u32);
+            }
+        }
+        SonarMap {
+            time: Timestamp(99),
+            batch: 0,
+            origin_north_m: 10.0,
+            origin_east_m: 0.0,
+            resolution_m: res,
+            rows,
+            cols,
+            intensity,
+            weight: vec![1.0; rows * cols],
+            observer_offsets: offsets,
+            observers,
+            swaths,
+        }
+    }
+
+    #[test]
+    fn a_boulder_is_found_and_a_slightly_darker_patch_is_not() {
+        let map = scene();
+        let mut id = 0;
+        let found = detect(&map, &DetectorParams::default(), &mut id);
+        assert_eq!(found.len(), 1, "{found:?}");
+        let b = &found[0];
+        assert_eq!(b.class, LandmarkClass::Elevated);
+        // Elevated: at the shadow's nearest cell; height from the shadow's ground extent,
+        // h = H (g2 − g1) / g2 with g1 = 15.0, g2 = 16.6 m (cell centres).
+        assert!((b.east_m - 15.05).abs() < 0.11, "east {}", b.east_m);
+        assert!((b.north_m - 5.0).abs() < 1.1, "north {}", b.north_m);
+        let h = 10.0 * (16.55 - 15.05) / 16.55;
+        assert!(
+            (b.height_m - h).abs() < 0.05,
+            "height {} vs {h}",
+            b.height_m
+        );
+        assert!((b.area_m2 - 3.2).abs() < 0.05, "area {}", b.area_m2);
+        // Table I's thresholds alone take the darker patch for a landmark too.
+        let paper_only = DetectorParams {
+            max_shadow_intensity: 1.0,
+            ..DetectorParams::default()
+        };
+        let found = detect(&map, &paper_only, &mut id);
+        assert_eq!(found.len(), 2, "{found:?}");
+        assert!(found.iter().any(|l| (l.east_m - 22.0).abs() < 2.1));
+    }
+
+    #[test]
+    fn an_echo_after_the_shadow_is_a_hole() {
+        // The same scene with the echo behind the shadow: the far wall of a hole.
+        let mut map = scene();
+        let cols = map.cols;
+        for r in 40..60 {
+            for c in 144..150 {
+                map.intensity[r * cols + c] = 1.0;
+            }
+            for c in 166..172 {
+                map.intensity[r * cols + c] = 1.8;
+            }
+        }
+        let found = detect(&map, &DetectorParams::default(), &mut 0);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert_eq!(found[0].class, LandmarkClass::Lowered);
+        // Lowered: at the shadow's farthest cell.
+        assert!(
+            (found[0].east_m - 16.55).abs() < 0.11,
+            "{}",
+            found[0].east_m
+        );
+    }
 }

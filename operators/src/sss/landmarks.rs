@@ -26,6 +26,13 @@ pub struct Config {
     pub sigma_lc: f64,
     /// Smallest height t_h, metres. Table I: 0.15.
     pub min_height_m: f64,
+    /// Darkness of a shadow (ours, not the paper's): the darkest tenth of a candidate's
+    /// cells must lie below this normalised intensity. Default 0.5; 1 or more turns it off.
+    pub max_shadow_intensity: f64,
+    /// Spacing of the profile samples of the class fit, metres: the swath's ground-range
+    /// resolution, so that σ_lc counts samples as the paper's fit on the raw swath does.
+    /// Default 0.03 (30 m in 1000 bins).
+    pub profile_step_m: f64,
 }
 
 impl Default for Config {
@@ -39,6 +46,8 @@ impl Default for Config {
             min_fill_ratio: d.min_fill_ratio,
             sigma_lc: d.sigma_lc,
             min_height_m: d.min_height_m,
+            max_shadow_intensity: d.max_shadow_intensity,
+            profile_step_m: d.profile_step_m,
         }
     }
 }
@@ -79,6 +88,8 @@ impl Operator for Landmarks {
                 min_fill_ratio: c.min_fill_ratio,
                 sigma_lc: c.sigma_lc,
                 min_height_m: c.min_height_m,
+                max_shadow_intensity: c.max_shadow_intensity,
+                profile_step_m: c.profile_step_m,
             },
             next_id: 0,
         })))
