@@ -8,8 +8,12 @@
 //!   "block" on both, so nothing is dropped).
 //!
 //! Ours carries more than bare zenoh does: the message as CBOR, the sonarflow header
-//! (type, schema fingerprint, time, sequence number) and two graph edges. Ratios are printed
-//! at the end (`ratio:` lines) from criterion's estimates.
+//! (type, schema fingerprint, time, sequence number) and two graph edges. A third variant,
+//! `graph_bare_*`, splits the difference: the same two graphs with a minimal publisher and
+//! subscriber that put and take raw bytes (no CBOR, no header, no sequence, no liveliness),
+//! i.e. bare zenoh with the graph's task hand-overs. Ratios are printed at the end (`ratio:`
+//! lines) from criterion's estimates: ours / bare, ours / graph-bare (what the connector
+//! itself adds) and graph-bare / bare (what the graph's edges add).
 
 use async_trait::async_trait;
 use criterion::{Criterion, Throughput};
@@ -139,6 +143,140 @@ impl Process for BlobSink {
     }
 }
 
+#[derive(Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    /// Listen (publisher) or connect (subscriber) endpoint.
+    endpoint: String,
+    #[serde(default)]
+    count: u64,
+}
+
+fn raw_session_config(key: &str, endpoint: &str) -> zenoh::Config {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("listen/endpoints", "[]").unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    c.insert_json5(key, &format!(r#"["{endpoint}"]"#)).unwrap();
+    c
+}
+
+/// Bare zenoh in a graph: puts the blob's bytes as they are.
+struct RawPublish {
+    endpoint: String,
+    session: Option<zenoh::Session>,
+    publisher: Option<zenoh::pubsub::Publisher<'static>>,
+}
+impl Operator for RawPublish {
+    const NAME: &'static str = "bench.raw_publish";
+    const SUMMARY: &'static str = "puts each blob's bytes on bench/raw, nothing else";
+    const KIND: Kind = Kind::Sink;
+    type Config = RawConfig;
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<Blob>("in", "")]
+    }
+    fn build(c: RawConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Process(Box::new(RawPublish {
+            endpoint: c.endpoint,
+            session: None,
+            publisher: None,
+        })))
+    }
+}
+#[async_trait]
+impl Process for RawPublish {
+    async fn prepare(&mut self, _: &rt::StopSignal) -> Result<(), OpError> {
+        let s = zenoh::open(raw_session_config("listen/endpoints", &self.endpoint))
+            .await
+            .map_err(|e| OpError::new(e.to_string()))?;
+        let p = s
+            .declare_publisher("bench/raw")
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .await
+            .map_err(|e| OpError::new(e.to_string()))?;
+        while !p
+            .matching_status()
+            .await
+            .map(|m| m.matching())
+            .unwrap_or(false)
+        {
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+        self.publisher = Some(p);
+        self.session = Some(s);
+        Ok(())
+    }
+    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+        let bytes = p.as_ref::<Blob>()?.bytes.clone();
+        if let Some(publisher) = &self.publisher {
+            publisher
+                .put(bytes)
+                .await
+                .map_err(|e| OpError::new(e.to_string()))?;
+        }
+        Ok(())
+    }
+}
+
+/// Bare zenoh in a graph: each sample's bytes as a blob, until `count` arrived.
+struct RawSubscribe {
+    endpoint: String,
+    count: u64,
+    session: Option<zenoh::Session>,
+    subscriber: Option<
+        zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    >,
+}
+impl Operator for RawSubscribe {
+    const NAME: &'static str = "bench.raw_subscribe";
+    const SUMMARY: &'static str = "sends the bytes of each sample on bench/raw as a blob";
+    const KIND: Kind = Kind::Source;
+    type Config = RawConfig;
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<Blob>("out", "")]
+    }
+    fn build(c: RawConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Source(Box::new(RawSubscribe {
+            endpoint: c.endpoint,
+            count: c.count,
+            session: None,
+            subscriber: None,
+        })))
+    }
+}
+#[async_trait]
+impl Source for RawSubscribe {
+    async fn prepare(&mut self, _: &rt::StopSignal) -> Result<(), OpError> {
+        let s = zenoh::open(raw_session_config("connect/endpoints", &self.endpoint))
+            .await
+            .map_err(|e| OpError::new(e.to_string()))?;
+        let sub = s
+            .declare_subscriber("bench/raw")
+            .with(zenoh::handlers::FifoChannel::new(256))
+            .await
+            .map_err(|e| OpError::new(e.to_string()))?;
+        self.subscriber = Some(sub);
+        self.session = Some(s);
+        Ok(())
+    }
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        let Some(sub) = self.subscriber.take() else {
+            return Ok(());
+        };
+        for k in 0..self.count {
+            let sample = sub
+                .recv_async()
+                .await
+                .map_err(|e| OpError::new(e.to_string()))?;
+            let blob = Blob {
+                bytes: sample.payload().to_bytes().into_owned(),
+            };
+            ctx.out.send_msg(0, Timestamp(k as i64), blob).await;
+        }
+        Ok(())
+    }
+}
+
 fn plan(registry: &Registry, text: &str) -> rt::Plan {
     let mut sources = SourceMap::new();
     graph::plan_text(Path::new("bench.toml"), text, &[], registry, &mut sources)
@@ -194,6 +332,53 @@ fn ours(registry: &Registry, rt: &tokio::runtime::Runtime, count: u64, shared: S
     if std::env::var_os("ZENOH_BENCH_TRACE").is_some() {
         eprintln!("ours: {count} messages in {elapsed:?}");
     }
+    elapsed
+}
+
+/// Bare zenoh between the same two graphs: raw bytes, no connector.
+fn graph_bare(
+    registry: &Registry,
+    rt: &tokio::runtime::Runtime,
+    count: u64,
+    shared: Shared,
+) -> Duration {
+    *SHARED.lock().unwrap() = Some(Arc::new(shared));
+    let endpoint = format!("tcp/127.0.0.1:{}", port());
+    let publisher = format!(
+        r#"
+        [nodes.src]
+        operator = "bench.blobs"
+        count = {count}
+        [nodes.out]
+        operator = "bench.raw_publish"
+        endpoint = "{endpoint}"
+        inputs.in = "src.out"
+        "#
+    );
+    let subscriber = format!(
+        r#"
+        [nodes.in]
+        operator = "bench.raw_subscribe"
+        endpoint = "{endpoint}"
+        count = {count}
+        [nodes.sink]
+        operator = "bench.received"
+        count = {count}
+        inputs.in = "in.out"
+        "#
+    );
+    let a = plan(registry, &publisher);
+    let b = plan(registry, &subscriber);
+    let (ra, rb) = rt.block_on(async {
+        let sub = tokio::spawn(rt::run(b, rt::RunOptions::default()));
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let r = rt::run(a, rt::RunOptions::default()).await;
+        (r, sub.await.expect("subscriber run"))
+    });
+    assert!(ra.ok() && rb.ok(), "{:?} {:?}", ra.failures, rb.failures);
+    let s = self::shared();
+    assert_eq!(s.received.load(Ordering::Acquire), count);
+    let elapsed = *s.elapsed.lock().unwrap();
     elapsed
 }
 
@@ -288,7 +473,11 @@ fn state(bytes: &[u8], ping_pong: bool) -> Shared {
 
 fn bench(c: &mut Criterion, group: &str, ping_pong: bool) {
     let mut registry = sonarflow::registry();
-    registry.register::<BlobSource>().register::<BlobSink>();
+    registry
+        .register::<BlobSource>()
+        .register::<BlobSink>()
+        .register::<RawPublish>()
+        .register::<RawSubscribe>();
     let rt = runtime();
     let mut g = c.benchmark_group(group);
     g.sample_size(10);
@@ -317,6 +506,14 @@ fn bench(c: &mut Criterion, group: &str, ping_pong: bool) {
         g.bench_function(format!("sonarflow_{name}"), |b| {
             b.iter_custom(|iters| per(ours(&registry, &rt, batch, state(&bytes, ping_pong)), iters))
         });
+        g.bench_function(format!("graph_bare_{name}"), |b| {
+            b.iter_custom(|iters| {
+                per(
+                    graph_bare(&registry, &rt, batch, state(&bytes, ping_pong)),
+                    iters,
+                )
+            })
+        });
     }
     g.finish();
 }
@@ -344,6 +541,14 @@ fn print_ratios() {
                     ours / 1e3,
                     bare / 1e3
                 );
+                if let Some(graph) = mean_ns(group, &format!("graph_bare_{name}")) {
+                    println!(
+                        "ratio: {group} {name} sonarflow / bare zenoh in the same graphs = {:.2} (the connector itself); graphs with bare zenoh / bare zenoh = {:.2} (the graph's edges; {:.1} us per message)",
+                        ours / graph,
+                        graph / bare,
+                        graph / 1e3
+                    );
+                }
             }
         }
     }

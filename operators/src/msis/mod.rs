@@ -13,5 +13,6 @@ pub fn register(reg: &mut Registry) {
     reg.register::<snr::Snr>()
         .register::<wall_candidates::WallCandidates>()
         .register::<features_csv::FeaturesCsv>()
-        .register::<walls::Walls>();
+        .register::<walls::WallHeuristics>()
+        .register::<walls::Group>();
 }

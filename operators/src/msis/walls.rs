@@ -1,14 +1,18 @@
-//! `msis.walls`: Section IV-A steps 4 and 5 of 002_3bd69f195c20e491.txt. The candidates the
-//! classifier kept are cut into segments of adjacent beams whose ranges do not jump; segments
-//! shorter than `min_points` are removed (the heuristics: very short walls, and points with a
-//! large jump to their neighbours, which end up alone); each remaining segment is one
-//! observation, a cloud of points for FastSLAM.
+//! Section IV-A steps 4 and 5 of 002_3bd69f195c20e491.txt, as two operators:
 //!
-//! The paper gives the rules but no numbers: `max_jump_m` (2 m) and `min_points` (3) are ours.
-//! Segments are closed once per revolution (where the bearing wraps from +180° to −180°, so a
-//! wall straight behind is cut in two) and at the end
-//! of the stream. Each point keeps how long before the group's last point it was seen, so
-//! FastSLAM can take it from the pose of its own time.
+//! - `msis.wall_heuristics` (step 4): the candidates the classifier kept are cut into
+//!   segments of adjacent beams whose ranges do not jump; segments shorter than `min_points`
+//!   are removed: very short walls, and points with a large jump to both neighbours (they end
+//!   up alone). The rest pass on.
+//! - `msis.group` (step 5): adjacent wall points are grouped into one observation each, a
+//!   cloud of points for FastSLAM. Each point keeps how long before the group's last point it
+//!   was seen, so FastSLAM can take it from the pose of its own time.
+//!
+//! The paper gives the rules but no numbers: `max_jump_m` (2 m), `max_step_deg` (9°, one
+//! sonar step with slack) and `min_points` (3) are ours. Both steps work one revolution at a
+//! time (closed where the bearing wraps from +180° to −180°, so a wall straight behind is cut
+//! in two) and at the end of the stream. [`Grouper`] is the two in one, for code that calls
+//! the chain directly.
 
 use crate::msg::{WallCandidate, WallObservation};
 use crate::sources::common::positive;
@@ -19,14 +23,14 @@ use sonarflow_runtime::{
     BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
 };
 
-/// Parameters of `msis.walls`.
-#[derive(Debug, Deserialize, JsonSchema)]
+/// Parameters of `msis.wall_heuristics` and `msis.group` (give both the same).
+#[derive(Clone, Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
     /// Largest range step between neighbouring wall points of one segment, metres. Default 2.
     #[serde(default = "jump")]
     pub max_jump_m: f64,
-    /// Fewest points a segment keeps. Default 3.
+    /// Fewest points a segment keeps (step 4; step 5 keeps every group). Default 3.
     #[serde(default = "min_points")]
     pub min_points: usize,
     /// Largest bearing step between neighbouring points, degrees (one sonar step, with
@@ -91,56 +95,103 @@ pub fn observation(seg: &[WallCandidate]) -> WallObservation {
     WallObservation { time, points }
 }
 
-/// The grouping as a state machine over candidates in scan order: segments are closed once
-/// per revolution (where the bearing wraps) and at the end.
+/// Step 4: the candidates of the segments long enough, in scan order.
+pub fn heuristics(run: &[WallCandidate], cfg: &Config) -> Vec<WallCandidate> {
+    segments(run, cfg).concat()
+}
+
+/// Step 5: the points that passed step 4 grouped into observations (every segment, however
+/// short: step 4 has judged them).
+pub fn group(kept: &[WallCandidate], cfg: &Config) -> Vec<WallObservation> {
+    let any = Config {
+        min_points: 1,
+        ..cfg.clone()
+    };
+    segments(kept, &any)
+        .iter()
+        .map(|s| observation(s))
+        .collect()
+}
+
+/// Candidates collected one revolution at a time.
+#[derive(Debug, Default)]
+pub struct Revolutions {
+    run: Vec<WallCandidate>,
+}
+
+impl Revolutions {
+    /// Takes a candidate; returns the previous revolution when this one starts a new one.
+    pub fn push(&mut self, c: &WallCandidate) -> Option<Vec<WallCandidate>> {
+        let wraps = self
+            .run
+            .last()
+            .is_some_and(|q| c.bearing_rad < q.bearing_rad - std::f64::consts::PI);
+        let done = wraps.then(|| std::mem::take(&mut self.run));
+        self.run.push(c.clone());
+        done
+    }
+
+    /// The revolution in progress.
+    pub fn finish(&mut self) -> Vec<WallCandidate> {
+        std::mem::take(&mut self.run)
+    }
+}
+
+/// Steps 4 and 5 together over candidates in scan order.
 #[derive(Debug, Default)]
 pub struct Grouper {
     pub cfg: Config,
-    run: Vec<WallCandidate>,
+    revolutions: Revolutions,
 }
 
 impl Grouper {
     pub fn new(cfg: Config) -> Self {
         Grouper {
             cfg,
-            run: Vec::new(),
+            revolutions: Revolutions::default(),
         }
+    }
+
+    fn close(&self, run: &[WallCandidate]) -> (Vec<WallObservation>, usize) {
+        let kept = heuristics(run, &self.cfg);
+        (group(&kept, &self.cfg), run.len() - kept.len())
     }
 
     /// Takes a candidate; returns the observations of the revolution it closes, and how
     /// many candidates the heuristics removed from it.
     pub fn push(&mut self, c: &WallCandidate) -> (Vec<WallObservation>, usize) {
-        let wraps = self
-            .run
-            .last()
-            .is_some_and(|q| c.bearing_rad < q.bearing_rad - std::f64::consts::PI);
-        let out = if wraps {
-            self.finish()
-        } else {
-            (Vec::new(), 0)
-        };
-        self.run.push(c.clone());
-        out
+        match self.revolutions.push(c) {
+            Some(run) => self.close(&run),
+            None => (Vec::new(), 0),
+        }
     }
 
     /// Closes the current revolution.
     pub fn finish(&mut self) -> (Vec<WallObservation>, usize) {
-        let run = std::mem::take(&mut self.run);
-        let kept = segments(&run, &self.cfg);
-        let used: usize = kept.iter().map(Vec::len).sum();
-        (
-            kept.iter().map(|s| observation(s)).collect(),
-            run.len() - used,
-        )
+        let run = self.revolutions.finish();
+        self.close(&run)
     }
 }
 
-pub struct Walls(Grouper);
+fn check(cfg: &Config) -> Result<(), String> {
+    if cfg.min_points == 0 || !positive(cfg.max_jump_m) || !positive(cfg.max_step_deg) {
+        return Err(
+            "`min_points` must be at least 1, `max_jump_m` and `max_step_deg` positive".into(),
+        );
+    }
+    Ok(())
+}
 
-impl Operator for Walls {
-    const NAME: &'static str = "msis.walls";
+/// `msis.wall_heuristics`.
+pub struct WallHeuristics {
+    cfg: Config,
+    revolutions: Revolutions,
+}
+
+impl Operator for WallHeuristics {
+    const NAME: &'static str = "msis.wall_heuristics";
     const SUMMARY: &'static str =
-        "Wall heuristics (short segments, jumps) and grouping into point-cloud observations";
+        "Removes very short wall segments and points with large jumps to their neighbours";
     const KIND: Kind = Kind::Transform;
     type Config = Config;
 
@@ -152,39 +203,104 @@ impl Operator for Walls {
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallObservation>(
-            "observations",
-            "one per wall segment: its points",
+        vec![PortSpec::of::<WallCandidate>(
+            "walls",
+            "the candidates of segments long enough, once per revolution",
         )]
     }
 
     fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if cfg.min_points == 0 || !positive(cfg.max_jump_m) {
-            return Err("`min_points` must be at least 1 and `max_jump_m` positive".into());
-        }
-        Ok(NodeImpl::Process(Box::new(Walls(Grouper::new(cfg)))))
+        check(&cfg)?;
+        Ok(NodeImpl::Process(Box::new(WallHeuristics {
+            cfg,
+            revolutions: Revolutions::default(),
+        })))
     }
 }
 
-impl Walls {
-    async fn send(out: &mut Outputs, (obs, removed): (Vec<WallObservation>, usize)) {
-        out.discard(removed as u64);
-        for o in obs {
+impl WallHeuristics {
+    async fn close(&self, run: Vec<WallCandidate>, out: &mut Outputs) {
+        let kept = heuristics(&run, &self.cfg);
+        out.discard((run.len() - kept.len()) as u64);
+        for c in kept {
+            out.send_msg(0, c.time, c).await;
+        }
+    }
+}
+
+#[async_trait]
+impl Process for WallHeuristics {
+    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+        let c = p.as_ref::<WallCandidate>()?;
+        if let Some(run) = self.revolutions.push(c) {
+            self.close(run, out).await;
+        }
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        let run = self.revolutions.finish();
+        self.close(run, out).await;
+        Ok(())
+    }
+}
+
+/// `msis.group`.
+pub struct Group {
+    cfg: Config,
+    revolutions: Revolutions,
+}
+
+impl Operator for Group {
+    const NAME: &'static str = "msis.group";
+    const SUMMARY: &'static str = "Groups adjacent wall points into point-cloud observations";
+    const KIND: Kind = Kind::Transform;
+    type Config = Config;
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<WallCandidate>(
+            "walls",
+            "wall points (from msis.wall_heuristics)",
+        )]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![PortSpec::of::<WallObservation>(
+            "observations",
+            "one per group of adjacent points",
+        )]
+    }
+
+    fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, String> {
+        check(&cfg)?;
+        Ok(NodeImpl::Process(Box::new(Group {
+            cfg,
+            revolutions: Revolutions::default(),
+        })))
+    }
+}
+
+impl Group {
+    async fn close(&self, run: Vec<WallCandidate>, out: &mut Outputs) {
+        for o in group(&run, &self.cfg) {
             out.send_msg(0, o.time, o).await;
         }
     }
 }
 
 #[async_trait]
-impl Process for Walls {
+impl Process for Group {
     async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
         let c = p.as_ref::<WallCandidate>()?;
-        Walls::send(out, self.0.push(c)).await;
+        if let Some(run) = self.revolutions.push(c) {
+            self.close(run, out).await;
+        }
         Ok(())
     }
 
     async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        Walls::send(out, self.0.finish()).await;
+        let run = self.revolutions.finish();
+        self.close(run, out).await;
         Ok(())
     }
 }
