@@ -136,6 +136,45 @@ fn corner_polar(grid: &Grid, s: &SwathGeom<'_>, r: usize, c: usize) -> (f64, f64
     ((dn * dn + de * de).sqrt(), (-along).atan2(across))
 }
 
+/// One corner for one side of one swath: ground range, azimuth relative to that side's
+/// acoustic axis in (−π, π], Φ(azimuth/σ) (eq. 2-3), and the intensity at its slant range
+/// (eq. 5: √(g² + h²), linearly between bins; NaN before the first bottom return or beyond
+/// the bins).
+#[derive(Clone, Copy, Debug, Default)]
+struct Corner {
+    g: f64,
+    rel: f64,
+    phi: f64,
+    intensity: f64,
+}
+
+fn corner(grid: &Grid, s: &SwathGeom<'_>, side: usize, r: usize, c: usize, sigma: f64) -> Corner {
+    let (g, star) = corner_polar(grid, s, r, c);
+    // The port axis is the starboard axis turned by π.
+    let rel = match (side, star > 0.0) {
+        (1, _) => star,
+        (_, true) => star - PI,
+        (_, false) => star + PI,
+    };
+    let r_s = (g * g + s.alt[side] * s.alt[side]).sqrt();
+    let bins = s.bins[side];
+    let idx = r_s / s.bin_m - 0.5;
+    let lo = idx.floor();
+    let w1 = idx - lo;
+    let (lo, hi) = (lo as isize, lo as isize + 1);
+    let intensity = if r_s < s.r_fbr[side] || lo < 0 || hi as usize >= bins.len() {
+        f64::NAN
+    } else {
+        w1 * bins[hi as usize] as f64 + (1.0 - w1) * bins[lo as usize] as f64
+    };
+    Corner {
+        g,
+        rel,
+        phi: phi(rel / sigma),
+        intensity,
+    }
+}
+
 /// Accumulates swaths into V(q), P(q) and the observing swaths of each cell.
 pub struct ProbabilisticMapper {
     pub grid: Grid,
@@ -145,9 +184,9 @@ pub struct ProbabilisticMapper {
     observers: Vec<Vec<u32>>,
     /// Cells some swath saw with 0 < P < ε (kNN fill candidates).
     faint: Vec<bool>,
-    // Per-corner cache (ground range, azimuth) valid when its stamp is the current swath's.
-    corner_stamp: Vec<u32>,
-    corner_geom: Vec<(f64, f64)>,
+    // Per-corner cache, valid when its key is the current swath and side's.
+    corner_key: Vec<u64>,
+    corner_value: Vec<Corner>,
     visited: Vec<u32>,
     stamp: u32,
     pub counts: EquationCounts,
@@ -166,8 +205,8 @@ impl ProbabilisticMapper {
             p: vec![0.0; cells],
             observers: vec![Vec::new(); cells],
             faint: vec![false; cells],
-            corner_stamp: vec![0; corners],
-            corner_geom: vec![(0.0, 0.0); corners],
+            corner_key: vec![u64::MAX; corners],
+            corner_value: vec![Corner::default(); corners],
             visited: vec![0; cells],
             stamp: 0,
             counts: EquationCounts::default(),
@@ -208,15 +247,17 @@ impl ProbabilisticMapper {
         })
     }
 
-    /// (ground range, azimuth relative to the starboard acoustic axis in (−π, π]) of corner
-    /// (r, c), cached per swath.
-    fn corner_polar(&mut self, s: &SwathGeom<'_>, r: usize, c: usize) -> (f64, f64) {
+    /// What corner (r, c) contributes to the cells around it for `side` of swath `s`, cached
+    /// per swath and side: the corners are shared between neighbouring cells.
+    fn corner_cached(&mut self, s: &SwathGeom<'_>, side: usize, r: usize, c: usize) -> Corner {
         let k = r * (self.grid.cols + 1) + c;
-        if self.corner_stamp[k] != self.stamp {
-            self.corner_geom[k] = corner_polar(&self.grid, s, r, c);
-            self.corner_stamp[k] = self.stamp;
+        let key = (self.stamp as u64) << 1 | side as u64;
+        if self.corner_key[k] != key {
+            let sigma = self.params.horizontal_opening_rad / 2.0;
+            self.corner_value[k] = corner(&self.grid, s, side, r, c, sigma);
+            self.corner_key[k] = key;
         }
-        self.corner_geom[k]
+        self.corner_value[k]
     }
 
     /// One cell against one side of a swath: eq. (3), and if accepted eq. (5)-(7). Returns
@@ -230,39 +271,37 @@ impl ProbabilisticMapper {
         id: u32,
         cached: bool,
     ) -> bool {
-        let sigma = self.params.horizontal_opening_rad / 2.0;
         let eps = self.params.probability_threshold;
         let cell = r * self.grid.cols + c;
-        let corner = |m: &mut Self, rr: usize, cc: usize| {
+        let sigma = self.params.horizontal_opening_rad / 2.0;
+        let at = |m: &mut Self, rr: usize, cc: usize| {
             if cached {
-                m.corner_polar(s, rr, cc)
+                m.corner_cached(s, side, rr, cc)
             } else {
-                corner_polar(&m.grid, s, rr, cc)
+                corner(&m.grid, s, side, rr, cc, sigma)
             }
         };
         let corners = [
-            corner(self, r, c),
-            corner(self, r, c + 1),
-            corner(self, r + 1, c),
-            corner(self, r + 1, c + 1),
+            at(self, r, c),
+            at(self, r, c + 1),
+            at(self, r + 1, c),
+            at(self, r + 1, c + 1),
         ];
-        let g_hi = corners.iter().map(|k| k.0).fold(0.0, f64::max);
+        let g_hi = corners.iter().map(|k| k.g).fold(0.0, f64::max);
         let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for &(_, star) in &corners {
-            // Azimuth relative to this side's acoustic axis, in (−π, π]: the port axis is the
-            // starboard axis turned by π.
-            let rel = match (side, star > 0.0) {
-                (1, _) => star,
-                (_, true) => star - PI,
-                (_, false) => star + PI,
-            };
-            t_lo = t_lo.min(rel);
-            t_hi = t_hi.max(rel);
+        let (mut phi_lo, mut phi_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for k in &corners {
+            t_lo = t_lo.min(k.rel);
+            t_hi = t_hi.max(k.rel);
+            phi_lo = phi_lo.min(k.phi);
+            phi_hi = phi_hi.max(k.phi);
         }
         let inside = g_hi > s.g_fbr[side] && g_hi < s.g_max[side] && t_hi - t_lo < PI;
         let prob = if inside {
             self.counts.eq3 += 1;
-            observation_probability(t_lo, t_hi, sigma)
+            // eq. (3): Φ is monotone, so Φ(θ_max/σ) − Φ(θ_min/σ) is the largest corner's Φ
+            // less the smallest's.
+            phi_hi - phi_lo
         } else {
             0.0
         };
@@ -276,22 +315,9 @@ impl ProbabilisticMapper {
         self.counts.eq5 += 1;
         let mut sum = 0.0;
         let mut valid = 0;
-        for &(g, _) in &corners {
-            let r_s = (g * g + s.alt[side] * s.alt[side]).sqrt();
-            if r_s < s.r_fbr[side] {
-                continue;
-            }
-            let idx = r_s / s.bin_m - 0.5;
-            let lo = idx.floor();
-            let w1 = idx - lo;
-            let (lo, hi) = (lo as isize, lo as isize + 1);
-            let bins = s.bins[side];
-            if lo < 0 || hi as usize >= bins.len() {
-                continue;
-            }
-            let v = w1 * bins[hi as usize] as f64 + (1.0 - w1) * bins[lo as usize] as f64;
-            if v.is_finite() {
-                sum += v;
+        for k in &corners {
+            if k.intensity.is_finite() {
+                sum += k.intensity;
                 valid += 1;
             }
         }
