@@ -316,8 +316,24 @@ fn ours(registry: &Registry, rt: &tokio::runtime::Runtime, count: u64, shared: S
         inputs.in = "in.out"
         "#
     );
-    let a = plan(registry, &publisher);
-    let b = plan(registry, &subscriber);
+    let elapsed = run_pair(registry, rt, &publisher, &subscriber, count);
+    if std::env::var_os("ZENOH_BENCH_TRACE").is_some() {
+        eprintln!("ours: {count} messages in {elapsed:?}");
+    }
+    elapsed
+}
+
+/// Runs the subscriber graph, then the publisher graph; returns the time from the first send
+/// to the last arrival.
+fn run_pair(
+    registry: &Registry,
+    rt: &tokio::runtime::Runtime,
+    publisher: &str,
+    subscriber: &str,
+    count: u64,
+) -> Duration {
+    let a = plan(registry, publisher);
+    let b = plan(registry, subscriber);
     let (ra, rb) = rt.block_on(async {
         // The subscriber first, so the publisher finds it while it prepares.
         let sub = tokio::spawn(rt::run(b, rt::RunOptions::default()));
@@ -329,9 +345,6 @@ fn ours(registry: &Registry, rt: &tokio::runtime::Runtime, count: u64, shared: S
     let s = self::shared();
     assert_eq!(s.received.load(Ordering::Acquire), count);
     let elapsed = *s.elapsed.lock().unwrap();
-    if std::env::var_os("ZENOH_BENCH_TRACE").is_some() {
-        eprintln!("ours: {count} messages in {elapsed:?}");
-    }
     elapsed
 }
 
@@ -367,19 +380,7 @@ fn graph_bare(
         inputs.in = "in.out"
         "#
     );
-    let a = plan(registry, &publisher);
-    let b = plan(registry, &subscriber);
-    let (ra, rb) = rt.block_on(async {
-        let sub = tokio::spawn(rt::run(b, rt::RunOptions::default()));
-        tokio::time::sleep(Duration::from_millis(50)).await;
-        let r = rt::run(a, rt::RunOptions::default()).await;
-        (r, sub.await.expect("subscriber run"))
-    });
-    assert!(ra.ok() && rb.ok(), "{:?} {:?}", ra.failures, rb.failures);
-    let s = self::shared();
-    assert_eq!(s.received.load(Ordering::Acquire), count);
-    let elapsed = *s.elapsed.lock().unwrap();
-    elapsed
+    run_pair(registry, rt, &publisher, &subscriber, count)
 }
 
 /// Two bare sessions linked over loopback, with a publisher and a subscriber.

@@ -182,11 +182,67 @@ fn check(cfg: &Config) -> Result<(), String> {
     Ok(())
 }
 
-/// `msis.wall_heuristics`.
-pub struct WallHeuristics {
+/// What a node does with each closed revolution.
+#[derive(Clone, Copy, Debug)]
+enum Step {
+    Heuristics,
+    Group,
+}
+
+/// The node of `msis.wall_heuristics` and `msis.group`: one revolution at a time.
+struct PerRevolution {
     cfg: Config,
+    step: Step,
     revolutions: Revolutions,
 }
+
+impl PerRevolution {
+    fn node(cfg: Config, step: Step) -> Result<NodeImpl, String> {
+        check(&cfg)?;
+        Ok(NodeImpl::Process(Box::new(PerRevolution {
+            cfg,
+            step,
+            revolutions: Revolutions::default(),
+        })))
+    }
+
+    async fn close(&self, run: Vec<WallCandidate>, out: &mut Outputs) {
+        match self.step {
+            Step::Heuristics => {
+                let kept = heuristics(&run, &self.cfg);
+                out.discard((run.len() - kept.len()) as u64);
+                for c in kept {
+                    out.send_msg(0, c.time, c).await;
+                }
+            }
+            Step::Group => {
+                for o in group(&run, &self.cfg) {
+                    out.send_msg(0, o.time, o).await;
+                }
+            }
+        }
+    }
+}
+
+#[async_trait]
+impl Process for PerRevolution {
+    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+        let c = p.as_ref::<WallCandidate>()?;
+        if let Some(run) = self.revolutions.push(c) {
+            self.close(run, out).await;
+        }
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        let run = self.revolutions.finish();
+        self.close(run, out).await;
+        Ok(())
+    }
+}
+
+/// `msis.wall_heuristics` (step 4).
+pub struct WallHeuristics;
 
 impl Operator for WallHeuristics {
     const NAME: &'static str = "msis.wall_heuristics";
@@ -210,46 +266,12 @@ impl Operator for WallHeuristics {
     }
 
     fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        check(&cfg)?;
-        Ok(NodeImpl::Process(Box::new(WallHeuristics {
-            cfg,
-            revolutions: Revolutions::default(),
-        })))
+        PerRevolution::node(cfg, Step::Heuristics)
     }
 }
 
-impl WallHeuristics {
-    async fn close(&self, run: Vec<WallCandidate>, out: &mut Outputs) {
-        let kept = heuristics(&run, &self.cfg);
-        out.discard((run.len() - kept.len()) as u64);
-        for c in kept {
-            out.send_msg(0, c.time, c).await;
-        }
-    }
-}
-
-#[async_trait]
-impl Process for WallHeuristics {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let c = p.as_ref::<WallCandidate>()?;
-        if let Some(run) = self.revolutions.push(c) {
-            self.close(run, out).await;
-        }
-        Ok(())
-    }
-
-    async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        let run = self.revolutions.finish();
-        self.close(run, out).await;
-        Ok(())
-    }
-}
-
-/// `msis.group`.
-pub struct Group {
-    cfg: Config,
-    revolutions: Revolutions,
-}
+/// `msis.group` (step 5).
+pub struct Group;
 
 impl Operator for Group {
     const NAME: &'static str = "msis.group";
@@ -272,36 +294,7 @@ impl Operator for Group {
     }
 
     fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        check(&cfg)?;
-        Ok(NodeImpl::Process(Box::new(Group {
-            cfg,
-            revolutions: Revolutions::default(),
-        })))
-    }
-}
-
-impl Group {
-    async fn close(&self, run: Vec<WallCandidate>, out: &mut Outputs) {
-        for o in group(&run, &self.cfg) {
-            out.send_msg(0, o.time, o).await;
-        }
-    }
-}
-
-#[async_trait]
-impl Process for Group {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let c = p.as_ref::<WallCandidate>()?;
-        if let Some(run) = self.revolutions.push(c) {
-            self.close(run, out).await;
-        }
-        Ok(())
-    }
-
-    async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        let run = self.revolutions.finish();
-        self.close(run, out).await;
-        Ok(())
+        PerRevolution::node(cfg, Step::Group)
     }
 }
 
