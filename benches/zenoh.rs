@@ -152,6 +152,10 @@ struct RawConfig {
     count: u64,
 }
 
+fn op_err(e: impl std::fmt::Display) -> OpError {
+    OpError::new(e.to_string())
+}
+
 fn raw_session_config(key: &str, endpoint: &str) -> zenoh::Config {
     let mut c = zenoh::Config::default();
     c.insert_json5("listen/endpoints", "[]").unwrap();
@@ -188,12 +192,12 @@ impl Process for RawPublish {
     async fn prepare(&mut self, _: &rt::StopSignal) -> Result<(), OpError> {
         let s = zenoh::open(raw_session_config("listen/endpoints", &self.endpoint))
             .await
-            .map_err(|e| OpError::new(e.to_string()))?;
+            .map_err(op_err)?;
         let p = s
             .declare_publisher("bench/raw")
             .congestion_control(zenoh::qos::CongestionControl::Block)
             .await
-            .map_err(|e| OpError::new(e.to_string()))?;
+            .map_err(op_err)?;
         while !p
             .matching_status()
             .await
@@ -209,10 +213,7 @@ impl Process for RawPublish {
     async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
         let bytes = p.as_ref::<Blob>()?.bytes.clone();
         if let Some(publisher) = &self.publisher {
-            publisher
-                .put(bytes)
-                .await
-                .map_err(|e| OpError::new(e.to_string()))?;
+            publisher.put(bytes).await.map_err(op_err)?;
         }
         Ok(())
     }
@@ -249,12 +250,12 @@ impl Source for RawSubscribe {
     async fn prepare(&mut self, _: &rt::StopSignal) -> Result<(), OpError> {
         let s = zenoh::open(raw_session_config("connect/endpoints", &self.endpoint))
             .await
-            .map_err(|e| OpError::new(e.to_string()))?;
+            .map_err(op_err)?;
         let sub = s
             .declare_subscriber("bench/raw")
             .with(zenoh::handlers::FifoChannel::new(256))
             .await
-            .map_err(|e| OpError::new(e.to_string()))?;
+            .map_err(op_err)?;
         self.subscriber = Some(sub);
         self.session = Some(s);
         Ok(())
@@ -264,10 +265,7 @@ impl Source for RawSubscribe {
             return Ok(());
         };
         for k in 0..self.count {
-            let sample = sub
-                .recv_async()
-                .await
-                .map_err(|e| OpError::new(e.to_string()))?;
+            let sample = sub.recv_async().await.map_err(op_err)?;
             let blob = Blob {
                 bytes: sample.payload().to_bytes().into_owned(),
             };
