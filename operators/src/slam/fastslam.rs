@@ -10,8 +10,9 @@
 //!   points of one wall may update one landmark); a new landmark where nothing is near;
 //! - importance weights in the log domain, normalised by log-sum-exp; stratified resampling
 //!   when the effective sample size falls below a fraction of the particles;
-//! - landmark maps shared between particles copy-on-write (`Arc`), each with a grid index for
-//!   the nearest-landmark search; a seeded generator, so a run is reproducible.
+//! - landmark maps shared between particles copy-on-write (`Arc`), in tiles that are shared
+//!   on their own and serve as the spatial index of the nearest-landmark search
+//!   ([`super::landmark_map`]); a seeded generator, so a run is reproducible.
 //!
 //! Where this departs from the textbook filter, and why (each measured on the simulator's
 //! harbour, 2000 particles, SVM-classified walls; the README has the figures):
@@ -30,190 +31,17 @@
 //!    ([`FastSlamConfig::tempering`]): with the product over 5-25 points the effective
 //!    sample size fell to 1-10 of 2000 at each update and the filter degenerated.
 //!
-//! Association: the nearest landmark within `gate_m` (through the grid index), accepted when
+//! Association: the nearest landmark within `gate_m` (through the tiles), accepted when
 //! the innovation's squared Mahalanobis distance is at most `gate_chi2`; otherwise the point
 //! starts a landmark and scores the likelihood of an innovation on the gate's edge.
 //!
 //! Frames: north-east, heading clockwise from north, bearings clockwise from the heading.
 
+pub use super::landmark_map::{Landmark, LandmarkRef, Map, Sym2, TILE_MIN_M};
+use super::observation::{congruence, wrap};
+pub use super::observation::{ekf_update, observation_noise, EkfUpdate, PointNoise, PointObs};
 use crate::sim::rng::Rng;
-use std::collections::HashMap;
-use std::f64::consts::PI;
 use std::sync::Arc;
-
-/// A 2×2 symmetric matrix [[a, b], [b, d]].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sym2 {
-    pub a: f64,
-    pub b: f64,
-    pub d: f64,
-}
-
-impl Sym2 {
-    fn det(&self) -> f64 {
-        self.a * self.d - self.b * self.b
-    }
-}
-
-/// A landmark's EKF: mean (north, east) and covariance; how often it was observed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Landmark {
-    pub mean: [f64; 2],
-    pub cov: Sym2,
-    pub hits: u32,
-}
-
-/// A hasher for tile keys: one multiply per word (the default SipHash was a fifth of the
-/// filter's time, in the nearest-landmark search's nine tile lookups per point).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct TileHasher(u64);
-
-impl std::hash::Hasher for TileHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(b as u64);
-        }
-    }
-
-    fn write_i32(&mut self, v: i32) {
-        self.write_u64(v as u32 as u64);
-    }
-
-    fn write_u64(&mut self, v: u64) {
-        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-}
-
-type Tiles = HashMap<(i32, i32), Arc<Vec<Landmark>>, std::hash::BuildHasherDefault<TileHasher>>;
-
-/// Where a landmark is in a [`Map`]: its tile and its place in the tile.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct LandmarkRef {
-    tile: (i32, i32),
-    index: u32,
-}
-
-/// A particle's map: landmarks in square tiles at least as wide as the association gate, each
-/// tile shared copy-on-write (`Arc`) on its own. The tiles are the spatial index (the nearest
-/// landmark within the gate lies in the point's tile or one of its 8 neighbours), and a
-/// particle that changes a few landmarks copies only their tiles: copying a whole map after
-/// each resampling would cost every particle O(landmarks) per update.
-#[derive(Clone, Debug, Default)]
-pub struct Map {
-    tile_m: f64,
-    tiles: Tiles,
-    len: usize,
-}
-
-impl Map {
-    /// An empty map with tiles `tile_m` wide (at least the association gate).
-    pub fn new(tile_m: f64) -> Self {
-        Map {
-            tile_m,
-            tiles: Tiles::default(),
-            len: 0,
-        }
-    }
-
-    fn tile(&self, p: [f64; 2]) -> (i32, i32) {
-        let t = |x: f64| (x / self.tile_m).floor().clamp(-1e9, 1e9) as i32;
-        (t(p[0]), t(p[1]))
-    }
-
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
-    /// Every landmark (in no particular order).
-    pub fn landmarks(&self) -> impl Iterator<Item = &Landmark> {
-        self.tiles.values().flat_map(|t| t.iter())
-    }
-
-    pub fn get(&self, r: LandmarkRef) -> &Landmark {
-        &self.tiles[&r.tile][r.index as usize]
-    }
-
-    /// The landmark nearest `p` within `gate` metres (`gate` at most the tile width).
-    pub fn nearest(&self, p: [f64; 2], gate: f64) -> Option<LandmarkRef> {
-        let (ci, cj) = self.tile(p);
-        let mut best = None;
-        let mut best_d2 = gate * gate;
-        for di in -1..=1 {
-            for dj in -1..=1 {
-                let key = (ci + di, cj + dj);
-                let Some(tile) = self.tiles.get(&key) else {
-                    continue;
-                };
-                for (k, lm) in tile.iter().enumerate() {
-                    let d2 = (lm.mean[0] - p[0]).powi(2) + (lm.mean[1] - p[1]).powi(2);
-                    if d2 <= best_d2 {
-                        best_d2 = d2;
-                        best = Some(LandmarkRef {
-                            tile: key,
-                            index: k as u32,
-                        });
-                    }
-                }
-            }
-        }
-        best
-    }
-
-    /// [`Map::nearest`] by scanning every landmark (the benchmark's baseline).
-    pub fn nearest_linear(&self, p: [f64; 2], gate: f64) -> Option<LandmarkRef> {
-        let mut best = None;
-        let mut best_d2 = gate * gate;
-        for (key, tile) in &self.tiles {
-            for (k, lm) in tile.iter().enumerate() {
-                let d2 = (lm.mean[0] - p[0]).powi(2) + (lm.mean[1] - p[1]).powi(2);
-                if d2 <= best_d2 {
-                    best_d2 = d2;
-                    best = Some(LandmarkRef {
-                        tile: *key,
-                        index: k as u32,
-                    });
-                }
-            }
-        }
-        best
-    }
-
-    pub fn add(&mut self, lm: Landmark) {
-        let key = self.tile(lm.mean);
-        Arc::make_mut(self.tiles.entry(key).or_default()).push(lm);
-        self.len += 1;
-    }
-
-    /// Replaces a landmark (moving it to another tile if its mean left its own).
-    pub fn set(&mut self, r: LandmarkRef, lm: Landmark) {
-        let key = self.tile(lm.mean);
-        let Some(tile) = self.tiles.get_mut(&r.tile) else {
-            return;
-        };
-        let tile = Arc::make_mut(tile);
-        if key == r.tile {
-            tile[r.index as usize] = lm;
-            return;
-        }
-        tile.swap_remove(r.index as usize);
-        if tile.is_empty() {
-            self.tiles.remove(&r.tile);
-        }
-        self.len -= 1;
-        self.add(lm);
-    }
-}
-
-/// The narrowest tile: a few landmarks of a wall each (they lie 1-3 m apart).
-const TILE_MIN_M: f64 = 4.0;
 
 /// One hypothesis: pose (north, east, heading rad), log weight, and its map.
 #[derive(Clone, Debug)]
@@ -275,7 +103,7 @@ pub struct FastSlamConfig {
     pub tempering: f64,
     /// Resample when N_eff falls below this fraction of the particles.
     pub resample_fraction: f64,
-    /// Find the nearest landmark by scanning the whole map instead of the grid index (the
+    /// Find the nearest landmark by scanning the whole map instead of the tiles (the
     /// benchmark's baseline; same results).
     pub linear_search: bool,
     pub seed: u64,
@@ -303,15 +131,6 @@ impl Default for FastSlamConfig {
             seed: 1,
         }
     }
-}
-
-/// A range-bearing point, relative to the vehicle (bearing clockwise from the heading).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PointObs {
-    pub range_m: f64,
-    pub bearing_rad: f64,
-    /// How long before the update's time the point was seen, s.
-    pub age_s: f64,
 }
 
 /// The filter.
@@ -352,22 +171,6 @@ pub fn stratified_resample(weights: &[f64], rng: &mut Rng) -> Vec<usize> {
     out
 }
 
-fn wrap(a: f64) -> f64 {
-    let mut a = (a + PI).rem_euclid(2.0 * PI) - PI;
-    if a <= -PI {
-        a += 2.0 * PI;
-    }
-    a
-}
-
-/// The noise of one observed point in (range, bearing) and the log likelihood given to a
-/// point that starts a landmark.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PointNoise {
-    pub cov: Sym2,
-    pub new_log_lik: f64,
-}
-
 /// The pose `age_s` seconds before `pose` at surge speed and turn rate `vel`.
 fn back(pose: [f64; 3], vel: [f64; 2], age_s: f64) -> [f64; 3] {
     if age_s == 0.0 || vel == [0.0; 2] {
@@ -379,170 +182,6 @@ fn back(pose: [f64; 3], vel: [f64; 2], age_s: f64) -> [f64; 3] {
         pose[1] - vel[0] * age_s * psi_mid.sin(),
         pose[2] - vel[1] * age_s,
     ]
-}
-
-/// G A Gᵀ for a 2×2 G and symmetric A.
-fn congruence(g: [[f64; 2]; 2], a: Sym2) -> Sym2 {
-    let ga = [
-        [g[0][0] * a.a + g[0][1] * a.b, g[0][0] * a.b + g[0][1] * a.d],
-        [g[1][0] * a.a + g[1][1] * a.b, g[1][0] * a.b + g[1][1] * a.d],
-    ];
-    Sym2 {
-        a: ga[0][0] * g[0][0] + ga[0][1] * g[0][1],
-        b: ga[0][0] * g[1][0] + ga[0][1] * g[1][1],
-        d: ga[1][0] * g[1][0] + ga[1][1] * g[1][1],
-    }
-}
-
-/// The observation noise R of each point of a group (eq. 4's δ).
-///
-/// A wall point is not a point object: the sonar steps `Δθ` between beams, so each point
-/// stands for the piece of wall between its neighbours, and where along that piece the next
-/// revolution's beam lands is not known. So R is the range and bearing noise plus a
-/// variance along the wall, `(f · spacing)²` on the wall's tangent, the tangent and the
-/// spacing taken from the point's neighbours in the group (half the distance between them;
-/// one neighbour at the ends; a lone point uses `range · step`). Without this term, the point
-/// landmarks on a wall sampled every 1-3 m penalise the true pose for the along-wall offset
-/// of its samples as much as a wrong pose, and the filter prefers to stay where its map was
-/// made.
-pub fn observation_noise(points: &[PointObs], c: &FastSlamConfig) -> Vec<PointNoise> {
-    let xy: Vec<[f64; 2]> = points
-        .iter()
-        .map(|z| {
-            [
-                z.range_m * z.bearing_rad.cos(),
-                z.range_m * z.bearing_rad.sin(),
-            ]
-        })
-        .collect();
-    let (sr2, sb2) = (c.range_sigma_m.powi(2), c.bearing_sigma_rad.powi(2));
-    (0..points.len())
-        .map(|i| {
-            let z = points[i];
-            let r = z.range_m.max(1e-3);
-            let (prev, next) = (i.checked_sub(1).map(|k| xy[k]), xy.get(i + 1).copied());
-            let (t, spacing) = match (prev, next) {
-                (Some(p), Some(q)) => ([q[0] - p[0], q[1] - p[1]], 0.5),
-                (Some(p), None) => ([xy[i][0] - p[0], xy[i][1] - p[1]], 1.0),
-                (None, Some(q)) => ([q[0] - xy[i][0], q[1] - xy[i][1]], 1.0),
-                (None, None) => {
-                    let (cb, sb) = (z.bearing_rad.cos(), z.bearing_rad.sin());
-                    ([-sb * r * c.step_rad, cb * r * c.step_rad], 1.0)
-                }
-            };
-            let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
-            let sigma_t = c.footprint_fraction * spacing * len;
-            // The tangent in (range, bearing): J t with J = ∂(r, θ)/∂(x, y) at the point.
-            let (cb, sb) = (z.bearing_rad.cos(), z.bearing_rad.sin());
-            let jt = if len > 0.0 {
-                let u = [t[0] / len, t[1] / len];
-                [cb * u[0] + sb * u[1], (-sb * u[0] + cb * u[1]) / r]
-            } else {
-                [0.0, 0.0]
-            };
-            let s2 = sigma_t * sigma_t;
-            let cov = Sym2 {
-                a: sr2 + s2 * jt[0] * jt[0],
-                b: s2 * jt[0] * jt[1],
-                d: sb2 + s2 * jt[1] * jt[1],
-            };
-            // The likelihood of an innovation on the gate's edge (Mahalanobis² = gate_chi2)
-            // for a landmark as uncertain as the point itself: new landmarks are neither
-            // free nor forbidden.
-            let det2 = 4.0 * cov.det().max(1e-300);
-            let new_log_lik = -0.5 * c.gate_chi2 - 0.5 * (4.0 * PI * PI * det2).ln();
-            PointNoise { cov, new_log_lik }
-        })
-        .collect()
-}
-
-/// One landmark's EKF update by an observed point.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EkfUpdate {
-    pub mean: [f64; 2],
-    pub cov: Sym2,
-    pub log_lik: f64,
-}
-
-/// The EKF update of landmark `lm` by point `z` seen from `pose` with noise `r`, or None when
-/// the innovation's squared Mahalanobis distance exceeds `gate_chi2`.
-pub fn ekf_update(
-    lm: &Landmark,
-    pose: [f64; 3],
-    z: &PointObs,
-    r: &PointNoise,
-    gate_chi2: f64,
-) -> Option<EkfUpdate> {
-    let [n, e, psi] = pose;
-    let (dn, de) = (lm.mean[0] - n, lm.mean[1] - e);
-    let q = (dn * dn + de * de).max(1e-12);
-    let rr = q.sqrt();
-    // eq. (4): predicted range and bearing, and the Jacobian H of
-    // h(θ) = (√q, atan2(de, dn) − ψ) with respect to the landmark.
-    let zb = wrap(de.atan2(dn) - psi);
-    let h = [[dn / rr, de / rr], [-de / q, dn / q]];
-    let pc = lm.cov;
-    let hp = [
-        [
-            h[0][0] * pc.a + h[0][1] * pc.b,
-            h[0][0] * pc.b + h[0][1] * pc.d,
-        ],
-        [
-            h[1][0] * pc.a + h[1][1] * pc.b,
-            h[1][0] * pc.b + h[1][1] * pc.d,
-        ],
-    ];
-    // S = H P Hᵀ + R.
-    let s = Sym2 {
-        a: hp[0][0] * h[0][0] + hp[0][1] * h[0][1] + r.cov.a,
-        b: hp[0][0] * h[1][0] + hp[0][1] * h[1][1] + r.cov.b,
-        d: hp[1][0] * h[1][0] + hp[1][1] * h[1][1] + r.cov.d,
-    };
-    let det = s.det().max(1e-300);
-    let si = Sym2 {
-        a: s.d / det,
-        b: -s.b / det,
-        d: s.a / det,
-    };
-    let nu = [z.range_m - rr, wrap(z.bearing_rad - zb)];
-    let maha = nu[0] * (si.a * nu[0] + si.b * nu[1]) + nu[1] * (si.b * nu[0] + si.d * nu[1]);
-    if maha > gate_chi2 {
-        return None;
-    }
-    // K = P Hᵀ S⁻¹ = (HP)ᵀ S⁻¹.
-    let k = [
-        [
-            hp[0][0] * si.a + hp[1][0] * si.b,
-            hp[0][0] * si.b + hp[1][0] * si.d,
-        ],
-        [
-            hp[0][1] * si.a + hp[1][1] * si.b,
-            hp[0][1] * si.b + hp[1][1] * si.d,
-        ],
-    ];
-    let mean = [
-        lm.mean[0] + k[0][0] * nu[0] + k[0][1] * nu[1],
-        lm.mean[1] + k[1][0] * nu[0] + k[1][1] * nu[1],
-    ];
-    // P ← P − K H P (kept symmetric).
-    let khp = [
-        [
-            k[0][0] * hp[0][0] + k[0][1] * hp[1][0],
-            k[0][0] * hp[0][1] + k[0][1] * hp[1][1],
-        ],
-        [
-            k[1][0] * hp[0][0] + k[1][1] * hp[1][0],
-            k[1][0] * hp[0][1] + k[1][1] * hp[1][1],
-        ],
-    ];
-    let cov = Sym2 {
-        a: pc.a - khp[0][0],
-        b: pc.b - 0.5 * (khp[0][1] + khp[1][0]),
-        d: pc.d - khp[1][1],
-    };
-    // The importance weight: the innovation's Gaussian likelihood.
-    let log_lik = -0.5 * maha - 0.5 * (4.0 * PI * PI * det).ln();
-    Some(EkfUpdate { mean, cov, log_lik })
 }
 
 impl FastSlam {
@@ -755,47 +394,6 @@ impl FastSlam {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_grid_index_finds_what_a_full_scan_finds() {
-        let mut rng = Rng::new(9);
-        let mut map = Map::new(4.0);
-        for _ in 0..500 {
-            map.add(Landmark {
-                mean: [rng.range(-20.0, 20.0), rng.range(-20.0, 20.0)],
-                cov: Sym2 {
-                    a: 1.0,
-                    b: 0.0,
-                    d: 1.0,
-                },
-                hits: 1,
-            });
-        }
-        // Move some, some of them to other tiles.
-        for _ in 0..70 {
-            let p = [rng.range(-20.0, 20.0), rng.range(-20.0, 20.0)];
-            if let Some(r) = map.nearest(p, 4.0) {
-                let lm = map.get(r).clone();
-                let mean = [lm.mean[0] + rng.range(-3.0, 3.0), lm.mean[1]];
-                map.set(r, Landmark { mean, ..lm });
-            }
-        }
-        assert_eq!((map.len(), map.landmarks().count()), (500, 500));
-        let mut found = 0;
-        for _ in 0..2000 {
-            let p = [rng.range(-22.0, 22.0), rng.range(-22.0, 22.0)];
-            let (a, b) = (map.nearest(p, 1.5), map.nearest_linear(p, 1.5));
-            let d = |id: Option<LandmarkRef>| {
-                id.map(|i| {
-                    let m = map.get(i).mean;
-                    (m[0] - p[0]).hypot(m[1] - p[1])
-                })
-            };
-            assert_eq!(d(a), d(b), "at {p:?}");
-            found += a.is_some() as usize;
-        }
-        assert!(found > 500, "{found} of 2000 queries near a landmark");
-    }
 
     #[test]
     fn log_sum_exp_is_stable() {
