@@ -117,7 +117,7 @@ impl Default for FastSlamConfig {
             max_speed_m_s: 0.5,
             max_turn_rad_s: 4f64.to_radians(),
             accel_m_s2: 0.05,
-            yaw_accel_rad_s2: 0.005,
+            yaw_accel_rad_s2: 0.3f64.to_radians(),
             drift_m_s: 0.05,
             range_sigma_m: 0.3,
             bearing_sigma_rad: 1.5f64.to_radians(),

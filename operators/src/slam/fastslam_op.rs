@@ -36,7 +36,7 @@ pub struct Config {
     /// Random step of the surge speed per second (velocity walk), m/s². Default 0.05.
     #[serde(default = "accel")]
     pub accel_m_s2: f64,
-    /// Random step of the turn rate per second (velocity walk), deg/s². Default 0.29.
+    /// Random step of the turn rate per second (velocity walk), deg/s². Default 0.3.
     #[serde(default = "yaw_accel")]
     pub yaw_accel_deg_s2: f64,
     /// Random drift of the position per second (velocity walk), m/s. Default 0.05.
@@ -104,13 +104,13 @@ fn speed() -> f64 {
     d().max_speed_m_s
 }
 fn turn() -> f64 {
-    d().max_turn_rad_s.to_degrees()
+    4.0
 }
 fn accel() -> f64 {
     d().accel_m_s2
 }
 fn yaw_accel() -> f64 {
-    d().yaw_accel_rad_s2.to_degrees()
+    0.3
 }
 fn drift() -> f64 {
     d().drift_m_s
@@ -119,13 +119,13 @@ fn range_sigma() -> f64 {
     d().range_sigma_m
 }
 fn bearing_sigma() -> f64 {
-    d().bearing_sigma_rad.to_degrees()
+    1.5
 }
 fn footprint() -> f64 {
     d().footprint_fraction
 }
 fn step() -> f64 {
-    d().step_rad.to_degrees()
+    6.0
 }
 fn gate() -> f64 {
     d().gate_m
