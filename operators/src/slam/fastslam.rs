@@ -513,6 +513,46 @@ mod tests {
     }
 
     #[test]
+    fn a_known_map_localises_from_the_first_update() {
+        // Every wall point a landmark known to 10 cm; the filter starts 1 m off.
+        let cov = Sym2 {
+            a: 0.01,
+            b: 0.0,
+            d: 0.01,
+        };
+        let known: Vec<Landmark> = walls()
+            .concat()
+            .into_iter()
+            .map(|mean| Landmark {
+                mean,
+                cov,
+                hits: 50,
+            })
+            .collect();
+        let heading = 0.1f64.atan2(0.25);
+        let config = FastSlamConfig {
+            particles: 300,
+            motion: Motion::RandomWalk,
+            seed: 3,
+            ..FastSlamConfig::default()
+        };
+        let mut slam = FastSlam::with_map(config, [1.0, -0.5, heading], known);
+        let mut rng = Rng::new(4);
+        let truth = [0.0, 0.0, heading];
+        let start = slam.particles[0].map.len();
+        for _ in 0..5 {
+            slam.predict(1.0);
+            for wall in walls() {
+                slam.observe(&observe_from(truth, &wall, &mut rng));
+            }
+        }
+        let (m, _) = slam.mean_pose();
+        let err = (m[0] - truth[0]).hypot(m[1] - truth[1]);
+        assert!(err < 0.3, "error {err:.2} m after 5 updates, at {m:?}");
+        assert_eq!(start, 82);
+    }
+
+    #[test]
     fn maps_are_shared_until_written() {
         let mut slam = FastSlam::new(
             FastSlamConfig {
