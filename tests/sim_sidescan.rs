@@ -186,3 +186,43 @@ fn object_density_scales_the_count() {
     let n = sim.truth().landmarks.len();
     assert!((6..=9).contains(&n), "{n} objects");
 }
+
+#[test]
+fn nav_smoothing_passes_every_ping_on() {
+    use sonarflow::runtime::graph::{self, SourceMap};
+    let text = r#"
+        [nodes.sim]
+        operator = "source.sim.sidescan"
+        duration_s = 20.0
+        rate = "max"
+        [nodes.smooth]
+        operator = "sss.nav_smooth"
+        inputs.pings = "sim.pings"
+        [nodes.out]
+        operator = "util.null"
+        inputs.in = "smooth.pings"
+        [nodes.rest]
+        operator = "util.null"
+        inputs.in = ["sim.nav", "sim.nav_dr", "sim.truth"]
+    "#;
+    let mut sources = SourceMap::new();
+    let plan = graph::plan_text(
+        std::path::Path::new("nav_smooth.toml"),
+        text,
+        &[],
+        &sonarflow::registry(),
+        &mut sources,
+    )
+    .unwrap_or_else(|d| panic!("{}", d[0].render(&sources)));
+    let report = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
+        .block_on(sonarflow::runtime::run(plan, Default::default()));
+    assert!(report.ok(), "{:?}", report.failures);
+    let node = report.nodes.iter().find(|n| n.node == "smooth").unwrap();
+    assert!(node.messages_in > 200, "{} pings", node.messages_in);
+    assert_eq!(node.messages_in, node.messages_out);
+    assert_eq!(node.out_of_order, 0);
+}

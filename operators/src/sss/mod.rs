@@ -6,6 +6,7 @@ pub mod fit;
 pub mod landmarks;
 pub mod map;
 pub mod mapper;
+pub mod nav_smooth;
 pub mod normalize;
 pub mod spline;
 
@@ -15,5 +16,6 @@ pub fn register(reg: &mut Registry) {
     reg.register::<blind_zone::BlindZone>()
         .register::<normalize::Normalize>()
         .register::<map::MapOp>()
-        .register::<landmarks::Landmarks>();
+        .register::<landmarks::Landmarks>()
+        .register::<nav_smooth::NavSmooth>();
 }
