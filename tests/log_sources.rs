@@ -2,34 +2,8 @@
 
 mod common;
 
-use common::shared_data;
-use sonarflow::runtime::graph::{self, SourceMap};
-use sonarflow::runtime::{self as rt, RunReport};
-use std::path::Path;
-
-fn run(text: &str) -> RunReport {
-    let mut sources = SourceMap::new();
-    let registry = sonarflow::registry();
-    let plan = match graph::plan_text(
-        Path::new("tests/log_sources.toml"),
-        text,
-        &[],
-        &registry,
-        &mut sources,
-    ) {
-        Ok(p) => p,
-        Err(d) => panic!(
-            "{}",
-            d.iter().map(|d| d.render(&sources)).collect::<String>()
-        ),
-    };
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(rt::run(plan, rt::RunOptions::default()))
-}
+use common::{run_graph_text as run, shared_data};
+use sonarflow::runtime::RunReport;
 
 fn delivered(r: &RunReport, to: &str) -> u64 {
     r.edge(to)

@@ -1,5 +1,7 @@
 //! The side-scan simulator: determinism, blind zone geometry, echo and shadow on objects.
 
+mod common;
+
 use sonarflow_operators::msg::LandmarkClass;
 use sonarflow_operators::sim::path::PathConfig;
 use sonarflow_operators::sim::seabed::SeabedObject;
@@ -189,7 +191,6 @@ fn object_density_scales_the_count() {
 
 #[test]
 fn nav_smoothing_passes_every_ping_on() {
-    use sonarflow::runtime::graph::{self, SourceMap};
     let text = r#"
         [nodes.sim]
         operator = "source.sim.sidescan"
@@ -205,21 +206,7 @@ fn nav_smoothing_passes_every_ping_on() {
         operator = "util.null"
         inputs.in = ["sim.nav", "sim.nav_dr", "sim.truth"]
     "#;
-    let mut sources = SourceMap::new();
-    let plan = graph::plan_text(
-        std::path::Path::new("nav_smooth.toml"),
-        text,
-        &[],
-        &sonarflow::registry(),
-        &mut sources,
-    )
-    .unwrap_or_else(|d| panic!("{}", d[0].render(&sources)));
-    let report = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap()
-        .block_on(sonarflow::runtime::run(plan, Default::default()));
+    let report = common::run_graph_text(text);
     assert!(report.ok(), "{:?}", report.failures);
     let node = report.nodes.iter().find(|n| n.node == "smooth").unwrap();
     assert!(node.messages_in > 200, "{} pings", node.messages_in);

@@ -22,3 +22,29 @@ pub fn shared_data(rel: &str) -> Option<PathBuf> {
 pub fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
 }
+
+/// Plans a graph given as text with the full registry and runs it to the end; panics with the
+/// rendered diagnostics if the text is not a valid graph.
+pub fn run_graph_text(text: &str) -> sonarflow::runtime::RunReport {
+    use sonarflow::runtime::graph::{self, SourceMap};
+    let mut sources = SourceMap::new();
+    let plan = graph::plan_text(
+        std::path::Path::new("test.toml"),
+        text,
+        &[],
+        &sonarflow::registry(),
+        &mut sources,
+    )
+    .unwrap_or_else(|d| {
+        panic!(
+            "{}",
+            d.iter().map(|d| d.render(&sources)).collect::<String>()
+        )
+    });
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
+        .block_on(sonarflow::runtime::run(plan, Default::default()))
+}
