@@ -17,8 +17,8 @@
 //! interpolation is applied to `r / δ_s − 0.5`.
 
 use super::blind_zone::{first_bottom_return, transducer_altitudes, Config as BlindZoneConfig};
+use super::fastmath::{Azimuth, NormalCdf};
 use crate::msg::{SidescanPing, SonarMap, SwathPose};
-use std::collections::VecDeque;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Sensor and algorithm parameters (Table I: δ_m = 0.1 m, ε = 0.1).
@@ -52,20 +52,21 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// A grid covering the swaths' positions plus `margin_m` on every side.
-    pub fn around(pings: &[&SidescanPing], resolution_m: f64, margin_m: f64) -> Option<Grid> {
-        let navs: Vec<_> = pings.iter().filter_map(|p| p.nav.as_ref()).collect();
-        let n_max = navs
-            .iter()
-            .map(|n| n.north_m)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let n_min = navs.iter().map(|n| n.north_m).fold(f64::INFINITY, f64::min);
-        let e_max = navs
-            .iter()
-            .map(|n| n.east_m)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let e_min = navs.iter().map(|n| n.east_m).fold(f64::INFINITY, f64::min);
-        if !n_max.is_finite() {
+    /// A grid covering the given (north, east) points plus `margin_m` on every side.
+    pub fn covering(
+        points: impl IntoIterator<Item = (f64, f64)>,
+        resolution_m: f64,
+        margin_m: f64,
+    ) -> Option<Grid> {
+        let (mut n_min, mut n_max) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut e_min, mut e_max) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (n, e) in points {
+            n_min = n_min.min(n);
+            n_max = n_max.max(n);
+            e_min = e_min.min(e);
+            e_max = e_max.max(e);
+        }
+        if !(n_max.is_finite() && e_max.is_finite()) {
             return None;
         }
         let origin_north_m = ((n_max + margin_m) / resolution_m).ceil() * resolution_m;
@@ -79,6 +80,34 @@ impl Grid {
             rows,
             cols,
         })
+    }
+
+    /// A grid covering the swaths' footprints: each swath's position and the ends of its two
+    /// sides at maximum range, plus the beam's spread at that range. Beyond 9σ of the
+    /// acoustic axis Φ is saturated and no cell can be observed, so the margin is
+    /// R·tan(9σ) + 1 m (R + 1 m for beams wider than 10°, where that stops being small).
+    pub fn around_swaths(
+        pings: &[&SidescanPing],
+        resolution_m: f64,
+        horizontal_opening_rad: f64,
+    ) -> Option<Grid> {
+        let range = pings.iter().map(|p| p.range_m).fold(0.0, f64::max);
+        let spread = 4.5 * horizontal_opening_rad; // 9σ, σ = α_h / 2
+        let margin = if spread < 45f64.to_radians() {
+            range * spread.tan() + 1.0
+        } else {
+            range + 1.0
+        };
+        let ends = pings.iter().filter_map(|p| p.nav.as_ref()).flat_map(|nav| {
+            let h = nav.heading_deg.unwrap_or(0.0).to_radians();
+            let (dn, de) = (-h.sin() * range, h.cos() * range); // to starboard
+            [
+                (nav.north_m, nav.east_m),
+                (nav.north_m + dn, nav.east_m + de),
+                (nav.north_m - dn, nav.east_m - de),
+            ]
+        });
+        Grid::covering(ends, resolution_m, margin)
     }
 
     fn corner(&self, r: usize, c: usize) -> (f64, f64) {
@@ -96,14 +125,10 @@ impl Grid {
     }
 }
 
-/// Standard normal CDF.
-fn phi(x: f64) -> f64 {
-    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
-}
-
 /// eq. (2)-(3): probability that a beam with Gaussian azimuth σ observes the azimuth interval.
 pub fn observation_probability(theta_min: f64, theta_max: f64, sigma: f64) -> f64 {
-    phi(theta_max / sigma) - phi(theta_min / sigma) // eq. (3) with p(θ) of eq. (2)
+    let phi = NormalCdf::get();
+    phi.eval(theta_max / sigma) - phi.eval(theta_min / sigma) // eq. (3) with p(θ) of eq. (2)
 }
 
 /// A swath ready for mapping: pose and the two sides.
@@ -115,83 +140,105 @@ struct SwathGeom<'a> {
     sin_h: f64,
     /// Transducer altitude per side (port, starboard).
     alt: [f64; 2],
-    /// Ground range of the first bottom return and of the maximum range, per side.
+    /// Squared ground range of the first bottom return and of the maximum range, per side.
+    g2_fbr: [f64; 2],
+    g2_max: [f64; 2],
+    /// Ground range of the first bottom return per side.
     g_fbr: [f64; 2],
-    g_max: [f64; 2],
     /// Slant range of the first bottom return per side.
     r_fbr: [f64; 2],
     bins: [&'a [f32]; 2],
     bin_m: f64,
 }
 
-/// Ground range and azimuth relative to the starboard acoustic axis, in (−π, π], of corner
-/// (r, c) seen from a swath. In the swath frame (ahead along the heading, across to
-/// starboard) the azimuth from the heading is atan2(across, along) and the starboard axis is
-/// at +π/2, so the relative azimuth is atan2(−along, across): no angle wrapping needed.
-fn corner_polar(grid: &Grid, s: &SwathGeom<'_>, r: usize, c: usize) -> (f64, f64) {
-    let (cn, ce) = grid.corner(r, c);
-    let (dn, de) = (cn - s.n, ce - s.e);
-    let along = dn * s.cos_h + de * s.sin_h;
-    let across = de * s.cos_h - dn * s.sin_h;
-    ((dn * dn + de * de).sqrt(), (-along).atan2(across))
-}
+/// Not yet interpolated (a real intensity is finite or NaN).
+const PENDING: f64 = f64::INFINITY;
 
-/// One corner for one side of one swath: ground range, azimuth relative to that side's
-/// acoustic axis in (−π, π], Φ(azimuth/σ) (eq. 2-3), and the intensity at its slant range
-/// (eq. 5: √(g² + h²), linearly between bins; NaN before the first bottom return or beyond
-/// the bins).
+/// One corner for one side of one swath: squared ground range, azimuth relative to that
+/// side's acoustic axis in (−π, π], Φ(azimuth/σ) (eq. 2-3), and the intensity at its slant
+/// range (eq. 5), [`PENDING`] until a cell that uses it is accepted.
 #[derive(Clone, Copy, Debug, Default)]
 struct Corner {
-    g: f64,
+    g2: f64,
     rel: f64,
     phi: f64,
     intensity: f64,
 }
 
-fn corner(grid: &Grid, s: &SwathGeom<'_>, side: usize, r: usize, c: usize, sigma: f64) -> Corner {
-    let (g, star) = corner_polar(grid, s, r, c);
-    // The port axis is the starboard axis turned by π.
-    let rel = match (side, star > 0.0) {
-        (1, _) => star,
-        (_, true) => star - PI,
-        (_, false) => star + PI,
-    };
-    let r_s = (g * g + s.alt[side] * s.alt[side]).sqrt();
+/// The per-swath constants of the corner computation.
+struct CornerMath {
+    inv_sigma: f64,
+    phi: &'static NormalCdf,
+    azimuth: Azimuth,
+}
+
+impl CornerMath {
+    fn new(sigma: f64) -> CornerMath {
+        CornerMath {
+            inv_sigma: 1.0 / sigma,
+            phi: NormalCdf::get(),
+            azimuth: Azimuth::new(sigma),
+        }
+    }
+
+    /// Corner (r, c) of `grid` for `side` of swath `s`, intensity pending. In the swath frame
+    /// (ahead along the heading, across to starboard) the starboard axis is +across and the
+    /// port axis −across, so the azimuth relative to the side's axis is atan2(∓along, ±across):
+    /// no angle wrapping.
+    #[inline]
+    fn corner(&self, grid: &Grid, s: &SwathGeom<'_>, side: usize, r: usize, c: usize) -> Corner {
+        let (cn, ce) = grid.corner(r, c);
+        let (dn, de) = (cn - s.n, ce - s.e);
+        let along = dn * s.cos_h + de * s.sin_h;
+        let across = de * s.cos_h - dn * s.sin_h;
+        let sign = if side == 1 { 1.0 } else { -1.0 };
+        let rel = self.azimuth.eval(-sign * along, sign * across);
+        Corner {
+            g2: dn * dn + de * de,
+            rel,
+            phi: self.phi.eval(rel * self.inv_sigma),
+            intensity: PENDING,
+        }
+    }
+}
+
+/// eq. (5): the intensity at slant range √(g² + h²), linearly between bins; NaN before the
+/// first bottom return or beyond the bins.
+#[inline]
+fn interpolate(s: &SwathGeom<'_>, side: usize, g2: f64) -> f64 {
+    let r_s = (g2 + s.alt[side] * s.alt[side]).sqrt();
     let bins = s.bins[side];
     let idx = r_s / s.bin_m - 0.5;
-    let lo = idx.floor();
-    let w1 = idx - lo;
-    let (lo, hi) = (lo as isize, lo as isize + 1);
-    let intensity = if r_s < s.r_fbr[side] || lo < 0 || hi as usize >= bins.len() {
-        f64::NAN
-    } else {
-        w1 * bins[hi as usize] as f64 + (1.0 - w1) * bins[lo as usize] as f64
-    };
-    Corner {
-        g,
-        rel,
-        phi: phi(rel / sigma),
-        intensity,
+    if r_s < s.r_fbr[side] || idx.is_nan() || idx < 0.0 {
+        return f64::NAN;
     }
+    let lo = idx as usize; // idx ≥ 0: truncation is floor
+    if lo + 1 >= bins.len() {
+        return f64::NAN;
+    }
+    let w1 = idx - lo as f64;
+    w1 * bins[lo + 1] as f64 + (1.0 - w1) * bins[lo] as f64
 }
 
 /// Accumulates swaths into V(q), P(q) and the observing swaths of each cell.
 pub struct ProbabilisticMapper {
     pub grid: Grid,
     params: MapParams,
+    math: CornerMath,
     v: Vec<f64>,
     p: Vec<f64>,
-    observers: Vec<Vec<u32>>,
+    /// (cell, swath) for every accepted observation, in swath order.
+    observations: Vec<(u32, u32)>,
     /// Cells some swath saw with 0 < P < ε (kNN fill candidates).
     faint: Vec<bool>,
-    // Per-corner cache, valid when its key is the current swath and side's.
-    corner_key: Vec<u64>,
-    corner_value: Vec<Corner>,
+    // Per-corner cache, valid when its key is the current swath and side's (0: never).
+    corner_key: Vec<u32>,
+    corner_value: Vec<[f64; 4]>,
     visited: Vec<u32>,
     stamp: u32,
     pub counts: EquationCounts,
     swaths: Vec<SwathPose>,
-    queue: VecDeque<(usize, usize)>,
+    queue: Vec<(u32, u32)>,
 }
 
 impl ProbabilisticMapper {
@@ -200,18 +247,20 @@ impl ProbabilisticMapper {
         let corners = (grid.rows + 1) * (grid.cols + 1);
         ProbabilisticMapper {
             grid,
+            math: CornerMath::new(params.horizontal_opening_rad / 2.0),
             params,
+            // All-zero initial values, so the large arrays come from zeroed pages.
             v: vec![0.0; cells],
             p: vec![0.0; cells],
-            observers: vec![Vec::new(); cells],
+            observations: Vec::new(),
             faint: vec![false; cells],
-            corner_key: vec![u64::MAX; corners],
-            corner_value: vec![Corner::default(); corners],
+            corner_key: vec![0; corners],
+            corner_value: vec![[0.0; 4]; corners],
             visited: vec![0; cells],
             stamp: 0,
             counts: EquationCounts::default(),
             swaths: Vec::new(),
-            queue: VecDeque::new(),
+            queue: Vec::new(),
         }
     }
 
@@ -231,15 +280,18 @@ impl ProbabilisticMapper {
             first_bottom_return(h_stb, roll, beta, alpha),
         ];
         let alt = [h_port, h_stb];
-        let ground = |r: f64, h: f64| (r * r - h * h).max(0.0).sqrt();
+        let ground2 = |r: f64, h: f64| (r * r - h * h).max(0.0);
+        let g2_fbr = [ground2(r_fbr[0], alt[0]), ground2(r_fbr[1], alt[1])];
+        let heading = nav.heading_deg.unwrap_or(0.0).to_radians();
         Some(SwathGeom {
             n: nav.north_m,
             e: nav.east_m,
-            heading: nav.heading_deg.unwrap_or(0.0).to_radians(),
-            cos_h: nav.heading_deg.unwrap_or(0.0).to_radians().cos(),
-            sin_h: nav.heading_deg.unwrap_or(0.0).to_radians().sin(),
-            g_fbr: [ground(r_fbr[0], alt[0]), ground(r_fbr[1], alt[1])],
-            g_max: [ground(ping.range_m, alt[0]), ground(ping.range_m, alt[1])],
+            heading,
+            cos_h: heading.cos(),
+            sin_h: heading.sin(),
+            g_fbr: [g2_fbr[0].sqrt(), g2_fbr[1].sqrt()],
+            g2_fbr,
+            g2_max: [ground2(ping.range_m, alt[0]), ground2(ping.range_m, alt[1])],
             r_fbr,
             alt,
             bins: [&ping.port, &ping.starboard],
@@ -247,17 +299,18 @@ impl ProbabilisticMapper {
         })
     }
 
-    /// What corner (r, c) contributes to the cells around it for `side` of swath `s`, cached
-    /// per swath and side: the corners are shared between neighbouring cells.
-    fn corner_cached(&mut self, s: &SwathGeom<'_>, side: usize, r: usize, c: usize) -> Corner {
+    /// Corner (r, c) for `side` of swath `s`, cached per swath and side (corners are shared
+    /// between neighbouring cells); returns its cache slot too.
+    #[inline]
+    fn corner_cached(&mut self, s: &SwathGeom<'_>, side: usize, r: usize, c: usize) -> usize {
         let k = r * (self.grid.cols + 1) + c;
-        let key = (self.stamp as u64) << 1 | side as u64;
+        let key = self.stamp << 1 | side as u32;
         if self.corner_key[k] != key {
-            let sigma = self.params.horizontal_opening_rad / 2.0;
-            self.corner_value[k] = corner(&self.grid, s, side, r, c, sigma);
+            let k4 = self.math.corner(&self.grid, s, side, r, c);
+            self.corner_value[k] = [k4.g2, k4.rel, k4.phi, k4.intensity];
             self.corner_key[k] = key;
         }
-        self.corner_value[k]
+        k
     }
 
     /// One cell against one side of a swath: eq. (3), and if accepted eq. (5)-(7). Returns
@@ -273,30 +326,34 @@ impl ProbabilisticMapper {
     ) -> bool {
         let eps = self.params.probability_threshold;
         let cell = r * self.grid.cols + c;
-        let sigma = self.params.horizontal_opening_rad / 2.0;
-        let at = |m: &mut Self, rr: usize, cc: usize| {
-            if cached {
-                m.corner_cached(s, side, rr, cc)
+        let at = [(r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1)];
+        let mut slots = [0usize; 4];
+        let mut corners = [Corner::default(); 4];
+        for (j, &(rr, cc)) in at.iter().enumerate() {
+            corners[j] = if cached {
+                slots[j] = self.corner_cached(s, side, rr, cc);
+                let [g2, rel, phi, intensity] = self.corner_value[slots[j]];
+                Corner {
+                    g2,
+                    rel,
+                    phi,
+                    intensity,
+                }
             } else {
-                corner(&m.grid, s, side, rr, cc, sigma)
-            }
-        };
-        let corners = [
-            at(self, r, c),
-            at(self, r, c + 1),
-            at(self, r + 1, c),
-            at(self, r + 1, c + 1),
-        ];
-        let g_hi = corners.iter().map(|k| k.g).fold(0.0, f64::max);
+                self.math.corner(&self.grid, s, side, rr, cc)
+            };
+        }
+        let mut g2_hi: f64 = 0.0;
         let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
         let (mut phi_lo, mut phi_hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for k in &corners {
+            g2_hi = g2_hi.max(k.g2);
             t_lo = t_lo.min(k.rel);
             t_hi = t_hi.max(k.rel);
             phi_lo = phi_lo.min(k.phi);
             phi_hi = phi_hi.max(k.phi);
         }
-        let inside = g_hi > s.g_fbr[side] && g_hi < s.g_max[side] && t_hi - t_lo < PI;
+        let inside = g2_hi > s.g2_fbr[side] && g2_hi < s.g2_max[side] && t_hi - t_lo < PI;
         let prob = if inside {
             self.counts.eq3 += 1;
             // eq. (3): Φ is monotone, so Φ(θ_max/σ) − Φ(θ_min/σ) is the largest corner's Φ
@@ -311,13 +368,23 @@ impl ProbabilisticMapper {
             }
             return false;
         }
-        // eq. (5): mean of the corners' interpolated intensities.
+        // eq. (5): mean of the corners' interpolated intensities, each interpolated once per
+        // swath and side.
         self.counts.eq5 += 1;
         let mut sum = 0.0;
         let mut valid = 0;
-        for k in &corners {
-            if k.intensity.is_finite() {
-                sum += k.intensity;
+        for (j, k) in corners.iter().enumerate() {
+            let value = if k.intensity == PENDING {
+                let value = interpolate(s, side, k.g2);
+                if cached {
+                    self.corner_value[slots[j]][3] = value;
+                }
+                value
+            } else {
+                k.intensity
+            };
+            if value.is_finite() {
+                sum += value;
                 valid += 1;
             }
         }
@@ -325,7 +392,7 @@ impl ProbabilisticMapper {
             let vm = sum / valid as f64;
             self.v[cell] += prob * vm; // eq. (6)
             self.p[cell] += prob; // eq. (7)
-            self.observers[cell].push(id);
+            self.observations.push((cell as u32, id));
         }
         true
     }
@@ -366,40 +433,38 @@ impl ProbabilisticMapper {
             else {
                 continue;
             };
+            // Each cell is queued at most once per swath: it is marked when queued.
+            let (rows, cols) = (self.grid.rows, self.grid.cols);
             for dr in -1i64..=1 {
                 for dc in -1i64..=1 {
                     let (r, c) = (r0 as i64 + dr, c0 as i64 + dc);
-                    if r >= 0
-                        && c >= 0
-                        && (r as usize) < self.grid.rows
-                        && (c as usize) < self.grid.cols
-                    {
-                        self.queue.push_back((r as usize, c as usize));
-                    }
-                }
-            }
-            while let Some((r, c)) = self.queue.pop_front() {
-                let cell = r * self.grid.cols + c;
-                if self.visited[cell] == self.stamp {
-                    continue;
-                }
-                self.visited[cell] = self.stamp;
-                if !self.evaluate_cell(&s, side, r, c, id, true) {
-                    continue;
-                }
-                for (dr, dc) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
-                    let (nr, nc) = (r as i64 + dr, c as i64 + dc);
-                    if nr >= 0
-                        && nc >= 0
-                        && (nr as usize) < self.grid.rows
-                        && (nc as usize) < self.grid.cols
-                    {
-                        let ncell = nr as usize * self.grid.cols + nc as usize;
-                        if self.visited[ncell] != self.stamp {
-                            self.queue.push_back((nr as usize, nc as usize));
+                    if r >= 0 && c >= 0 && (r as usize) < rows && (c as usize) < cols {
+                        let cell = r as usize * cols + c as usize;
+                        if self.visited[cell] != self.stamp {
+                            self.visited[cell] = self.stamp;
+                            self.queue.push((r as u32, c as u32));
                         }
                     }
                 }
+            }
+            // The order of evaluation within a swath does not change the map, so the queue
+            // is a stack.
+            while let Some((r, c)) = self.queue.pop() {
+                let (r, c) = (r as usize, c as usize);
+                if !self.evaluate_cell(&s, side, r, c, id, true) {
+                    continue;
+                }
+                let cell = r * cols + c;
+                let visit = |m: &mut Self, ok: bool, ncell: usize, nr: usize, nc: usize| {
+                    if ok && m.visited[ncell] != m.stamp {
+                        m.visited[ncell] = m.stamp;
+                        m.queue.push((nr as u32, nc as u32));
+                    }
+                };
+                visit(self, r > 0, cell.wrapping_sub(cols), r.wrapping_sub(1), c);
+                visit(self, r + 1 < rows, cell + cols, r + 1, c);
+                visit(self, c > 0, cell.wrapping_sub(1), r, c.wrapping_sub(1));
+                visit(self, c + 1 < cols, cell + 1, r, c + 1);
             }
         }
         true
@@ -464,12 +529,20 @@ impl ProbabilisticMapper {
             let n = near.len().min(self.params.knn_k.max(1));
             filled[k] = near[..n].iter().map(|x| x.1).sum::<f32>() / n as f32;
         }
-        let mut offsets = Vec::with_capacity(cells + 1);
-        let mut obs = Vec::new();
-        offsets.push(0u32);
-        for o in &self.observers {
-            obs.extend_from_slice(o);
-            offsets.push(obs.len() as u32);
+        // The observing swaths of each cell as compressed rows: a counting sort of the
+        // observations by cell, which keeps each cell's swaths in order.
+        let mut offsets = vec![0u32; cells + 1];
+        for &(cell, _) in &self.observations {
+            offsets[cell as usize + 1] += 1;
+        }
+        for k in 0..cells {
+            offsets[k + 1] += offsets[k];
+        }
+        let mut next = offsets.clone();
+        let mut obs = vec![0u32; self.observations.len()];
+        for &(cell, id) in &self.observations {
+            obs[next[cell as usize] as usize] = id;
+            next[cell as usize] += 1;
         }
         SonarMap {
             time: self.swaths.last().map(|s| s.time).unwrap_or_default(),
@@ -517,8 +590,7 @@ pub fn map_batch_with(
     batch: u64,
     method: Method,
 ) -> Option<(SonarMap, EquationCounts)> {
-    let margin = pings.iter().map(|p| p.range_m).fold(0.0, f64::max) + 1.0;
-    let grid = Grid::around(pings, params.resolution_m, margin)?;
+    let grid = Grid::around_swaths(pings, params.resolution_m, params.horizontal_opening_rad)?;
     if method == Method::Knn {
         let mut map = map_knn(pings, grid, params);
         map.batch = batch;

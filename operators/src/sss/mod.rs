@@ -2,6 +2,7 @@
 
 pub mod blind_zone;
 pub mod detector;
+pub mod fastmath;
 pub mod fit;
 pub mod landmarks;
 pub mod map;
