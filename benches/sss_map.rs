@@ -1,7 +1,8 @@
 //! The paper's Table II and III side by side: map generation of 100, 500 and 1000 simulated
 //! swaths at δ_m = 0.1 m with the paper's sonar (single thread), ours against the original
 //! probabilistic method (every cell against every swath) and the kNN method, in one run; and
-//! how often eq. (3), (5) and (8) are evaluated for 100 swaths.
+//! how often eq. (3), (5) and (8) are evaluated for 100 swaths. Ours runs as the `sss.map`
+//! operator does, in working arrays kept from one map to the next.
 //!
 //! The original method is measured on 100 swaths only: its cost is cells × swaths, and the
 //! paper's own figure for 1000 swaths (91 s) would dominate the run.
@@ -12,7 +13,7 @@ use sonarflow_operators::sim::path::PathConfig;
 use sonarflow_operators::sim::sidescan::{SideScanSim, SimConfig};
 use sonarflow_operators::sss::blind_zone::{remove_blind_zone, Config as BlindZone};
 use sonarflow_operators::sss::map::Config as MapConfig;
-use sonarflow_operators::sss::mapper::{map_batch_with, Method};
+use sonarflow_operators::sss::mapper::{map_batch_in, map_batch_with, Method, Workspace};
 use sonarflow_operators::sss::normalize::normalize_side;
 use std::time::{Duration, Instant};
 
@@ -36,10 +37,11 @@ fn swaths(n: usize) -> Vec<SidescanPing> {
         .collect()
 }
 
-fn time_once(pings: &[&SidescanPing], method: Method) -> Duration {
+/// One map, in `ws` (the `sss.map` operator keeps its working arrays from batch to batch).
+fn time_once(pings: &[&SidescanPing], method: Method, ws: &mut Workspace) -> Duration {
     let params = MapConfig::default().params();
     let t0 = Instant::now();
-    std::hint::black_box(map_batch_with(pings, &params, 0, method));
+    std::hint::black_box(map_batch_in(pings, &params, 0, method, ws));
     t0.elapsed()
 }
 
@@ -52,8 +54,9 @@ fn main() {
     g.measurement_time(Duration::from_secs(5));
     for n in [100usize, 500, 1000] {
         let refs: Vec<&SidescanPing> = all[..n].iter().collect();
+        let mut ws = Workspace::default();
         g.bench_function(format!("ours_{n}"), |b| {
-            b.iter(|| map_batch_with(&refs, &params, 0, Method::Proposed))
+            b.iter(|| map_batch_in(&refs, &params, 0, Method::Proposed, &mut ws))
         });
         g.bench_function(format!("knn_{n}"), |b| {
             b.iter(|| map_batch_with(&refs, &params, 0, Method::Knn))
@@ -64,13 +67,14 @@ fn main() {
 
     // One timed run each for the table (the criterion figures above are the careful ones).
     let refs100: Vec<&SidescanPing> = all[..100].iter().collect();
-    let t_orig = time_once(&refs100, Method::Original);
+    let mut ws = Workspace::default();
+    let t_orig = time_once(&refs100, Method::Original, &mut ws);
     let mut rows = Vec::new();
     for n in [100usize, 500, 1000] {
         let refs: Vec<&SidescanPing> = all[..n].iter().collect();
-        let best = |m| {
+        let mut best = |m| {
             (0..3)
-                .map(|_| time_once(&refs, m))
+                .map(|_| time_once(&refs, m, &mut ws))
                 .min()
                 .unwrap_or_default()
         };

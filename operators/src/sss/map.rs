@@ -5,7 +5,7 @@
 //! A last, partial batch is mapped at end of stream.
 
 use super::blind_zone::Config as BlindZoneConfig;
-use super::mapper::{map_batch_with, MapParams, Method};
+use super::mapper::{map_batch_in, MapParams, Method, Workspace};
 use crate::msg::{SidescanPing, SonarMap};
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -95,6 +95,8 @@ pub struct MapOp {
     fresh: usize,
     batches: u64,
     without_nav: u64,
+    /// The mapper's arrays, reused from batch to batch.
+    workspace: Workspace,
 }
 
 impl Operator for MapOp {
@@ -135,6 +137,7 @@ impl Operator for MapOp {
             fresh: 0,
             batches: 0,
             without_nav: 0,
+            workspace: Workspace::default(),
         })))
     }
 }
@@ -142,7 +145,14 @@ impl Operator for MapOp {
 impl MapOp {
     async fn emit(&mut self, out: &mut Outputs) {
         let pings: Vec<&SidescanPing> = self.buffer.iter().map(|p| p.as_ref()).collect();
-        if let Some((map, _)) = map_batch_with(&pings, &self.params, self.batches, self.method) {
+        let mapped = map_batch_in(
+            &pings,
+            &self.params,
+            self.batches,
+            self.method,
+            &mut self.workspace,
+        );
+        if let Some((map, _)) = mapped {
             let t = map.time;
             out.send_msg(0, t, map).await;
             self.batches += 1;

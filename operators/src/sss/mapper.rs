@@ -151,6 +151,9 @@ struct SwathGeom<'a> {
     bin_m: f64,
 }
 
+/// Entries of the corner cache.
+const CORNER_CACHE: usize = 1 << 14;
+
 /// Not yet interpolated (a real intensity is finite or NaN).
 const PENDING: f64 = f64::INFINITY;
 
@@ -220,47 +223,74 @@ fn interpolate(s: &SwathGeom<'_>, side: usize, g2: f64) -> f64 {
     w1 * bins[lo + 1] as f64 + (1.0 - w1) * bins[lo] as f64
 }
 
+/// The mapper's working arrays. A stream of batches hands them from one map to the next
+/// ([`ProbabilisticMapper::with_workspace`], [`ProbabilisticMapper::finish_reusing`]), so
+/// memory is allocated once rather than per map.
+#[derive(Default)]
+pub struct Workspace {
+    v: Vec<f64>,
+    p: Vec<f64>,
+    /// The cells each swath observed: `observed[observed_from[id]..]` up to the next swath's
+    /// start.
+    observed: Vec<u32>,
+    observed_from: Vec<usize>,
+    /// Cells some swath saw with 0 < P < ε (kNN fill candidates).
+    faint: Vec<bool>,
+    /// Corners shared between neighbouring cells: a direct-mapped cache of 16384 corners
+    /// (the corner's index modulo 16384, 640 KB) whose key is the corner and the current
+    /// swath and side (0: empty). A swath's footprint is a thin strip, so its corners rarely
+    /// collide, and a collision only recomputes a corner.
+    corner_key: Vec<u64>,
+    corner_value: Vec<[f64; 4]>,
+    /// The swath that last queued each cell.
+    visited: Vec<u32>,
+    queue: Vec<(u32, u32)>,
+    /// Fill positions of the compressed observer rows.
+    next: Vec<u32>,
+}
+
+/// `v` as `n` copies of `x`, reusing its memory.
+fn reset<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
+    v.clear();
+    v.resize(n, x);
+}
+
 /// Accumulates swaths into V(q), P(q) and the observing swaths of each cell.
 pub struct ProbabilisticMapper {
     pub grid: Grid,
     params: MapParams,
     math: CornerMath,
-    v: Vec<f64>,
-    p: Vec<f64>,
-    /// (cell, swath) for every accepted observation, in swath order.
-    observations: Vec<(u32, u32)>,
-    /// Cells some swath saw with 0 < P < ε (kNN fill candidates).
-    faint: Vec<bool>,
-    // Per-corner cache, valid when its key is the current swath and side's (0: never).
-    corner_key: Vec<u32>,
-    corner_value: Vec<[f64; 4]>,
-    visited: Vec<u32>,
+    ws: Workspace,
     stamp: u32,
     pub counts: EquationCounts,
     swaths: Vec<SwathPose>,
-    queue: Vec<(u32, u32)>,
 }
 
 impl ProbabilisticMapper {
     pub fn new(grid: Grid, params: MapParams) -> Self {
+        Self::with_workspace(grid, params, Workspace::default())
+    }
+
+    /// A mapper working in the arrays of an earlier one.
+    pub fn with_workspace(grid: Grid, params: MapParams, mut ws: Workspace) -> Self {
         let cells = grid.rows * grid.cols;
-        let corners = (grid.rows + 1) * (grid.cols + 1);
+        reset(&mut ws.v, cells, 0.0);
+        reset(&mut ws.p, cells, 0.0);
+        reset(&mut ws.faint, cells, false);
+        reset(&mut ws.visited, cells, 0);
+        reset(&mut ws.corner_key, CORNER_CACHE, 0);
+        reset(&mut ws.corner_value, CORNER_CACHE, [0.0; 4]);
+        ws.observed.clear();
+        ws.observed_from.clear();
+        ws.queue.clear();
         ProbabilisticMapper {
             grid,
             math: CornerMath::new(params.horizontal_opening_rad / 2.0),
             params,
-            // All-zero initial values, so the large arrays come from zeroed pages.
-            v: vec![0.0; cells],
-            p: vec![0.0; cells],
-            observations: Vec::new(),
-            faint: vec![false; cells],
-            corner_key: vec![0; corners],
-            corner_value: vec![[0.0; 4]; corners],
-            visited: vec![0; cells],
+            ws,
             stamp: 0,
             counts: EquationCounts::default(),
             swaths: Vec::new(),
-            queue: Vec::new(),
         }
     }
 
@@ -303,12 +333,13 @@ impl ProbabilisticMapper {
     /// between neighbouring cells); returns its cache slot too.
     #[inline]
     fn corner_cached(&mut self, s: &SwathGeom<'_>, side: usize, r: usize, c: usize) -> usize {
-        let k = r * (self.grid.cols + 1) + c;
-        let key = self.stamp << 1 | side as u32;
-        if self.corner_key[k] != key {
+        let corner = r * (self.grid.cols + 1) + c;
+        let k = corner % CORNER_CACHE;
+        let key = (corner as u64) << 32 | (self.stamp << 1 | side as u32) as u64;
+        if self.ws.corner_key[k] != key {
             let k4 = self.math.corner(&self.grid, s, side, r, c);
-            self.corner_value[k] = [k4.g2, k4.rel, k4.phi, k4.intensity];
-            self.corner_key[k] = key;
+            self.ws.corner_value[k] = [k4.g2, k4.rel, k4.phi, k4.intensity];
+            self.ws.corner_key[k] = key;
         }
         k
     }
@@ -321,7 +352,6 @@ impl ProbabilisticMapper {
         side: usize,
         r: usize,
         c: usize,
-        id: u32,
         cached: bool,
     ) -> bool {
         let eps = self.params.probability_threshold;
@@ -332,7 +362,7 @@ impl ProbabilisticMapper {
         for (j, &(rr, cc)) in at.iter().enumerate() {
             corners[j] = if cached {
                 slots[j] = self.corner_cached(s, side, rr, cc);
-                let [g2, rel, phi, intensity] = self.corner_value[slots[j]];
+                let [g2, rel, phi, intensity] = self.ws.corner_value[slots[j]];
                 Corner {
                     g2,
                     rel,
@@ -364,7 +394,7 @@ impl ProbabilisticMapper {
         };
         if prob < eps {
             if prob > 0.0 {
-                self.faint[cell] = true;
+                self.ws.faint[cell] = true;
             }
             return false;
         }
@@ -377,7 +407,7 @@ impl ProbabilisticMapper {
             let value = if k.intensity == PENDING {
                 let value = interpolate(s, side, k.g2);
                 if cached {
-                    self.corner_value[slots[j]][3] = value;
+                    self.ws.corner_value[slots[j]][3] = value;
                 }
                 value
             } else {
@@ -390,18 +420,19 @@ impl ProbabilisticMapper {
         }
         if valid > 0 {
             let vm = sum / valid as f64;
-            self.v[cell] += prob * vm; // eq. (6)
-            self.p[cell] += prob; // eq. (7)
-            self.observations.push((cell as u32, id));
+            self.ws.v[cell] += prob * vm; // eq. (6)
+            self.ws.p[cell] += prob; // eq. (7)
+            self.ws.observed.push(cell as u32);
         }
         true
     }
 
-    fn push_pose(&mut self, ping: &SidescanPing) -> u32 {
-        let id = self.swaths.len() as u32;
+    /// Records the swath's pose; what it observes from now on is listed under it.
+    fn push_pose(&mut self, ping: &SidescanPing) {
         let Some(nav) = ping.nav.as_ref() else {
-            return id;
+            return;
         };
+        self.ws.observed_from.push(self.ws.observed.len());
         self.swaths.push(SwathPose {
             time: ping.time,
             ping_number: ping.ping_number,
@@ -412,7 +443,6 @@ impl ProbabilisticMapper {
             lat_deg: nav.lat_deg,
             lon_deg: nav.lon_deg,
         });
-        id
     }
 
     /// Adds one swath (Algorithm 1, lines 2-10). Returns false if it has no usable navigation.
@@ -421,7 +451,7 @@ impl ProbabilisticMapper {
             return false;
         };
         self.stamp = self.stamp.wrapping_add(1).max(1);
-        let id = self.push_pose(ping);
+        self.push_pose(ping);
         let res = self.grid.resolution_m;
         for side in 0..2 {
             // Seeds: the cells around the first cell beyond the blind zone on this side.
@@ -440,25 +470,25 @@ impl ProbabilisticMapper {
                     let (r, c) = (r0 as i64 + dr, c0 as i64 + dc);
                     if r >= 0 && c >= 0 && (r as usize) < rows && (c as usize) < cols {
                         let cell = r as usize * cols + c as usize;
-                        if self.visited[cell] != self.stamp {
-                            self.visited[cell] = self.stamp;
-                            self.queue.push((r as u32, c as u32));
+                        if self.ws.visited[cell] != self.stamp {
+                            self.ws.visited[cell] = self.stamp;
+                            self.ws.queue.push((r as u32, c as u32));
                         }
                     }
                 }
             }
             // The order of evaluation within a swath does not change the map, so the queue
             // is a stack.
-            while let Some((r, c)) = self.queue.pop() {
+            while let Some((r, c)) = self.ws.queue.pop() {
                 let (r, c) = (r as usize, c as usize);
-                if !self.evaluate_cell(&s, side, r, c, id, true) {
+                if !self.evaluate_cell(&s, side, r, c, true) {
                     continue;
                 }
                 let cell = r * cols + c;
                 let visit = |m: &mut Self, ok: bool, ncell: usize, nr: usize, nc: usize| {
-                    if ok && m.visited[ncell] != m.stamp {
-                        m.visited[ncell] = m.stamp;
-                        m.queue.push((nr as u32, nc as u32));
+                    if ok && m.ws.visited[ncell] != m.stamp {
+                        m.ws.visited[ncell] = m.stamp;
+                        m.ws.queue.push((nr as u32, nc as u32));
                     }
                 };
                 visit(self, r > 0, cell.wrapping_sub(cols), r.wrapping_sub(1), c);
@@ -477,11 +507,11 @@ impl ProbabilisticMapper {
         let Some(s) = self.geometry(ping) else {
             return false;
         };
-        let id = self.push_pose(ping);
+        self.push_pose(ping);
         for side in 0..2 {
             for r in 0..self.grid.rows {
                 for c in 0..self.grid.cols {
-                    self.evaluate_cell(&s, side, r, c, id, false);
+                    self.evaluate_cell(&s, side, r, c, false);
                 }
             }
         }
@@ -490,61 +520,83 @@ impl ProbabilisticMapper {
 
     /// Finishes the map (Algorithm 1, lines 12-15): eq. (8) and the kNN gap fill.
     #[allow(clippy::needless_range_loop)] // cells are addressed by index in several arrays
-    pub fn finish(mut self, batch: u64) -> SonarMap {
+    pub fn finish(self, batch: u64) -> SonarMap {
+        self.finish_reusing(batch).0
+    }
+
+    /// [`Self::finish`], handing back the working arrays for the next map.
+    pub fn finish_reusing(mut self, batch: u64) -> (SonarMap, Workspace) {
         let cells = self.grid.rows * self.grid.cols;
         let mut intensity = vec![f32::NAN; cells];
+        let mut weight = vec![0f32; cells];
         for k in 0..cells {
-            if self.p[k] > 0.0 {
+            if self.ws.p[k] > 0.0 {
                 self.counts.eq8 += 1;
-                intensity[k] = (self.v[k] / self.p[k]) as f32; // eq. (8)
+                intensity[k] = (self.ws.v[k] / self.ws.p[k]) as f32; // eq. (8)
+                weight[k] = self.ws.p[k] as f32;
             }
         }
-        // kNN gap fill over the faint cells, from observed cells within the distance.
+        // kNN gap fill over the faint cells, from observed cells within the distance: the
+        // neighbourhood's offsets in order of distance (then scan order), so the first k
+        // observed ones are the k nearest.
         let reach = (self.params.knn_max_distance_m / self.grid.resolution_m).ceil() as i64;
         let (rows, cols) = (self.grid.rows as i64, self.grid.cols as i64);
-        let mut filled = intensity.clone();
+        let mut around: Vec<(i64, i64, i64)> = (-reach..=reach)
+            .flat_map(|dr| (-reach..=reach).map(move |dc| (dr * dr + dc * dc, dr, dc)))
+            .filter(|&(d2, _, _)| d2 <= reach * reach)
+            .collect();
+        around.sort_by_key(|x| x.0);
+        let k_max = self.params.knn_k.max(1);
+        let mut fills = Vec::new();
         for k in 0..cells {
-            if !(self.faint[k] && self.p[k] == 0.0) {
+            if !(self.ws.faint[k] && self.ws.p[k] == 0.0) {
                 continue;
             }
             let (r, c) = ((k / self.grid.cols) as i64, (k % self.grid.cols) as i64);
-            let mut near: Vec<(i64, f32)> = Vec::new();
-            for dr in -reach..=reach {
-                for dc in -reach..=reach {
-                    let (nr, nc) = (r + dr, c + dc);
-                    let d2 = dr * dr + dc * dc;
-                    if nr < 0 || nc < 0 || nr >= rows || nc >= cols || d2 > reach * reach {
-                        continue;
-                    }
-                    let v = intensity[(nr * cols + nc) as usize];
-                    if v.is_finite() {
-                        near.push((d2, v));
+            let (mut sum, mut n) = (0f32, 0);
+            for &(_, dr, dc) in &around {
+                let (nr, nc) = (r + dr, c + dc);
+                if nr < 0 || nc < 0 || nr >= rows || nc >= cols {
+                    continue;
+                }
+                let v = intensity[(nr * cols + nc) as usize];
+                if v.is_finite() {
+                    sum += v;
+                    n += 1;
+                    if n == k_max {
+                        break;
                     }
                 }
             }
-            if near.is_empty() {
-                continue;
+            if n > 0 {
+                fills.push((k, sum / n as f32));
             }
-            near.sort_by_key(|x| x.0);
-            let n = near.len().min(self.params.knn_k.max(1));
-            filled[k] = near[..n].iter().map(|x| x.1).sum::<f32>() / n as f32;
         }
-        // The observing swaths of each cell as compressed rows: a counting sort of the
-        // observations by cell, which keeps each cell's swaths in order.
+        for (k, v) in fills {
+            intensity[k] = v;
+        }
+        // The observing swaths of each cell as compressed rows: a counting sort by cell of
+        // what each swath observed, which keeps each cell's swaths in order.
         let mut offsets = vec![0u32; cells + 1];
-        for &(cell, _) in &self.observations {
+        for &cell in &self.ws.observed {
             offsets[cell as usize + 1] += 1;
         }
         for k in 0..cells {
             offsets[k + 1] += offsets[k];
         }
-        let mut next = offsets.clone();
-        let mut obs = vec![0u32; self.observations.len()];
-        for &(cell, id) in &self.observations {
-            obs[next[cell as usize] as usize] = id;
-            next[cell as usize] += 1;
+        let mut next = std::mem::take(&mut self.ws.next);
+        next.clear();
+        next.extend_from_slice(&offsets);
+        let mut obs = vec![0u32; self.ws.observed.len()];
+        self.ws.observed_from.push(self.ws.observed.len());
+        for (id, w) in self.ws.observed_from.windows(2).enumerate() {
+            for &cell in &self.ws.observed[w[0]..w[1]] {
+                obs[next[cell as usize] as usize] = id as u32;
+                next[cell as usize] += 1;
+            }
         }
-        SonarMap {
+        self.ws.next = next;
+        let map = SonarMap {
             time: self.swaths.last().map(|s| s.time).unwrap_or_default(),
             batch,
             origin_north_m: self.grid.origin_north_m,
@@ -552,12 +604,13 @@ impl ProbabilisticMapper {
             resolution_m: self.grid.resolution_m,
             rows: self.grid.rows,
             cols: self.grid.cols,
-            intensity: filled,
-            weight: self.p.iter().map(|&p| p as f32).collect(),
+            intensity,
+            weight,
             observer_offsets: offsets,
             observers: obs,
             swaths: self.swaths,
-        }
+        };
+        (map, self.ws)
     }
 }
 
@@ -590,13 +643,25 @@ pub fn map_batch_with(
     batch: u64,
     method: Method,
 ) -> Option<(SonarMap, EquationCounts)> {
+    map_batch_in(pings, params, batch, method, &mut Workspace::default())
+}
+
+/// [`map_batch_with`] in the working arrays of earlier maps (the `sss.map` operator keeps one
+/// workspace for its stream of batches).
+pub fn map_batch_in(
+    pings: &[&SidescanPing],
+    params: &MapParams,
+    batch: u64,
+    method: Method,
+    ws: &mut Workspace,
+) -> Option<(SonarMap, EquationCounts)> {
     let grid = Grid::around_swaths(pings, params.resolution_m, params.horizontal_opening_rad)?;
     if method == Method::Knn {
         let mut map = map_knn(pings, grid, params);
         map.batch = batch;
         return Some((map, EquationCounts::default()));
     }
-    let mut m = ProbabilisticMapper::new(grid, params.clone());
+    let mut m = ProbabilisticMapper::with_workspace(grid, params.clone(), std::mem::take(ws));
     for p in pings {
         if method == Method::Original {
             m.add_swath_exhaustive(p);
@@ -605,7 +670,8 @@ pub fn map_batch_with(
         }
     }
     let mut counts = m.counts;
-    let map = m.finish(batch);
+    let (map, back) = m.finish_reusing(batch);
+    *ws = back;
     counts.eq8 = map.weight.iter().filter(|&&w| w > 0.0).count() as u64;
     Some((map, counts))
 }
@@ -847,6 +913,28 @@ mod tests {
             }
         }
         assert!(worst < 0.05, "kNN worst relative error {worst}");
+    }
+
+    #[test]
+    fn a_reused_workspace_maps_exactly_as_a_fresh_one() {
+        // The same track over two different seabeds: the second map lands on the same grid
+        // with the same swath numbering, where anything left over from the first would show.
+        let first = synthetic_pings(|n: f64, e: f64| 1.0 + 0.3 * (n * 0.9).sin() * (e * 0.4).cos());
+        let second = synthetic_pings(|n: f64, e: f64| 0.8 + 0.2 * (e * 1.7).sin() + 0.01 * n);
+        let a: Vec<&SidescanPing> = first[100..].iter().collect();
+        let b: Vec<&SidescanPing> = second[100..].iter().collect();
+        let mut ws = Workspace::default();
+        map_batch_in(&a, &params(), 0, Method::Proposed, &mut ws).unwrap();
+        let (reused, c_reused) = map_batch_in(&b, &params(), 1, Method::Proposed, &mut ws).unwrap();
+        let (fresh, c_fresh) = map_batch_with(&b, &params(), 1, Method::Proposed).unwrap();
+        assert_eq!(c_reused, c_fresh);
+        assert_eq!((reused.rows, reused.cols), (fresh.rows, fresh.cols));
+        assert_eq!(reused.observer_offsets, fresh.observer_offsets);
+        assert_eq!(reused.observers, fresh.observers);
+        for (x, y) in reused.intensity.iter().zip(&fresh.intensity) {
+            assert!(x.to_bits() == y.to_bits(), "{x} vs {y}");
+        }
+        assert_eq!(reused.weight, fresh.weight);
     }
 
     #[test]
