@@ -1,8 +1,13 @@
 //! The paper's Table II and III side by side: map generation of 100, 500 and 1000 simulated
 //! swaths at δ_m = 0.1 m with the paper's sonar (single thread), ours against the original
 //! probabilistic method (every cell against every swath) and the kNN method, in one run; and
-//! how often eq. (3), (5) and (8) are evaluated for 100 swaths. Ours runs as the `sss.map`
-//! operator does, in working arrays kept from one map to the next.
+//! how often eq. (3), (5) and (8) are evaluated for 100 swaths.
+//!
+//! All three map the paper's grid: the swaths' positions plus the sonar's range on every side
+//! (for 100 swaths the paper's is "617 · 655 cells with many empty cells"; ours is printed
+//! beside it). Ours runs as the `sss.map` operator does, in working arrays kept from one map
+//! to the next; the operator itself maps a tighter grid around the swaths' footprints, which
+//! is also timed.
 //!
 //! The original method is measured on 100 swaths only: its cost is cells × swaths, and the
 //! paper's own figure for 1000 swaths (91 s) would dominate the run.
@@ -13,7 +18,9 @@ use sonarflow_operators::sim::path::PathConfig;
 use sonarflow_operators::sim::sidescan::{SideScanSim, SimConfig};
 use sonarflow_operators::sss::blind_zone::{remove_blind_zone, Config as BlindZone};
 use sonarflow_operators::sss::map::Config as MapConfig;
-use sonarflow_operators::sss::mapper::{map_batch_in, map_batch_with, Method, Workspace};
+use sonarflow_operators::sss::mapper::{
+    map_batch_in, map_batch_on, EquationCounts, Grid, Method, Workspace,
+};
 use sonarflow_operators::sss::normalize::normalize_side;
 use std::time::{Duration, Instant};
 
@@ -37,12 +44,35 @@ fn swaths(n: usize) -> Vec<SidescanPing> {
         .collect()
 }
 
-/// One map, in `ws` (the `sss.map` operator keeps its working arrays from batch to batch).
-fn time_once(pings: &[&SidescanPing], method: Method, ws: &mut Workspace) -> Duration {
+/// The paper's map area: positions plus range + 1 m on every side.
+fn paper_grid(pings: &[&SidescanPing]) -> Grid {
+    let range = pings.iter().map(|p| p.range_m).fold(0.0, f64::max);
+    Grid::around_positions(pings, MapConfig::default().resolution_m, range + 1.0).expect("grid")
+}
+
+/// One map on the paper's grid, in `ws`.
+fn map(pings: &[&SidescanPing], method: Method, ws: &mut Workspace) -> EquationCounts {
     let params = MapConfig::default().params();
-    let t0 = Instant::now();
-    std::hint::black_box(map_batch_in(pings, &params, 0, method, ws));
-    t0.elapsed()
+    let (_, counts) = map_batch_on(pings, paper_grid(pings), &params, 0, method, ws).expect("map");
+    counts
+}
+
+fn best_of(k: usize, mut f: impl FnMut()) -> Duration {
+    (0..k)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed()
+        })
+        .min()
+        .unwrap_or_default()
+}
+
+/// One row of the table: swaths; ours, kNN and ours on the footprint grid.
+type Row = (usize, Duration, Duration, Duration);
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
 }
 
 fn main() {
@@ -56,53 +86,66 @@ fn main() {
         let refs: Vec<&SidescanPing> = all[..n].iter().collect();
         let mut ws = Workspace::default();
         g.bench_function(format!("ours_{n}"), |b| {
-            b.iter(|| map_batch_in(&refs, &params, 0, Method::Proposed, &mut ws))
+            b.iter(|| map(&refs, Method::Proposed, &mut ws))
         });
         g.bench_function(format!("knn_{n}"), |b| {
-            b.iter(|| map_batch_with(&refs, &params, 0, Method::Knn))
+            b.iter(|| map(&refs, Method::Knn, &mut ws))
+        });
+        g.bench_function(format!("ours_footprint_grid_{n}"), |b| {
+            b.iter(|| map_batch_in(&refs, &params, 0, Method::Proposed, &mut ws))
         });
     }
     g.finish();
     c.final_summary();
 
-    // One timed run each for the table (the criterion figures above are the careful ones).
+    // Best of three timed runs each for the table (the criterion figures above are the
+    // careful ones).
     let refs100: Vec<&SidescanPing> = all[..100].iter().collect();
     let mut ws = Workspace::default();
-    let t_orig = time_once(&refs100, Method::Original, &mut ws);
-    let mut rows = Vec::new();
+    let t_orig = best_of(1, || {
+        map(&refs100, Method::Original, &mut ws);
+    });
+    let mut rows: Vec<Row> = Vec::new();
     for n in [100usize, 500, 1000] {
         let refs: Vec<&SidescanPing> = all[..n].iter().collect();
-        let mut best = |m| {
-            (0..3)
-                .map(|_| time_once(&refs, m, &mut ws))
-                .min()
-                .unwrap_or_default()
-        };
-        rows.push((n, best(Method::Proposed), best(Method::Knn)));
+        let ours = best_of(3, || {
+            map(&refs, Method::Proposed, &mut ws);
+        });
+        let knn = best_of(3, || {
+            map(&refs, Method::Knn, &mut ws);
+        });
+        let tight = best_of(3, || {
+            map_batch_in(&refs, &params, 0, Method::Proposed, &mut ws);
+        });
+        rows.push((n, ours, knn, tight));
     }
-    println!("\nTable II analogue (ms)        n=100     n=500    n=1000");
+    let g100 = paper_grid(&refs100);
     println!(
-        "kNN [20]                  {:>9.1} {:>9.1} {:>9.1}",
-        rows[0].2.as_secs_f64() * 1e3,
-        rows[1].2.as_secs_f64() * 1e3,
-        rows[2].2.as_secs_f64() * 1e3
+        "\nTable II analogue (ms), paper's grid ({} x {} cells for 100 swaths; paper 617 x 655)",
+        g100.rows, g100.cols
     );
+    println!("                          n=100     n=500    n=1000");
+    let line = |name: &str, f: &dyn Fn(&Row) -> Duration| {
+        println!(
+            "{name:<22} {:>9.1} {:>9.1} {:>9.1}",
+            ms(f(&rows[0])),
+            ms(f(&rows[1])),
+            ms(f(&rows[2]))
+        );
+    };
+    line("kNN [20]", &|r| r.2);
     println!(
-        "original probabilistic    {:>9.1}         -         -",
-        t_orig.as_secs_f64() * 1e3
+        "original probabilistic {:>9.1}         -         -",
+        ms(t_orig)
     );
-    println!(
-        "ours                      {:>9.1} {:>9.1} {:>9.1}",
-        rows[0].1.as_secs_f64() * 1e3,
-        rows[1].1.as_secs_f64() * 1e3,
-        rows[2].1.as_secs_f64() * 1e3
-    );
-    println!("paper, ours (i5)               67.1     322.0     908.0");
+    line("ours", &|r| r.1);
+    line("ours, footprint grid", &|r| r.3);
+    println!("paper, ours (i5)            67.1     322.0     908.0");
     let paper = [67.1, 322.0, 908.0];
-    for ((n, ours, _), p) in rows.iter().zip(paper) {
+    for ((n, ours, _, _), p) in rows.iter().zip(paper) {
         println!(
             "ratio: paper / ours at n={n}: {:.1}x faster (target >= 10)",
-            p / (ours.as_secs_f64() * 1e3)
+            p / ms(*ours)
         );
     }
     println!(
@@ -114,8 +157,8 @@ fn main() {
         t_orig.as_secs_f64() / rows[0].1.as_secs_f64()
     );
 
-    let (_, ours) = map_batch_with(&refs100, &params, 0, Method::Proposed).expect("map");
-    let (_, orig) = map_batch_with(&refs100, &params, 0, Method::Original).expect("map");
+    let ours = map(&refs100, Method::Proposed, &mut ws);
+    let orig = map(&refs100, Method::Original, &mut ws);
     println!("\nTable III analogue (100 swaths)     (3)        (5)        (8)");
     println!(
         "original probabilistic     {:>10} {:>10} {:>10}",

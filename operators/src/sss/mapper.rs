@@ -82,6 +82,21 @@ impl Grid {
         })
     }
 
+    /// A grid covering the swaths' positions plus `margin_m` on every side: with the sonar's
+    /// range as the margin, the map of the paper's Table II and III ("617 · 655 cells with many
+    /// empty cells" for 100 swaths), where the along-track margins are never observed.
+    pub fn around_positions(
+        pings: &[&SidescanPing],
+        resolution_m: f64,
+        margin_m: f64,
+    ) -> Option<Grid> {
+        let points = pings
+            .iter()
+            .filter_map(|p| p.nav.as_ref())
+            .map(|n| (n.north_m, n.east_m));
+        Grid::covering(points, resolution_m, margin_m)
+    }
+
     /// A grid covering the swaths' footprints: each swath's position and the ends of its two
     /// sides at maximum range, plus the beam's spread at that range. Beyond 9σ of the
     /// acoustic axis Φ is saturated and no cell can be observed, so the margin is
@@ -647,7 +662,7 @@ pub fn map_batch_with(
 }
 
 /// [`map_batch_with`] in the working arrays of earlier maps (the `sss.map` operator keeps one
-/// workspace for its stream of batches).
+/// workspace for its stream of batches), on a grid around the swaths' footprints.
 pub fn map_batch_in(
     pings: &[&SidescanPing],
     params: &MapParams,
@@ -656,6 +671,18 @@ pub fn map_batch_in(
     ws: &mut Workspace,
 ) -> Option<(SonarMap, EquationCounts)> {
     let grid = Grid::around_swaths(pings, params.resolution_m, params.horizontal_opening_rad)?;
+    map_batch_on(pings, grid, params, batch, method, ws)
+}
+
+/// A batch mapped on the given grid.
+pub fn map_batch_on(
+    pings: &[&SidescanPing],
+    grid: Grid,
+    params: &MapParams,
+    batch: u64,
+    method: Method,
+    ws: &mut Workspace,
+) -> Option<(SonarMap, EquationCounts)> {
     if method == Method::Knn {
         let mut map = map_knn(pings, grid, params);
         map.batch = batch;
