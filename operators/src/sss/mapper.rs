@@ -6,8 +6,10 @@
 //! of its four corners (eq. 3); cells with P ≥ ε are observed by the swath (eq. 4). The cells of
 //! a swath are found by a flood fill per side seeded at the first cell beyond the blind zone,
 //! so per-swath work is proportional to the cells it touches; corner geometry is computed once
-//! per corner and shared between neighbouring cells (a per-swath stamp marks what is current,
-//! so nothing is ever reset). A cell's value from one swath is the mean of its corners'
+//! per corner and shared between neighbouring cells through a small cache keyed by corner,
+//! swath and side, and per-swath stamps mark the cells already queued, so nothing is reset
+//! between swaths. Φ and the corner azimuth come from [`super::fastmath`] (exact to about
+//! 1e-11 where they matter). A cell's value from one swath is the mean of its corners'
 //! intensities, each linearly interpolated between bins at slant range √(ground² + altitude²)
 //! (eq. 5); cells accumulate probability-weighted values (eq. 6, 7) and the map is their ratio
 //! (eq. 8). Last, unobserved cells inside the swept area that some swath saw with 0 < P < ε
