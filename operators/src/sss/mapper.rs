@@ -20,6 +20,8 @@
 
 use super::blind_zone::{first_bottom_return, transducer_altitudes, Config as BlindZoneConfig};
 use super::fastmath::{Azimuth, NormalCdf};
+pub use super::grid::Grid;
+pub use super::knn_map::map_knn;
 use crate::msg::{SidescanPing, SonarMap, SwathPose};
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -41,105 +43,6 @@ pub struct EquationCounts {
     pub eq3: u64,
     pub eq5: u64,
     pub eq8: u64,
-}
-
-/// The map area.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Grid {
-    pub origin_north_m: f64,
-    pub origin_east_m: f64,
-    pub resolution_m: f64,
-    pub rows: usize,
-    pub cols: usize,
-}
-
-impl Grid {
-    /// A grid covering the given (north, east) points plus `margin_m` on every side.
-    pub fn covering(
-        points: impl IntoIterator<Item = (f64, f64)>,
-        resolution_m: f64,
-        margin_m: f64,
-    ) -> Option<Grid> {
-        let (mut n_min, mut n_max) = (f64::INFINITY, f64::NEG_INFINITY);
-        let (mut e_min, mut e_max) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (n, e) in points {
-            n_min = n_min.min(n);
-            n_max = n_max.max(n);
-            e_min = e_min.min(e);
-            e_max = e_max.max(e);
-        }
-        if !(n_max.is_finite() && e_max.is_finite()) {
-            return None;
-        }
-        let origin_north_m = ((n_max + margin_m) / resolution_m).ceil() * resolution_m;
-        let origin_east_m = ((e_min - margin_m) / resolution_m).floor() * resolution_m;
-        let rows = ((origin_north_m - (n_min - margin_m)) / resolution_m).ceil() as usize;
-        let cols = ((e_max + margin_m - origin_east_m) / resolution_m).ceil() as usize;
-        Some(Grid {
-            origin_north_m,
-            origin_east_m,
-            resolution_m,
-            rows,
-            cols,
-        })
-    }
-
-    /// A grid covering the swaths' positions plus `margin_m` on every side: with the sonar's
-    /// range as the margin, the map of the paper's Table II and III ("617 · 655 cells with many
-    /// empty cells" for 100 swaths), where the along-track margins are never observed.
-    pub fn around_positions(
-        pings: &[&SidescanPing],
-        resolution_m: f64,
-        margin_m: f64,
-    ) -> Option<Grid> {
-        let points = pings
-            .iter()
-            .filter_map(|p| p.nav.as_ref())
-            .map(|n| (n.north_m, n.east_m));
-        Grid::covering(points, resolution_m, margin_m)
-    }
-
-    /// A grid covering the swaths' footprints: each swath's position and the ends of its two
-    /// sides at maximum range, plus the beam's spread at that range. Beyond 9σ of the
-    /// acoustic axis Φ is saturated and no cell can be observed, so the margin is
-    /// R·tan(9σ) + 1 m (R + 1 m for beams wider than 10°, where that stops being small).
-    pub fn around_swaths(
-        pings: &[&SidescanPing],
-        resolution_m: f64,
-        horizontal_opening_rad: f64,
-    ) -> Option<Grid> {
-        let range = pings.iter().map(|p| p.range_m).fold(0.0, f64::max);
-        let spread = 4.5 * horizontal_opening_rad; // 9σ, σ = α_h / 2
-        let margin = if spread < 45f64.to_radians() {
-            range * spread.tan() + 1.0
-        } else {
-            range + 1.0
-        };
-        let ends = pings.iter().filter_map(|p| p.nav.as_ref()).flat_map(|nav| {
-            let h = nav.heading_deg.unwrap_or(0.0).to_radians();
-            let (dn, de) = (-h.sin() * range, h.cos() * range); // to starboard
-            [
-                (nav.north_m, nav.east_m),
-                (nav.north_m + dn, nav.east_m + de),
-                (nav.north_m - dn, nav.east_m - de),
-            ]
-        });
-        Grid::covering(ends, resolution_m, margin)
-    }
-
-    fn corner(&self, r: usize, c: usize) -> (f64, f64) {
-        (
-            self.origin_north_m - r as f64 * self.resolution_m,
-            self.origin_east_m + c as f64 * self.resolution_m,
-        )
-    }
-
-    fn cell_of(&self, n: f64, e: f64) -> Option<(usize, usize)> {
-        let r = ((self.origin_north_m - n) / self.resolution_m).floor();
-        let c = ((e - self.origin_east_m) / self.resolution_m).floor();
-        (r >= 0.0 && c >= 0.0 && (r as usize) < self.rows && (c as usize) < self.cols)
-            .then_some((r as usize, c as usize))
-    }
 }
 
 /// eq. (2)-(3): probability that a beam with Gaussian azimuth σ observes the azimuth interval.
@@ -703,99 +606,6 @@ pub fn map_batch_on(
     *ws = back;
     counts.eq8 = map.weight.iter().filter(|&&w| w > 0.0).count() as u64;
     Some((map, counts))
-}
-
-/// The kNN map generation of the paper's reference [20]: every valid bin is placed on the
-/// seabed (flat-seabed ground range from slant range and altitude); each cell takes the mean
-/// of its `knn_k` nearest bins if the nearest lies within `knn_max_distance_m`. Bins are
-/// bucketed by cell for the search.
-pub fn map_knn(pings: &[&SidescanPing], grid: Grid, params: &MapParams) -> SonarMap {
-    let cells = grid.rows * grid.cols;
-    let mut buckets: Vec<Vec<(f32, f32, f32)>> = vec![Vec::new(); cells];
-    let mut swaths = Vec::new();
-    for p in pings {
-        let Some(nav) = p.nav.as_ref() else { continue };
-        let Some(alt) = nav.altitude_m else { continue };
-        let h = nav.heading_deg.unwrap_or(0.0).to_radians();
-        swaths.push(SwathPose {
-            time: p.time,
-            ping_number: p.ping_number,
-            north_m: nav.north_m,
-            east_m: nav.east_m,
-            heading_deg: nav.heading_deg.unwrap_or(0.0),
-            altitude_m: alt,
-            lat_deg: nav.lat_deg,
-            lon_deg: nav.lon_deg,
-        });
-        for (side, bins) in [(-1.0, &p.port), (1.0, &p.starboard)] {
-            let dir = h + side * FRAC_PI_2;
-            for (i, &v) in bins.iter().enumerate() {
-                if !v.is_finite() {
-                    continue;
-                }
-                let r = (i as f64 + 0.5) * p.bin_size_m;
-                if r <= alt {
-                    continue;
-                }
-                let g = (r * r - alt * alt).sqrt();
-                let (n, e) = (nav.north_m + g * dir.cos(), nav.east_m + g * dir.sin());
-                if let Some((rr, cc)) = grid.cell_of(n, e) {
-                    buckets[rr * grid.cols + cc].push((n as f32, e as f32, v));
-                }
-            }
-        }
-    }
-    let reach = (params.knn_max_distance_m / grid.resolution_m).ceil() as i64;
-    let max2 = (params.knn_max_distance_m * params.knn_max_distance_m) as f32;
-    let mut intensity = vec![f32::NAN; cells];
-    let mut near: Vec<(f32, f32)> = Vec::new();
-    for r in 0..grid.rows as i64 {
-        for c in 0..grid.cols as i64 {
-            let (cn, ce) = (
-                grid.origin_north_m - (r as f64 + 0.5) * grid.resolution_m,
-                grid.origin_east_m + (c as f64 + 0.5) * grid.resolution_m,
-            );
-            near.clear();
-            for dr in -reach..=reach {
-                for dc in -reach..=reach {
-                    let (nr, nc) = (r + dr, c + dc);
-                    if nr < 0 || nc < 0 || nr >= grid.rows as i64 || nc >= grid.cols as i64 {
-                        continue;
-                    }
-                    for &(n, e, v) in &buckets[(nr * grid.cols as i64 + nc) as usize] {
-                        let d2 = (n - cn as f32).powi(2) + (e - ce as f32).powi(2);
-                        if d2 <= max2 {
-                            near.push((d2, v));
-                        }
-                    }
-                }
-            }
-            if near.is_empty() {
-                continue;
-            }
-            let k = params.knn_k.max(1).min(near.len());
-            near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
-            intensity[(r * grid.cols as i64 + c) as usize] =
-                near[..k].iter().map(|x| x.1).sum::<f32>() / k as f32;
-        }
-    }
-    SonarMap {
-        time: swaths.last().map(|s| s.time).unwrap_or_default(),
-        batch: 0,
-        origin_north_m: grid.origin_north_m,
-        origin_east_m: grid.origin_east_m,
-        resolution_m: grid.resolution_m,
-        rows: grid.rows,
-        cols: grid.cols,
-        weight: intensity
-            .iter()
-            .map(|v| if v.is_finite() { 1.0 } else { 0.0 })
-            .collect(),
-        intensity,
-        observer_offsets: vec![0; cells + 1],
-        observers: Vec::new(),
-        swaths,
-    }
 }
 
 #[cfg(test)]

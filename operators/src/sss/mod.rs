@@ -4,6 +4,8 @@ pub mod blind_zone;
 pub mod detector;
 pub mod fastmath;
 pub mod fit;
+pub mod grid;
+pub mod knn_map;
 pub mod landmarks;
 pub mod map;
 pub mod mapper;
