@@ -88,7 +88,7 @@ struct Corner {
     intensity: f64,
 }
 
-/// The per-swath constants of the corner computation.
+/// The corner computation's constants (one beam width per map).
 struct CornerMath {
     inv_sigma: f64,
     phi: &'static NormalCdf,
