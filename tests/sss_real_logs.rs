@@ -1,0 +1,156 @@
+//! The side-scan pipeline on the real logs (skipped when the data is absent).
+//!
+//! The Iver2 log's navigation comes in steps: positions in 0.22 m steps of latitude, half the
+//! pings repeating the previous fix, heading jumps of up to 1.9° between pings. At 30 m range a
+//! 1° jump moves the swath's far end by 0.5 m, more than the 1° beam covers, so raw swaths leave
+//! thin unobserved lines across the map; `sss.nav_smooth` (its graph runs it) straightens them.
+
+mod common;
+
+use common::shared_data;
+use sonarflow_operators::msg::{SidescanPing, SonarMap};
+use sonarflow_operators::sources::{common::Origin, xtf::convert};
+use sonarflow_operators::sss::blind_zone::{remove_blind_zone, Config as BlindZone};
+use sonarflow_operators::sss::map::Config as MapConfig;
+use sonarflow_operators::sss::mapper::map_batch;
+use sonarflow_operators::sss::nav_smooth::smoothed;
+use sonarflow_operators::sss::normalize::normalize_side;
+
+/// The Iver2 geometry of `graphs/sss_xtf.toml`.
+const MOUNTING_DEG: f64 = 20.0;
+const OPENING_DEG: f64 = 50.0;
+
+/// Unobserved cells with observed cells on both sides, along the row or along the column: the
+/// thin lines that gaps between swaths leave.
+fn thin_gaps(map: &SonarMap) -> usize {
+    let seen = |r: usize, c: usize| map.weight[map.index(r, c)] > 0.0;
+    let mut gaps = 0;
+    for r in 1..map.rows - 1 {
+        for c in 1..map.cols - 1 {
+            let lone = !seen(r, c)
+                && ((seen(r - 1, c) && seen(r + 1, c)) || (seen(r, c - 1) && seen(r, c + 1)));
+            gaps += lone as usize;
+        }
+    }
+    gaps
+}
+
+/// Blind zone, normalisation and one map of all the pings, as the graph does them.
+fn map_of(mut pings: Vec<SidescanPing>) -> SonarMap {
+    let bz = BlindZone {
+        mounting_angle_deg: MOUNTING_DEG,
+        vertical_opening_deg: OPENING_DEG,
+        ..BlindZone::default()
+    };
+    for p in &mut pings {
+        remove_blind_zone(&bz, p);
+        normalize_side(&mut p.port, 6e-6);
+        normalize_side(&mut p.starboard, 6e-6);
+    }
+    let params = MapConfig {
+        mounting_angle_deg: MOUNTING_DEG,
+        vertical_opening_deg: OPENING_DEG,
+        ..MapConfig::default()
+    }
+    .params();
+    let refs: Vec<&SidescanPing> = pings.iter().collect();
+    map_batch(&refs, &params, 0).expect("a map").0
+}
+
+#[test]
+fn smoothing_the_iver2_navigation_closes_the_gaps_between_swaths() {
+    let Some(path) = shared_data("xtf/scotsman-iver2.xtf") else {
+        return;
+    };
+    let data = std::fs::read(path).unwrap();
+    let raw = convert("iver2", &data, Origin::default()).unwrap().pings;
+    let refs: Vec<&SidescanPing> = raw.iter().collect();
+    let mut smooth = raw.clone();
+    for (i, p) in smooth.iter_mut().enumerate() {
+        p.nav = smoothed(&refs, i, 2.0);
+    }
+    let (before, after) = (map_of(raw), map_of(smooth));
+    let observed = |m: &SonarMap| m.weight.iter().filter(|&&w| w > 0.0).count();
+    let (gaps_before, gaps_after) = (thin_gaps(&before), thin_gaps(&after));
+    println!(
+        "thin gaps: {gaps_before} raw, {gaps_after} smoothed; observed cells {} raw, {} smoothed",
+        observed(&before),
+        observed(&after)
+    );
+    assert!(gaps_before > 1000, "{gaps_before} gaps in the raw map");
+    assert!(
+        gaps_after * 10 < gaps_before,
+        "{gaps_after} gaps smoothed, {gaps_before} raw"
+    );
+    // The same seabed, not a smaller one.
+    assert!(observed(&after) as f64 > 0.95 * observed(&before) as f64);
+}
+
+/// Runs a real-log graph through the command line with its outputs in a fresh folder; returns
+/// the run's metrics and the folder.
+fn run_graph(graph: &str, tag: &str) -> (serde_json::Value, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("sonarflow-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let metrics = dir.join("metrics.json");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(["run", graph, "--quiet", "--set"])
+        .arg(format!("vars.out={}", dir.display()))
+        .arg("--metrics-json")
+        .arg(&metrics)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{graph}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m = serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
+    (m, dir)
+}
+
+/// A node's (messages in, messages out, discarded) from the metrics.
+fn counts(m: &serde_json::Value, node: &str) -> (u64, u64, u64) {
+    let n = m["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|n| n["node"] == node)
+        .unwrap_or_else(|| panic!("no node {node}"));
+    let get = |k: &str| n[k].as_u64().unwrap();
+    (get("messages_in"), get("messages_out"), get("discarded"))
+}
+
+/// The graphs run to the end, map every ping that has navigation and write the mosaic.
+#[test]
+fn the_real_log_graphs_map_every_ping() {
+    for (graph, data, pings, without_nav) in [
+        ("graphs/sss_xtf.toml", "xtf/scotsman-iver2.xtf", 461, 1),
+        (
+            "graphs/sss_humminbird.toml",
+            "humminbird/R01224.DAT",
+            3453,
+            0,
+        ),
+    ] {
+        if shared_data(data).is_none() {
+            continue;
+        }
+        let tag = graph
+            .trim_start_matches("graphs/")
+            .trim_end_matches(".toml");
+        let (m, dir) = run_graph(graph, tag);
+        assert_eq!(counts(&m, "smooth").0, pings, "{graph}: pings smoothed");
+        let (mapped, maps, discarded) = counts(&m, "map");
+        assert_eq!(mapped, pings, "{graph}: pings into the mapper");
+        assert_eq!(discarded, without_nav, "{graph}: pings without navigation");
+        assert!(maps >= pings / 100, "{graph}: {maps} maps");
+        let mosaic = image::open(dir.join("mosaic.png")).unwrap().to_rgb8();
+        assert!(mosaic.width() > 300 && mosaic.height() > 300, "{graph}");
+        assert_eq!(
+            counts(&m, "landmarks").0,
+            maps,
+            "{graph}: every map searched"
+        );
+    }
+}
