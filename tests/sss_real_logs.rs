@@ -111,13 +111,7 @@ fn run_graph(graph: &str, tag: &str) -> (serde_json::Value, std::path::PathBuf) 
 
 /// A node's (messages in, messages out, discarded) from the metrics.
 fn counts(m: &serde_json::Value, node: &str) -> (u64, u64, u64) {
-    let n = m["nodes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|n| n["node"] == node)
-        .unwrap_or_else(|| panic!("no node {node}"));
-    let get = |k: &str| n[k].as_u64().unwrap();
+    let get = |field| common::node_metric(m, node, field);
     (get("messages_in"), get("messages_out"), get("discarded"))
 }
 

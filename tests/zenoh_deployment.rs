@@ -3,6 +3,8 @@
 //! Each test has its own ports. The waits below guard against hangs (a test fails instead of
 //! blocking CI); nothing asserts how fast anything ran.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -90,14 +92,7 @@ impl Run {
 
     /// A number of node `node` in the metrics.
     fn node(&self, node: &str, field: &str) -> u64 {
-        let m = self.metrics();
-        let n = m["nodes"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|n| n["node"] == node)
-            .unwrap_or_else(|| panic!("no node `{node}` in {m}"));
-        n[field].as_u64().unwrap()
+        common::node_metric(&self.metrics(), node, field)
     }
 }
 

@@ -48,3 +48,16 @@ pub fn run_graph_text(text: &str) -> sonarflow::runtime::RunReport {
         .unwrap()
         .block_on(sonarflow::runtime::run(plan, Default::default()))
 }
+
+/// A number of node `node` in the metrics a run wrote with `--metrics-json`.
+pub fn node_metric(metrics: &serde_json::Value, node: &str, field: &str) -> u64 {
+    let n = metrics["nodes"]
+        .as_array()
+        .expect("a `nodes` list")
+        .iter()
+        .find(|n| n["node"] == node)
+        .unwrap_or_else(|| panic!("no node `{node}` in {metrics}"));
+    n[field]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no number `{field}` for node `{node}`"))
+}
