@@ -444,8 +444,9 @@ impl ProbabilisticMapper {
         self.finish_reusing(batch).0
     }
 
-    /// [`Self::finish`], handing back the working arrays for the next map.
-    pub fn finish_reusing(mut self, batch: u64) -> (SonarMap, Workspace) {
+    /// [`Self::finish`], handing back the equation counts (eq. 8 included) and the working
+    /// arrays for the next map.
+    pub fn finish_reusing(mut self, batch: u64) -> (SonarMap, EquationCounts, Workspace) {
         let cells = self.grid.rows * self.grid.cols;
         let mut intensity = vec![f32::NAN; cells];
         let mut weight = vec![0f32; cells];
@@ -530,7 +531,7 @@ impl ProbabilisticMapper {
             observers: obs,
             swaths: self.swaths,
         };
-        (map, self.ws)
+        (map, self.counts, self.ws)
     }
 }
 
@@ -601,10 +602,8 @@ pub fn map_batch_on(
             m.add_swath(p);
         }
     }
-    let mut counts = m.counts;
-    let (map, back) = m.finish_reusing(batch);
+    let (map, counts, back) = m.finish_reusing(batch);
     *ws = back;
-    counts.eq8 = map.weight.iter().filter(|&&w| w > 0.0).count() as u64;
     Some((map, counts))
 }
 
