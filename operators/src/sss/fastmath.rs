@@ -14,8 +14,8 @@ use std::f64::consts::{FRAC_PI_2, PI, SQRT_2};
 use std::sync::OnceLock;
 
 /// Where the table ends: Φ(±9) is 1 or 0 to within 1.2e-19.
-const PHI_RANGE: f64 = 9.0;
-const PHI_STEPS_PER_UNIT: f64 = 128.0;
+pub(crate) const PHI_RANGE: f64 = 9.0;
+pub(crate) const PHI_STEPS_PER_UNIT: f64 = 128.0;
 
 /// Φ by cubic Hermite interpolation of a table of (Φ, h·φ) pairs.
 pub struct NormalCdf {
@@ -38,6 +38,11 @@ impl NormalCdf {
                 .collect();
             NormalCdf { table }
         })
+    }
+
+    /// The (Φ, h·φ) pairs at −9, −9 + h, …, 9.
+    pub(crate) fn table(&self) -> &[[f64; 2]] {
+        &self.table
     }
 
     /// Φ(x).
@@ -69,14 +74,26 @@ pub fn exact_phi(x: f64) -> f64 {
     0.5 * libm::erfc(-x / SQRT_2)
 }
 
+/// The series' coefficients of t³, t⁵, …, t¹¹.
+pub(crate) const ATAN_SERIES: [f64; 5] =
+    [-1.0 / 3.0, 1.0 / 5.0, -1.0 / 7.0, 1.0 / 9.0, -1.0 / 11.0];
+
 /// atan(t) for |t| ≤ 0.1 by its series to t¹¹ (truncation below 1e-13).
 #[inline]
 fn atan_small(t: f64) -> f64 {
+    let [c3, c5, c7, c9, c11] = ATAN_SERIES;
     let t2 = t * t;
-    t * (1.0
-        + t2 * (-1.0 / 3.0
-            + t2 * (1.0 / 5.0 + t2 * (-1.0 / 7.0 + t2 * (1.0 / 9.0 + t2 * (-1.0 / 11.0))))))
+    t * (1.0 + t2 * (c3 + t2 * (c5 + t2 * (c7 + t2 * (c9 + t2 * c11)))))
 }
+
+/// The minimax polynomial's coefficients of a, a³, …, a⁹.
+pub(crate) const ATAN_COARSE: [f64; 5] = [
+    0.999_866_0,
+    -0.330_299_5,
+    0.180_141_0,
+    -0.085_133_0,
+    0.020_835_1,
+];
 
 /// atan2(y, x) to within 1e-5 rad (a minimax polynomial on [0, 1] and the octant symmetries).
 #[inline]
@@ -88,9 +105,8 @@ fn atan2_coarse(y: f64, x: f64) -> f64 {
     }
     let a = lo / hi;
     let s = a * a;
-    let mut r = a
-        * (0.999_866_0
-            + s * (-0.330_299_5 + s * (0.180_141_0 + s * (-0.085_133_0 + s * 0.020_835_1))));
+    let [c1, c3, c5, c7, c9] = ATAN_COARSE;
+    let mut r = a * (c1 + s * (c3 + s * (c5 + s * (c7 + s * c9))));
     if ay > ax {
         r = FRAC_PI_2 - r;
     }
@@ -112,7 +128,7 @@ pub struct Azimuth {
 }
 
 /// |y / x| up to which the azimuth is computed by the series.
-const NEAR_AXIS: f64 = 0.1;
+pub(crate) const NEAR_AXIS: f64 = 0.1;
 
 impl Azimuth {
     /// For a beam of azimuth standard deviation `sigma` (radians): the coarse polynomial is used
@@ -121,6 +137,11 @@ impl Azimuth {
         Azimuth {
             coarse_outside: PHI_RANGE * sigma <= NEAR_AXIS.atan(),
         }
+    }
+
+    /// Whether off the axis the coarse polynomial serves (else the exact `atan2`).
+    pub(crate) fn coarse_outside(&self) -> bool {
+        self.coarse_outside
     }
 
     #[inline]

@@ -87,14 +87,6 @@ impl Grid {
         Grid::covering(ends, resolution_m, margin)
     }
 
-    /// North and east of grid corner (r, c).
-    pub(crate) fn corner(&self, r: usize, c: usize) -> (f64, f64) {
-        (
-            self.origin_north_m - r as f64 * self.resolution_m,
-            self.origin_east_m + c as f64 * self.resolution_m,
-        )
-    }
-
     /// The cell holding a point, if any.
     pub(crate) fn cell_of(&self, n: f64, e: f64) -> Option<(usize, usize)> {
         let r = ((self.origin_north_m - n) / self.resolution_m).floor();

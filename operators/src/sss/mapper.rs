@@ -5,11 +5,13 @@
 //! cell's observation probability is the Gaussian mass between the smallest and largest azimuth
 //! of its four corners (eq. 3); cells with P ≥ ε are observed by the swath (eq. 4). The cells of
 //! a swath are found by a flood fill per side seeded at the first cell beyond the blind zone,
-//! so per-swath work is proportional to the cells it touches; corner geometry is computed once
-//! per corner and shared between neighbouring cells through a small cache keyed by corner,
-//! swath and side, and per-swath stamps mark the cells already queued, so nothing is reset
-//! between swaths. Φ and the corner azimuth come from [`super::fastmath`] (exact to about
-//! 1e-11 where they matter). A cell's value from one swath is the mean of its corners'
+//! so per-swath work is proportional to the cells it touches. Corner geometry is computed once
+//! per corner and shared between neighbouring cells: ahead of the flood fill, for the thin
+//! strip around the acoustic axis that holds every corner it can reach (see [`Strip`]), in
+//! runs along grid lines ([`super::corners`], four corners at a time with AVX2), and through a
+//! small cache for any corner outside it. Per-swath stamps mark the cells already queued, so
+//! nothing is reset between swaths. Φ and the corner azimuth come from [`super::fastmath`]
+//! (exact to about 1e-11 where they matter). A cell's value from one swath is the mean of its corners'
 //! intensities, each linearly interpolated between bins at slant range √(ground² + altitude²)
 //! (eq. 5); cells accumulate probability-weighted values (eq. 6, 7) and the map is their ratio
 //! (eq. 8). Last, unobserved cells inside the swept area that some swath saw with 0 < P < ε
@@ -19,7 +21,8 @@
 //! interpolation is applied to `r / δ_s − 0.5`.
 
 use super::blind_zone::{first_bottom_return, transducer_altitudes, Config as BlindZoneConfig};
-use super::fastmath::{Azimuth, NormalCdf};
+use super::corners::{CornerMath, Frame, PENDING};
+use super::fastmath::NormalCdf;
 pub use super::grid::Grid;
 pub use super::knn_map::map_knn;
 use crate::msg::{SidescanPing, SonarMap, SwathPose};
@@ -69,13 +72,12 @@ struct SwathGeom<'a> {
     r_fbr: [f64; 2],
     bins: [&'a [f32]; 2],
     bin_m: f64,
+    /// Per side, for the corner computation.
+    frames: [Frame; 2],
 }
 
 /// Entries of the corner cache.
 const CORNER_CACHE: usize = 1 << 14;
-
-/// Not yet interpolated (a real intensity is finite or NaN).
-const PENDING: f64 = f64::INFINITY;
 
 /// One corner for one side of one swath: squared ground range, azimuth relative to that
 /// side's acoustic axis in (−π, π], Φ(azimuth/σ) (eq. 2-3), and the intensity at its slant
@@ -88,39 +90,13 @@ struct Corner {
     intensity: f64,
 }
 
-/// The corner computation's constants (one beam width per map).
-struct CornerMath {
-    inv_sigma: f64,
-    phi: &'static NormalCdf,
-    azimuth: Azimuth,
-}
-
-impl CornerMath {
-    fn new(sigma: f64) -> CornerMath {
-        CornerMath {
-            inv_sigma: 1.0 / sigma,
-            phi: NormalCdf::get(),
-            azimuth: Azimuth::new(sigma),
-        }
-    }
-
-    /// Corner (r, c) of `grid` for `side` of swath `s`, intensity pending. In the swath frame
-    /// (ahead along the heading, across to starboard) the starboard axis is +across and the
-    /// port axis −across, so the azimuth relative to the side's axis is atan2(∓along, ±across):
-    /// no angle wrapping.
-    #[inline]
-    fn corner(&self, grid: &Grid, s: &SwathGeom<'_>, side: usize, r: usize, c: usize) -> Corner {
-        let (cn, ce) = grid.corner(r, c);
-        let (dn, de) = (cn - s.n, ce - s.e);
-        let along = dn * s.cos_h + de * s.sin_h;
-        let across = de * s.cos_h - dn * s.sin_h;
-        let sign = if side == 1 { 1.0 } else { -1.0 };
-        let rel = self.azimuth.eval(-sign * along, sign * across);
+impl From<[f64; 4]> for Corner {
+    fn from([g2, rel, phi, intensity]: [f64; 4]) -> Corner {
         Corner {
-            g2: dn * dn + de * de,
+            g2,
             rel,
-            phi: self.phi.eval(rel * self.inv_sigma),
-            intensity: PENDING,
+            phi,
+            intensity,
         }
     }
 }
@@ -145,33 +121,78 @@ fn interpolate(s: &SwathGeom<'_>, side: usize, g2: f64) -> f64 {
 
 /// The mapper's working arrays. A stream of batches hands them from one map to the next
 /// ([`ProbabilisticMapper::with_workspace`], [`ProbabilisticMapper::finish_reusing`]), so
-/// memory is allocated once rather than per map.
+/// memory is allocated once rather than per map. Between maps `v`, `p` and `faint` are all
+/// zero: the end of a map clears the cells it touched (listed in `touched` and `faint_cells`),
+/// and the stamps in `visited` and `corner_key` only grow, so no array is reset as a whole.
 #[derive(Default)]
 pub struct Workspace {
     v: Vec<f64>,
     p: Vec<f64>,
+    /// Cells with P > 0, each once, in the order they were first observed.
+    touched: Vec<u32>,
     /// The cells each swath observed: `observed[observed_from[id]..]` up to the next swath's
     /// start.
     observed: Vec<u32>,
     observed_from: Vec<usize>,
-    /// Cells some swath saw with 0 < P < ε (kNN fill candidates).
+    /// Cells some swath saw with 0 < P < ε (kNN fill candidates), and a list of them.
     faint: Vec<bool>,
-    /// Corners shared between neighbouring cells: a direct-mapped cache of 16384 corners
-    /// (the corner's index modulo 16384, 640 KB) whose key is the corner and the current
-    /// swath and side (0: empty). A swath's footprint is a thin strip, so its corners rarely
-    /// collide, and a collision only recomputes a corner.
+    faint_cells: Vec<u32>,
+    /// Corners outside the strip: a direct-mapped cache of 16384 corners (the corner's index
+    /// modulo 16384, 640 KB) whose key is the corner and the current swath and side (0:
+    /// empty). A collision only recomputes a corner.
     corner_key: Vec<u64>,
+    /// The cache's corners, then the current strip's (see [`Strip`]).
     corner_value: Vec<[f64; 4]>,
+    strip: Strip,
     /// The swath that last queued each cell.
     visited: Vec<u32>,
+    /// The last swath's stamp; it carries on from map to map.
+    stamp: u32,
     queue: Vec<(u32, u32)>,
     /// Fill positions of the compressed observer rows.
     next: Vec<u32>,
 }
 
-/// `v` as `n` copies of `x`, reusing its memory.
-fn reset<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
-    v.clear();
+/// The corners one side of one swath can need, computed ahead of its flood fill: for each
+/// corner line (a row of corners, or a column) that crosses the strip around the acoustic
+/// axis, the run of consecutive corners in it. Lines run along the axis as far as the grid
+/// allows (rows when the axis points more east-west than north-south), so runs are long.
+///
+/// The strip holds every corner the flood fill can reach. An accepted cell (P ≥ ε) has an
+/// azimuth interval reaching within zσ of the axis, Φ(z) = 1 − ε, since otherwise the Gaussian
+/// mass over it is below ε (eq. 3); and all of it lies within the maximum ground range, and
+/// part of it within √2 δ_m of the first bottom return. So it meets the trapezoid
+/// [`Strip::build`] spans around the axis, and the corners of it and of its four neighbours
+/// (the cells the flood fill evaluates next) lie within 2 δ_m, along each grid axis, of that
+/// trapezoid. A corner outside the strip is still found, through the cache.
+#[derive(Default)]
+struct Strip {
+    active: bool,
+    /// Lines are corner rows (positions are columns), or corner columns.
+    rows: bool,
+    first_line: usize,
+    /// Per line from `first_line`: first position, number of corners, and the slot of the
+    /// first in `corner_value`.
+    runs: Vec<(usize, usize, usize)>,
+}
+
+impl Strip {
+    /// The `corner_value` slot of corner (r, c), if the strip holds it.
+    #[inline]
+    fn slot(&self, r: usize, c: usize) -> Option<usize> {
+        let (line, pos) = if self.rows { (r, c) } else { (c, r) };
+        let &(first, len, slot) = self.runs.get(line.wrapping_sub(self.first_line))?;
+        let k = pos.wrapping_sub(first);
+        (k < len).then_some(slot + k)
+    }
+}
+
+/// The largest stamp: a stamp and a side share the low 32 bits of a corner key.
+const LAST_STAMP: u32 = u32::MAX >> 1;
+
+/// `v` at length `n`, new elements `x`.
+fn fit<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
+    v.truncate(n);
     v.resize(n, x);
 }
 
@@ -181,7 +202,6 @@ pub struct ProbabilisticMapper {
     params: MapParams,
     math: CornerMath,
     ws: Workspace,
-    stamp: u32,
     pub counts: EquationCounts,
     swaths: Vec<SwathPose>,
 }
@@ -194,21 +214,24 @@ impl ProbabilisticMapper {
     /// A mapper working in the arrays of an earlier one.
     pub fn with_workspace(grid: Grid, params: MapParams, mut ws: Workspace) -> Self {
         let cells = grid.rows * grid.cols;
-        reset(&mut ws.v, cells, 0.0);
-        reset(&mut ws.p, cells, 0.0);
-        reset(&mut ws.faint, cells, false);
-        reset(&mut ws.visited, cells, 0);
-        reset(&mut ws.corner_key, CORNER_CACHE, 0);
-        reset(&mut ws.corner_value, CORNER_CACHE, [0.0; 4]);
+        // All zero between maps (see [`Workspace`]); only the length changes.
+        fit(&mut ws.v, cells, 0.0);
+        fit(&mut ws.p, cells, 0.0);
+        fit(&mut ws.faint, cells, false);
+        fit(&mut ws.visited, cells, 0);
+        fit(&mut ws.corner_key, CORNER_CACHE, 0);
+        fit(&mut ws.corner_value, CORNER_CACHE, [0.0; 4]);
         ws.observed.clear();
         ws.observed_from.clear();
         ws.queue.clear();
         ProbabilisticMapper {
             grid,
-            math: CornerMath::new(params.horizontal_opening_rad / 2.0),
+            math: CornerMath::new(
+                params.horizontal_opening_rad / 2.0,
+                params.probability_threshold,
+            ),
             params,
             ws,
-            stamp: 0,
             counts: EquationCounts::default(),
             swaths: Vec::new(),
         }
@@ -233,7 +256,18 @@ impl ProbabilisticMapper {
         let ground2 = |r: f64, h: f64| (r * r - h * h).max(0.0);
         let g2_fbr = [ground2(r_fbr[0], alt[0]), ground2(r_fbr[1], alt[1])];
         let heading = nav.heading_deg.unwrap_or(0.0).to_radians();
+        let frame = |sign: f64| Frame {
+            n: nav.north_m,
+            e: nav.east_m,
+            cos_h: heading.cos(),
+            sin_h: heading.sin(),
+            sign,
+            origin_n: self.grid.origin_north_m,
+            origin_e: self.grid.origin_east_m,
+            res: self.grid.resolution_m,
+        };
         Some(SwathGeom {
+            frames: [frame(-1.0), frame(1.0)],
             n: nav.north_m,
             e: nav.east_m,
             heading,
@@ -249,16 +283,120 @@ impl ProbabilisticMapper {
         })
     }
 
+    /// Computes the corners of [`Strip`] for `side` of swath `s` (none for beams so wide
+    /// that the trapezoid stops being thin: their corners go through the cache).
+    fn build_strip(&mut self, s: &SwathGeom<'_>, side: usize) {
+        let strip = &mut self.ws.strip;
+        strip.active = false;
+        strip.runs.clear();
+        self.ws.corner_value.truncate(CORNER_CACHE);
+        let half = self.math.wedge;
+        if half.is_nan() || half >= 0.5 {
+            return;
+        }
+        let g = &self.grid;
+        let res = g.resolution_m;
+        let sign = if side == 1 { 1.0 } else { -1.0 };
+        // The side's axis and the along-track direction, as (north, east).
+        let (un, ue) = (-sign * s.sin_h, sign * s.cos_h);
+        let (wn, we) = (s.cos_h, s.sin_h);
+        let near = (s.g_fbr[side] - 1.5 * res).max(0.0) * half.cos();
+        let far = s.g2_max[side].sqrt();
+        let spread = half.tan();
+        let quad = [(near, -near), (near, near), (far, far), (far, -far)].map(|(x, y)| {
+            (
+                s.n + x * un + y * spread * wn,
+                s.e + x * ue + y * spread * we,
+            )
+        });
+        // Lines run along the grid axis closer to the acoustic axis: (line, position)
+        // coordinates of each vertex, in metres.
+        strip.rows = ue.abs() >= un.abs();
+        let quad = quad.map(|(n, e)| if strip.rows { (n, e) } else { (e, n) });
+        // Index of the first and last line or position in [lo, hi] metres, within `count`.
+        let (on, oe) = (g.origin_north_m, g.origin_east_m);
+        let span = |lo: f64, hi: f64, north: bool, count: usize| -> Option<(usize, usize)> {
+            let (a, b) = if north {
+                ((on - hi) / res, (on - lo) / res)
+            } else {
+                ((lo - oe) / res, (hi - oe) / res)
+            };
+            let (a, b) = (a.ceil().max(0.0), b.floor().min(count as f64));
+            (a <= b).then_some((a as usize, b as usize))
+        };
+        let (line_count, pos_count) = if strip.rows {
+            (g.rows, g.cols)
+        } else {
+            (g.cols, g.rows)
+        };
+        let rho = 2.05 * res;
+        let l_lo = quad.iter().map(|v| v.0).fold(f64::INFINITY, f64::min) - rho;
+        let l_hi = quad.iter().map(|v| v.0).fold(f64::NEG_INFINITY, f64::max) + rho;
+        let Some((first, last)) = span(l_lo, l_hi, strip.rows, line_count) else {
+            return;
+        };
+        strip.first_line = first;
+        let mut slot = CORNER_CACHE;
+        for line in first..=last {
+            let l = if strip.rows {
+                on - line as f64 * res
+            } else {
+                oe + line as f64 * res
+            };
+            // The trapezoid's extent along the line within ±ρ of it.
+            let (band_lo, band_hi) = (l - rho, l + rho);
+            let (mut p_lo, mut p_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for k in 0..4 {
+                let ((la, pa), (lb, pb)) = (quad[k], quad[(k + 1) % 4]);
+                let (t0, t1) = if la == lb {
+                    if la < band_lo || la > band_hi {
+                        continue;
+                    }
+                    (0.0, 1.0)
+                } else {
+                    let (ta, tb) = ((band_lo - la) / (lb - la), (band_hi - la) / (lb - la));
+                    (ta.min(tb).max(0.0), ta.max(tb).min(1.0))
+                };
+                if t0 > t1 {
+                    continue;
+                }
+                for t in [t0, t1] {
+                    let p = pa + t * (pb - pa);
+                    p_lo = p_lo.min(p);
+                    p_hi = p_hi.max(p);
+                }
+            }
+            let run = if p_lo <= p_hi {
+                span(p_lo - rho, p_hi + rho, !strip.rows, pos_count)
+            } else {
+                None
+            };
+            let (a, len) = run.map_or((0, 0), |(a, b)| (a, b - a + 1));
+            strip.runs.push((a, len, slot));
+            slot += len;
+        }
+        strip.active = true;
+        let frame = &s.frames[side];
+        for (i, &(a, len, _)) in strip.runs.iter().enumerate() {
+            let out = &mut self.ws.corner_value;
+            self.math.run(frame, strip.rows, first + i, a, len, out);
+        }
+    }
+
     /// Corner (r, c) for `side` of swath `s`, cached per swath and side (corners are shared
     /// between neighbouring cells); returns its cache slot too.
     #[inline]
     fn corner_cached(&mut self, s: &SwathGeom<'_>, side: usize, r: usize, c: usize) -> usize {
+        if self.ws.strip.active {
+            if let Some(slot) = self.ws.strip.slot(r, c) {
+                return slot;
+            }
+        }
         let corner = r * (self.grid.cols + 1) + c;
         let k = corner % CORNER_CACHE;
-        let key = (corner as u64) << 32 | (self.stamp << 1 | side as u32) as u64;
+        let key = (corner as u64) << 32 | (self.ws.stamp << 1 | side as u32) as u64;
         if self.ws.corner_key[k] != key {
-            let k4 = self.math.corner(&self.grid, s, side, r, c);
-            self.ws.corner_value[k] = [k4.g2, k4.rel, k4.phi, k4.intensity];
+            self.ws.corner_value[k] = self.math.corner(&s.frames[side], r, c);
             self.ws.corner_key[k] = key;
         }
         k
@@ -290,7 +428,7 @@ impl ProbabilisticMapper {
                     intensity,
                 }
             } else {
-                self.math.corner(&self.grid, s, side, rr, cc)
+                self.math.corner(&s.frames[side], rr, cc).into()
             };
         }
         let mut g2_hi: f64 = 0.0;
@@ -312,9 +450,10 @@ impl ProbabilisticMapper {
         } else {
             0.0
         };
-        if prob < eps {
-            if prob > 0.0 {
+        if prob < eps || prob == 0.0 {
+            if prob > 0.0 && !self.ws.faint[cell] {
                 self.ws.faint[cell] = true;
+                self.ws.faint_cells.push(cell as u32);
             }
             return false;
         }
@@ -339,7 +478,15 @@ impl ProbabilisticMapper {
             }
         }
         if valid > 0 {
-            let vm = sum / valid as f64;
+            let vm = match valid {
+                4 => sum * 0.25, // exact: the same as sum / 4.0, without the division
+                2 => sum * 0.5,
+                1 => sum,
+                _ => sum / 3.0,
+            };
+            if self.ws.p[cell] == 0.0 && prob > 0.0 {
+                self.ws.touched.push(cell as u32);
+            }
             self.ws.v[cell] += prob * vm; // eq. (6)
             self.ws.p[cell] += prob; // eq. (7)
             self.ws.observed.push(cell as u32);
@@ -370,10 +517,17 @@ impl ProbabilisticMapper {
         let Some(s) = self.geometry(ping) else {
             return false;
         };
-        self.stamp = self.stamp.wrapping_add(1).max(1);
+        if self.ws.stamp == LAST_STAMP {
+            // After two billion swaths in one workspace the stamps start again.
+            self.ws.visited.fill(0);
+            self.ws.corner_key.fill(0);
+            self.ws.stamp = 0;
+        }
+        self.ws.stamp += 1;
         self.push_pose(ping);
         let res = self.grid.resolution_m;
         for side in 0..2 {
+            self.build_strip(&s, side);
             // Seeds: the cells around the first cell beyond the blind zone on this side.
             let dir = s.heading + if side == 1 { FRAC_PI_2 } else { -FRAC_PI_2 };
             let g0 = s.g_fbr[side] + res;
@@ -390,8 +544,8 @@ impl ProbabilisticMapper {
                     let (r, c) = (r0 as i64 + dr, c0 as i64 + dc);
                     if r >= 0 && c >= 0 && (r as usize) < rows && (c as usize) < cols {
                         let cell = r as usize * cols + c as usize;
-                        if self.ws.visited[cell] != self.stamp {
-                            self.ws.visited[cell] = self.stamp;
+                        if self.ws.visited[cell] != self.ws.stamp {
+                            self.ws.visited[cell] = self.ws.stamp;
                             self.ws.queue.push((r as u32, c as u32));
                         }
                     }
@@ -406,8 +560,8 @@ impl ProbabilisticMapper {
                 }
                 let cell = r * cols + c;
                 let visit = |m: &mut Self, ok: bool, ncell: usize, nr: usize, nc: usize| {
-                    if ok && m.ws.visited[ncell] != m.stamp {
-                        m.ws.visited[ncell] = m.stamp;
+                    if ok && m.ws.visited[ncell] != m.ws.stamp {
+                        m.ws.visited[ncell] = m.ws.stamp;
                         m.ws.queue.push((nr as u32, nc as u32));
                     }
                 };
@@ -450,13 +604,12 @@ impl ProbabilisticMapper {
         let cells = self.grid.rows * self.grid.cols;
         let mut intensity = vec![f32::NAN; cells];
         let mut weight = vec![0f32; cells];
-        for k in 0..cells {
-            if self.ws.p[k] > 0.0 {
-                self.counts.eq8 += 1;
-                intensity[k] = (self.ws.v[k] / self.ws.p[k]) as f32; // eq. (8)
-                weight[k] = self.ws.p[k] as f32;
-            }
+        for &k in &self.ws.touched {
+            let k = k as usize;
+            intensity[k] = (self.ws.v[k] / self.ws.p[k]) as f32; // eq. (8)
+            weight[k] = self.ws.p[k] as f32;
         }
+        self.counts.eq8 += self.ws.touched.len() as u64;
         // kNN gap fill over the faint cells, from observed cells within the distance: the
         // neighbourhood's offsets in order of distance (then scan order), so the first k
         // observed ones are the k nearest.
@@ -469,8 +622,9 @@ impl ProbabilisticMapper {
         around.sort_by_key(|x| x.0);
         let k_max = self.params.knn_k.max(1);
         let mut fills = Vec::new();
-        for k in 0..cells {
-            if !(self.ws.faint[k] && self.ws.p[k] == 0.0) {
+        for &k in &self.ws.faint_cells {
+            let k = k as usize;
+            if self.ws.p[k] != 0.0 {
                 continue;
             }
             let (r, c) = ((k / self.grid.cols) as i64, (k % self.grid.cols) as i64);
@@ -517,6 +671,16 @@ impl ProbabilisticMapper {
             }
         }
         self.ws.next = next;
+        // Leave the working arrays all zero for the next map.
+        for &k in &self.ws.touched {
+            self.ws.v[k as usize] = 0.0;
+            self.ws.p[k as usize] = 0.0;
+        }
+        for &k in &self.ws.faint_cells {
+            self.ws.faint[k as usize] = false;
+        }
+        self.ws.touched.clear();
+        self.ws.faint_cells.clear();
         let map = SonarMap {
             time: self.swaths.last().map(|s| s.time).unwrap_or_default(),
             batch,

@@ -1,6 +1,7 @@
 //! The side-scan landmark pipeline of 000_d5d68a332894a7fd.txt: blind zone, normalisation, map.
 
 pub mod blind_zone;
+mod corners;
 pub mod detector;
 pub mod fastmath;
 pub mod fit;

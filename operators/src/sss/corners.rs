@@ -1,0 +1,305 @@
+//! The map's grid corners seen from one side of one swath (000_d5d68a332894a7fd.txt, eq. 2-3):
+//! squared ground range, azimuth relative to the side's acoustic axis, and Φ(azimuth / σ).
+//!
+//! [`CornerMath::corner`] computes one corner; [`CornerMath::run`] computes a run of
+//! consecutive corners along a grid row or column, four at a time with AVX2 where the CPU has
+//! it (checked at run time). Both perform the same floating-point operations in the same
+//! order (no fused multiply-add), so they give the same bits; a test holds them to it.
+
+use super::fastmath::{
+    exact_phi, Azimuth, NormalCdf, ATAN_COARSE, ATAN_SERIES, NEAR_AXIS, PHI_RANGE,
+    PHI_STEPS_PER_UNIT,
+};
+
+/// Not yet interpolated (a real intensity is finite or NaN).
+pub(crate) const PENDING: f64 = f64::INFINITY;
+
+/// One side of one swath over one grid.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Frame {
+    /// The transducer's north and east, metres.
+    pub n: f64,
+    pub e: f64,
+    pub cos_h: f64,
+    pub sin_h: f64,
+    /// +1 for starboard, −1 for port.
+    pub sign: f64,
+    /// The grid's corner (0, 0) and its cell size.
+    pub origin_n: f64,
+    pub origin_e: f64,
+    pub res: f64,
+}
+
+/// The corner computation's constants (one beam width and threshold per map).
+pub(crate) struct CornerMath {
+    pub inv_sigma: f64,
+    phi: &'static NormalCdf,
+    azimuth: Azimuth,
+    /// Half the angle of the wedge around the axis that accepted cells reach into, with a
+    /// margin: (z + 0.05) σ for Φ(z) = 1 − ε (see the mapper's strip).
+    pub wedge: f64,
+    avx2: bool,
+}
+
+impl CornerMath {
+    pub fn new(sigma: f64, eps: f64) -> CornerMath {
+        // z by bisection on Φ, within the table's range.
+        // With ε = 0 every cell with P > 0 counts: the whole table's range.
+        let (mut lo, mut hi) = (0.0f64, PHI_RANGE);
+        if exact_phi(0.0) >= 1.0 - eps {
+            hi = 0.0;
+        }
+        for _ in 0..if eps > 0.0 { 60 } else { 0 } {
+            let mid = 0.5 * (lo + hi);
+            if exact_phi(mid) < 1.0 - eps {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        CornerMath {
+            inv_sigma: 1.0 / sigma,
+            phi: NormalCdf::get(),
+            azimuth: Azimuth::new(sigma),
+            wedge: (hi + 0.05) * sigma,
+            avx2: avx2_available(),
+        }
+    }
+
+    /// Corner (r, c): [g², azimuth, Φ(azimuth/σ), intensity pending]. In the swath frame
+    /// (ahead along the heading, across to starboard) the starboard axis is +across and the
+    /// port axis −across, so the azimuth relative to the side's axis is atan2(∓along, ±across):
+    /// no angle wrapping.
+    #[inline]
+    pub fn corner(&self, f: &Frame, r: usize, c: usize) -> [f64; 4] {
+        let cn = f.origin_n - r as f64 * f.res;
+        let ce = f.origin_e + c as f64 * f.res;
+        let (dn, de) = (cn - f.n, ce - f.e);
+        let along = dn * f.cos_h + de * f.sin_h;
+        let across = de * f.cos_h - dn * f.sin_h;
+        let rel = self.azimuth.eval(-f.sign * along, f.sign * across);
+        [
+            dn * dn + de * de,
+            rel,
+            self.phi.eval(rel * self.inv_sigma), // eq. (3)'s Φ, p(θ) of eq. (2)
+            PENDING,
+        ]
+    }
+
+    /// Appends the corners `first..first + len` of corner row `line` (`rows`) or corner
+    /// column `line` to `out`, as [`Self::corner`] would compute them.
+    pub fn run(
+        &self,
+        f: &Frame,
+        rows: bool,
+        line: usize,
+        first: usize,
+        len: usize,
+        out: &mut Vec<[f64; 4]>,
+    ) {
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 && self.azimuth.coarse_outside() {
+            out.reserve(len);
+            // SAFETY: AVX2 is present (checked at run time in `avx2_available`).
+            done = unsafe { avx2::run(self, f, rows, line, first, len, out) };
+        }
+        for pos in first + done..first + len {
+            let (r, c) = if rows { (line, pos) } else { (pos, line) };
+            out.push(self.corner(f, r, c));
+        }
+    }
+}
+
+fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::*;
+    use std::arch::x86_64::*;
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    /// The whole groups of four of [`CornerMath::run`]; returns how many corners it appended.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn run(
+        m: &CornerMath,
+        f: &Frame,
+        rows: bool,
+        line: usize,
+        first: usize,
+        len: usize,
+        out: &mut Vec<[f64; 4]>,
+    ) -> usize {
+        let table = m.phi.table();
+        let last = (table.len() - 2) as f64;
+        let base = table.as_ptr() as *const f64;
+        let set = |x: f64| _mm256_set1_pd(x);
+        let (res, cos_h, sin_h) = (set(f.res), set(f.cos_h), set(f.sin_h));
+        let (neg_sign, sign) = (set(-f.sign), set(f.sign));
+        let abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
+        let zero = _mm256_setzero_pd();
+        let line_f = set(line as f64);
+        let mut k = 0;
+        while k + 4 <= len {
+            let p0 = (first + k) as f64;
+            let pos = _mm256_set_pd(p0 + 3.0, p0 + 2.0, p0 + 1.0, p0);
+            let (r, c) = if rows { (line_f, pos) } else { (pos, line_f) };
+            let cn = _mm256_sub_pd(set(f.origin_n), _mm256_mul_pd(r, res));
+            let ce = _mm256_add_pd(set(f.origin_e), _mm256_mul_pd(c, res));
+            let dn = _mm256_sub_pd(cn, set(f.n));
+            let de = _mm256_sub_pd(ce, set(f.e));
+            let along = _mm256_add_pd(_mm256_mul_pd(dn, cos_h), _mm256_mul_pd(de, sin_h));
+            let across = _mm256_sub_pd(_mm256_mul_pd(de, cos_h), _mm256_mul_pd(dn, sin_h));
+            let y = _mm256_mul_pd(neg_sign, along);
+            let x = _mm256_mul_pd(sign, across);
+            // Azimuth: the series near the axis, the coarse polynomial elsewhere.
+            let (ax, ay) = (_mm256_and_pd(x, abs_mask), _mm256_and_pd(y, abs_mask));
+            let near = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(x, zero),
+                _mm256_cmp_pd::<_CMP_LT_OQ>(ay, _mm256_mul_pd(set(NEAR_AXIS), x)),
+            );
+            let t = _mm256_div_pd(y, x);
+            let t2 = _mm256_mul_pd(t, t);
+            let [c3, c5, c7, c9, c11] = ATAN_SERIES.map(set);
+            let mut poly = _mm256_add_pd(c9, _mm256_mul_pd(t2, c11));
+            poly = _mm256_add_pd(c7, _mm256_mul_pd(t2, poly));
+            poly = _mm256_add_pd(c5, _mm256_mul_pd(t2, poly));
+            poly = _mm256_add_pd(c3, _mm256_mul_pd(t2, poly));
+            poly = _mm256_add_pd(set(1.0), _mm256_mul_pd(t2, poly));
+            let series = _mm256_mul_pd(t, poly);
+            let rel = if _mm256_movemask_pd(near) == 0xF {
+                series
+            } else {
+                let steep = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, ay);
+                let lo = _mm256_blendv_pd(ay, ax, steep);
+                let hi = _mm256_blendv_pd(ax, ay, steep);
+                let a = _mm256_div_pd(lo, hi);
+                let s = _mm256_mul_pd(a, a);
+                let [d1, d3, d5, d7, d9] = ATAN_COARSE.map(set);
+                let mut q = _mm256_add_pd(d7, _mm256_mul_pd(s, d9));
+                q = _mm256_add_pd(d5, _mm256_mul_pd(s, q));
+                q = _mm256_add_pd(d3, _mm256_mul_pd(s, q));
+                q = _mm256_add_pd(d1, _mm256_mul_pd(s, q));
+                let mut rr = _mm256_mul_pd(a, q);
+                rr = _mm256_blendv_pd(rr, _mm256_sub_pd(set(FRAC_PI_2), rr), steep);
+                let behind = _mm256_cmp_pd::<_CMP_LT_OQ>(x, zero);
+                rr = _mm256_blendv_pd(rr, _mm256_sub_pd(set(PI), rr), behind);
+                let below = _mm256_cmp_pd::<_CMP_LT_OQ>(y, zero);
+                rr = _mm256_blendv_pd(rr, _mm256_xor_pd(rr, set(-0.0)), below);
+                rr = _mm256_blendv_pd(rr, zero, _mm256_cmp_pd::<_CMP_EQ_OQ>(hi, zero));
+                _mm256_blendv_pd(rr, series, near)
+            };
+            // Φ(rel / σ) by the Hermite table, 0 and 1 beyond ±9.
+            let xs = _mm256_mul_pd(rel, set(m.inv_sigma));
+            let u = _mm256_mul_pd(_mm256_add_pd(xs, set(PHI_RANGE)), set(PHI_STEPS_PER_UNIT));
+            let uc = _mm256_max_pd(_mm256_min_pd(u, set(last)), zero);
+            let i = _mm256_cvttpd_epi32(uc);
+            let t = _mm256_sub_pd(u, _mm256_cvtepi32_pd(i));
+            let i2 = _mm_add_epi32(i, i); // index of Φ in the flat table
+            let p0 = _mm256_i32gather_pd::<8>(base, i2);
+            let m0 = _mm256_i32gather_pd::<8>(base.add(1), i2);
+            let p1 = _mm256_i32gather_pd::<8>(base.add(2), i2);
+            let m1 = _mm256_i32gather_pd::<8>(base.add(3), i2);
+            let t2 = _mm256_mul_pd(t, t);
+            let t3 = _mm256_mul_pd(t2, t);
+            let h00 = _mm256_add_pd(
+                _mm256_sub_pd(_mm256_mul_pd(set(2.0), t3), _mm256_mul_pd(set(3.0), t2)),
+                set(1.0),
+            );
+            let h10 = _mm256_add_pd(_mm256_sub_pd(t3, _mm256_mul_pd(set(2.0), t2)), t);
+            let h01 = _mm256_add_pd(_mm256_mul_pd(set(-2.0), t3), _mm256_mul_pd(set(3.0), t2));
+            let h11 = _mm256_sub_pd(t3, t2);
+            let mut phi = _mm256_add_pd(_mm256_mul_pd(h00, p0), _mm256_mul_pd(h10, m0));
+            phi = _mm256_add_pd(phi, _mm256_mul_pd(h01, p1));
+            phi = _mm256_add_pd(phi, _mm256_mul_pd(h11, m1));
+            let below = _mm256_or_pd(
+                _mm256_cmp_pd::<_CMP_LE_OQ>(xs, set(-PHI_RANGE)),
+                _mm256_cmp_pd::<_CMP_UNORD_Q>(xs, xs),
+            );
+            let above = _mm256_cmp_pd::<_CMP_GE_OQ>(xs, set(PHI_RANGE));
+            phi = _mm256_blendv_pd(phi, zero, below);
+            phi = _mm256_blendv_pd(phi, set(1.0), above);
+            let g2 = _mm256_add_pd(_mm256_mul_pd(dn, dn), _mm256_mul_pd(de, de));
+            // Four [g², rel, Φ, pending] corners from the four vectors.
+            let pending = set(PENDING);
+            let a = _mm256_unpacklo_pd(g2, rel);
+            let b = _mm256_unpackhi_pd(g2, rel);
+            let cc = _mm256_unpacklo_pd(phi, pending);
+            let d = _mm256_unpackhi_pd(phi, pending);
+            let at = out.len();
+            let dst = out.as_mut_ptr().add(at) as *mut f64;
+            _mm256_storeu_pd(dst, _mm256_permute2f128_pd::<0x20>(a, cc));
+            _mm256_storeu_pd(dst.add(4), _mm256_permute2f128_pd::<0x20>(b, d));
+            _mm256_storeu_pd(dst.add(8), _mm256_permute2f128_pd::<0x31>(a, cc));
+            _mm256_storeu_pd(dst.add(12), _mm256_permute2f128_pd::<0x31>(b, d));
+            out.set_len(at + 4);
+            k += 4;
+        }
+        k
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every corner of runs in both directions, for headings all round and both sides, near
+    /// and far from the transducer: the run gives exactly the single corners' bits.
+    #[test]
+    fn runs_match_single_corners_bit_for_bit() {
+        let math = CornerMath::new(0.5f64.to_radians(), 0.1);
+        let mut out = Vec::new();
+        let mut checked = 0;
+        for h in 0..73 {
+            let heading = (h as f64 * 5.0 + 0.3).to_radians();
+            for sign in [-1.0, 1.0] {
+                let f = Frame {
+                    n: 12.34,
+                    e: -5.67,
+                    cos_h: heading.cos(),
+                    sin_h: heading.sin(),
+                    sign,
+                    origin_n: 40.0,
+                    origin_e: -40.0,
+                    res: 0.1,
+                };
+                for rows in [true, false] {
+                    for line in [0usize, 277, 400, 523, 800] {
+                        out.clear();
+                        math.run(&f, rows, line, 3, 797, &mut out);
+                        assert_eq!(out.len(), 797);
+                        for (k, got) in out.iter().enumerate() {
+                            let (r, c) = if rows { (line, 3 + k) } else { (3 + k, line) };
+                            let want = math.corner(&f, r, c);
+                            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{r} {c}");
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 1_000_000);
+        assert!(math.avx2 || !avx2_available());
+    }
+
+    #[test]
+    fn the_wedge_is_the_acceptance_quantile() {
+        let sigma = 0.01;
+        // Φ(1.2816) = 0.9: ε = 0.1.
+        assert!((CornerMath::new(sigma, 0.1).wedge / sigma - 1.2816 - 0.05).abs() < 1e-3);
+        assert!((CornerMath::new(sigma, 0.5).wedge / sigma - 0.05).abs() < 1e-9);
+        assert!((CornerMath::new(sigma, 0.0).wedge / sigma - 9.05).abs() < 1e-9);
+    }
+}
