@@ -128,6 +128,15 @@ mod avx2 {
     use std::arch::x86_64::*;
     use std::f64::consts::{FRAC_PI_2, PI};
 
+    /// c₀ + x (c₁ + x (c₂ + …)), innermost first, as the scalar code nests it.
+    #[target_feature(enable = "avx2")]
+    fn horner(x: __m256d, c: &[f64]) -> __m256d {
+        let (last, rest) = c.split_last().expect("coefficients");
+        rest.iter().rev().fold(_mm256_set1_pd(*last), |acc, &ck| {
+            _mm256_add_pd(_mm256_set1_pd(ck), _mm256_mul_pd(x, acc))
+        })
+    }
+
     /// The whole groups of four of [`CornerMath::run`]; returns how many corners it appended.
     ///
     /// # Safety
@@ -172,13 +181,8 @@ mod avx2 {
             );
             let t = _mm256_div_pd(y, x);
             let t2 = _mm256_mul_pd(t, t);
-            let [c3, c5, c7, c9, c11] = ATAN_SERIES.map(set);
-            let mut poly = _mm256_add_pd(c9, _mm256_mul_pd(t2, c11));
-            poly = _mm256_add_pd(c7, _mm256_mul_pd(t2, poly));
-            poly = _mm256_add_pd(c5, _mm256_mul_pd(t2, poly));
-            poly = _mm256_add_pd(c3, _mm256_mul_pd(t2, poly));
-            poly = _mm256_add_pd(set(1.0), _mm256_mul_pd(t2, poly));
-            let series = _mm256_mul_pd(t, poly);
+            let [c3, c5, c7, c9, c11] = ATAN_SERIES;
+            let series = _mm256_mul_pd(t, horner(t2, &[1.0, c3, c5, c7, c9, c11]));
             let rel = if _mm256_movemask_pd(near) == 0xF {
                 series
             } else {
@@ -187,12 +191,7 @@ mod avx2 {
                 let hi = _mm256_blendv_pd(ax, ay, steep);
                 let a = _mm256_div_pd(lo, hi);
                 let s = _mm256_mul_pd(a, a);
-                let [d1, d3, d5, d7, d9] = ATAN_COARSE.map(set);
-                let mut q = _mm256_add_pd(d7, _mm256_mul_pd(s, d9));
-                q = _mm256_add_pd(d5, _mm256_mul_pd(s, q));
-                q = _mm256_add_pd(d3, _mm256_mul_pd(s, q));
-                q = _mm256_add_pd(d1, _mm256_mul_pd(s, q));
-                let mut rr = _mm256_mul_pd(a, q);
+                let mut rr = _mm256_mul_pd(a, horner(s, &ATAN_COARSE));
                 rr = _mm256_blendv_pd(rr, _mm256_sub_pd(set(FRAC_PI_2), rr), steep);
                 let behind = _mm256_cmp_pd::<_CMP_LT_OQ>(x, zero);
                 rr = _mm256_blendv_pd(rr, _mm256_sub_pd(set(PI), rr), behind);
