@@ -6,13 +6,17 @@
 //! of its four corners (eq. 3); cells with P ≥ ε are observed by the swath (eq. 4). The cells of
 //! a swath are found by a flood fill per side seeded at the first cell beyond the blind zone,
 //! so per-swath work is proportional to the cells it touches. Corner geometry is computed once
-//! per corner and shared between neighbouring cells: ahead of the flood fill, for the thin
-//! strip around the acoustic axis that holds every corner it can reach (see [`Strip`]), in
-//! runs along grid lines ([`super::corners`], four corners at a time with AVX2), and through a
-//! small cache for any corner outside it. Per-swath stamps mark the cells already queued, so
-//! nothing is reset between swaths. Φ and the corner azimuth come from [`super::fastmath`]
-//! (exact to about 1e-11 where they matter). A cell's value from one swath is the mean of its corners'
-//! intensities, each linearly interpolated between bins at slant range √(ground² + altitude²)
+//! per corner and shared between neighbouring cells. Ahead of the fill, for the thin strip
+//! around the acoustic axis that holds every cell and corner the fill can reach (see
+//! [`Strip`]), the corners, their intensities and the cells' probabilities are computed in
+//! runs along grid lines, four at a time with AVX2 where the CPU has it
+//! ([`super::corners`]); the fill then runs over the strip span by span. Should a fill ever
+//! leave its strip, that side is redone by the general fill, cell by cell, with corners through
+//! a small cache; both evaluate, accept and enter exactly the same cells (tested bit for bit).
+//! Per-swath stamps mark the cells already queued, so nothing is reset between swaths. Φ and the
+//! corner azimuth come from [`super::fastmath`] (exact to about 1e-11 where they matter). A
+//! cell's value from one swath is the mean of its corners' intensities, each linearly
+//! interpolated between bins at slant range √(ground² + altitude²)
 //! (eq. 5); cells accumulate probability-weighted values (eq. 6, 7) and the map is their ratio
 //! (eq. 8). Last, unobserved cells inside the swept area that some swath saw with 0 < P < ε
 //! are filled with the mean of their k nearest observed cells within a distance (kNN gap fill).
@@ -21,12 +25,15 @@
 //! interpolation is applied to `r / δ_s − 0.5`.
 
 use super::blind_zone::{first_bottom_return, transducer_altitudes, Config as BlindZoneConfig};
-use super::corners::{CornerMath, Frame, PENDING};
+use super::corners::{
+    cell_probability, interpolate_all, probabilities, Bins, CornerMath, CornerRuns, Frame, Swept,
+    PENDING,
+};
 use super::fastmath::NormalCdf;
 pub use super::grid::Grid;
 pub use super::knn_map::map_knn;
 use crate::msg::{SidescanPing, SonarMap, SwathPose};
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::FRAC_PI_2;
 
 /// Sensor and algorithm parameters (Table I: δ_m = 0.1 m, ε = 0.1).
 #[derive(Clone, Debug)]
@@ -76,58 +83,37 @@ struct SwathGeom<'a> {
     frames: [Frame; 2],
 }
 
-/// Entries of the corner cache.
+/// Entries of the corner cache (then four scratch slots).
 const CORNER_CACHE: usize = 1 << 14;
 
-/// One corner for one side of one swath: squared ground range, azimuth relative to that
-/// side's acoustic axis in (−π, π], Φ(azimuth/σ) (eq. 2-3), and the intensity at its slant
-/// range (eq. 5), [`PENDING`] until a cell that uses it is accepted.
-#[derive(Clone, Copy, Debug, Default)]
-struct Corner {
-    g2: f64,
-    rel: f64,
-    phi: f64,
-    intensity: f64,
-}
+impl SwathGeom<'_> {
+    /// One side's bins for eq. (5).
+    fn bins(&self, side: usize) -> Bins<'_> {
+        Bins {
+            bins: self.bins[side],
+            alt2: self.alt[side] * self.alt[side],
+            r_fbr: self.r_fbr[side],
+            bin_m: self.bin_m,
+        }
+    }
 
-impl From<[f64; 4]> for Corner {
-    fn from([g2, rel, phi, intensity]: [f64; 4]) -> Corner {
-        Corner {
-            g2,
-            rel,
-            phi,
-            intensity,
+    fn swept(&self, side: usize) -> Swept {
+        Swept {
+            g2_fbr: self.g2_fbr[side],
+            g2_max: self.g2_max[side],
         }
     }
 }
 
-/// eq. (5): the intensity at slant range √(g² + h²), linearly between bins; NaN before the
-/// first bottom return or beyond the bins.
-#[inline]
-fn interpolate(s: &SwathGeom<'_>, side: usize, g2: f64) -> f64 {
-    let r_s = (g2 + s.alt[side] * s.alt[side]).sqrt();
-    let bins = s.bins[side];
-    let idx = r_s / s.bin_m - 0.5;
-    if r_s < s.r_fbr[side] || idx.is_nan() || idx < 0.0 {
-        return f64::NAN;
-    }
-    let lo = idx as usize; // idx ≥ 0: truncation is floor
-    if lo + 1 >= bins.len() {
-        return f64::NAN;
-    }
-    let w1 = idx - lo as f64;
-    w1 * bins[lo + 1] as f64 + (1.0 - w1) * bins[lo] as f64
-}
-
 /// The mapper's working arrays. A stream of batches hands them from one map to the next
 /// ([`ProbabilisticMapper::with_workspace`], [`ProbabilisticMapper::finish_reusing`]), so
-/// memory is allocated once rather than per map. Between maps `v`, `p` and `faint` are all
+/// memory is allocated once rather than per map. Between maps `vp`, `next` and `faint` are all
 /// zero: the end of a map clears the cells it touched (listed in `touched` and `faint_cells`),
 /// and the stamps in `visited` and `corner_key` only grow, so no array is reset as a whole.
 #[derive(Default)]
 pub struct Workspace {
-    v: Vec<f64>,
-    p: Vec<f64>,
+    /// V(q) and P(q) of each cell, side by side (one cache line for both).
+    vp: Vec<[f64; 2]>,
     /// Cells with P > 0, each once, in the order they were first observed.
     touched: Vec<u32>,
     /// The cells each swath observed: `observed[observed_from[id]..]` up to the next swath's
@@ -141,49 +127,71 @@ pub struct Workspace {
     /// modulo 16384, 640 KB) whose key is the corner and the current swath and side (0:
     /// empty). A collision only recomputes a corner.
     corner_key: Vec<u64>,
-    /// The cache's corners, then the current strip's (see [`Strip`]).
+    /// The cache's corners, then four scratch slots.
     corner_value: Vec<[f64; 4]>,
     strip: Strip,
+    /// The strip's corners.
+    strip_corners: CornerRuns,
+    /// The strip fill's stack: line pair and position.
+    spans: Vec<(usize, usize)>,
     /// The swath that last queued each cell.
     visited: Vec<u32>,
     /// The last swath's stamp; it carries on from map to map.
     stamp: u32,
     queue: Vec<(u32, u32)>,
-    /// Fill positions of the compressed observer rows.
+    /// Per cell: its number of observations, then its fill position in the compressed
+    /// observer rows.
     next: Vec<u32>,
 }
 
-/// The corners one side of one swath can need, computed ahead of its flood fill: for each
-/// corner line (a row of corners, or a column) that crosses the strip around the acoustic
-/// axis, the run of consecutive corners in it. Lines run along the axis as far as the grid
-/// allows (rows when the axis points more east-west than north-south), so runs are long.
+/// The cells and corners one side of one swath can reach, computed ahead of its flood fill:
+/// for each corner line (a row of corners, or a column) that crosses the strip around the
+/// acoustic axis, the run of consecutive corners in it, and between consecutive lines the
+/// cells whose four corners are there. Lines run along the axis as far as the grid allows
+/// (rows when the axis points more east-west than north-south), so runs are long. Every
+/// corner's intensity (eq. 5) and every cell's probability (eq. 3) are computed here, in
+/// fours; the equation counts still count what the fill evaluates and accepts.
 ///
-/// The strip holds every corner the flood fill can reach. An accepted cell (P ≥ ε) has an
+/// The strip holds every cell and corner the flood fill can reach. An accepted cell (P ≥ ε) has an
 /// azimuth interval reaching within zσ of the axis, Φ(z) = 1 − ε, since otherwise the Gaussian
 /// mass over it is below ε (eq. 3); and all of it lies within the maximum ground range, and
 /// part of it within √2 δ_m of the first bottom return. So it meets the trapezoid
-/// [`Strip::build`] spans around the axis, and the corners of it and of its four neighbours
+/// [`ProbabilisticMapper::build_strip`] spans around the axis, and the corners of it and of its four neighbours
 /// (the cells the flood fill evaluates next) lie within 2 δ_m, along each grid axis, of that
-/// trapezoid. A corner outside the strip is still found, through the cache.
+/// trapezoid. Should the fill reach beyond the strip all the same, the general fill takes
+/// that side over.
 #[derive(Default)]
 struct Strip {
     active: bool,
     /// Lines are corner rows (positions are columns), or corner columns.
     rows: bool,
     first_line: usize,
-    /// Per line from `first_line`: first position, number of corners, and the slot of the
-    /// first in `corner_value`.
+    /// Per line from `first_line`: first position, number of corners, and the index of the
+    /// first in the workspace's `strip_corners`.
     runs: Vec<(usize, usize, usize)>,
+    /// Per pair of consecutive lines from `first_line`: the first position and number of
+    /// the cells between them whose four corners the strip holds, and the first's index in
+    /// `prob`.
+    cells: Vec<(usize, usize, usize)>,
+    /// Per strip cell: P (eq. 3), or −1 outside the swath.
+    prob: Vec<f64>,
+    /// Per strip cell: the fill's flags.
+    state: Vec<u8>,
 }
 
 impl Strip {
-    /// The `corner_value` slot of corner (r, c), if the strip holds it.
+    /// The corner indices of the cell at `pos` between lines `i` and `i + 1` (from
+    /// `first_line`), in the order (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1).
     #[inline]
-    fn slot(&self, r: usize, c: usize) -> Option<usize> {
-        let (line, pos) = if self.rows { (r, c) } else { (c, r) };
-        let &(first, len, slot) = self.runs.get(line.wrapping_sub(self.first_line))?;
-        let k = pos.wrapping_sub(first);
-        (k < len).then_some(slot + k)
+    fn corners_of(&self, i: usize, pos: usize) -> [usize; 4] {
+        let ((a0, _, s0), (a1, _, s1)) = (self.runs[i], self.runs[i + 1]);
+        let (k0, k1) = (s0 + pos - a0, s1 + pos - a1);
+        if self.rows {
+            [k0, k0 + 1, k1, k1 + 1]
+        } else {
+            // Line c holds (r, c) and (r + 1, c); line c + 1 the other two.
+            [k0, k1, k0 + 1, k1 + 1]
+        }
     }
 }
 
@@ -204,6 +212,10 @@ pub struct ProbabilisticMapper {
     ws: Workspace,
     pub counts: EquationCounts,
     swaths: Vec<SwathPose>,
+    /// Fill through the strip where it can (false only to test it against the general fill).
+    use_strip: bool,
+    /// Swath sides filled through the strip.
+    strip_fills: u64,
 }
 
 impl ProbabilisticMapper {
@@ -215,12 +227,12 @@ impl ProbabilisticMapper {
     pub fn with_workspace(grid: Grid, params: MapParams, mut ws: Workspace) -> Self {
         let cells = grid.rows * grid.cols;
         // All zero between maps (see [`Workspace`]); only the length changes.
-        fit(&mut ws.v, cells, 0.0);
-        fit(&mut ws.p, cells, 0.0);
+        fit(&mut ws.vp, cells, [0.0; 2]);
+        fit(&mut ws.next, cells, 0);
         fit(&mut ws.faint, cells, false);
         fit(&mut ws.visited, cells, 0);
         fit(&mut ws.corner_key, CORNER_CACHE, 0);
-        fit(&mut ws.corner_value, CORNER_CACHE, [0.0; 4]);
+        fit(&mut ws.corner_value, CORNER_CACHE + 4, [0.0; 4]);
         ws.observed.clear();
         ws.observed_from.clear();
         ws.queue.clear();
@@ -234,12 +246,25 @@ impl ProbabilisticMapper {
             ws,
             counts: EquationCounts::default(),
             swaths: Vec::new(),
+            use_strip: true,
+            strip_fills: 0,
         }
     }
 
     fn geometry<'a>(&self, ping: &'a SidescanPing) -> Option<SwathGeom<'a>> {
         let nav = ping.nav.as_ref()?;
         let alt = nav.altitude_m?;
+        let finite = |x: Option<f64>| x.is_none_or(f64::is_finite);
+        let usable = [nav.north_m, nav.east_m, alt, ping.range_m]
+            .iter()
+            .all(|x| x.is_finite())
+            && [nav.heading_deg, nav.roll_deg, nav.pitch_deg]
+                .into_iter()
+                .all(finite)
+            && ping.bin_size_m > 0.0;
+        if !usable {
+            return None; // not a usable position: counted as a swath without navigation
+        }
         let roll = nav.roll_deg.unwrap_or(0.0).to_radians();
         let pitch = nav.pitch_deg.unwrap_or(0.0).to_radians();
         let g = &self.params.geometry;
@@ -289,7 +314,10 @@ impl ProbabilisticMapper {
         let strip = &mut self.ws.strip;
         strip.active = false;
         strip.runs.clear();
-        self.ws.corner_value.truncate(CORNER_CACHE);
+        strip.cells.clear();
+        strip.prob.clear();
+        let corners = &mut self.ws.strip_corners;
+        corners.clear();
         let half = self.math.wedge;
         if half.is_nan() || half >= 0.5 {
             return;
@@ -336,7 +364,7 @@ impl ProbabilisticMapper {
             return;
         };
         strip.first_line = first;
-        let mut slot = CORNER_CACHE;
+        let mut slot = 0;
         for line in first..=last {
             let l = if strip.rows {
                 on - line as f64 * res
@@ -378,8 +406,23 @@ impl ProbabilisticMapper {
         strip.active = true;
         let frame = &s.frames[side];
         for (i, &(a, len, _)) in strip.runs.iter().enumerate() {
-            let out = &mut self.ws.corner_value;
-            self.math.run(frame, strip.rows, first + i, a, len, out);
+            self.math.run(frame, strip.rows, first + i, a, len, corners);
+        }
+        // eq. (5) at every corner of the strip.
+        interpolate_all(corners, s.bins(side));
+        // The cells between consecutive lines with all four corners in the strip, and their
+        // eq. (3).
+        let mut at = 0;
+        for pair in strip.runs.windows(2) {
+            let ((a0, n0, s0), (a1, n1, s1)) = (pair[0], pair[1]);
+            let (lo, hi) = (a0.max(a1), (a0 + n0).min(a1 + n1));
+            let count = hi.saturating_sub(lo + 1);
+            strip.cells.push((lo, count, at));
+            if count > 0 {
+                let (top, bottom) = (s0 + lo - a0, s1 + lo - a1);
+                probabilities(corners, top, bottom, count, s.swept(side), &mut strip.prob);
+            }
+            at += count;
         }
     }
 
@@ -387,11 +430,6 @@ impl ProbabilisticMapper {
     /// between neighbouring cells); returns its cache slot too.
     #[inline]
     fn corner_cached(&mut self, s: &SwathGeom<'_>, side: usize, r: usize, c: usize) -> usize {
-        if self.ws.strip.active {
-            if let Some(slot) = self.ws.strip.slot(r, c) {
-                return slot;
-            }
-        }
         let corner = r * (self.grid.cols + 1) + c;
         let k = corner % CORNER_CACHE;
         let key = (corner as u64) << 32 | (self.ws.stamp << 1 | side as u32) as u64;
@@ -416,66 +454,52 @@ impl ProbabilisticMapper {
         let cell = r * self.grid.cols + c;
         let at = [(r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1)];
         let mut slots = [0usize; 4];
-        let mut corners = [Corner::default(); 4];
         for (j, &(rr, cc)) in at.iter().enumerate() {
-            corners[j] = if cached {
-                slots[j] = self.corner_cached(s, side, rr, cc);
-                let [g2, rel, phi, intensity] = self.ws.corner_value[slots[j]];
-                Corner {
-                    g2,
-                    rel,
-                    phi,
-                    intensity,
-                }
+            slots[j] = if cached {
+                self.corner_cached(s, side, rr, cc)
             } else {
-                self.math.corner(&s.frames[side], rr, cc).into()
+                // The exhaustive method shares nothing: four scratch slots.
+                self.ws.corner_value[CORNER_CACHE + j] = self.math.corner(&s.frames[side], rr, cc);
+                CORNER_CACHE + j
             };
         }
-        let mut g2_hi: f64 = 0.0;
-        let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        let (mut phi_lo, mut phi_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for k in &corners {
-            g2_hi = g2_hi.max(k.g2);
-            t_lo = t_lo.min(k.rel);
-            t_hi = t_hi.max(k.rel);
-            phi_lo = phi_lo.min(k.phi);
-            phi_hi = phi_hi.max(k.phi);
-        }
-        let inside = g2_hi > s.g2_fbr[side] && g2_hi < s.g2_max[side] && t_hi - t_lo < PI;
-        let prob = if inside {
+        let cv = &mut self.ws.corner_value;
+        let prob = cell_probability(slots.map(|k| (cv[k][0], cv[k][1], cv[k][2])), s.swept(side));
+        if prob >= 0.0 {
             self.counts.eq3 += 1;
-            // eq. (3): Φ is monotone, so Φ(θ_max/σ) − Φ(θ_min/σ) is the largest corner's Φ
-            // less the smallest's.
-            phi_hi - phi_lo
-        } else {
-            0.0
-        };
-        if prob < eps || prob == 0.0 {
+        }
+        if prob < eps || prob <= 0.0 {
             if prob > 0.0 && !self.ws.faint[cell] {
                 self.ws.faint[cell] = true;
                 self.ws.faint_cells.push(cell as u32);
             }
             return false;
         }
-        // eq. (5): mean of the corners' interpolated intensities, each interpolated once per
-        // swath and side.
+        // eq. (5) at each corner, once per swath and side.
+        let bins = s.bins(side);
+        let values = slots.map(|k| {
+            if cv[k][3] == PENDING {
+                cv[k][3] = bins.at(cv[k][0]);
+            }
+            cv[k][3]
+        });
+        self.accumulate(cell, prob, values);
+        true
+    }
+
+    /// eq. (5)-(7) for a cell observed with probability `prob` (≥ ε) whose corners have the
+    /// intensities `values`, in the order (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1): their
+    /// mean, without the NaN ones, weighted into V(q) and P(q).
+    #[inline]
+    fn accumulate(&mut self, cell: usize, prob: f64, values: [f64; 4]) {
         self.counts.eq5 += 1;
+        // NaN corners count as 0 (the same sum as leaving them out: it starts at +0).
         let mut sum = 0.0;
         let mut valid = 0;
-        for (j, k) in corners.iter().enumerate() {
-            let value = if k.intensity == PENDING {
-                let value = interpolate(s, side, k.g2);
-                if cached {
-                    self.ws.corner_value[slots[j]][3] = value;
-                }
-                value
-            } else {
-                k.intensity
-            };
-            if value.is_finite() {
-                sum += value;
-                valid += 1;
-            }
+        for value in values {
+            let finite = value.is_finite();
+            sum += if finite { value } else { 0.0 };
+            valid += usize::from(finite);
         }
         if valid > 0 {
             let vm = match valid {
@@ -484,13 +508,182 @@ impl ProbabilisticMapper {
                 1 => sum,
                 _ => sum / 3.0,
             };
-            if self.ws.p[cell] == 0.0 && prob > 0.0 {
+            let vp = &mut self.ws.vp[cell];
+            if vp[1] == 0.0 {
                 self.ws.touched.push(cell as u32);
             }
-            self.ws.v[cell] += prob * vm; // eq. (6)
-            self.ws.p[cell] += prob; // eq. (7)
+            vp[0] += prob * vm; // eq. (6)
+            vp[1] += prob; // eq. (7)
             self.ws.observed.push(cell as u32);
         }
+    }
+
+    /// One side of a swath through the strip (see [`Strip`]): a scanline flood fill over the
+    /// strip's own cells, whose probabilities [`Self::build_strip`] computed together, and then
+    /// the cells it reached are entered into the map. It evaluates, accepts and skips exactly
+    /// the cells the general fill would. Returns false, having changed nothing, if the fill
+    /// would leave the strip; the caller then runs the general fill.
+    fn fill_in_strip(&mut self, side: usize, seed: (usize, usize)) -> bool {
+        // Flags per strip cell.
+        const ACCEPTED: u8 = 1; // P ≥ ε (eq. 4)
+        const EXPANDED: u8 = 2; // accepted and reached: its neighbours are evaluated
+        const REACHED: u8 = 4; // evaluated
+        const BLOCKED: u8 = 8; // queued by the swath's other side
+        let eps = self.params.probability_threshold;
+        let (rows, cols) = (self.grid.rows, self.grid.cols);
+        let strip = &mut self.ws.strip;
+        if !strip.active {
+            return false;
+        }
+        let state = &mut strip.state;
+        state.clear();
+        state.extend(
+            strip
+                .prob
+                .iter()
+                .map(|&p| if p >= eps && p > 0.0 { ACCEPTED } else { 0 }),
+        );
+        let (line_count, pos_count) = if strip.rows {
+            (rows, cols)
+        } else {
+            (cols, rows)
+        };
+        let (visited, stamp) = (&self.ws.visited, self.ws.stamp);
+        if side == 1 {
+            // The two sides share the swath's marks of queued cells: the second side skips
+            // the cells the first one queued, as the general fill does.
+            for (i, &(first, count, at)) in strip.cells.iter().enumerate() {
+                let line = strip.first_line + i;
+                for pos in first..first + count {
+                    let (r, c) = if strip.rows { (line, pos) } else { (pos, line) };
+                    if visited[r * cols + c] == stamp {
+                        state[at + pos - first] = BLOCKED;
+                    }
+                }
+            }
+        }
+        let (cells, first_line) = (&strip.cells, strip.first_line);
+        // Marks (i, pos) reached; false if it is in the grid but not in the strip.
+        let reach = |state: &mut Vec<u8>, i: isize, pos: isize| -> bool {
+            let line = first_line as isize + i;
+            if line < 0 || line >= line_count as isize || pos < 0 || pos >= pos_count as isize {
+                return true; // beyond the grid: nothing to evaluate
+            }
+            let Some(&(first, count, at)) = cells.get(i as usize).filter(|_| i >= 0) else {
+                return false;
+            };
+            let k = (pos as usize).wrapping_sub(first);
+            if k >= count {
+                return false;
+            }
+            if state[at + k] & BLOCKED == 0 {
+                state[at + k] |= REACHED;
+            }
+            true
+        };
+        // Marks positions lo..=hi (inside the grid) of line pair i reached; false if it is in
+        // the grid but not all in the strip.
+        let reach_span = |state: &mut Vec<u8>, i: isize, lo: usize, hi: usize| -> bool {
+            let line = first_line as isize + i;
+            if line < 0 || line >= line_count as isize {
+                return true;
+            }
+            let Some(&(first, count, at)) = cells.get(i as usize).filter(|_| i >= 0) else {
+                return false;
+            };
+            if lo < first || hi >= first + count {
+                return false;
+            }
+            for x in &mut state[at + lo - first..=at + hi - first] {
+                *x |= REACHED * u8::from(*x & BLOCKED == 0);
+            }
+            true
+        };
+        let stack = &mut self.ws.spans;
+        stack.clear();
+        let (r0, c0) = seed;
+        for r in r0.saturating_sub(1)..(r0 + 2).min(rows) {
+            for c in c0.saturating_sub(1)..(c0 + 2).min(cols) {
+                let (line, pos) = if strip.rows { (r, c) } else { (c, r) };
+                let i = line as isize - first_line as isize;
+                if !reach(state, i, pos as isize) {
+                    return false;
+                }
+                stack.push((i as usize, pos));
+            }
+        }
+        // The accepted cells 4-connected to an accepted seed, span by span.
+        let open = |x: u8| x & (ACCEPTED | EXPANDED | BLOCKED | REACHED) == ACCEPTED | REACHED;
+        let fresh = |x: u8| x & (ACCEPTED | EXPANDED | BLOCKED) == ACCEPTED;
+        while let Some((i, pos)) = stack.pop() {
+            let (first, count, at) = cells[i];
+            if !open(state[at + pos - first]) {
+                continue;
+            }
+            let (mut lo, mut hi) = (pos, pos);
+            while lo > first && fresh(state[at + lo - 1 - first]) {
+                lo -= 1;
+            }
+            while hi + 1 < first + count && fresh(state[at + hi + 1 - first]) {
+                hi += 1;
+            }
+            for x in &mut state[at + lo - first..=at + hi - first] {
+                *x |= EXPANDED | REACHED;
+            }
+            // Its neighbours are evaluated: the ends of the span, and the cells beside it on
+            // the two neighbouring lines, where accepted ones start new spans.
+            let il = i as isize;
+            let (lo_i, hi_i) = (lo as isize, hi as isize);
+            if !reach(state, il, lo_i - 1) || !reach(state, il, hi_i + 1) {
+                return false;
+            }
+            for j in [il - 1, il + 1] {
+                if !reach_span(state, j, lo, hi) {
+                    return false;
+                }
+                let Some(&(jf, jn, ja)) = cells.get(j as usize).filter(|_| j >= 0) else {
+                    continue;
+                };
+                let mut prev = false;
+                for p in lo.max(jf)..(hi + 1).min(jf + jn) {
+                    let now = fresh(state[ja + p - jf]);
+                    if now && !prev {
+                        stack.push((j as usize, p));
+                    }
+                    prev = now;
+                }
+            }
+        }
+        // Into the map, as the general fill would have done cell by cell.
+        let state = std::mem::take(&mut self.ws.strip.state);
+        let rows_mode = self.ws.strip.rows;
+        for i in 0..self.ws.strip.cells.len() {
+            let (first, count, at) = self.ws.strip.cells[i];
+            for (q, &flags) in state[at..at + count].iter().enumerate() {
+                if flags & REACHED == 0 {
+                    continue;
+                }
+                let (line, pos) = (first_line + i, first + q);
+                let (r, c) = if rows_mode { (line, pos) } else { (pos, line) };
+                let cell = r * cols + c;
+                self.ws.visited[cell] = stamp;
+                let prob = self.ws.strip.prob[at + q];
+                if prob >= 0.0 {
+                    self.counts.eq3 += 1;
+                }
+                if flags & ACCEPTED == 0 {
+                    if prob > 0.0 && !self.ws.faint[cell] {
+                        self.ws.faint[cell] = true;
+                        self.ws.faint_cells.push(cell as u32);
+                    }
+                    continue;
+                }
+                let k = self.ws.strip.corners_of(i, pos);
+                let values = k.map(|k| self.ws.strip_corners.intensity[k]);
+                self.accumulate(cell, prob, values);
+            }
+        }
+        self.ws.strip.state = state;
         true
     }
 
@@ -537,6 +730,10 @@ impl ProbabilisticMapper {
             else {
                 continue;
             };
+            if self.use_strip && self.fill_in_strip(side, (r0, c0)) {
+                self.strip_fills += 1;
+                continue;
+            }
             // Each cell is queued at most once per swath: it is marked when queued.
             let (rows, cols) = (self.grid.rows, self.grid.cols);
             for dr in -1i64..=1 {
@@ -606,8 +803,9 @@ impl ProbabilisticMapper {
         let mut weight = vec![0f32; cells];
         for &k in &self.ws.touched {
             let k = k as usize;
-            intensity[k] = (self.ws.v[k] / self.ws.p[k]) as f32; // eq. (8)
-            weight[k] = self.ws.p[k] as f32;
+            let [v, p] = self.ws.vp[k];
+            intensity[k] = (v / p) as f32; // eq. (8)
+            weight[k] = p as f32;
         }
         self.counts.eq8 += self.ws.touched.len() as u64;
         // kNN gap fill over the faint cells, from observed cells within the distance: the
@@ -624,7 +822,7 @@ impl ProbabilisticMapper {
         let mut fills = Vec::new();
         for &k in &self.ws.faint_cells {
             let k = k as usize;
-            if self.ws.p[k] != 0.0 {
+            if self.ws.vp[k][1] != 0.0 {
                 continue;
             }
             let (r, c) = ((k / self.grid.cols) as i64, (k % self.grid.cols) as i64);
@@ -652,16 +850,22 @@ impl ProbabilisticMapper {
         }
         // The observing swaths of each cell as compressed rows: a counting sort by cell of
         // what each swath observed, which keeps each cell's swaths in order.
-        let mut offsets = vec![0u32; cells + 1];
+        // `next` counts each cell's observations, then serves as its fill position (it is
+        // all zero between maps, like `vp`).
+        let next = &mut self.ws.next;
         for &cell in &self.ws.observed {
-            offsets[cell as usize + 1] += 1;
+            next[cell as usize] += 1;
         }
-        for k in 0..cells {
-            offsets[k + 1] += offsets[k];
+        let mut offsets = Vec::with_capacity(cells + 1);
+        let mut total = 0u32;
+        offsets.push(0);
+        for &n in &next[..cells] {
+            total += n;
+            offsets.push(total);
         }
-        let mut next = std::mem::take(&mut self.ws.next);
-        next.clear();
-        next.extend_from_slice(&offsets);
+        for &k in &self.ws.touched {
+            next[k as usize] = offsets[k as usize];
+        }
         let mut obs = vec![0u32; self.ws.observed.len()];
         self.ws.observed_from.push(self.ws.observed.len());
         for (id, w) in self.ws.observed_from.windows(2).enumerate() {
@@ -670,11 +874,12 @@ impl ProbabilisticMapper {
                 next[cell as usize] += 1;
             }
         }
-        self.ws.next = next;
+        for &k in &self.ws.touched {
+            next[k as usize] = 0;
+        }
         // Leave the working arrays all zero for the next map.
         for &k in &self.ws.touched {
-            self.ws.v[k as usize] = 0.0;
-            self.ws.p[k as usize] = 0.0;
+            self.ws.vp[k as usize] = [0.0; 2];
         }
         for &k in &self.ws.faint_cells {
             self.ws.faint[k as usize] = false;
@@ -937,6 +1142,48 @@ mod tests {
             assert!(x.to_bits() == y.to_bits(), "{x} vs {y}");
         }
         assert_eq!(reused.weight, fresh.weight);
+    }
+
+    /// The strip's fill against the general one, bit for bit, on a track that turns through
+    /// every heading (so the strip runs along rows and along columns), at 10 m and at 2 cm,
+    /// where the two sides' fills meet under the track (the second side must skip what the
+    /// first one queued).
+    #[test]
+    fn the_strip_fill_maps_exactly_as_the_general_fill() {
+        for alt in [10.0, 0.02] {
+            let mut pings =
+                synthetic_pings(|n: f64, e: f64| 1.0 + 0.3 * (n * 0.9).sin() * (e * 0.4).cos());
+            for (k, p) in pings.iter_mut().enumerate() {
+                let h = k as f64 * 1.3; // degrees
+                let nav = p.nav.as_mut().unwrap();
+                nav.heading_deg = Some(h);
+                nav.north_m = 20.0 * h.to_radians().sin();
+                nav.east_m = 20.0 * (1.0 - h.to_radians().cos());
+                nav.altitude_m = Some(alt);
+            }
+            let refs: Vec<&SidescanPing> = pings.iter().collect();
+            let grid = Grid::around_swaths(&refs, 0.1, params().horizontal_opening_rad).unwrap();
+            let map = |strip: bool| {
+                let mut m = ProbabilisticMapper::new(grid, params());
+                m.use_strip = strip;
+                for p in &refs {
+                    m.add_swath(p);
+                }
+                let fills = m.strip_fills;
+                let (map, counts, _) = m.finish_reusing(0);
+                (map, counts, fills)
+            };
+            let ((a, ca, fills), (b, cb, none)) = (map(true), map(false));
+            // Nearly every side goes through the strip; none when it is off.
+            assert!(fills >= 2 * 300 * 9 / 10 && none == 0, "{fills} of 600");
+            assert_eq!(ca, cb);
+            assert!(ca.eq5 > 100_000, "{ca:?}");
+            assert_eq!(a.observer_offsets, b.observer_offsets);
+            assert_eq!(a.observers, b.observers);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a.intensity), bits(&b.intensity));
+            assert_eq!(bits(&a.weight), bits(&b.weight));
+        }
     }
 
     #[test]
