@@ -165,7 +165,7 @@ impl MapOp {
 impl Process for MapOp {
     async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
         let ping = p.get::<SidescanPing>()?;
-        if ping.nav.as_ref().and_then(|n| n.altitude_m).is_none() {
+        if !super::mapper::mappable(&ping) {
             self.without_nav += 1;
             out.discard(1);
             return Ok(());
@@ -190,7 +190,7 @@ impl Process for MapOp {
         }
         if self.without_nav > 0 {
             tracing::warn!(
-                "{} ping(s) without navigation or altitude were not mapped",
+                "{} ping(s) without usable navigation (a finite position, altitude and attitude) were not mapped",
                 self.without_nav
             );
         }

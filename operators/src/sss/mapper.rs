@@ -86,6 +86,23 @@ struct SwathGeom<'a> {
 /// Entries of the corner cache (then four scratch slots).
 const CORNER_CACHE: usize = 1 << 14;
 
+/// Whether a ping can be mapped: navigation with a finite position and altitude, a finite
+/// heading, roll and pitch where given, and a finite range over bins of positive size.
+pub fn mappable(ping: &SidescanPing) -> bool {
+    let Some(nav) = ping.nav.as_ref() else {
+        return false;
+    };
+    let finite = |x: Option<f64>| x.is_none_or(f64::is_finite);
+    nav.altitude_m.is_some_and(f64::is_finite)
+        && nav.north_m.is_finite()
+        && nav.east_m.is_finite()
+        && [nav.heading_deg, nav.roll_deg, nav.pitch_deg]
+            .into_iter()
+            .all(finite)
+        && ping.range_m.is_finite()
+        && ping.bin_size_m > 0.0
+}
+
 impl SwathGeom<'_> {
     /// One side's bins for eq. (5).
     fn bins(&self, side: usize) -> Bins<'_> {
@@ -254,16 +271,8 @@ impl ProbabilisticMapper {
     fn geometry<'a>(&self, ping: &'a SidescanPing) -> Option<SwathGeom<'a>> {
         let nav = ping.nav.as_ref()?;
         let alt = nav.altitude_m?;
-        let finite = |x: Option<f64>| x.is_none_or(f64::is_finite);
-        let usable = [nav.north_m, nav.east_m, alt, ping.range_m]
-            .iter()
-            .all(|x| x.is_finite())
-            && [nav.heading_deg, nav.roll_deg, nav.pitch_deg]
-                .into_iter()
-                .all(finite)
-            && ping.bin_size_m > 0.0;
-        if !usable {
-            return None; // not a usable position: counted as a swath without navigation
+        if !mappable(ping) {
+            return None;
         }
         let roll = nav.roll_deg.unwrap_or(0.0).to_radians();
         let pitch = nav.pitch_deg.unwrap_or(0.0).to_radians();
@@ -1184,6 +1193,25 @@ mod tests {
             assert_eq!(bits(&a.intensity), bits(&b.intensity));
             assert_eq!(bits(&a.weight), bits(&b.weight));
         }
+    }
+
+    #[test]
+    fn pings_without_a_finite_position_are_not_mapped() {
+        let pings = synthetic_pings(|_, _| 1.0);
+        let mut bad = pings[150].clone();
+        assert!(mappable(&bad));
+        bad.nav.as_mut().unwrap().east_m = f64::NAN;
+        assert!(!mappable(&bad));
+        let mut no_heading = pings[151].clone();
+        no_heading.nav.as_mut().unwrap().heading_deg = Some(f64::INFINITY);
+        assert!(!mappable(&no_heading));
+        let grid = Grid::around_swaths(&[&pings[150]], 0.1, 0.02).unwrap();
+        let mut m = ProbabilisticMapper::new(grid, params());
+        assert!(!m.add_swath(&bad));
+        assert!(m.add_swath(&pings[150]));
+        let (map, counts, _) = m.finish_reusing(0);
+        assert_eq!(map.swaths.len(), 1);
+        assert!(counts.eq5 > 0);
     }
 
     #[test]
