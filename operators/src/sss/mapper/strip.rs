@@ -1,0 +1,345 @@
+//! The strip of one side of one swath: the cells and corners its flood fill can reach,
+//! computed ahead of the fill, and the fill over them (see [`Strip`]).
+
+use super::{ProbabilisticMapper, SwathGeom};
+use crate::sss::corners::{interpolate_all, probabilities};
+
+/// The cells and corners one side of one swath can reach, computed ahead of its flood fill:
+/// for each corner line (a row of corners, or a column) that crosses the strip around the
+/// acoustic axis, the run of consecutive corners in it, and between consecutive lines the
+/// cells whose four corners are there. Lines run along the axis as far as the grid allows
+/// (rows when the axis points more east-west than north-south), so runs are long. Every
+/// corner's intensity (eq. 5) and every cell's probability (eq. 3) are computed here, in
+/// fours; the equation counts still count what the fill evaluates and accepts.
+///
+/// The strip holds every cell and corner the flood fill can reach. An accepted cell (P ≥ ε) has an
+/// azimuth interval reaching within zσ of the axis, Φ(z) = 1 − ε, since otherwise the Gaussian
+/// mass over it is below ε (eq. 3); and all of it lies within the maximum ground range, and
+/// part of it within √2 δ_m of the first bottom return. So it meets the trapezoid
+/// [`ProbabilisticMapper::build_strip`] spans around the axis, and the corners of it and of its four neighbours
+/// (the cells the flood fill evaluates next) lie within 2 δ_m, along each grid axis, of that
+/// trapezoid. Should the fill reach beyond the strip all the same, the general fill takes
+/// that side over.
+#[derive(Default)]
+pub(super) struct Strip {
+    active: bool,
+    /// Lines are corner rows (positions are columns), or corner columns.
+    rows: bool,
+    first_line: usize,
+    /// Per line from `first_line`: first position, number of corners, and the index of the
+    /// first in the workspace's `strip_corners`.
+    runs: Vec<(usize, usize, usize)>,
+    /// Per pair of consecutive lines from `first_line`: the first position and number of
+    /// the cells between them whose four corners the strip holds, and the first's index in
+    /// `prob`.
+    cells: Vec<(usize, usize, usize)>,
+    /// Per strip cell: P (eq. 3), or −1 outside the swath.
+    prob: Vec<f64>,
+    /// Per strip cell: the fill's flags.
+    state: Vec<u8>,
+}
+
+impl Strip {
+    /// The corner indices of the cell at `pos` between lines `i` and `i + 1` (from
+    /// `first_line`), in the order (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1).
+    #[inline]
+    fn corners_of(&self, i: usize, pos: usize) -> [usize; 4] {
+        let ((a0, _, s0), (a1, _, s1)) = (self.runs[i], self.runs[i + 1]);
+        let (k0, k1) = (s0 + pos - a0, s1 + pos - a1);
+        if self.rows {
+            [k0, k0 + 1, k1, k1 + 1]
+        } else {
+            // Line c holds (r, c) and (r + 1, c); line c + 1 the other two.
+            [k0, k1, k0 + 1, k1 + 1]
+        }
+    }
+}
+
+impl ProbabilisticMapper {
+    /// Computes the corners of [`Strip`] for `side` of swath `s` (none for beams so wide
+    /// that the trapezoid stops being thin: their corners go through the cache).
+    pub(super) fn build_strip(&mut self, s: &SwathGeom<'_>, side: usize) {
+        let strip = &mut self.ws.strip;
+        strip.active = false;
+        strip.runs.clear();
+        strip.cells.clear();
+        strip.prob.clear();
+        let corners = &mut self.ws.strip_corners;
+        corners.clear();
+        let half = self.math.wedge;
+        if half.is_nan() || half >= 0.5 {
+            return;
+        }
+        let g = &self.grid;
+        let res = g.resolution_m;
+        let sign = if side == 1 { 1.0 } else { -1.0 };
+        // The side's axis and the along-track direction, as (north, east).
+        let (un, ue) = (-sign * s.sin_h, sign * s.cos_h);
+        let (wn, we) = (s.cos_h, s.sin_h);
+        let near = (s.g_fbr[side] - 1.5 * res).max(0.0) * half.cos();
+        let far = s.g2_max[side].sqrt();
+        let spread = half.tan();
+        let quad = [(near, -near), (near, near), (far, far), (far, -far)].map(|(x, y)| {
+            (
+                s.n + x * un + y * spread * wn,
+                s.e + x * ue + y * spread * we,
+            )
+        });
+        // Lines run along the grid axis closer to the acoustic axis: (line, position)
+        // coordinates of each vertex, in metres.
+        strip.rows = ue.abs() >= un.abs();
+        let quad = quad.map(|(n, e)| if strip.rows { (n, e) } else { (e, n) });
+        // Index of the first and last line or position in [lo, hi] metres, within `count`.
+        let (on, oe) = (g.origin_north_m, g.origin_east_m);
+        let span = |lo: f64, hi: f64, north: bool, count: usize| -> Option<(usize, usize)> {
+            let (a, b) = if north {
+                ((on - hi) / res, (on - lo) / res)
+            } else {
+                ((lo - oe) / res, (hi - oe) / res)
+            };
+            let (a, b) = (a.ceil().max(0.0), b.floor().min(count as f64));
+            (a <= b).then_some((a as usize, b as usize))
+        };
+        let (line_count, pos_count) = if strip.rows {
+            (g.rows, g.cols)
+        } else {
+            (g.cols, g.rows)
+        };
+        let rho = 2.05 * res;
+        let l_lo = quad.iter().map(|v| v.0).fold(f64::INFINITY, f64::min) - rho;
+        let l_hi = quad.iter().map(|v| v.0).fold(f64::NEG_INFINITY, f64::max) + rho;
+        let Some((first, last)) = span(l_lo, l_hi, strip.rows, line_count) else {
+            return;
+        };
+        strip.first_line = first;
+        let mut slot = 0;
+        for line in first..=last {
+            let l = if strip.rows {
+                on - line as f64 * res
+            } else {
+                oe + line as f64 * res
+            };
+            // The trapezoid's extent along the line within ±ρ of it.
+            let (band_lo, band_hi) = (l - rho, l + rho);
+            let (mut p_lo, mut p_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for k in 0..4 {
+                let ((la, pa), (lb, pb)) = (quad[k], quad[(k + 1) % 4]);
+                let (t0, t1) = if la == lb {
+                    if la < band_lo || la > band_hi {
+                        continue;
+                    }
+                    (0.0, 1.0)
+                } else {
+                    let (ta, tb) = ((band_lo - la) / (lb - la), (band_hi - la) / (lb - la));
+                    (ta.min(tb).max(0.0), ta.max(tb).min(1.0))
+                };
+                if t0 > t1 {
+                    continue;
+                }
+                for t in [t0, t1] {
+                    let p = pa + t * (pb - pa);
+                    p_lo = p_lo.min(p);
+                    p_hi = p_hi.max(p);
+                }
+            }
+            let run = if p_lo <= p_hi {
+                span(p_lo - rho, p_hi + rho, !strip.rows, pos_count)
+            } else {
+                None
+            };
+            let (a, len) = run.map_or((0, 0), |(a, b)| (a, b - a + 1));
+            strip.runs.push((a, len, slot));
+            slot += len;
+        }
+        strip.active = true;
+        let frame = &s.frames[side];
+        for (i, &(a, len, _)) in strip.runs.iter().enumerate() {
+            self.math.run(frame, strip.rows, first + i, a, len, corners);
+        }
+        // eq. (5) at every corner of the strip.
+        interpolate_all(corners, s.bins(side));
+        // The cells between consecutive lines with all four corners in the strip, and their
+        // eq. (3).
+        let mut at = 0;
+        for pair in strip.runs.windows(2) {
+            let ((a0, n0, s0), (a1, n1, s1)) = (pair[0], pair[1]);
+            let (lo, hi) = (a0.max(a1), (a0 + n0).min(a1 + n1));
+            let count = hi.saturating_sub(lo + 1);
+            strip.cells.push((lo, count, at));
+            if count > 0 {
+                let (top, bottom) = (s0 + lo - a0, s1 + lo - a1);
+                probabilities(corners, top, bottom, count, s.swept(side), &mut strip.prob);
+            }
+            at += count;
+        }
+    }
+
+    /// One side of a swath through the strip (see [`Strip`]): a scanline flood fill over the
+    /// strip's own cells, whose probabilities [`Self::build_strip`] computed together, and then
+    /// the cells it reached are entered into the map. It evaluates, accepts and skips exactly
+    /// the cells the general fill would. Returns false, having changed nothing, if the fill
+    /// would leave the strip; the caller then runs the general fill.
+    pub(super) fn fill_in_strip(&mut self, side: usize, seed: (usize, usize)) -> bool {
+        // Flags per strip cell.
+        const ACCEPTED: u8 = 1; // P ≥ ε (eq. 4)
+        const EXPANDED: u8 = 2; // accepted and reached: its neighbours are evaluated
+        const REACHED: u8 = 4; // evaluated
+        const BLOCKED: u8 = 8; // queued by the swath's other side
+        let eps = self.params.probability_threshold;
+        let (rows, cols) = (self.grid.rows, self.grid.cols);
+        let strip = &mut self.ws.strip;
+        if !strip.active {
+            return false;
+        }
+        let state = &mut strip.state;
+        state.clear();
+        state.extend(
+            strip
+                .prob
+                .iter()
+                .map(|&p| if p >= eps && p > 0.0 { ACCEPTED } else { 0 }),
+        );
+        let (line_count, pos_count) = if strip.rows {
+            (rows, cols)
+        } else {
+            (cols, rows)
+        };
+        let (visited, stamp) = (&self.ws.visited, self.ws.stamp);
+        if side == 1 {
+            // The two sides share the swath's marks of queued cells: the second side skips
+            // the cells the first one queued, as the general fill does.
+            for (i, &(first, count, at)) in strip.cells.iter().enumerate() {
+                let line = strip.first_line + i;
+                for pos in first..first + count {
+                    let (r, c) = if strip.rows { (line, pos) } else { (pos, line) };
+                    if visited[r * cols + c] == stamp {
+                        state[at + pos - first] = BLOCKED;
+                    }
+                }
+            }
+        }
+        let (cells, first_line) = (&strip.cells, strip.first_line);
+        // Marks (i, pos) reached; false if it is in the grid but not in the strip.
+        let reach = |state: &mut Vec<u8>, i: isize, pos: isize| -> bool {
+            let line = first_line as isize + i;
+            if line < 0 || line >= line_count as isize || pos < 0 || pos >= pos_count as isize {
+                return true; // beyond the grid: nothing to evaluate
+            }
+            let Some(&(first, count, at)) = cells.get(i as usize).filter(|_| i >= 0) else {
+                return false;
+            };
+            let k = (pos as usize).wrapping_sub(first);
+            if k >= count {
+                return false;
+            }
+            if state[at + k] & BLOCKED == 0 {
+                state[at + k] |= REACHED;
+            }
+            true
+        };
+        // Marks positions lo..=hi (inside the grid) of line pair i reached; false if it is in
+        // the grid but not all in the strip.
+        let reach_span = |state: &mut Vec<u8>, i: isize, lo: usize, hi: usize| -> bool {
+            let line = first_line as isize + i;
+            if line < 0 || line >= line_count as isize {
+                return true;
+            }
+            let Some(&(first, count, at)) = cells.get(i as usize).filter(|_| i >= 0) else {
+                return false;
+            };
+            if lo < first || hi >= first + count {
+                return false;
+            }
+            for x in &mut state[at + lo - first..=at + hi - first] {
+                *x |= REACHED * u8::from(*x & BLOCKED == 0);
+            }
+            true
+        };
+        let stack = &mut self.ws.spans;
+        stack.clear();
+        let (r0, c0) = seed;
+        for r in r0.saturating_sub(1)..(r0 + 2).min(rows) {
+            for c in c0.saturating_sub(1)..(c0 + 2).min(cols) {
+                let (line, pos) = if strip.rows { (r, c) } else { (c, r) };
+                let i = line as isize - first_line as isize;
+                if !reach(state, i, pos as isize) {
+                    return false;
+                }
+                stack.push((i as usize, pos));
+            }
+        }
+        // The accepted cells 4-connected to an accepted seed, span by span.
+        let open = |x: u8| x & (ACCEPTED | EXPANDED | BLOCKED | REACHED) == ACCEPTED | REACHED;
+        let fresh = |x: u8| x & (ACCEPTED | EXPANDED | BLOCKED) == ACCEPTED;
+        while let Some((i, pos)) = stack.pop() {
+            let (first, count, at) = cells[i];
+            if !open(state[at + pos - first]) {
+                continue;
+            }
+            let (mut lo, mut hi) = (pos, pos);
+            while lo > first && fresh(state[at + lo - 1 - first]) {
+                lo -= 1;
+            }
+            while hi + 1 < first + count && fresh(state[at + hi + 1 - first]) {
+                hi += 1;
+            }
+            for x in &mut state[at + lo - first..=at + hi - first] {
+                *x |= EXPANDED | REACHED;
+            }
+            // Its neighbours are evaluated: the ends of the span, and the cells beside it on
+            // the two neighbouring lines, where accepted ones start new spans.
+            let il = i as isize;
+            let (lo_i, hi_i) = (lo as isize, hi as isize);
+            if !reach(state, il, lo_i - 1) || !reach(state, il, hi_i + 1) {
+                return false;
+            }
+            for j in [il - 1, il + 1] {
+                if !reach_span(state, j, lo, hi) {
+                    return false;
+                }
+                let Some(&(jf, jn, ja)) = cells.get(j as usize).filter(|_| j >= 0) else {
+                    continue;
+                };
+                let mut prev = false;
+                for p in lo.max(jf)..(hi + 1).min(jf + jn) {
+                    let now = fresh(state[ja + p - jf]);
+                    if now && !prev {
+                        stack.push((j as usize, p));
+                    }
+                    prev = now;
+                }
+            }
+        }
+        // Into the map, as the general fill would have done cell by cell.
+        let state = std::mem::take(&mut self.ws.strip.state);
+        let rows_mode = self.ws.strip.rows;
+        for i in 0..self.ws.strip.cells.len() {
+            let (first, count, at) = self.ws.strip.cells[i];
+            for (q, &flags) in state[at..at + count].iter().enumerate() {
+                if flags & REACHED == 0 {
+                    continue;
+                }
+                let (line, pos) = (first_line + i, first + q);
+                let (r, c) = if rows_mode { (line, pos) } else { (pos, line) };
+                let cell = r * cols + c;
+                self.ws.visited[cell] = stamp;
+                let prob = self.ws.strip.prob[at + q];
+                if prob >= 0.0 {
+                    self.counts.eq3 += 1;
+                }
+                if flags & ACCEPTED == 0 {
+                    if prob > 0.0 && !self.ws.faint[cell] {
+                        self.ws.faint[cell] = true;
+                        self.ws.faint_cells.push(cell as u32);
+                    }
+                    continue;
+                }
+                let k = self.ws.strip.corners_of(i, pos);
+                let values = k.map(|k| self.ws.strip_corners.intensity[k]);
+                self.accumulate(cell, prob, values);
+            }
+        }
+        self.ws.strip.state = state;
+        true
+    }
+}
