@@ -56,8 +56,10 @@ impl Strip {
 }
 
 impl ProbabilisticMapper {
-    /// Computes the corners of [`Strip`] for `side` of swath `s` (none for beams so wide
-    /// that the trapezoid stops being thin: their corners go through the cache).
+    /// Builds the [`Strip`] for `side` of swath `s`: its runs of corners with their geometry,
+    /// Φ and intensities, and its cells with their probabilities. Beams so wide that the
+    /// trapezoid stops being thin (a half-angle of 0.5 rad or more) get no strip; their sides
+    /// take the general fill.
     pub(super) fn build_strip(&mut self, s: &SwathGeom<'_>, side: usize) {
         let strip = &mut self.ws.strip;
         strip.active = false;
