@@ -1,19 +1,26 @@
-//! The zenoh connector against bare zenoh, measured in the same run, across two zenoh
-//! sessions of this process linked over loopback TCP:
+//! The zenoh connector against bare zenoh, measured in the same run, across zenoh sessions of
+//! this process linked over loopback TCP. The two graphs of a run each have their own tokio
+//! runtime, as two processes would.
 //!
-//! - `zenoh_latency/*`: one message at a time (send, wait until it is received, repeat), 64 B
-//!   and 64 KB. Ours: a graph source → `zenoh.publish` | `zenoh.subscribe` → a sink that
-//!   acknowledges; bare: `put` → subscriber → acknowledge.
+//! - `zenoh_latency/*`: one message in flight at a time, 64 B and 64 KB; the figure is the
+//!   one-way time from the send to its arrival (the acknowledgement that releases the next
+//!   send is not timed). Ours: a graph source → `zenoh.publish` | `zenoh.subscribe` → a sink;
+//!   bare: `put` → a subscriber callback.
 //! - `zenoh_throughput/*`: a stream of messages, as fast as the link takes them (congestion
-//!   "block" on both, so nothing is dropped).
+//!   "block" on both, so nothing is dropped); the figure is the time per message from the first
+//!   send to the last arrival.
 //!
 //! Ours carries more than bare zenoh does: the message as CBOR, the sonarflow header
 //! (type, schema fingerprint, time, sequence number) and two graph edges. A third variant,
 //! `graph_bare_*`, splits the difference: the same two graphs with a minimal publisher and
 //! subscriber that put and take raw bytes (no CBOR, no header, no sequence, no liveliness),
-//! i.e. bare zenoh with the graph's task hand-overs. Ratios are printed at the end (`ratio:`
-//! lines) from criterion's estimates: ours / bare, ours / graph-bare (what the connector
-//! itself adds) and graph-bare / bare (what the graph's edges add).
+//! i.e. bare zenoh with the graph's task hand-overs.
+//!
+//! The ratios (`ratio:` lines at the end) come from rounds: every sample of `sonarflow_*` runs
+//! one batch of each variant back to back, in rotating order, so that the three see the same
+//! machine; the median of the rounds' ratios is printed with their range. ours / bare, ours /
+//! graph-bare (what the connector itself adds) and graph-bare / bare (what the graph's edges
+//! add). `bare_*` and `graph_bare_*` are also timed on their own, for criterion's report.
 
 use async_trait::async_trait;
 use criterion::{Criterion, Throughput};
@@ -66,6 +73,52 @@ struct Shared {
     received: AtomicU64,
     started: Mutex<Option<Instant>>,
     elapsed: Mutex<Duration>,
+    one_way: OneWay,
+}
+
+/// One-way times of messages sent one at a time: when the one in flight left, and the sum.
+struct OneWay {
+    base: Instant,
+    sent_ns: AtomicU64,
+    sum_ns: AtomicU64,
+}
+
+impl OneWay {
+    fn new() -> OneWay {
+        OneWay {
+            base: Instant::now(),
+            sent_ns: AtomicU64::new(0),
+            sum_ns: AtomicU64::new(0),
+        }
+    }
+
+    fn sent(&self) {
+        self.sent_ns
+            .store(self.base.elapsed().as_nanos() as u64, Ordering::Release);
+    }
+
+    fn received(&self) {
+        let now = self.base.elapsed().as_nanos() as u64;
+        let sent = self.sent_ns.load(Ordering::Acquire);
+        self.sum_ns
+            .fetch_add(now.saturating_sub(sent), Ordering::AcqRel);
+    }
+
+    fn take(&self) -> Duration {
+        Duration::from_nanos(self.sum_ns.swap(0, Ordering::AcqRel))
+    }
+}
+
+impl Shared {
+    /// The batch's figure: the summed one-way times in ping-pong mode, else first send to
+    /// last arrival.
+    fn figure(&self) -> Duration {
+        if self.ping_pong {
+            self.one_way.take()
+        } else {
+            *self.elapsed.lock().unwrap()
+        }
+    }
 }
 
 static SHARED: Mutex<Option<Arc<Shared>>> = Mutex::new(None);
@@ -101,6 +154,9 @@ impl Source for BlobSource {
         let s = shared();
         *s.started.lock().unwrap() = Some(Instant::now());
         for k in 0..self.count {
+            if s.ping_pong {
+                s.one_way.sent();
+            }
             ctx.out
                 .send(0, Packet::from_arc(Timestamp(k as i64), s.blob.clone()))
                 .await;
@@ -132,6 +188,9 @@ impl Process for BlobSink {
     async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
         std::hint::black_box(p.as_ref::<Blob>()?.bytes.len());
         let s = shared();
+        if s.ping_pong {
+            s.one_way.received();
+        }
         let n = s.received.fetch_add(1, Ordering::AcqRel) + 1;
         if n == self.count {
             if let Some(t0) = *s.started.lock().unwrap() {
@@ -283,7 +342,7 @@ fn plan(registry: &Registry, text: &str) -> rt::Plan {
 
 /// Our connector: `count` blobs from one graph to another, returns the time from the first
 /// send to the last arrival.
-fn ours(registry: &Registry, rt: &tokio::runtime::Runtime, count: u64, shared: Shared) -> Duration {
+fn ours(registry: &Registry, rts: &Runtimes, count: u64, shared: Shared) -> Duration {
     *SHARED.lock().unwrap() = Some(Arc::new(shared));
     let p = port();
     let link = r#"link = { congestion = "block", wait_for_subscriber = true, linger_s = 10.0 }"#;
@@ -314,45 +373,45 @@ fn ours(registry: &Registry, rt: &tokio::runtime::Runtime, count: u64, shared: S
         inputs.in = "in.out"
         "#
     );
-    let elapsed = run_pair(registry, rt, &publisher, &subscriber, count);
+    let elapsed = run_pair(registry, rts, &publisher, &subscriber, count);
     if std::env::var_os("ZENOH_BENCH_TRACE").is_some() {
         eprintln!("ours: {count} messages in {elapsed:?}");
     }
     elapsed
 }
 
-/// Runs the subscriber graph, then the publisher graph; returns the time from the first send
-/// to the last arrival.
+/// The two runtimes of a run: the publishing graph's and the subscribing graph's.
+struct Runtimes {
+    publisher: tokio::runtime::Runtime,
+    subscriber: tokio::runtime::Runtime,
+}
+
+/// Runs the subscriber graph, then the publisher graph, each in its own runtime; returns the
+/// batch's figure (see [`Shared::figure`]).
 fn run_pair(
     registry: &Registry,
-    rt: &tokio::runtime::Runtime,
+    rts: &Runtimes,
     publisher: &str,
     subscriber: &str,
     count: u64,
 ) -> Duration {
     let a = plan(registry, publisher);
     let b = plan(registry, subscriber);
-    let (ra, rb) = rt.block_on(async {
-        // The subscriber first, so the publisher finds it while it prepares.
-        let sub = tokio::spawn(rt::run(b, rt::RunOptions::default()));
-        tokio::time::sleep(Duration::from_millis(50)).await;
-        let r = rt::run(a, rt::RunOptions::default()).await;
-        (r, sub.await.expect("subscriber run"))
-    });
+    // The subscriber first, so the publisher finds it while it prepares.
+    let sub = rts.subscriber.spawn(rt::run(b, rt::RunOptions::default()));
+    std::thread::sleep(Duration::from_millis(50));
+    let ra = rts
+        .publisher
+        .block_on(rt::run(a, rt::RunOptions::default()));
+    let rb = rts.subscriber.block_on(sub).expect("subscriber run");
     assert!(ra.ok() && rb.ok(), "{:?} {:?}", ra.failures, rb.failures);
     let s = self::shared();
     assert_eq!(s.received.load(Ordering::Acquire), count);
-    let elapsed = *s.elapsed.lock().unwrap();
-    elapsed
+    s.figure()
 }
 
 /// Bare zenoh between the same two graphs: raw bytes, no connector.
-fn graph_bare(
-    registry: &Registry,
-    rt: &tokio::runtime::Runtime,
-    count: u64,
-    shared: Shared,
-) -> Duration {
+fn graph_bare(registry: &Registry, rts: &Runtimes, count: u64, shared: Shared) -> Duration {
     *SHARED.lock().unwrap() = Some(Arc::new(shared));
     let endpoint = format!("tcp/127.0.0.1:{}", port());
     let publisher = format!(
@@ -378,7 +437,7 @@ fn graph_bare(
         inputs.in = "in.out"
         "#
     );
-    run_pair(registry, rt, &publisher, &subscriber, count)
+    run_pair(registry, rts, &publisher, &subscriber, count)
 }
 
 /// Two bare sessions linked over loopback, with a publisher and a subscriber.
@@ -388,6 +447,7 @@ struct Bare {
     publisher: zenoh::pubsub::Publisher<'static>,
     received: Arc<AtomicU64>,
     ack: Arc<Notify>,
+    one_way: Arc<OneWay>,
     _sub: zenoh::pubsub::Subscriber<()>,
 }
 
@@ -412,11 +472,16 @@ async fn bare() -> Bare {
     .unwrap();
     let received = Arc::new(AtomicU64::new(0));
     let ack = Arc::new(Notify::new());
-    let (r, n) = (received.clone(), ack.clone());
+    let one_way = Arc::new(OneWay::new());
+    let (r, n, w) = (received.clone(), ack.clone(), one_way.clone());
     let sub = b
         .declare_subscriber("bench/bare")
         .callback(move |s| {
             std::hint::black_box(s.payload().len());
+            // Only timed in ping-pong mode (nothing was sent one at a time otherwise).
+            if w.sent_ns.load(Ordering::Acquire) != 0 {
+                w.received();
+            }
             r.fetch_add(1, Ordering::AcqRel);
             n.notify_one();
         })
@@ -436,6 +501,7 @@ async fn bare() -> Bare {
         publisher,
         received,
         ack,
+        one_way,
         _sub: sub,
     }
 }
@@ -443,8 +509,12 @@ async fn bare() -> Bare {
 impl Bare {
     async fn send(&self, count: u64, bytes: &[u8], ping_pong: bool) -> Duration {
         self.received.store(0, Ordering::Release);
+        self.one_way.take();
         let t0 = Instant::now();
         for _ in 0..count {
+            if ping_pong {
+                self.one_way.sent();
+            }
             self.publisher.put(bytes.to_vec()).await.unwrap();
             if ping_pong {
                 self.ack.notified().await;
@@ -453,7 +523,11 @@ impl Bare {
         while self.received.load(Ordering::Acquire) < count {
             self.ack.notified().await;
         }
-        t0.elapsed()
+        if ping_pong {
+            self.one_way.take()
+        } else {
+            t0.elapsed()
+        }
     }
 }
 
@@ -467,8 +541,15 @@ fn state(bytes: &[u8], ping_pong: bool) -> Shared {
         received: AtomicU64::new(0),
         started: Mutex::new(None),
         elapsed: Mutex::new(Duration::ZERO),
+        one_way: OneWay::new(),
     }
 }
+
+/// Per-message seconds of one round: bare, graph-bare, ours.
+type Round = [f64; 3];
+
+/// The rounds of each group and size, in the order they ran.
+static ROUNDS: Mutex<Vec<(String, &'static str, Vec<Round>)>> = Mutex::new(Vec::new());
 
 fn bench(c: &mut Criterion, group: &str, ping_pong: bool) {
     let mut registry = sonarflow::registry();
@@ -477,15 +558,23 @@ fn bench(c: &mut Criterion, group: &str, ping_pong: bool) {
         .register::<BlobSink>()
         .register::<RawPublish>()
         .register::<RawSubscribe>();
-    let rt = runtime();
+    let rts = Runtimes {
+        publisher: runtime(),
+        subscriber: runtime(),
+    };
     let mut g = c.benchmark_group(group);
-    g.sample_size(10);
+    // ZENOH_BENCH_SAMPLES: more rounds for steadier ratios (default 10).
+    let samples = std::env::var("ZENOH_BENCH_SAMPLES")
+        .ok()
+        .and_then(|b| b.parse().ok())
+        .unwrap_or(10);
+    g.sample_size(samples);
     g.measurement_time(Duration::from_secs(6));
     g.warm_up_time(Duration::from_secs(1));
     for (name, size) in SIZES {
         let bytes = vec![7u8; size];
         g.throughput(Throughput::Elements(1));
-        let link = rt.block_on(bare());
+        let link = rts.publisher.block_on(bare());
         // Each sample sends one batch of messages and reports the mean per message (a graph
         // takes a while to start, so criterion's own iteration counts would stay at 1).
         let batch = match (ping_pong, size) {
@@ -498,58 +587,83 @@ fn bench(c: &mut Criterion, group: &str, ping_pong: bool) {
             .and_then(|b| b.parse().ok())
             .unwrap_or(batch);
         let per = |d: Duration, iters: u64| d.mul_f64(iters as f64 / batch as f64);
+        let bare_batch = || rts.publisher.block_on(link.send(batch, &bytes, ping_pong));
+        let graph_batch = || graph_bare(&registry, &rts, batch, state(&bytes, ping_pong));
+        let ours_batch = || ours(&registry, &rts, batch, state(&bytes, ping_pong));
         g.bench_function(format!("bare_{name}"), |b| {
-            b.iter_custom(|iters| per(rt.block_on(link.send(batch, &bytes, ping_pong)), iters))
-        });
-        drop(link);
-        g.bench_function(format!("sonarflow_{name}"), |b| {
-            b.iter_custom(|iters| per(ours(&registry, &rt, batch, state(&bytes, ping_pong)), iters))
+            b.iter_custom(|iters| per(bare_batch(), iters))
         });
         g.bench_function(format!("graph_bare_{name}"), |b| {
+            b.iter_custom(|iters| per(graph_batch(), iters))
+        });
+        let mut rounds: Vec<Round> = Vec::new();
+        g.bench_function(format!("sonarflow_{name}"), |b| {
             b.iter_custom(|iters| {
-                per(
-                    graph_bare(&registry, &rt, batch, state(&bytes, ping_pong)),
-                    iters,
-                )
+                // One batch of each variant, starting with a different one each round.
+                let mut round = [0.0; 3];
+                for k in 0..3 {
+                    let v = (rounds.len() + k) % 3;
+                    let d = match v {
+                        0 => bare_batch(),
+                        1 => graph_batch(),
+                        _ => ours_batch(),
+                    };
+                    round[v] = d.as_secs_f64() / batch as f64;
+                }
+                rounds.push(round);
+                Duration::from_secs_f64(round[2] * iters as f64)
             })
         });
+        ROUNDS
+            .lock()
+            .unwrap()
+            .push((group.to_string(), name, rounds));
+        drop(link);
     }
     g.finish();
 }
 
 // ---------------------------------------------------------------- ratios
 
-fn mean_ns(group: &str, function: &str) -> Option<f64> {
-    let dir = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into());
-    let path = format!("{dir}/criterion/{group}/{function}/new/estimates.json");
-    let text = std::fs::read_to_string(path).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v["mean"]["point_estimate"].as_f64()
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+/// "median (min-max)" of one quantity over the rounds.
+fn spread(rounds: &[Round], f: impl Fn(&Round) -> f64) -> (f64, String) {
+    let v: Vec<f64> = rounds.iter().map(f).collect();
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let m = median(v);
+    (m, format!("{m:.2} ({lo:.2}-{hi:.2})"))
 }
 
 fn print_ratios() {
-    for group in ["zenoh_latency", "zenoh_throughput"] {
-        for (name, _) in SIZES {
-            if let (Some(ours), Some(bare)) = (
-                mean_ns(group, &format!("sonarflow_{name}")),
-                mean_ns(group, &format!("bare_{name}")),
-            ) {
-                println!(
-                    "ratio: {group} {name} sonarflow / bare zenoh = {:.2} ({:.1} us vs {:.1} us per message, target <= 1.2)",
-                    ours / bare,
-                    ours / 1e3,
-                    bare / 1e3
-                );
-                if let Some(graph) = mean_ns(group, &format!("graph_bare_{name}")) {
-                    println!(
-                        "ratio: {group} {name} sonarflow / bare zenoh in the same graphs = {:.2} (the connector itself); graphs with bare zenoh / bare zenoh = {:.2} (the graph's edges; {:.1} us per message)",
-                        ours / graph,
-                        graph / bare,
-                        graph / 1e3
-                    );
-                }
-            }
+    for (group, name, rounds) in ROUNDS.lock().unwrap().iter() {
+        if rounds.is_empty() {
+            continue;
         }
+        let us = |i: usize| median(rounds.iter().map(|r| r[i] * 1e6).collect());
+        let (_, total) = spread(rounds, |r| r[2] / r[0]);
+        let (connector, conn) = spread(rounds, |r| r[2] / r[1]);
+        let (_, edges) = spread(rounds, |r| r[1] / r[0]);
+        println!(
+            "ratio: {group} {name} over {} rounds, median (range): sonarflow / bare zenoh = {total}; \
+             the connector itself (sonarflow / bare zenoh in the same graphs) = {conn} [{}]; \
+             the graph's edges (graphs with bare zenoh / bare zenoh) = {edges}; \
+             per message: bare {:.2} us, graph-bare {:.2} us, sonarflow {:.2} us; target <= 1.2",
+            rounds.len(),
+            if connector <= 1.2 { "met" } else { "not met" },
+            us(0),
+            us(1),
+            us(2),
+        );
     }
 }
 

@@ -502,21 +502,26 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
                     // not per message: back-to-back messages are one busy stretch.
                     let mut batch_start = Instant::now();
                     let mut forwarded = i64::MIN;
+                    // One timer for the node's life, re-armed when it fires: a new timer per
+                    // wait would be registered (and the timer driver woken) once per message.
+                    let mut ticker = tick.map(|every| Box::pin(tokio::time::sleep(every)));
                     loop {
                         let next = match inputs.try_next() {
                             Some(n) => Some(n),
                             None => {
                                 busy += batch_start.elapsed();
-                                let n = match tick {
-                                    None => inputs.next().await,
-                                    Some(every) => {
+                                let n = match (tick, ticker.as_mut()) {
+                                    (Some(every), Some(ticker)) => {
                                         let r = tokio::select! {
                                             n = inputs.next() => Some(n),
-                                            _ = tokio::time::sleep(every) => None,
+                                            _ = ticker.as_mut() => None,
                                         };
                                         match r {
                                             Some(n) => n,
                                             None => {
+                                                ticker
+                                                    .as_mut()
+                                                    .reset(tokio::time::Instant::now() + every);
                                                 batch_start = Instant::now();
                                                 if let Some(wm) = inputs.idle_watermark() {
                                                     if wm > forwarded {
@@ -533,6 +538,7 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
                                             }
                                         }
                                     }
+                                    _ => inputs.next().await,
                                 };
                                 batch_start = Instant::now();
                                 n

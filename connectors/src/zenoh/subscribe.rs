@@ -214,6 +214,12 @@ impl Source for ZenohSubscribe {
         let mut alive = false;
         let mut stream = Stream::default();
         let stop = ctx.stop.clone();
+        // The waits on liveliness and on the stop signal live across iterations: made afresh
+        // per sample, each would register and unregister itself every time.
+        let stopped = stop.wait();
+        tokio::pin!(stopped);
+        let mut live_event = Box::pin(live.recv_async());
+        let mut live_open = true;
         loop {
             tokio::select! {
                 biased;
@@ -241,8 +247,13 @@ impl Source for ZenohSubscribe {
                         break;
                     }
                 }
-                event = live.recv_async() => {
-                    let Ok(event) = event else { continue };
+                event = &mut live_event, if live_open => {
+                    live_event.set(live.recv_async());
+                    let Ok(event) = event else {
+                        // The session is closing: no more liveliness news.
+                        live_open = false;
+                        continue;
+                    };
                     match event.kind() {
                         ::zenoh::sample::SampleKind::Put => {
                             if !alive {
@@ -267,10 +278,11 @@ impl Source for ZenohSubscribe {
                         }
                     }
                 }
-                _ = stop.wait() => break,
+                _ = &mut stopped => break,
             }
         }
         // Leaving tells the producer that everything was taken.
+        drop(live_event);
         drop(sub);
         drop(live);
         Ok(())
