@@ -125,7 +125,7 @@ impl SwathGeom<'_> {
 
 /// The mapper's working arrays. A stream of batches hands them from one map to the next
 /// ([`ProbabilisticMapper::with_workspace`], [`ProbabilisticMapper::finish_reusing`]), so
-/// memory is allocated once rather than per map. Between maps `vp`, `next` and `faint` are all
+/// memory is allocated once rather than per map. Between maps `vp` and `faint` are all
 /// zero: the end of a map clears the cells it touched (listed in `touched` and `faint_cells`),
 /// and the stamps in `visited` and `corner_key` only grow, so no array is reset as a whole.
 #[derive(Default)]
@@ -157,9 +157,6 @@ pub struct Workspace {
     /// The last swath's stamp; it carries on from map to map.
     stamp: u32,
     queue: Vec<(u32, u32)>,
-    /// Per cell: its number of observations, then its fill position in the compressed
-    /// observer rows.
-    next: Vec<u32>,
 }
 
 /// The largest stamp: a stamp and a side share the low 32 bits of a corner key.
@@ -195,7 +192,6 @@ impl ProbabilisticMapper {
         let cells = grid.rows * grid.cols;
         // All zero between maps (see [`Workspace`]); only the length changes.
         fit(&mut ws.vp, cells, [0.0; 2]);
-        fit(&mut ws.next, cells, 0);
         fit(&mut ws.faint, cells, false);
         fit(&mut ws.visited, cells, 0);
         fit(&mut ws.corner_key, CORNER_CACHE, 0);
@@ -473,9 +469,12 @@ impl ProbabilisticMapper {
         let cells = self.grid.rows * self.grid.cols;
         let mut intensity = vec![f32::NAN; cells];
         let mut weight = vec![0f32; cells];
+        // eq. (8) over the observed cells, leaving V and P zero for the next map. A cell with
+        // P > 0 gets a finite value (|V| ≤ P · the largest corner value), so NaN marks the
+        // unobserved cells from here on.
         for &k in &self.ws.touched {
             let k = k as usize;
-            let [v, p] = self.ws.vp[k];
+            let [v, p] = std::mem::take(&mut self.ws.vp[k]);
             intensity[k] = (v / p) as f32; // eq. (8)
             weight[k] = p as f32;
         }
@@ -494,7 +493,8 @@ impl ProbabilisticMapper {
         let mut fills = Vec::new();
         for &k in &self.ws.faint_cells {
             let k = k as usize;
-            if self.ws.vp[k][1] != 0.0 {
+            self.ws.faint[k] = false;
+            if !intensity[k].is_nan() {
                 continue;
             }
             let (r, c) = ((k / self.grid.cols) as i64, (k % self.grid.cols) as i64);
@@ -520,41 +520,28 @@ impl ProbabilisticMapper {
         for (k, v) in fills {
             intensity[k] = v;
         }
-        // The observing swaths of each cell as compressed rows: a counting sort by cell of
-        // what each swath observed, which keeps each cell's swaths in order.
-        // `next` counts each cell's observations, then serves as its fill position (it is
-        // all zero between maps, like `vp`).
-        let next = &mut self.ws.next;
+        // The observing swaths of each cell as compressed rows, by a counting sort of what
+        // each swath observed: `offsets[k]` counts cell k's observations, then (summed) marks
+        // the end of its row, and filling the rows from the last observation backwards moves
+        // it to the row's start, with each cell's swaths in increasing order.
+        let mut offsets = vec![0u32; cells + 1];
         for &cell in &self.ws.observed {
-            next[cell as usize] += 1;
+            offsets[cell as usize] += 1;
         }
-        let mut offsets = Vec::with_capacity(cells + 1);
         let mut total = 0u32;
-        offsets.push(0);
-        for &n in &next[..cells] {
-            total += n;
-            offsets.push(total);
+        for o in &mut offsets[..cells] {
+            total += *o;
+            *o = total;
         }
-        for &k in &self.ws.touched {
-            next[k as usize] = offsets[k as usize];
-        }
+        offsets[cells] = total;
         let mut obs = vec![0u32; self.ws.observed.len()];
         self.ws.observed_from.push(self.ws.observed.len());
-        for (id, w) in self.ws.observed_from.windows(2).enumerate() {
-            for &cell in &self.ws.observed[w[0]..w[1]] {
-                obs[next[cell as usize] as usize] = id as u32;
-                next[cell as usize] += 1;
+        for (id, w) in self.ws.observed_from.windows(2).enumerate().rev() {
+            for &cell in self.ws.observed[w[0]..w[1]].iter().rev() {
+                let at = &mut offsets[cell as usize];
+                *at -= 1;
+                obs[*at as usize] = id as u32;
             }
-        }
-        for &k in &self.ws.touched {
-            next[k as usize] = 0;
-        }
-        // Leave the working arrays all zero for the next map.
-        for &k in &self.ws.touched {
-            self.ws.vp[k as usize] = [0.0; 2];
-        }
-        for &k in &self.ws.faint_cells {
-            self.ws.faint[k as usize] = false;
         }
         self.ws.touched.clear();
         self.ws.faint_cells.clear();
