@@ -159,6 +159,44 @@ pub struct Workspace {
     queue: Vec<(u32, u32)>,
 }
 
+/// eq. (5)-(7) for a cell observed with probability `prob` (≥ ε) whose corners have the
+/// intensities `values`, in the order (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1): their
+/// mean, without the NaN ones, weighted into V(q) and P(q) (`vp`); a cell's first observation
+/// lists it in `touched`, and every one in `observed`.
+#[inline(always)]
+fn accumulate(
+    vp: &mut [[f64; 2]],
+    touched: &mut Vec<u32>,
+    observed: &mut Vec<u32>,
+    cell: usize,
+    prob: f64,
+    values: [f64; 4],
+) {
+    // NaN corners count as 0 (the same sum as leaving them out: it starts at +0).
+    let mut sum = 0.0;
+    let mut valid = 0;
+    for value in values {
+        let finite = value.is_finite();
+        sum += if finite { value } else { 0.0 };
+        valid += usize::from(finite);
+    }
+    if valid > 0 {
+        let vm = match valid {
+            4 => sum * 0.25, // exact: the same as sum / 4.0, without the division
+            2 => sum * 0.5,
+            1 => sum,
+            _ => sum / 3.0,
+        };
+        let v = &mut vp[cell];
+        if v[1] == 0.0 {
+            touched.push(cell as u32);
+        }
+        v[0] += prob * vm; // eq. (6)
+        v[1] += prob; // eq. (7)
+        observed.push(cell as u32);
+    }
+}
+
 /// The largest stamp: a stamp and a side share the low 32 bits of a corner key.
 const LAST_STAMP: u32 = u32::MAX >> 1;
 
@@ -324,35 +362,19 @@ impl ProbabilisticMapper {
         true
     }
 
-    /// eq. (5)-(7) for a cell observed with probability `prob` (≥ ε) whose corners have the
-    /// intensities `values`, in the order (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1): their
-    /// mean, without the NaN ones, weighted into V(q) and P(q).
+    /// eq. (5)-(7) for a cell observed with probability `prob` (≥ ε): see [`accumulate`].
     #[inline]
     fn accumulate(&mut self, cell: usize, prob: f64, values: [f64; 4]) {
         self.counts.eq5 += 1;
-        // NaN corners count as 0 (the same sum as leaving them out: it starts at +0).
-        let mut sum = 0.0;
-        let mut valid = 0;
-        for value in values {
-            let finite = value.is_finite();
-            sum += if finite { value } else { 0.0 };
-            valid += usize::from(finite);
-        }
-        if valid > 0 {
-            let vm = match valid {
-                4 => sum * 0.25, // exact: the same as sum / 4.0, without the division
-                2 => sum * 0.5,
-                1 => sum,
-                _ => sum / 3.0,
-            };
-            let vp = &mut self.ws.vp[cell];
-            if vp[1] == 0.0 {
-                self.ws.touched.push(cell as u32);
-            }
-            vp[0] += prob * vm; // eq. (6)
-            vp[1] += prob; // eq. (7)
-            self.ws.observed.push(cell as u32);
-        }
+        let ws = &mut self.ws;
+        accumulate(
+            &mut ws.vp,
+            &mut ws.touched,
+            &mut ws.observed,
+            cell,
+            prob,
+            values,
+        );
     }
 
     /// Records the swath's pose; what it observes from now on is listed under it.

@@ -39,22 +39,6 @@ pub(super) struct Strip {
     state: Vec<u8>,
 }
 
-impl Strip {
-    /// The corner indices of the cell at `pos` between lines `i` and `i + 1` (from
-    /// `first_line`), in the order (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1).
-    #[inline]
-    fn corners_of(&self, i: usize, pos: usize) -> [usize; 4] {
-        let ((a0, _, s0), (a1, _, s1)) = (self.runs[i], self.runs[i + 1]);
-        let (k0, k1) = (s0 + pos - a0, s1 + pos - a1);
-        if self.rows {
-            [k0, k0 + 1, k1, k1 + 1]
-        } else {
-            // Line c holds (r, c) and (r + 1, c); line c + 1 the other two.
-            [k0, k1, k0 + 1, k1 + 1]
-        }
-    }
-}
-
 impl ProbabilisticMapper {
     /// Builds the [`Strip`] for `side` of swath `s`: its runs of corners with their geometry,
     /// Φ and intensities, and its cells with their probabilities. Beams so wide that the
@@ -312,35 +296,63 @@ impl ProbabilisticMapper {
                 }
             }
         }
-        // Into the map, as the general fill would have done cell by cell.
+        // Into the map, as the general fill would have done cell by cell (`evaluate_cell`
+        // and `accumulate`, with the same operations in the same order), line pair by line
+        // pair with the line's arrays at hand.
         let state = std::mem::take(&mut self.ws.strip.state);
-        let rows_mode = self.ws.strip.rows;
-        for i in 0..self.ws.strip.cells.len() {
-            let (first, count, at) = self.ws.strip.cells[i];
-            for (q, &flags) in state[at..at + count].iter().enumerate() {
-                if flags & REACHED == 0 {
+        let super::Workspace {
+            strip,
+            strip_corners,
+            vp,
+            touched,
+            observed,
+            faint,
+            faint_cells,
+            visited,
+            ..
+        } = &mut self.ws;
+        let intensity = &strip_corners.intensity[..];
+        // A cell's index moves by `step_pos` along a line, by `step_line` across lines.
+        let (step_line, step_pos) = if strip.rows { (cols, 1) } else { (1, cols) };
+        let (mut eq3, mut eq5) = (0u64, 0u64);
+        for (i, &(first, count, at)) in strip.cells.iter().enumerate() {
+            if count == 0 {
+                continue;
+            }
+            let ((a0, _, s0), (a1, _, s1)) = (strip.runs[i], strip.runs[i + 1]);
+            // The corners of the line pair's cells: on line i from k0, on line i + 1 from k1.
+            let (k0, k1) = (s0 + first - a0, s1 + first - a1);
+            let (top, bottom) = (&intensity[k0..=k0 + count], &intensity[k1..=k1 + count]);
+            let cell0 = (first_line + i) * step_line + first * step_pos;
+            let flags = &state[at..at + count];
+            let probs = &strip.prob[at..at + count];
+            for q in 0..count {
+                if flags[q] & REACHED == 0 {
                     continue;
                 }
-                let (line, pos) = (first_line + i, first + q);
-                let (r, c) = if rows_mode { (line, pos) } else { (pos, line) };
-                let cell = r * cols + c;
-                self.ws.visited[cell] = stamp;
-                let prob = self.ws.strip.prob[at + q];
-                if prob >= 0.0 {
-                    self.counts.eq3 += 1;
-                }
-                if flags & ACCEPTED == 0 {
-                    if prob > 0.0 && !self.ws.faint[cell] {
-                        self.ws.faint[cell] = true;
-                        self.ws.faint_cells.push(cell as u32);
+                let cell = cell0 + q * step_pos;
+                visited[cell] = stamp;
+                let prob = probs[q];
+                eq3 += u64::from(prob >= 0.0);
+                if flags[q] & ACCEPTED == 0 {
+                    if prob > 0.0 && !faint[cell] {
+                        faint[cell] = true;
+                        faint_cells.push(cell as u32);
                     }
                     continue;
                 }
-                let k = self.ws.strip.corners_of(i, pos);
-                let values = k.map(|k| self.ws.strip_corners.intensity[k]);
-                self.accumulate(cell, prob, values);
+                // In the order (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1).
+                let values = if step_pos == 1 {
+                    [top[q], top[q + 1], bottom[q], bottom[q + 1]]
+                } else {
+                    [top[q], bottom[q], top[q + 1], bottom[q + 1]]
+                };
+                eq5 += 1;
+                super::accumulate(vp, touched, observed, cell, prob, values);
             }
         }
+        self.counts.eq3 += eq3;
+        self.counts.eq5 += eq5;
         self.ws.strip.state = state;
         true
     }
