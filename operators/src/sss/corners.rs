@@ -59,7 +59,9 @@ impl Bins<'_> {
     #[inline]
     pub fn at(&self, g2: f64) -> f64 {
         let r_s = (g2 + self.alt2).sqrt();
-        let idx = r_s / self.bin_m - 0.5;
+        // r / δ_s as r · (1 / δ_s): within an ulp, and a multiplication where the four-wide
+        // code would otherwise divide (the same in both).
+        let idx = r_s * (1.0 / self.bin_m) - 0.5;
         if r_s < self.r_fbr || idx.is_nan() || idx < 0.0 {
             return f64::NAN;
         }
@@ -391,7 +393,7 @@ mod avx2 {
         while k + 4 <= n {
             let g2 = _mm256_loadu_pd(c.g2[k..k + 4].as_ptr());
             let r_s = _mm256_sqrt_pd(_mm256_add_pd(g2, set(b.alt2)));
-            let idx = _mm256_sub_pd(_mm256_div_pd(r_s, set(b.bin_m)), set(0.5));
+            let idx = _mm256_sub_pd(_mm256_mul_pd(r_s, set(1.0 / b.bin_m)), set(0.5));
             // Valid: r_s ≥ r_fbr, idx ≥ 0 (not NaN), and the bin after ⌊idx⌋ exists.
             let lo_f = _mm256_round_pd::<{ _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC }>(idx);
             let ok = _mm256_and_pd(
