@@ -152,6 +152,9 @@ pub struct Workspace {
     strip_corners: CornerRuns,
     /// The strip fill's stack: line pair and position.
     spans: Vec<(usize, usize)>,
+    /// The grid rows and columns (first, last) of the current swath's port strip when its
+    /// fill stayed in it: every cell that side queued lies within them. None: not known.
+    side0_box: Option<[(usize, usize); 2]>,
     /// The swath that last queued each cell.
     visited: Vec<u32>,
     /// The last swath's stamp; it carries on from map to map.
@@ -407,6 +410,7 @@ impl ProbabilisticMapper {
             self.ws.stamp = 0;
         }
         self.ws.stamp += 1;
+        self.ws.side0_box = None;
         self.push_pose(ping);
         let res = self.grid.resolution_m;
         for side in 0..2 {

@@ -191,7 +191,32 @@ impl ProbabilisticMapper {
             (cols, rows)
         };
         let (visited, stamp) = (&self.ws.visited, self.ws.stamp);
-        if side == 1 {
+        // The grid rows and columns the strip's cells span.
+        let lines = (
+            strip.first_line,
+            strip.first_line + strip.cells.len().max(1) - 1,
+        );
+        let positions = strip
+            .cells
+            .iter()
+            .filter(|c| c.1 > 0)
+            .fold((usize::MAX, 0), |(lo, hi), c| {
+                (lo.min(c.0), hi.max(c.0 + c.1 - 1))
+            });
+        let bounds = if strip.rows {
+            [lines, positions]
+        } else {
+            [positions, lines]
+        };
+        // Whether the port side may have queued cells in this strip.
+        let meets_port = match self.ws.side0_box {
+            Some([(r0, r1), (c0, c1)]) => {
+                let [(r2, r3), (c2, c3)] = bounds;
+                r0 <= r3 && r2 <= r1 && c0 <= c3 && c2 <= c1
+            }
+            None => true,
+        };
+        if side == 1 && meets_port {
             // The two sides share the swath's marks of queued cells: the second side skips
             // the cells the first one queued, as the general fill does.
             for (i, &(first, count, at)) in strip.cells.iter().enumerate() {
@@ -331,7 +356,10 @@ impl ProbabilisticMapper {
                     continue;
                 }
                 let cell = cell0 + q * step_pos;
-                visited[cell] = stamp;
+                if side == 0 {
+                    // For the starboard side, which skips what port queued.
+                    visited[cell] = stamp;
+                }
                 let prob = probs[q];
                 eq3 += u64::from(prob >= 0.0);
                 if flags[q] & ACCEPTED == 0 {
@@ -353,6 +381,9 @@ impl ProbabilisticMapper {
         }
         self.counts.eq3 += eq3;
         self.counts.eq5 += eq5;
+        if side == 0 {
+            self.ws.side0_box = Some(bounds);
+        }
         self.ws.strip.state = state;
         true
     }
