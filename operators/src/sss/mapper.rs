@@ -24,6 +24,7 @@
 //! Bin `i` is taken to lie at slant range `(i + 0.5) δ_s` (its centre); eq. (5)'s floor/ceil
 //! interpolation is applied to `r / δ_s − 0.5`.
 
+mod finish;
 mod strip;
 
 use strip::Strip;
@@ -481,111 +482,6 @@ impl ProbabilisticMapper {
             }
         }
         true
-    }
-
-    /// Finishes the map (Algorithm 1, lines 12-15): eq. (8) and the kNN gap fill.
-    #[allow(clippy::needless_range_loop)] // cells are addressed by index in several arrays
-    pub fn finish(self, batch: u64) -> SonarMap {
-        self.finish_reusing(batch).0
-    }
-
-    /// [`Self::finish`], handing back the equation counts (eq. 8 included) and the working
-    /// arrays for the next map.
-    pub fn finish_reusing(mut self, batch: u64) -> (SonarMap, EquationCounts, Workspace) {
-        let cells = self.grid.rows * self.grid.cols;
-        let mut intensity = vec![f32::NAN; cells];
-        let mut weight = vec![0f32; cells];
-        // eq. (8) over the observed cells, leaving V and P zero for the next map. A cell with
-        // P > 0 gets a finite value (|V| ≤ P · the largest corner value), so NaN marks the
-        // unobserved cells from here on.
-        for &k in &self.ws.touched {
-            let k = k as usize;
-            let [v, p] = std::mem::take(&mut self.ws.vp[k]);
-            intensity[k] = (v / p) as f32; // eq. (8)
-            weight[k] = p as f32;
-        }
-        self.counts.eq8 += self.ws.touched.len() as u64;
-        // kNN gap fill over the faint cells, from observed cells within the distance: the
-        // neighbourhood's offsets in order of distance (then scan order), so the first k
-        // observed ones are the k nearest.
-        let reach = (self.params.knn_max_distance_m / self.grid.resolution_m).ceil() as i64;
-        let (rows, cols) = (self.grid.rows as i64, self.grid.cols as i64);
-        let mut around: Vec<(i64, i64, i64)> = (-reach..=reach)
-            .flat_map(|dr| (-reach..=reach).map(move |dc| (dr * dr + dc * dc, dr, dc)))
-            .filter(|&(d2, _, _)| d2 <= reach * reach)
-            .collect();
-        around.sort_by_key(|x| x.0);
-        let k_max = self.params.knn_k.max(1);
-        let mut fills = Vec::new();
-        for &k in &self.ws.faint_cells {
-            let k = k as usize;
-            self.ws.faint[k] = false;
-            if !intensity[k].is_nan() {
-                continue;
-            }
-            let (r, c) = ((k / self.grid.cols) as i64, (k % self.grid.cols) as i64);
-            let (mut sum, mut n) = (0f32, 0);
-            for &(_, dr, dc) in &around {
-                let (nr, nc) = (r + dr, c + dc);
-                if nr < 0 || nc < 0 || nr >= rows || nc >= cols {
-                    continue;
-                }
-                let v = intensity[(nr * cols + nc) as usize];
-                if v.is_finite() {
-                    sum += v;
-                    n += 1;
-                    if n == k_max {
-                        break;
-                    }
-                }
-            }
-            if n > 0 {
-                fills.push((k, sum / n as f32));
-            }
-        }
-        for (k, v) in fills {
-            intensity[k] = v;
-        }
-        // The observing swaths of each cell as compressed rows, by a counting sort of what
-        // each swath observed: `offsets[k]` counts cell k's observations, then (summed) marks
-        // the end of its row, and filling the rows from the last observation backwards moves
-        // it to the row's start, with each cell's swaths in increasing order.
-        let mut offsets = vec![0u32; cells + 1];
-        for &cell in &self.ws.observed {
-            offsets[cell as usize] += 1;
-        }
-        let mut total = 0u32;
-        for o in &mut offsets[..cells] {
-            total += *o;
-            *o = total;
-        }
-        offsets[cells] = total;
-        let mut obs = vec![0u32; self.ws.observed.len()];
-        self.ws.observed_from.push(self.ws.observed.len());
-        for (id, w) in self.ws.observed_from.windows(2).enumerate().rev() {
-            for &cell in self.ws.observed[w[0]..w[1]].iter().rev() {
-                let at = &mut offsets[cell as usize];
-                *at -= 1;
-                obs[*at as usize] = id as u32;
-            }
-        }
-        self.ws.touched.clear();
-        self.ws.faint_cells.clear();
-        let map = SonarMap {
-            time: self.swaths.last().map(|s| s.time).unwrap_or_default(),
-            batch,
-            origin_north_m: self.grid.origin_north_m,
-            origin_east_m: self.grid.origin_east_m,
-            resolution_m: self.grid.resolution_m,
-            rows: self.grid.rows,
-            cols: self.grid.cols,
-            intensity,
-            weight,
-            observer_offsets: offsets,
-            observers: obs,
-            swaths: self.swaths,
-        };
-        (map, self.counts, self.ws)
     }
 }
 
