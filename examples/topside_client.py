@@ -6,8 +6,8 @@ zenoh and prints the landmarks and poses it publishes.
     python3 examples/topside_client.py                                # terminal 2
 
 Needs `pip install eclipse-zenoh cbor2`. Every sample of a sonarflow publisher carries the
-message as CBOR in its payload and a CBOR header in its attachment:
-{kind: "data" | "watermark" | "end", type, fingerprint, time_ns, seq}.
+message as CBOR in its payload and a CBOR header in its attachment, the array
+[kind, type, fingerprint, time_ns, seq] with kind 0 (data), 1 (watermark) or 2 (end).
 """
 
 import argparse
@@ -18,6 +18,9 @@ import time
 
 import cbor2
 import zenoh
+
+# The header's `kind`.
+DATA, WATERMARK, END = 0, 1, 2
 
 
 def clock(time_ns):
@@ -73,16 +76,18 @@ def main():
                 continue
             if sample.attachment is None:
                 continue
-            header = cbor2.loads(sample.attachment.to_bytes())
+            kind, type_name, _fingerprint, _time_ns, _seq = cbor2.loads(
+                sample.attachment.to_bytes()
+            )
             key = str(sample.key_expr)
-            if header["kind"] == "end" and key == f"{prefix}/landmarks/landmarks":
+            if kind == END and key == f"{prefix}/landmarks/landmarks":
                 break
-            if header["kind"] != "data":
+            if kind != DATA:
                 continue
-            if header["type"] == "NavState":
+            if type_name == "NavState":
                 counts["poses"] += 1
                 print(describe_pose(cbor2.loads(sample.payload.to_bytes())))
-            elif header["type"] == "Landmarks" and key.endswith("/landmarks/landmarks"):
+            elif type_name == "Landmarks" and key.endswith("/landmarks/landmarks"):
                 msg = cbor2.loads(sample.payload.to_bytes())
                 counts["landmark_lists"] += 1
                 counts["landmarks"] += len(msg["landmarks"])

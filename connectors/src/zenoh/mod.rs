@@ -8,10 +8,11 @@
 //!
 //! - payload: the message as CBOR (RFC 8949) of its serde form, the same bytes an MCAP
 //!   recording holds; encoding `application/cbor` with the sonarflow type name as its schema;
-//! - attachment: a CBOR map `{kind, type, fingerprint, time_ns, seq}`: `kind` is `"data"`,
-//!   `"watermark"` (no payload: the producer will send nothing earlier than `time_ns`) or
-//!   `"end"` (no payload: the stream is over); `type` and `fingerprint` (16 hex digits, FNV-1a
-//!   of the type's name and JSON Schema) let a subscriber refuse a message it would decode
+//! - attachment: the CBOR array `[kind, type, fingerprint, time_ns, seq]` (about 30 bytes):
+//!   `kind` is 0 for data, 1 for a watermark (no payload: the producer will send nothing
+//!   earlier than `time_ns`) or 2 for the end (no payload: the stream is over); `type` (text)
+//!   and `fingerprint` (an unsigned 64-bit integer, FNV-1a of the type's name and JSON Schema,
+//!   printed as 16 hex digits in messages) let a subscriber refuse a message it would decode
 //!   into garbage; `time_ns` is the sensor time; `seq` counts data samples from 0, so a
 //!   subscriber can count what it missed.
 //!
@@ -34,63 +35,111 @@ pub const PUBLISH: &str = "zenoh.publish";
 pub const SUBSCRIBE: &str = "zenoh.subscribe";
 
 /// The sample header carried as the attachment.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Header {
     pub kind: SampleKind,
-    #[serde(rename = "type")]
     pub type_name: String,
-    pub fingerprint: String,
+    pub fingerprint: u64,
     pub time_ns: i64,
     pub seq: u64,
 }
 
-/// What a sample carries.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// What a sample carries; on the wire the number of its position (data 0, watermark 1, end 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SampleKind {
-    Data,
-    Watermark,
-    End,
+    Data = 0,
+    Watermark = 1,
+    End = 2,
 }
+
+/// The header's fields, in their order on the wire.
+const HEADER_FIELDS: &str = "[kind, type, fingerprint, time_ns, seq]";
 
 impl Header {
     pub fn encode(&self) -> Vec<u8> {
-        let mut buf = Vec::with_capacity(64);
-        // Writing a small map into a Vec cannot fail.
-        let _ = ciborium::into_writer(self, &mut buf);
+        let mut buf = Vec::with_capacity(48);
+        header_prefix(&mut buf, self.kind, &self.type_name, self.fingerprint);
+        header_suffix(&mut buf, self.time_ns, self.seq);
         buf
     }
 
+    /// Reads a header; the error says which field is wrong.
     pub fn decode(bytes: &[u8]) -> Result<Header, String> {
-        ciborium::from_reader(bytes).map_err(|e| e.to_string())
+        let bad = |what: &str| format!("{what} (a header is the CBOR array {HEADER_FIELDS})");
+        let (major, n, rest) = cbor_read_head(bytes).ok_or_else(|| bad("empty or truncated"))?;
+        if major != 4 || n != 5 {
+            return Err(bad(
+                "not an array of 5 (an older sonarflow's header is a map)",
+            ));
+        }
+        let (kind, rest) = match cbor_read_head(rest) {
+            Some((0, 0, r)) => (SampleKind::Data, r),
+            Some((0, 1, r)) => (SampleKind::Watermark, r),
+            Some((0, 2, r)) => (SampleKind::End, r),
+            _ => return Err(bad("`kind` is not 0, 1 or 2")),
+        };
+        let (type_name, rest) = match cbor_read_head(rest) {
+            Some((3, len, r)) => {
+                let len = usize::try_from(len).ok().filter(|&l| l <= r.len());
+                let len = len.ok_or_else(|| bad("`type` is truncated"))?;
+                let name =
+                    std::str::from_utf8(&r[..len]).map_err(|_| bad("`type` is not UTF-8"))?;
+                (name.to_string(), &r[len..])
+            }
+            _ => return Err(bad("`type` is not a text string")),
+        };
+        let (fingerprint, rest) = match cbor_read_head(rest) {
+            Some((0, fp, r)) => (fp, r),
+            _ => return Err(bad("`fingerprint` is not an unsigned integer")),
+        };
+        let (time_ns, rest) =
+            cbor_read_int(rest).ok_or_else(|| bad("`time_ns` is not a 64-bit integer"))?;
+        let (seq, rest) = match cbor_read_head(rest) {
+            Some((0, seq, r)) => (seq, r),
+            _ => return Err(bad("`seq` is not an unsigned integer")),
+        };
+        if !rest.is_empty() {
+            return Err(bad(&format!("{} byte(s) after the header", rest.len())));
+        }
+        Ok(Header {
+            kind,
+            type_name,
+            fingerprint,
+            time_ns,
+            seq,
+        })
     }
 }
 
-impl SampleKind {
-    fn as_str(self) -> &'static str {
-        match self {
-            SampleKind::Data => "data",
-            SampleKind::Watermark => "watermark",
-            SampleKind::End => "end",
-        }
+/// The part of a header that stays the same within a stream of one kind.
+fn header_prefix(v: &mut Vec<u8>, kind: SampleKind, type_name: &str, fingerprint: u64) {
+    v.push(0x85); // an array of 5
+    cbor_head(v, 0, kind as u64);
+    cbor_text(v, type_name);
+    cbor_head(v, 0, fingerprint);
+}
+
+fn header_suffix(v: &mut Vec<u8>, time_ns: i64, seq: u64) {
+    if time_ns >= 0 {
+        cbor_head(v, 0, time_ns as u64);
+    } else {
+        cbor_head(v, 1, (-1 - time_ns) as u64);
     }
+    cbor_head(v, 0, seq);
 }
 
 /// Writes and reads the headers of one stream quickly: the part that never changes (kind,
-/// type, fingerprint) is encoded once; time and sequence number are appended per sample. The
-/// bytes are the same CBOR map [`Header::encode`] writes (a test checks it), in that key order.
+/// type, fingerprint) is encoded once; time and sequence number are appended per sample.
 pub struct HeaderCodec {
     prefixes: [Vec<u8>; 3],
 }
 
 impl HeaderCodec {
     pub fn new(ty: &MsgType) -> Self {
-        let fp = fingerprint_hex(ty);
+        let fp = ty.fingerprint();
         let prefix = |kind: SampleKind| {
-            let mut v = vec![0xa5]; // a map of 5 pairs
-            for s in ["kind", kind.as_str(), "type", ty.name, "fingerprint", &fp] {
-                cbor_text(&mut v, s);
-            }
+            let mut v = Vec::new();
+            header_prefix(&mut v, kind, ty.name, fp);
             v
         };
         HeaderCodec {
@@ -108,16 +157,9 @@ impl HeaderCodec {
 
     pub fn write(&self, kind: SampleKind, time_ns: i64, seq: u64) -> Vec<u8> {
         let p = self.prefix(kind);
-        let mut v = Vec::with_capacity(p.len() + 32);
+        let mut v = Vec::with_capacity(p.len() + 18);
         v.extend_from_slice(p);
-        cbor_text(&mut v, "time_ns");
-        if time_ns >= 0 {
-            cbor_head(&mut v, 0, time_ns as u64);
-        } else {
-            cbor_head(&mut v, 1, (-1 - time_ns) as u64);
-        }
-        cbor_text(&mut v, "seq");
-        cbor_head(&mut v, 0, seq);
+        header_suffix(&mut v, time_ns, seq);
         v
     }
 
@@ -125,17 +167,21 @@ impl HeaderCodec {
     /// decode; None for anything else (which then takes [`Header::decode`]).
     pub fn read_data(&self, bytes: &[u8]) -> Option<(i64, u64)> {
         let rest = bytes.strip_prefix(self.prefix(SampleKind::Data))?;
-        let rest = rest.strip_prefix(b"\x67time_ns")?;
-        let (major, t, rest) = cbor_read_head(rest)?;
-        let time = match major {
-            0 => i64::try_from(t).ok()?,
-            1 => -1 - i64::try_from(t).ok()?,
-            _ => return None,
-        };
-        let rest = rest.strip_prefix(b"\x63seq")?;
+        let (time, rest) = cbor_read_int(rest)?;
         let (major, seq, rest) = cbor_read_head(rest)?;
         (major == 0 && rest.is_empty()).then_some((time, seq))
     }
+}
+
+/// A CBOR integer that fits an i64.
+fn cbor_read_int(b: &[u8]) -> Option<(i64, &[u8])> {
+    let (major, n, rest) = cbor_read_head(b)?;
+    let v = match major {
+        0 => i64::try_from(n).ok()?,
+        1 => -1 - i64::try_from(n).ok()?,
+        _ => return None,
+    };
+    Some((v, rest))
 }
 
 fn cbor_head(v: &mut Vec<u8>, major: u8, n: u64) {
@@ -184,11 +230,6 @@ fn cbor_read_head(b: &[u8]) -> Option<(u8, u64, &[u8])> {
         _ => return None,
     };
     Some((major, n, rest))
-}
-
-/// The fingerprint of a type as the header writes it.
-pub fn fingerprint_hex(ty: &MsgType) -> String {
-    format!("{:016x}", ty.fingerprint())
 }
 
 /// Delivery guarantee asked of the transport.
@@ -393,7 +434,7 @@ mod tests {
     use sonarflow_runtime::ops::Tick;
 
     #[test]
-    fn the_fast_header_is_the_cbor_map_of_the_header() {
+    fn the_fast_header_is_the_header_and_plain_cbor() {
         let ty = MsgType::of::<Tick>();
         let codec = HeaderCodec::new(&ty);
         for kind in [SampleKind::Data, SampleKind::Watermark, SampleKind::End] {
@@ -402,6 +443,7 @@ mod tests {
                 (23, 24),
                 (-1, 255),
                 (-1_000_000_000, 65_536),
+                (1_765_000_000_000_000_000, 4_294_967_296),
                 (i64::MAX, u64::MAX),
                 (i64::MIN, 7),
             ] {
@@ -409,12 +451,21 @@ mod tests {
                 let slow = Header {
                     kind,
                     type_name: "Tick".into(),
-                    fingerprint: fingerprint_hex(&ty),
+                    fingerprint: ty.fingerprint(),
                     time_ns: time,
                     seq,
                 };
                 assert_eq!(bytes, slow.encode(), "{kind:?} {time} {seq}");
                 assert_eq!(Header::decode(&bytes).unwrap(), slow);
+                // What any CBOR decoder (here ciborium's) reads from it.
+                let v: ciborium::Value = ciborium::from_reader(&bytes[..]).unwrap();
+                let a = v.as_array().expect("an array");
+                assert_eq!(a.len(), 5);
+                assert_eq!(a[0].as_integer(), Some((kind as u8).into()));
+                assert_eq!(a[1].as_text(), Some("Tick"));
+                assert_eq!(a[2].as_integer(), Some(ty.fingerprint().into()));
+                assert_eq!(a[3].as_integer(), Some(time.into()));
+                assert_eq!(a[4].as_integer(), Some(seq.into()));
                 let fast = codec.read_data(&bytes);
                 if kind == SampleKind::Data {
                     assert_eq!(fast, Some((time, seq)));
@@ -431,14 +482,57 @@ mod tests {
         let bytes = tick.write(SampleKind::Data, 5, 6);
         for cut in 0..bytes.len() {
             assert_eq!(tick.read_data(&bytes[..cut]), None, "cut at {cut}");
+            assert!(Header::decode(&bytes[..cut]).is_err(), "cut at {cut}");
         }
         let other = Header {
             kind: SampleKind::Data,
             type_name: "Tick".into(),
-            fingerprint: "0000000000000000".into(),
+            fingerprint: 0,
             time_ns: 5,
             seq: 6,
         };
         assert_eq!(tick.read_data(&other.encode()), None);
+        assert_eq!(Header::decode(&other.encode()).unwrap(), other);
+    }
+
+    #[test]
+    fn a_bad_header_is_an_error_that_names_the_field() {
+        let good = Header {
+            kind: SampleKind::End,
+            type_name: "Tick".into(),
+            fingerprint: 9,
+            time_ns: -3,
+            seq: 1,
+        }
+        .encode();
+        let with = |i: usize, b: u8| {
+            let mut v = good.clone();
+            v[i] = b;
+            Header::decode(&v).unwrap_err()
+        };
+        assert!(
+            with(0, 0xa5).contains("older sonarflow"),
+            "{}",
+            with(0, 0xa5)
+        );
+        assert!(with(1, 0x03).contains("`kind`"));
+        assert!(with(2, 0x44).contains("`type`"));
+        assert!(with(3, 0xff).contains("`type` is not UTF-8"));
+        assert!(with(7, 0x20).contains("`fingerprint`"));
+        assert!(with(8, 0x40).contains("`time_ns`"));
+        assert!(with(9, 0x20).contains("`seq`"));
+        let mut long = good.clone();
+        long.push(0);
+        assert!(Header::decode(&long)
+            .unwrap_err()
+            .contains("1 byte(s) after"));
+        // Any bytes at all: an error or a header, never a panic.
+        for b in 0..=255u8 {
+            for i in 0..good.len() {
+                let mut v = good.clone();
+                v[i] = b;
+                let _ = Header::decode(&v);
+            }
+        }
     }
 }

@@ -6,7 +6,7 @@
 //! fails with "link lost" (`link.on_lost = "exit"`) or waits for it to come back.
 
 use super::session::{self, SessionConfig};
-use super::{fingerprint_hex, zerr, Endpoint, Header, HeaderCodec, LinkConfig, OnLost, SampleKind};
+use super::{zerr, Endpoint, Header, HeaderCodec, LinkConfig, OnLost, SampleKind};
 use ::zenoh::handlers::{FifoChannel, FifoChannelHandler};
 use ::zenoh::sample::Sample;
 use async_trait::async_trait;
@@ -42,7 +42,7 @@ pub struct Config {
 pub struct ZenohSubscribe {
     key: String,
     ty: MsgType,
-    fingerprint: String,
+    fingerprint: u64,
     codec: HeaderCodec,
     session_cfg: SessionConfig,
     config_path: Option<PathBuf>,
@@ -75,7 +75,7 @@ impl Operator for ZenohSubscribe {
         };
         let e = Endpoint::new(c.key, &c.type_name, c.session, c.link, ctx)?;
         Ok(NodeImpl::Source(Box::new(ZenohSubscribe {
-            fingerprint: fingerprint_hex(&e.ty),
+            fingerprint: e.ty.fingerprint(),
             codec: HeaderCodec::new(&e.ty),
             ty: e.ty,
             config_path: e.config_path,
@@ -152,7 +152,7 @@ impl ZenohSubscribe {
             .map_err(|e| OpError::new(format!("{}: bad sample header: {e}", self.from)))?;
         if h.type_name != self.ty.name || h.fingerprint != self.fingerprint {
             return Err(OpError::new(format!(
-                "{}: received `{}` (schema {}), but this link carries `{}` (schema {}); \
+                "{}: received `{}` (schema {:016x}), but this link carries `{}` (schema {:016x}); \
                  the two sides disagree on the message type or were built from different versions",
                 self.from, h.type_name, h.fingerprint, self.ty.name, self.fingerprint
             )));
