@@ -1,6 +1,7 @@
 //! The sonarflow engine: graph files, validation, typed ports, bounded channels, the clock and
 //! metrics. It knows nothing about sonar; operators live in other crates and register here.
 
+pub mod cbor;
 pub mod channel;
 pub mod clock;
 pub mod exec;

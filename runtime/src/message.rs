@@ -37,27 +37,6 @@ pub struct MsgType {
     from_cbor: fn(&[u8]) -> Result<Payload, String>,
 }
 
-/// Runs `f` with scratch space for decoding `len` bytes of CBOR, kept per thread. (ciborium's
-/// `from_reader` zeroes 4 KB of scratch per call, and reads a byte string longer than its
-/// scratch in 4 KB chunks into a growing vector; here a byte string up to 1 MB is read in one
-/// piece and the scratch is reused.)
-fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [u8]) -> R) -> R {
-    thread_local! {
-        static SCRATCH: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
-    }
-    let want = len.clamp(4096, 1 << 20);
-    SCRATCH.with(|cell| match cell.try_borrow_mut() {
-        Ok(mut scratch) => {
-            if scratch.len() < want {
-                scratch.resize(want, 0);
-            }
-            f(&mut scratch)
-        }
-        // A decode inside a decode (a deserializer that decodes CBOR itself).
-        Err(_) => f(&mut vec![0; want]),
-    })
-}
-
 impl MsgType {
     pub fn of<T: Message>() -> Self {
         MsgType {
@@ -82,10 +61,7 @@ impl MsgType {
                 ciborium::into_writer(value, buf).map_err(|e| e.to_string())
             },
             from_cbor: |bytes| {
-                let value: T = with_scratch(bytes.len(), |scratch| {
-                    ciborium::de::from_reader_with_buffer(bytes, scratch)
-                })
-                .map_err(|e| e.to_string())?;
+                let value: T = crate::cbor::decode(bytes)?;
                 Ok(Arc::new(value) as Payload)
             },
         }
@@ -202,7 +178,7 @@ impl Packet {
 mod tests {
     use super::*;
 
-    /// Text of every length class the decoder's scratch treats differently.
+    /// Short and long text, and floats ciborium writes in all three widths.
     #[derive(Serialize, serde::Deserialize, JsonSchema, PartialEq, Debug)]
     struct Note {
         short: String,
@@ -216,8 +192,6 @@ mod tests {
     #[test]
     fn cbor_round_trips_short_long_and_huge_strings() {
         let ty = MsgType::of::<Note>();
-        // Shorter than the default 4 KB scratch, longer than it, and longer than the 1 MB cap
-        // (decoded in pieces).
         for len in [10usize, 50_000, 1_500_000] {
             let note = Note {
                 short: "ping".into(),
@@ -232,7 +206,8 @@ mod tests {
             assert_eq!(back.short, "ping");
             assert_eq!(back.numbers, vec![1.5; 300]);
         }
-        // Bad input is an error, not a panic.
-        assert!(ty.from_cbor(&[0xa3, 0x65]).is_err());
+        // Bad input is an error that says where, not a panic.
+        let e = ty.from_cbor(&[0xa3, 0x65]).unwrap_err();
+        assert!(e.contains("at byte"), "{e}");
     }
 }

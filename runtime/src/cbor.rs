@@ -1,0 +1,849 @@
+//! Decoding CBOR (RFC 8949) into serde types, straight from a byte slice.
+//!
+//! Messages are written with ciborium, which stores every float in the shortest width that
+//! keeps its value (f16, f32 or f64). Of the serde CBOR decoders tried, none reads a half
+//! float into an `f64`, and ciborium's own decoder, which does, takes about three times as
+//! long as a slice decoder (see `benches/cbor.rs`). This one reads what ciborium writes and
+//! the rest of RFC 8949 that a serde type can take: every integer width, f16/f32/f64, definite
+//! and indefinite lengths, tags (skipped: the value inside is decoded), `undefined` as null.
+//!
+//! Errors give the byte offset where decoding stopped. Input is never trusted: lengths are
+//! checked against the bytes left before anything is allocated, and nesting deeper than
+//! [`MAX_DEPTH`] is refused rather than overflowing the stack.
+
+use serde::de::{self, DeserializeOwned, DeserializeSeed, IntoDeserializer, Visitor};
+use std::fmt;
+
+/// Arrays, maps and tags nested deeper than this are refused (ciborium's limit too).
+pub const MAX_DEPTH: u32 = 256;
+
+/// Why decoding failed, and at which byte of the input.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Error {
+    pub offset: usize,
+    pub message: String,
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "CBOR at byte {}: {}", self.offset, self.message)
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// Errors raised inside serde (by visitors) before the offset is known. (Boxed: a small
+/// error keeps the hot `Result`s small and their fields aligned.)
+#[derive(Debug)]
+pub struct Failure(Box<str>);
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Failure {}
+
+impl de::Error for Failure {
+    fn custom<T: fmt::Display>(msg: T) -> Self {
+        Failure(msg.to_string().into_boxed_str())
+    }
+}
+
+type Result<T> = std::result::Result<T, Failure>;
+
+/// Decodes one value that fills `bytes` exactly.
+pub fn from_slice<T: DeserializeOwned>(bytes: &[u8]) -> std::result::Result<T, Error> {
+    let mut d = Decoder {
+        buf: bytes,
+        pos: 0,
+        depth: 0,
+    };
+    let value = T::deserialize(&mut d).map_err(|Failure(message)| Error {
+        offset: d.pos,
+        message: message.into_string(),
+    })?;
+    if d.pos != bytes.len() {
+        return Err(Error {
+            offset: d.pos,
+            message: format!("{} byte(s) after the value", bytes.len() - d.pos),
+        });
+    }
+    Ok(value)
+}
+
+const BREAK: u8 = 0xff;
+
+/// The head of a data item: its first byte (major type and additional information) and its
+/// argument. (One byte rather than two fields: two byte stores read back as one word stall
+/// the load, and this is the decoder's hottest value.)
+#[derive(Clone, Copy)]
+struct Head {
+    first: u8,
+    arg: u64,
+}
+
+impl Head {
+    #[inline(always)]
+    fn major(&self) -> u8 {
+        self.first >> 5
+    }
+
+    #[inline(always)]
+    fn info(&self) -> u8 {
+        self.first & 0x1f
+    }
+
+    fn indefinite(&self) -> bool {
+        self.info() == 31
+    }
+}
+
+struct Decoder<'a> {
+    buf: &'a [u8],
+    pos: usize,
+    depth: u32,
+}
+
+impl<'a> Decoder<'a> {
+    #[cold]
+    #[inline(never)]
+    fn fail<T>(&self, msg: impl fmt::Display) -> Result<T> {
+        Err(Failure(msg.to_string().into_boxed_str()))
+    }
+
+    #[inline(always)]
+    fn peek(&self) -> Result<u8> {
+        match self.buf.get(self.pos) {
+            Some(&b) => Ok(b),
+            None => self.fail("the input ends where a value should start"),
+        }
+    }
+
+    #[inline(always)]
+    fn take(&mut self, n: usize) -> Result<&'a [u8]> {
+        if self.buf.len() - self.pos < n {
+            return self.fail(format!(
+                "{n} byte(s) wanted, {} left",
+                self.buf.len() - self.pos
+            ));
+        }
+        let s = &self.buf[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+
+    #[inline(always)]
+    fn head(&mut self) -> Result<Head> {
+        let first = self.peek()?;
+        self.pos += 1;
+        let (major, info) = (first >> 5, first & 0x1f);
+        let arg = match info {
+            0..=23 => info as u64,
+            24 => self.take(1)?[0] as u64,
+            25 => u16::from_be_bytes(self.take(2)?.try_into().unwrap_or_default()) as u64,
+            26 => u32::from_be_bytes(self.take(4)?.try_into().unwrap_or_default()) as u64,
+            27 => u64::from_be_bytes(self.take(8)?.try_into().unwrap_or_default()),
+            31 if matches!(major, 2..=5) => 0,
+            31 if major == 7 => return self.fail("a break (0xff) outside an indefinite item"),
+            _ => {
+                self.pos -= 1;
+                return self.fail(format!("byte 0x{first:02x} is not a valid item head"));
+            }
+        };
+        Ok(Head { first, arg })
+    }
+
+    /// A definite length, no longer than the bytes left (each element needs at least one).
+    #[inline(always)]
+    fn length(&self, h: Head) -> Result<usize> {
+        match usize::try_from(h.arg) {
+            Ok(n) if n <= self.buf.len() - self.pos => Ok(n),
+            _ => self.fail(format!(
+                "a length of {} with {} byte(s) left",
+                h.arg,
+                self.buf.len() - self.pos
+            )),
+        }
+    }
+
+    fn enter(&mut self) -> Result<()> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            return self.fail(format!("nested deeper than {MAX_DEPTH}"));
+        }
+        Ok(())
+    }
+
+    /// Whether the next byte ends an indefinite item (and takes it if so).
+    #[inline(always)]
+    fn at_break(&mut self) -> Result<bool> {
+        if self.peek()? == BREAK {
+            self.pos += 1;
+            return Ok(true);
+        }
+        Ok(false)
+    }
+
+    /// The chunks of an indefinite byte or text string, joined.
+    fn chunks(&mut self, major: u8) -> Result<Vec<u8>> {
+        let mut out = Vec::new();
+        while !self.at_break()? {
+            let h = self.head()?;
+            if h.major() != major || h.indefinite() {
+                return self.fail("an indefinite string holds a chunk of another kind");
+            }
+            let n = self.length(h)?;
+            out.extend_from_slice(self.take(n)?);
+        }
+        Ok(out)
+    }
+
+    fn text(&mut self, h: Head) -> Result<TextRef<'a>> {
+        if h.indefinite() {
+            let bytes = self.chunks(3)?;
+            return match String::from_utf8(bytes) {
+                Ok(s) => Ok(TextRef::Owned(s)),
+                Err(_) => self.fail("a text string that is not UTF-8"),
+            };
+        }
+        let n = self.length(h)?;
+        let start = self.pos;
+        let bytes = self.take(n)?;
+        match std::str::from_utf8(bytes) {
+            Ok(s) => Ok(TextRef::Borrowed(s)),
+            Err(_) => {
+                self.pos = start;
+                self.fail("a text string that is not UTF-8")
+            }
+        }
+    }
+
+    /// Skips tags, returning the head of the value inside.
+    #[inline(always)]
+    fn untagged_head(&mut self) -> Result<Head> {
+        let mut h = self.head()?;
+        let mut tags = 0;
+        while h.major() == 6 {
+            tags += 1;
+            if tags > MAX_DEPTH {
+                return self.fail(format!("more than {MAX_DEPTH} tags on one value"));
+            }
+            h = self.head()?;
+        }
+        Ok(h)
+    }
+
+    fn value<V: Visitor<'a>>(&mut self, h: Head, visitor: V) -> Result<V::Value> {
+        match h.major() {
+            0 => visitor.visit_u64(h.arg),
+            1 => match i64::try_from(h.arg) {
+                Ok(n) => visitor.visit_i64(-1 - n),
+                Err(_) => visitor.visit_i128(-1 - h.arg as i128),
+            },
+            2 if h.indefinite() => visitor.visit_byte_buf(self.chunks(2)?),
+            2 => {
+                let n = self.length(h)?;
+                visitor.visit_borrowed_bytes(self.take(n)?)
+            }
+            3 => match self.text(h)? {
+                TextRef::Borrowed(s) => visitor.visit_borrowed_str(s),
+                TextRef::Owned(s) => visitor.visit_string(s),
+            },
+            4 => {
+                self.enter()?;
+                let len = if h.indefinite() {
+                    None
+                } else {
+                    Some(self.length(h)?)
+                };
+                let mut seq = Seq { d: self, left: len };
+                let v = visitor.visit_seq(&mut seq)?;
+                seq.finish()?;
+                self.depth -= 1;
+                Ok(v)
+            }
+            5 => {
+                self.enter()?;
+                let len = if h.indefinite() {
+                    None
+                } else {
+                    // Each entry is a key and a value: at least two bytes.
+                    Some(
+                        self.length(Head {
+                            arg: h.arg.saturating_mul(2),
+                            ..h
+                        })? / 2,
+                    )
+                };
+                let mut map = Map { d: self, left: len };
+                let v = visitor.visit_map(&mut map)?;
+                map.finish()?;
+                self.depth -= 1;
+                Ok(v)
+            }
+            6 => self.fail("a tag where its value should be"),
+            _ => match h.info() {
+                20 => visitor.visit_bool(false),
+                21 => visitor.visit_bool(true),
+                22 | 23 => visitor.visit_unit(),
+                25 => visitor.visit_f64(f16_to_f64(h.arg as u16)),
+                26 => visitor.visit_f32(f32::from_bits(h.arg as u32)),
+                27 => visitor.visit_f64(f64::from_bits(h.arg)),
+                n => self.fail(format!("simple value {n} has no serde meaning")),
+            },
+        }
+    }
+
+    /// Skips one item without building anything.
+    fn skip(&mut self) -> Result<()> {
+        let h = self.untagged_head()?;
+        match h.major() {
+            2 | 3 if h.indefinite() => {
+                self.chunks(h.major())?;
+            }
+            2 | 3 => {
+                let n = self.length(h)?;
+                self.take(n)?;
+            }
+            4 | 5 => {
+                self.enter()?;
+                let per = if h.major() == 5 { 2 } else { 1 };
+                if h.indefinite() {
+                    while !self.at_break()? {
+                        for _ in 0..per {
+                            self.skip()?;
+                        }
+                    }
+                } else {
+                    let n = self.length(Head {
+                        arg: h.arg.saturating_mul(per),
+                        ..h
+                    })?;
+                    for _ in 0..n {
+                        self.skip()?;
+                    }
+                }
+                self.depth -= 1;
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+enum TextRef<'a> {
+    Borrowed(&'a str),
+    Owned(String),
+}
+
+/// Half precision (IEEE 754 binary16) to f64, exactly (bit by bit: the sign, the exponent
+/// rebiased from 15 to 1023, the fraction moved up; subnormals scaled by 2^-24).
+pub fn f16_to_f64(bits: u16) -> f64 {
+    let sign = ((bits >> 15) as u64) << 63;
+    let exp = ((bits >> 10) & 0x1f) as u64;
+    let frac = (bits & 0x3ff) as u64;
+    match exp {
+        0 => {
+            let v = frac as f64 * (1.0 / 16_777_216.0);
+            if sign != 0 {
+                -v
+            } else {
+                v
+            }
+        }
+        31 => f64::from_bits(sign | (0x7ff << 52) | (frac << 42)),
+        e => f64::from_bits(sign | ((e + 1008) << 52) | (frac << 42)),
+    }
+}
+
+struct Seq<'d, 'a> {
+    d: &'d mut Decoder<'a>,
+    /// Items left; None for an indefinite array.
+    left: Option<usize>,
+}
+
+impl Seq<'_, '_> {
+    /// Refuses items the visitor did not take (a tuple shorter than the array).
+    fn finish(&mut self) -> Result<()> {
+        match self.left {
+            Some(0) => Ok(()),
+            None if self.d.at_break()? => Ok(()),
+            _ => self.d.fail("an array with more items than the type takes"),
+        }
+    }
+}
+
+impl<'de> de::SeqAccess<'de> for Seq<'_, 'de> {
+    type Error = Failure;
+
+    fn next_element_seed<T: DeserializeSeed<'de>>(&mut self, seed: T) -> Result<Option<T::Value>> {
+        match &mut self.left {
+            Some(0) => return Ok(None),
+            Some(n) => *n -= 1,
+            None => {
+                if self.d.peek()? == BREAK {
+                    return Ok(None);
+                }
+            }
+        }
+        seed.deserialize(&mut *self.d).map(Some)
+    }
+
+    fn size_hint(&self) -> Option<usize> {
+        self.left
+    }
+}
+
+struct Map<'d, 'a> {
+    d: &'d mut Decoder<'a>,
+    left: Option<usize>,
+}
+
+impl Map<'_, '_> {
+    fn finish(&mut self) -> Result<()> {
+        match self.left {
+            Some(0) => Ok(()),
+            None if self.d.at_break()? => Ok(()),
+            _ => self.d.fail("a map with more entries than the type takes"),
+        }
+    }
+}
+
+impl<'de> de::MapAccess<'de> for Map<'_, 'de> {
+    type Error = Failure;
+
+    fn next_key_seed<K: DeserializeSeed<'de>>(&mut self, seed: K) -> Result<Option<K::Value>> {
+        match &mut self.left {
+            Some(0) => return Ok(None),
+            Some(n) => *n -= 1,
+            None => {
+                if self.d.peek()? == BREAK {
+                    return Ok(None);
+                }
+            }
+        }
+        seed.deserialize(&mut *self.d).map(Some)
+    }
+
+    fn next_value_seed<V: DeserializeSeed<'de>>(&mut self, seed: V) -> Result<V::Value> {
+        seed.deserialize(&mut *self.d)
+    }
+
+    fn size_hint(&self) -> Option<usize> {
+        self.left
+    }
+}
+
+/// An enum: a text string (unit variant) or a map of one entry, variant name to content.
+struct Enum<'d, 'a> {
+    d: &'d mut Decoder<'a>,
+    /// Whether the variant is inside a map whose break must follow (indefinite map).
+    indefinite: bool,
+}
+
+impl<'de, 'd> de::EnumAccess<'de> for Enum<'d, 'de> {
+    type Error = Failure;
+    type Variant = Self;
+
+    fn variant_seed<V: DeserializeSeed<'de>>(self, seed: V) -> Result<(V::Value, Self)> {
+        let v = seed.deserialize(&mut *self.d)?;
+        Ok((v, self))
+    }
+}
+
+impl<'de> de::VariantAccess<'de> for Enum<'_, 'de> {
+    type Error = Failure;
+
+    fn unit_variant(self) -> Result<()> {
+        // `{"Variant": null}`: ciborium writes a bare text string, other writers may not.
+        <() as de::Deserialize>::deserialize(&mut *self.d)?;
+        self.end()
+    }
+
+    fn newtype_variant_seed<T: DeserializeSeed<'de>>(self, seed: T) -> Result<T::Value> {
+        let v = seed.deserialize(&mut *self.d)?;
+        self.end()?;
+        Ok(v)
+    }
+
+    fn tuple_variant<V: Visitor<'de>>(self, _len: usize, visitor: V) -> Result<V::Value> {
+        let v = de::Deserializer::deserialize_any(&mut *self.d, visitor)?;
+        self.end()?;
+        Ok(v)
+    }
+
+    fn struct_variant<V: Visitor<'de>>(
+        self,
+        _fields: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value> {
+        let v = de::Deserializer::deserialize_any(&mut *self.d, visitor)?;
+        self.end()?;
+        Ok(v)
+    }
+}
+
+impl Enum<'_, '_> {
+    fn end(self) -> Result<()> {
+        self.d.depth -= 1;
+        if self.indefinite && !self.d.at_break()? {
+            return self.d.fail("an enum's map with more than one entry");
+        }
+        Ok(())
+    }
+}
+
+impl<'de> de::Deserializer<'de> for &mut Decoder<'de> {
+    type Error = Failure;
+
+    fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value> {
+        let h = self.untagged_head()?;
+        self.value(h, visitor)
+    }
+
+    fn deserialize_option<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value> {
+        // null (0xf6) or undefined (0xf7), possibly tagged, is None.
+        let start = self.pos;
+        let h = self.untagged_head()?;
+        if h.major() == 7 && matches!(h.info(), 22 | 23) {
+            return visitor.visit_none();
+        }
+        self.pos = start;
+        visitor.visit_some(self)
+    }
+
+    fn deserialize_newtype_struct<V: Visitor<'de>>(
+        self,
+        _name: &'static str,
+        visitor: V,
+    ) -> Result<V::Value> {
+        visitor.visit_newtype_struct(self)
+    }
+
+    fn deserialize_enum<V: Visitor<'de>>(
+        self,
+        _name: &'static str,
+        _variants: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value> {
+        let start = self.pos;
+        let h = self.untagged_head()?;
+        match h.major() {
+            3 => match self.text(h)? {
+                TextRef::Borrowed(s) => {
+                    visitor.visit_enum(de::value::BorrowedStrDeserializer::new(s))
+                }
+                TextRef::Owned(s) => visitor.visit_enum(s.into_deserializer()),
+            },
+            5 if h.indefinite() || h.arg == 1 => {
+                self.enter()?;
+                if h.indefinite() && self.peek()? == BREAK {
+                    return self.fail("an enum given as an empty map");
+                }
+                visitor.visit_enum(Enum {
+                    d: self,
+                    indefinite: h.indefinite(),
+                })
+            }
+            _ => {
+                self.pos = start;
+                self.fail("an enum is a text string or a map of one entry")
+            }
+        }
+    }
+
+    fn deserialize_ignored_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value> {
+        self.skip()?;
+        visitor.visit_unit()
+    }
+
+    fn is_human_readable(&self) -> bool {
+        // As ciborium, which wrote the bytes.
+        false
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string
+        bytes byte_buf unit unit_struct seq tuple tuple_struct map struct identifier
+    }
+}
+
+/// Decodes a message type's CBOR (what [`crate::MsgType::from_cbor`] uses).
+pub(crate) fn decode<T: DeserializeOwned>(bytes: &[u8]) -> std::result::Result<T, String> {
+    from_slice(bytes).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use serde::{Deserialize, Serialize};
+    use std::collections::BTreeMap;
+
+    #[derive(Serialize, Deserialize, PartialEq, Debug, Clone)]
+    enum Shape {
+        Point,
+        Circle(f64),
+        Segment(i32, i32),
+        Box { w: f32, h: f32 },
+    }
+
+    #[derive(Serialize, Deserialize, PartialEq, Debug, Clone)]
+    #[serde(tag = "kind", rename_all = "snake_case")]
+    enum Tagged {
+        Fix { lat: f64, lon: f64 },
+        Lost,
+    }
+
+    #[derive(Serialize, Deserialize, PartialEq, Debug, Clone)]
+    struct Unit;
+
+    #[derive(Serialize, Deserialize, PartialEq, Debug, Clone)]
+    struct Meters(f64);
+
+    #[derive(Serialize, Deserialize, PartialEq, Debug, Clone)]
+    struct All {
+        u8_: u8,
+        u16_: u16,
+        u32_: u32,
+        u64_: u64,
+        i8_: i8,
+        i16_: i16,
+        i32_: i32,
+        i64_: i64,
+        f32_: f32,
+        f64_: f64,
+        yes: bool,
+        letter: char,
+        name: String,
+        #[serde(with = "serde_bytes")]
+        raw: Vec<u8>,
+        small: Vec<u8>,
+        maybe: Option<f64>,
+        nothing: Option<i32>,
+        nested: Vec<Vec<f32>>,
+        table: BTreeMap<String, i64>,
+        pair: (u8, String),
+        shapes: Vec<Shape>,
+        tagged: Vec<Tagged>,
+        unit: Unit,
+        meters: Meters,
+        empty: (),
+    }
+
+    fn sample(x: i64, f: f64) -> All {
+        All {
+            u8_: x as u8,
+            u16_: x as u16,
+            u32_: x as u32,
+            u64_: x as u64,
+            i8_: x as i8,
+            i16_: x as i16,
+            i32_: x as i32,
+            i64_: x,
+            f32_: f as f32,
+            f64_: f,
+            yes: x % 2 == 0,
+            letter: 'µ',
+            name: format!("ping {x}"),
+            raw: vec![x as u8; (x.unsigned_abs() % 40) as usize],
+            small: vec![1, 24, 255],
+            maybe: Some(f),
+            nothing: None,
+            nested: vec![vec![], vec![f as f32, 0.5, -0.0]],
+            table: [("a".to_string(), x), ("b".to_string(), x.wrapping_neg())].into(),
+            pair: (7, "seven".into()),
+            shapes: vec![
+                Shape::Point,
+                Shape::Circle(f),
+                Shape::Segment(-1, x as i32),
+                Shape::Box {
+                    w: 1.5,
+                    h: f as f32,
+                },
+            ],
+            tagged: vec![Tagged::Fix { lat: f, lon: 1.0 }, Tagged::Lost],
+            unit: Unit,
+            meters: Meters(f),
+            empty: (),
+        }
+    }
+
+    fn ciborium_bytes<T: Serialize>(v: &T) -> Vec<u8> {
+        let mut buf = Vec::new();
+        ciborium::into_writer(v, &mut buf).unwrap();
+        buf
+    }
+
+    /// Equality with NaN equal to itself.
+    fn same(a: &All, b: &All) -> bool {
+        let norm = |v: &All| {
+            let mut v = v.clone();
+            for f in [&mut v.f64_, &mut v.meters.0] {
+                if f.is_nan() {
+                    *f = 0.125;
+                }
+            }
+            if v.f32_.is_nan() {
+                v.f32_ = 0.125;
+            }
+            format!("{v:?}")
+        };
+        norm(a) == norm(b)
+    }
+
+    #[test]
+    fn reads_what_ciborium_writes_at_every_width_boundary() {
+        let ints = [
+            0i64,
+            1,
+            23,
+            24,
+            255,
+            256,
+            65_535,
+            65_536,
+            4_294_967_295,
+            4_294_967_296,
+            i64::MAX,
+            -1,
+            -24,
+            -25,
+            -256,
+            -257,
+            -65_537,
+            i64::MIN,
+        ];
+        // f16-exact, f32-exact and f64-only values, specials and a subnormal.
+        let floats = [
+            0.0,
+            -0.0,
+            0.5,
+            1.0,
+            65_504.0,
+            1.0e-7,
+            0.1,
+            3.1234567,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for &x in &ints {
+            for &f in &floats {
+                let v = sample(x, f);
+                let back: All = from_slice(&ciborium_bytes(&v)).unwrap();
+                assert!(same(&back, &v), "{x} {f}: {back:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_half_float_decodes_as_ciborium_decodes_it() {
+        for bits in 0..=u16::MAX {
+            let b = bits.to_be_bytes();
+            let bytes = [0xf9, b[0], b[1]];
+            let want: f64 = ciborium::from_reader(&bytes[..]).unwrap();
+            let got: f64 = from_slice(&bytes).unwrap();
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "{bits:#06x}: {got} against {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn reads_indefinite_lengths_tags_and_undefined() {
+        // RFC 8949 Appendix A: [_ 1, [2, 3], [_ 4, 5]]
+        let v: (u8, Vec<u8>, Vec<u8>) =
+            from_slice(&[0x9f, 0x01, 0x82, 0x02, 0x03, 0x9f, 0x04, 0x05, 0xff, 0xff]).unwrap();
+        assert_eq!(v, (1, vec![2, 3], vec![4, 5]));
+        // {_ "a": 1, "b": [_ 2, 3]}
+        let m: BTreeMap<String, serde_json::Value> = from_slice(&[
+            0xbf, 0x61, 0x61, 0x01, 0x61, 0x62, 0x9f, 0x02, 0x03, 0xff, 0xff,
+        ])
+        .unwrap();
+        assert_eq!(m["b"], serde_json::json!([2, 3]));
+        // (_ "strea", "ming") and (_ h'0102', h'030405')
+        let s: String = from_slice(&[
+            0x7f, 0x65, b's', b't', b'r', b'e', b'a', 0x64, b'm', b'i', b'n', b'g', 0xff,
+        ])
+        .unwrap();
+        assert_eq!(s, "streaming");
+        let b: serde_bytes::ByteBuf = from_slice(&[0x5f, 0x42, 1, 2, 0x43, 3, 4, 5, 0xff]).unwrap();
+        assert_eq!(b.as_ref(), &[1, 2, 3, 4, 5]);
+        // 1(1363896240): an epoch time tag around an integer; undefined as None.
+        let t: u64 = from_slice(&[0xc1, 0x1a, 0x51, 0x4b, 0x67, 0xb0]).unwrap();
+        assert_eq!(t, 1_363_896_240);
+        let none: Option<u8> = from_slice(&[0xf7]).unwrap();
+        assert_eq!(none, None);
+        // A unit variant as {"Point": null}, and as an indefinite map.
+        let p: Shape = from_slice(&[0xa1, 0x65, b'P', b'o', b'i', b'n', b't', 0xf6]).unwrap();
+        assert_eq!(p, Shape::Point);
+        let c: Shape = from_slice(&[
+            0xbf, 0x66, b'C', b'i', b'r', b'c', b'l', b'e', 0xf9, 0x3c, 0x00, 0xff,
+        ])
+        .unwrap();
+        assert_eq!(c, Shape::Circle(1.0));
+    }
+
+    #[test]
+    fn bad_input_is_an_error_with_its_offset_never_a_panic() {
+        let good = ciborium_bytes(&sample(-300, 0.1));
+        for cut in 0..good.len() {
+            let e = from_slice::<All>(&good[..cut]).unwrap_err();
+            assert!(e.offset <= cut, "cut {cut}: {e}");
+        }
+        let mut long = good.clone();
+        long.push(0);
+        let e = from_slice::<All>(&long).unwrap_err();
+        assert_eq!(
+            (e.offset, e.message.as_str()),
+            (good.len(), "1 byte(s) after the value")
+        );
+        // A text string that is not UTF-8, at byte 1.
+        let e = from_slice::<String>(&[0x62, 0xff, 0xfe]).unwrap_err();
+        assert_eq!(e.offset, 1, "{e}");
+        assert!(e.to_string().contains("UTF-8"));
+        // A length far beyond the input allocates nothing and fails.
+        let e = from_slice::<Vec<u8>>(&[0x9b, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff])
+            .unwrap_err();
+        assert!(e.message.contains("length"), "{e}");
+        let e = from_slice::<serde_bytes::ByteBuf>(&[0x5a, 0xff, 0xff, 0xff, 0xff]).unwrap_err();
+        assert!(e.message.contains("length"), "{e}");
+        // Deep nesting is refused, not a stack overflow.
+        let deep = vec![0x81u8; 100_000];
+        let e = from_slice::<serde_json::Value>(&deep).unwrap_err();
+        assert!(e.message.contains("nested deeper"), "{e}");
+        let tags = vec![0xc1u8; 100_000];
+        assert!(from_slice::<u8>(&tags).is_err());
+        // Reserved heads, a stray break, a type mismatch.
+        for bad in [&[0x1c][..], &[0xff], &[0x3f], &[0xf8, 0x10]] {
+            assert!(from_slice::<serde_json::Value>(bad).is_err(), "{bad:?}");
+        }
+        let e = from_slice::<All>(&ciborium_bytes(&(1, 2))).unwrap_err();
+        assert!(e.message.contains("struct All"), "{e}");
+        // A tuple given more items than it has.
+        assert!(from_slice::<(u8, u8)>(&[0x83, 1, 2, 3]).is_err());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        #[test]
+        fn any_value_round_trips(x in any::<i64>(), f in any::<f64>()) {
+            let v = sample(x, f);
+            let back: All = from_slice(&ciborium_bytes(&v)).unwrap();
+            prop_assert!(same(&back, &v));
+        }
+
+        #[test]
+        fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..64)) {
+            let _ = from_slice::<All>(&bytes);
+            let _ = from_slice::<serde_json::Value>(&bytes);
+        }
+    }
+}
