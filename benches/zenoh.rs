@@ -7,8 +7,13 @@
 //!   send is not timed). Ours: a graph source → `zenoh.publish` | `zenoh.subscribe` → a sink;
 //!   bare: `put` → a subscriber callback.
 //! - `zenoh_throughput/*`: a stream of messages, as fast as the link takes them (congestion
-//!   "block" on both, so nothing is dropped); the figure is the time per message from the first
-//!   send to the last arrival.
+//!   "block" on both, so nothing is dropped). The span after the warm-up is cut into 32
+//!   windows; the figure is the median window's time per message (the steady rate), and the
+//!   mean over the whole span, stalls included, is printed beside it.
+//!
+//! Both figures leave out the first fifth of each batch (the warm-up): a graph's zenoh
+//! sessions are new in every batch, and until their declarations have settled every variant
+//! is slower, by an amount that varies from batch to batch.
 //!
 //! Ours carries more than bare zenoh does: the message as CBOR, the sonarflow header
 //! (type, schema fingerprint, time, sequence number) and two graph edges. A third variant,
@@ -71,9 +76,76 @@ struct Shared {
     ping_pong: bool,
     ack: Notify,
     received: AtomicU64,
-    started: Mutex<Option<Instant>>,
-    elapsed: Mutex<Duration>,
+    /// Messages in the batch.
+    count: u64,
+    marks: Marks,
     one_way: OneWay,
+}
+
+/// What one batch of one variant measured, per message after the warm-up.
+#[derive(Clone, Copy)]
+struct Figure {
+    /// The mean: the timed span over the messages in it.
+    mean: Duration,
+    /// Throughput only: the median over the span's 32 windows (in ping-pong mode, the mean).
+    steady: Duration,
+}
+
+/// Arrival times of a throughput batch: at the end of the warm-up, then after every
+/// `every` messages (32 windows). The median window is the steady rate, clear of the
+/// millisecond stalls a virtual machine's 2 cores see now and then; the mean includes them.
+struct Marks {
+    warm_up: AtomicU64,
+    every: AtomicU64,
+    at: Mutex<Vec<Instant>>,
+}
+
+impl Marks {
+    fn new(count: u64) -> Marks {
+        let m = Marks {
+            warm_up: AtomicU64::new(0),
+            every: AtomicU64::new(1),
+            at: Mutex::new(Vec::new()),
+        };
+        m.reset(count);
+        m
+    }
+
+    fn reset(&self, count: u64) {
+        let warm_up = warm_up(count);
+        self.warm_up.store(warm_up, Ordering::Release);
+        self.every
+            .store(((count - warm_up) / 32).max(1), Ordering::Release);
+        self.at.lock().unwrap().clear();
+    }
+
+    fn warm_up(&self) -> u64 {
+        self.warm_up.load(Ordering::Acquire)
+    }
+
+    /// The `n`-th message (from 1) arrived.
+    fn arrived(&self, n: u64) {
+        let (warm_up, every) = (self.warm_up(), self.every.load(Ordering::Acquire));
+        if n >= warm_up && (n - warm_up).is_multiple_of(every) {
+            self.at.lock().unwrap().push(Instant::now());
+        }
+    }
+
+    fn figure(&self) -> Figure {
+        let at = self.at.lock().unwrap();
+        let every = self.every.load(Ordering::Acquire) as u32;
+        let windows: Vec<f64> = at.windows(2).map(|w| (w[1] - w[0]).as_secs_f64()).collect();
+        let Some((first, last)) = at.first().zip(at.last()).filter(|_| !windows.is_empty()) else {
+            return Figure {
+                mean: Duration::ZERO,
+                steady: Duration::ZERO,
+            };
+        };
+        Figure {
+            mean: (*last - *first) / (windows.len() as u32 * every),
+            steady: Duration::from_secs_f64(median(windows)) / every,
+        }
+    }
 }
 
 /// One-way times of messages sent one at a time: when the one in flight left, and the sum.
@@ -110,13 +182,14 @@ impl OneWay {
 }
 
 impl Shared {
-    /// The batch's figure: the summed one-way times in ping-pong mode, else first send to
-    /// last arrival.
-    fn figure(&self) -> Duration {
+    /// The batch's figure after the warm-up: the mean one-way time in ping-pong mode, else the
+    /// time per message.
+    fn figure(&self, count: u64) -> Figure {
         if self.ping_pong {
-            self.one_way.take()
+            let mean = self.one_way.take() / (count - self.marks.warm_up()) as u32;
+            Figure { mean, steady: mean }
         } else {
-            *self.elapsed.lock().unwrap()
+            self.marks.figure()
         }
     }
 }
@@ -152,9 +225,8 @@ impl Operator for BlobSource {
 impl Source for BlobSource {
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let s = shared();
-        *s.started.lock().unwrap() = Some(Instant::now());
         for k in 0..self.count {
-            if s.ping_pong {
+            if s.ping_pong && k >= s.marks.warm_up() {
                 s.one_way.sent();
             }
             ctx.out
@@ -168,9 +240,7 @@ impl Source for BlobSource {
     }
 }
 
-struct BlobSink {
-    count: u64,
-}
+struct BlobSink;
 impl Operator for BlobSink {
     const NAME: &'static str = "bench.received";
     const SUMMARY: &'static str = "counts blobs; the last one stops the clock";
@@ -180,7 +250,8 @@ impl Operator for BlobSink {
         vec![PortSpec::new("in", PortType::Any, "")]
     }
     fn build(c: CountConfig, _: &BuildContext) -> Result<NodeImpl, String> {
-        Ok(NodeImpl::Process(Box::new(BlobSink { count: c.count })))
+        let _ = c.count; // the shared state knows the batch
+        Ok(NodeImpl::Process(Box::new(BlobSink)))
     }
 }
 #[async_trait]
@@ -188,14 +259,13 @@ impl Process for BlobSink {
     async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
         std::hint::black_box(p.as_ref::<Blob>()?.bytes.len());
         let s = shared();
-        if s.ping_pong {
-            s.one_way.received();
-        }
         let n = s.received.fetch_add(1, Ordering::AcqRel) + 1;
-        if n == self.count {
-            if let Some(t0) = *s.started.lock().unwrap() {
-                *s.elapsed.lock().unwrap() = t0.elapsed();
+        if s.ping_pong {
+            if n > s.marks.warm_up() {
+                s.one_way.received();
             }
+        } else {
+            s.marks.arrived(n);
         }
         s.ack.notify_one();
         Ok(())
@@ -276,6 +346,16 @@ impl Process for RawPublish {
         }
         Ok(())
     }
+    async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        // Samples still queued in this session die with it: keep it until the subscriber
+        // has them all (as `zenoh.publish` lingers for its subscribers), at most 10 s.
+        let s = shared();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while s.received.load(Ordering::Acquire) < s.count && Instant::now() < deadline {
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
+        Ok(())
+    }
 }
 
 /// Bare zenoh in a graph: each sample's bytes as a blob, until `count` arrived.
@@ -342,7 +422,7 @@ fn plan(registry: &Registry, text: &str) -> rt::Plan {
 
 /// Our connector: `count` blobs from one graph to another, returns the time from the first
 /// send to the last arrival.
-fn ours(registry: &Registry, rts: &Runtimes, count: u64, shared: Shared) -> Duration {
+fn ours(registry: &Registry, rts: &Runtimes, count: u64, shared: Shared) -> Figure {
     *SHARED.lock().unwrap() = Some(Arc::new(shared));
     let p = port();
     let link = r#"link = { congestion = "block", wait_for_subscriber = true, linger_s = 10.0 }"#;
@@ -375,7 +455,7 @@ fn ours(registry: &Registry, rts: &Runtimes, count: u64, shared: Shared) -> Dura
     );
     let elapsed = run_pair(registry, rts, &publisher, &subscriber, count);
     if std::env::var_os("ZENOH_BENCH_TRACE").is_some() {
-        eprintln!("ours: {count} messages in {elapsed:?}");
+        eprintln!("ours: {count} messages, {:?} per message", elapsed.mean);
     }
     elapsed
 }
@@ -394,7 +474,7 @@ fn run_pair(
     publisher: &str,
     subscriber: &str,
     count: u64,
-) -> Duration {
+) -> Figure {
     let a = plan(registry, publisher);
     let b = plan(registry, subscriber);
     // The subscriber first, so the publisher finds it while it prepares.
@@ -407,11 +487,11 @@ fn run_pair(
     assert!(ra.ok() && rb.ok(), "{:?} {:?}", ra.failures, rb.failures);
     let s = self::shared();
     assert_eq!(s.received.load(Ordering::Acquire), count);
-    s.figure()
+    s.figure(count)
 }
 
 /// Bare zenoh between the same two graphs: raw bytes, no connector.
-fn graph_bare(registry: &Registry, rts: &Runtimes, count: u64, shared: Shared) -> Duration {
+fn graph_bare(registry: &Registry, rts: &Runtimes, count: u64, shared: Shared) -> Figure {
     *SHARED.lock().unwrap() = Some(Arc::new(shared));
     let endpoint = format!("tcp/127.0.0.1:{}", port());
     let publisher = format!(
@@ -448,6 +528,7 @@ struct Bare {
     received: Arc<AtomicU64>,
     ack: Arc<Notify>,
     one_way: Arc<OneWay>,
+    marks: Arc<Marks>,
     _sub: zenoh::pubsub::Subscriber<()>,
 }
 
@@ -473,16 +554,26 @@ async fn bare() -> Bare {
     let received = Arc::new(AtomicU64::new(0));
     let ack = Arc::new(Notify::new());
     let one_way = Arc::new(OneWay::new());
-    let (r, n, w) = (received.clone(), ack.clone(), one_way.clone());
+    let marks = Arc::new(Marks::new(1));
+    let (r, n, w, m) = (
+        received.clone(),
+        ack.clone(),
+        one_way.clone(),
+        marks.clone(),
+    );
     let sub = b
         .declare_subscriber("bench/bare")
         .callback(move |s| {
             std::hint::black_box(s.payload().len());
-            // Only timed in ping-pong mode (nothing was sent one at a time otherwise).
+            let k = r.fetch_add(1, Ordering::AcqRel) + 1;
+            // One-way times only in ping-pong mode (nothing was sent one at a time otherwise).
             if w.sent_ns.load(Ordering::Acquire) != 0 {
-                w.received();
+                if k > m.warm_up() {
+                    w.received();
+                }
+            } else {
+                m.arrived(k);
             }
-            r.fetch_add(1, Ordering::AcqRel);
             n.notify_one();
         })
         .await
@@ -502,17 +593,20 @@ async fn bare() -> Bare {
         received,
         ack,
         one_way,
+        marks,
         _sub: sub,
     }
 }
 
 impl Bare {
-    async fn send(&self, count: u64, bytes: &[u8], ping_pong: bool) -> Duration {
+    async fn send(&self, count: u64, bytes: &[u8], ping_pong: bool) -> Figure {
         self.received.store(0, Ordering::Release);
         self.one_way.take();
-        let t0 = Instant::now();
-        for _ in 0..count {
-            if ping_pong {
+        self.one_way.sent_ns.store(0, Ordering::Release);
+        self.marks.reset(count);
+        let warm_up = self.marks.warm_up();
+        for k in 0..count {
+            if ping_pong && k >= warm_up {
                 self.one_way.sent();
             }
             self.publisher.put(bytes.to_vec()).await.unwrap();
@@ -524,14 +618,20 @@ impl Bare {
             self.ack.notified().await;
         }
         if ping_pong {
-            self.one_way.take()
+            let mean = self.one_way.take() / (count - warm_up) as u32;
+            Figure { mean, steady: mean }
         } else {
-            t0.elapsed()
+            self.marks.figure()
         }
     }
 }
 
-fn state(bytes: &[u8], ping_pong: bool) -> Shared {
+/// Messages at the start of a batch that are not timed: a fifth.
+fn warm_up(count: u64) -> u64 {
+    (count / 5).max(1)
+}
+
+fn state(bytes: &[u8], ping_pong: bool, count: u64) -> Shared {
     Shared {
         blob: Arc::new(Blob {
             bytes: bytes.to_vec(),
@@ -539,14 +639,18 @@ fn state(bytes: &[u8], ping_pong: bool) -> Shared {
         ping_pong,
         ack: Notify::new(),
         received: AtomicU64::new(0),
-        started: Mutex::new(None),
-        elapsed: Mutex::new(Duration::ZERO),
+        count,
+        marks: Marks::new(count),
         one_way: OneWay::new(),
     }
 }
 
-/// Per-message seconds of one round: bare, graph-bare, ours.
-type Round = [f64; 3];
+/// Per-message seconds of one round, bare, graph-bare and ours: steady and mean.
+#[derive(Clone, Copy, Default)]
+struct Round {
+    steady: [f64; 3],
+    mean: [f64; 3],
+}
 
 /// The rounds of each group and size, in the order they ran.
 static ROUNDS: Mutex<Vec<(String, &'static str, Vec<Round>)>> = Mutex::new(Vec::new());
@@ -579,17 +683,17 @@ fn bench(c: &mut Criterion, group: &str, ping_pong: bool) {
         // takes a while to start, so criterion's own iteration counts would stay at 1).
         let batch = match (ping_pong, size) {
             (true, _) => 300,
-            (false, 64) => 5000,
+            (false, 64) => 20000,
             (false, _) => 1000,
         };
         let batch = std::env::var("ZENOH_BENCH_BATCH")
             .ok()
             .and_then(|b| b.parse().ok())
             .unwrap_or(batch);
-        let per = |d: Duration, iters: u64| d.mul_f64(iters as f64 / batch as f64);
+        let per = |f: Figure, iters: u64| f.steady * iters as u32;
         let bare_batch = || rts.publisher.block_on(link.send(batch, &bytes, ping_pong));
-        let graph_batch = || graph_bare(&registry, &rts, batch, state(&bytes, ping_pong));
-        let ours_batch = || ours(&registry, &rts, batch, state(&bytes, ping_pong));
+        let graph_batch = || graph_bare(&registry, &rts, batch, state(&bytes, ping_pong, batch));
+        let ours_batch = || ours(&registry, &rts, batch, state(&bytes, ping_pong, batch));
         g.bench_function(format!("bare_{name}"), |b| {
             b.iter_custom(|iters| per(bare_batch(), iters))
         });
@@ -600,18 +704,19 @@ fn bench(c: &mut Criterion, group: &str, ping_pong: bool) {
         g.bench_function(format!("sonarflow_{name}"), |b| {
             b.iter_custom(|iters| {
                 // One batch of each variant, starting with a different one each round.
-                let mut round = [0.0; 3];
+                let mut round = Round::default();
                 for k in 0..3 {
                     let v = (rounds.len() + k) % 3;
-                    let d = match v {
+                    let f = match v {
                         0 => bare_batch(),
                         1 => graph_batch(),
                         _ => ours_batch(),
                     };
-                    round[v] = d.as_secs_f64() / batch as f64;
+                    round.steady[v] = f.steady.as_secs_f64();
+                    round.mean[v] = f.mean.as_secs_f64();
                 }
                 rounds.push(round);
-                Duration::from_secs_f64(round[2] * iters as f64)
+                Duration::from_secs_f64(round.steady[2] * iters as f64)
             })
         });
         ROUNDS
@@ -636,7 +741,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// "median (min-max)" of one quantity over the rounds.
-fn spread(rounds: &[Round], f: impl Fn(&Round) -> f64) -> (f64, String) {
+fn spread(rounds: &[[f64; 3]], f: impl Fn(&[f64; 3]) -> f64) -> (f64, String) {
     let v: Vec<f64> = rounds.iter().map(f).collect();
     let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -644,26 +749,42 @@ fn spread(rounds: &[Round], f: impl Fn(&Round) -> f64) -> (f64, String) {
     (m, format!("{m:.2} ({lo:.2}-{hi:.2})"))
 }
 
+/// Which of a round's figures a ratio line reads.
+type Pick = fn(&Round) -> [f64; 3];
+
 fn print_ratios() {
     for (group, name, rounds) in ROUNDS.lock().unwrap().iter() {
         if rounds.is_empty() {
             continue;
         }
-        let us = |i: usize| median(rounds.iter().map(|r| r[i] * 1e6).collect());
-        let (_, total) = spread(rounds, |r| r[2] / r[0]);
-        let (connector, conn) = spread(rounds, |r| r[2] / r[1]);
-        let (_, edges) = spread(rounds, |r| r[1] / r[0]);
-        println!(
-            "ratio: {group} {name} over {} rounds, median (range): sonarflow / bare zenoh = {total}; \
-             the connector itself (sonarflow / bare zenoh in the same graphs) = {conn} [{}]; \
-             the graph's edges (graphs with bare zenoh / bare zenoh) = {edges}; \
-             per message: bare {:.2} us, graph-bare {:.2} us, sonarflow {:.2} us; target <= 1.2",
-            rounds.len(),
-            if connector <= 1.2 { "met" } else { "not met" },
-            us(0),
-            us(1),
-            us(2),
-        );
+        let throughput = group.ends_with("throughput");
+        let figures: &[(&str, Pick)] = if throughput {
+            &[
+                ("steady rate (median window)", |r| r.steady),
+                ("whole span (mean, stalls included)", |r| r.mean),
+            ]
+        } else {
+            &[("mean one-way time", |r| r.mean)]
+        };
+        for &(what, pick) in figures {
+            let rs: Vec<[f64; 3]> = rounds.iter().map(pick).collect();
+            let us = |i: usize| median(rs.iter().map(|r| r[i] * 1e6).collect());
+            let (_, total) = spread(&rs, |r| r[2] / r[0]);
+            let (connector, conn) = spread(&rs, |r| r[2] / r[1]);
+            let (_, edges) = spread(&rs, |r| r[1] / r[0]);
+            println!(
+                "ratio: {group} {name}, {what}, over {} rounds, median (range): \
+                 sonarflow / bare zenoh = {total}; \
+                 the connector itself (sonarflow / bare zenoh in the same graphs) = {conn} [{}]; \
+                 the graph's edges (graphs with bare zenoh / bare zenoh) = {edges}; \
+                 per message: bare {:.2} us, graph-bare {:.2} us, sonarflow {:.2} us; target <= 1.2",
+                rounds.len(),
+                if connector <= 1.2 { "met" } else { "not met" },
+                us(0),
+                us(1),
+                us(2),
+            );
+        }
     }
 }
 
