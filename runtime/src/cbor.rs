@@ -251,35 +251,32 @@ impl<'a> Decoder<'a> {
                 TextRef::Borrowed(s) => visitor.visit_borrowed_str(s),
                 TextRef::Owned(s) => visitor.visit_string(s),
             },
-            4 => {
+            4 | 5 => {
                 self.enter()?;
-                let len = if h.indefinite() {
+                let array = h.major() == 4;
+                // A map entry is a key and a value: at least two bytes.
+                let per: u64 = if array { 1 } else { 2 };
+                let left = if h.indefinite() {
                     None
                 } else {
-                    Some(self.length(h)?)
+                    let arg = h.arg.saturating_mul(per);
+                    Some(self.length(Head { arg, ..h })? / per as usize)
                 };
-                let mut seq = Seq { d: self, left: len };
-                let v = visitor.visit_seq(&mut seq)?;
-                seq.finish()?;
-                self.depth -= 1;
-                Ok(v)
-            }
-            5 => {
-                self.enter()?;
-                let len = if h.indefinite() {
-                    None
+                let mut items = Items {
+                    d: self,
+                    left,
+                    surplus: if array {
+                        "an array with more items than the type takes"
+                    } else {
+                        "a map with more entries than the type takes"
+                    },
+                };
+                let v = if array {
+                    visitor.visit_seq(&mut items)?
                 } else {
-                    // Each entry is a key and a value: at least two bytes.
-                    Some(
-                        self.length(Head {
-                            arg: h.arg.saturating_mul(2),
-                            ..h
-                        })? / 2,
-                    )
+                    visitor.visit_map(&mut items)?
                 };
-                let mut map = Map { d: self, left: len };
-                let v = visitor.visit_map(&mut map)?;
-                map.finish()?;
+                items.finish()?;
                 self.depth -= 1;
                 Ok(v)
             }
@@ -358,35 +355,44 @@ pub fn f16_to_f64(bits: u16) -> f64 {
     }
 }
 
-struct Seq<'d, 'a> {
+/// The items of an array (a value each) or of a map (a key and a value each) being read.
+struct Items<'d, 'a> {
     d: &'d mut Decoder<'a>,
-    /// Items left; None for an indefinite array.
+    /// Items left; None for an indefinite array or map.
     left: Option<usize>,
+    /// What is wrong when the type takes fewer items than there are.
+    surplus: &'static str,
 }
 
-impl Seq<'_, '_> {
+impl Items<'_, '_> {
+    /// Whether another item follows (it is then counted).
+    fn next(&mut self) -> Result<bool> {
+        match &mut self.left {
+            Some(0) => Ok(false),
+            Some(n) => {
+                *n -= 1;
+                Ok(true)
+            }
+            None => Ok(self.d.peek()? != BREAK),
+        }
+    }
+
     /// Refuses items the visitor did not take (a tuple shorter than the array).
     fn finish(&mut self) -> Result<()> {
         match self.left {
             Some(0) => Ok(()),
             None if self.d.at_break()? => Ok(()),
-            _ => self.d.fail("an array with more items than the type takes"),
+            _ => self.d.fail(self.surplus),
         }
     }
 }
 
-impl<'de> de::SeqAccess<'de> for Seq<'_, 'de> {
+impl<'de> de::SeqAccess<'de> for Items<'_, 'de> {
     type Error = Failure;
 
     fn next_element_seed<T: DeserializeSeed<'de>>(&mut self, seed: T) -> Result<Option<T::Value>> {
-        match &mut self.left {
-            Some(0) => return Ok(None),
-            Some(n) => *n -= 1,
-            None => {
-                if self.d.peek()? == BREAK {
-                    return Ok(None);
-                }
-            }
+        if !self.next()? {
+            return Ok(None);
         }
         seed.deserialize(&mut *self.d).map(Some)
     }
@@ -396,33 +402,12 @@ impl<'de> de::SeqAccess<'de> for Seq<'_, 'de> {
     }
 }
 
-struct Map<'d, 'a> {
-    d: &'d mut Decoder<'a>,
-    left: Option<usize>,
-}
-
-impl Map<'_, '_> {
-    fn finish(&mut self) -> Result<()> {
-        match self.left {
-            Some(0) => Ok(()),
-            None if self.d.at_break()? => Ok(()),
-            _ => self.d.fail("a map with more entries than the type takes"),
-        }
-    }
-}
-
-impl<'de> de::MapAccess<'de> for Map<'_, 'de> {
+impl<'de> de::MapAccess<'de> for Items<'_, 'de> {
     type Error = Failure;
 
     fn next_key_seed<K: DeserializeSeed<'de>>(&mut self, seed: K) -> Result<Option<K::Value>> {
-        match &mut self.left {
-            Some(0) => return Ok(None),
-            Some(n) => *n -= 1,
-            None => {
-                if self.d.peek()? == BREAK {
-                    return Ok(None);
-                }
-            }
+        if !self.next()? {
+            return Ok(None);
         }
         seed.deserialize(&mut *self.d).map(Some)
     }
@@ -503,6 +488,26 @@ impl<'de> de::Deserializer<'de> for &mut Decoder<'de> {
         self.value(h, visitor)
     }
 
+    // Floats first, without the general dispatch: pings are long runs of them.
+    fn deserialize_f32<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value> {
+        let h = self.untagged_head()?;
+        match h.first {
+            0xf9 => visitor.visit_f32(f16_to_f64(h.arg as u16) as f32),
+            0xfa => visitor.visit_f32(f32::from_bits(h.arg as u32)),
+            _ => self.value(h, visitor),
+        }
+    }
+
+    fn deserialize_f64<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value> {
+        let h = self.untagged_head()?;
+        match h.first {
+            0xf9 => visitor.visit_f64(f16_to_f64(h.arg as u16)),
+            0xfa => visitor.visit_f64(f32::from_bits(h.arg as u32) as f64),
+            0xfb => visitor.visit_f64(f64::from_bits(h.arg)),
+            _ => self.value(h, visitor),
+        }
+    }
+
     fn deserialize_option<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value> {
         // null (0xf6) or undefined (0xf7), possibly tagged, is None.
         let start = self.pos;
@@ -565,7 +570,7 @@ impl<'de> de::Deserializer<'de> for &mut Decoder<'de> {
     }
 
     serde::forward_to_deserialize_any! {
-        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 char str string
         bytes byte_buf unit unit_struct seq tuple tuple_struct map struct identifier
     }
 }
@@ -725,6 +730,8 @@ mod tests {
             65_504.0,
             1.0e-7,
             0.1,
+            0.1f32 as f64,
+            1e300,
             3.1234567,
             f64::MIN_POSITIVE,
             5e-324,
