@@ -184,9 +184,9 @@ impl OneWay {
 impl Shared {
     /// The batch's figure after the warm-up: the mean one-way time in ping-pong mode, else the
     /// time per message.
-    fn figure(&self, count: u64) -> Figure {
+    fn figure(&self) -> Figure {
         if self.ping_pong {
-            let mean = self.one_way.take() / (count - self.marks.warm_up()) as u32;
+            let mean = self.one_way.take() / (self.count - self.marks.warm_up()) as u32;
             Figure { mean, steady: mean }
         } else {
             self.marks.figure()
@@ -487,7 +487,7 @@ fn run_pair(
     assert!(ra.ok() && rb.ok(), "{:?} {:?}", ra.failures, rb.failures);
     let s = self::shared();
     assert_eq!(s.received.load(Ordering::Acquire), count);
-    s.figure(count)
+    s.figure()
 }
 
 /// Bare zenoh between the same two graphs: raw bytes, no connector.
