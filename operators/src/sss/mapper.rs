@@ -9,8 +9,10 @@
 //! per corner and shared between neighbouring cells. Ahead of the fill, for the thin strip
 //! around the acoustic axis that holds every cell and corner the fill can reach (see
 //! [`Strip`]), the corners, their intensities and the cells' probabilities are computed in
-//! runs along grid lines, four at a time with AVX2 where the CPU has it
-//! ([`super::corners`]); the fill then runs over the strip span by span. Should a fill ever
+//! runs along grid lines, eight at a time with AVX-512 or four with AVX2 where the CPU has
+//! them ([`super::corners`]); the fill then runs over the strip span by span, and the cells it
+//! reached enter the map eight at a time where the strip runs along grid rows and the CPU has
+//! AVX-512 (`strip/avx512.rs`), with the scalar code's bits. Should a fill ever
 //! leave its strip, that side is redone by the general fill, cell by cell, with corners through
 //! a small cache; both evaluate, accept and enter exactly the same cells (tested bit for bit).
 //! Per-swath stamps mark the cells already queued, so nothing is reset between swaths. Φ and the

@@ -1,8 +1,42 @@
 //! The strip of one side of one swath: the cells and corners its flood fill can reach,
 //! computed ahead of the fill, and the fill over them (see [`Strip`]).
 
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+
 use super::{ProbabilisticMapper, SwathGeom};
-use crate::sss::corners::{interpolate_all, probabilities};
+use crate::sss::corners::{interpolate_all, probabilities, Lanes};
+
+// The fill's flags, one byte per strip cell.
+/// P ≥ ε (eq. 4).
+const ACCEPTED: u8 = 1;
+/// Accepted and reached: its neighbours are evaluated.
+const EXPANDED: u8 = 2;
+/// Evaluated.
+const REACHED: u8 = 4;
+/// Queued by the swath's other side.
+const BLOCKED: u8 = 8;
+
+/// Where the strip's cells go: V(q) and P(q), the lists of touched and observed cells, and the
+/// kNN fill candidates (see [`super::Workspace`]).
+pub(super) struct Sums<'a> {
+    pub vp: &'a mut [[f64; 2]],
+    pub touched: &'a mut Vec<u32>,
+    pub observed: &'a mut Vec<u32>,
+    pub faint: &'a mut [bool],
+    pub faint_cells: &'a mut Vec<u32>,
+}
+
+/// The cells of one line pair that a fill reached, in a grid row: the first is grid cell
+/// `cell0`, and cell `q` has the flags `flags[q]`, the probability `probs[q]` and corners
+/// `top[q]`, `top[q + 1]`, `bottom[q]`, `bottom[q + 1]`.
+pub(super) struct RowCells<'a> {
+    pub cell0: usize,
+    pub flags: &'a [u8],
+    pub probs: &'a [f64],
+    pub top: &'a [f64],
+    pub bottom: &'a [f64],
+}
 
 /// The cells and corners one side of one swath can reach, computed ahead of its flood fill:
 /// for each corner line (a row of corners, or a column) that crosses the strip around the
@@ -143,7 +177,7 @@ impl ProbabilisticMapper {
             self.math.run(frame, strip.rows, first + i, a, len, corners);
         }
         // eq. (5) at every corner of the strip.
-        interpolate_all(corners, s.bins(side));
+        interpolate_all(corners, s.bins(side), self.math.lanes);
         // The cells between consecutive lines with all four corners in the strip, and their
         // eq. (3).
         let mut at = 0;
@@ -154,7 +188,8 @@ impl ProbabilisticMapper {
             strip.cells.push((lo, count, at));
             if count > 0 {
                 let (top, bottom) = (s0 + lo - a0, s1 + lo - a1);
-                probabilities(corners, top, bottom, count, s.swept(side), &mut strip.prob);
+                let (swept, lanes) = (s.swept(side), self.math.lanes);
+                probabilities(corners, [top, bottom], count, swept, lanes, &mut strip.prob);
             }
             at += count;
         }
@@ -166,11 +201,6 @@ impl ProbabilisticMapper {
     /// the cells the general fill would. Returns false, having changed nothing, if the fill
     /// would leave the strip; the caller then runs the general fill.
     pub(super) fn fill_in_strip(&mut self, side: usize, seed: (usize, usize)) -> bool {
-        // Flags per strip cell.
-        const ACCEPTED: u8 = 1; // P ≥ ε (eq. 4)
-        const EXPANDED: u8 = 2; // accepted and reached: its neighbours are evaluated
-        const REACHED: u8 = 4; // evaluated
-        const BLOCKED: u8 = 8; // queued by the swath's other side
         let eps = self.params.probability_threshold;
         let (rows, cols) = (self.grid.rows, self.grid.cols);
         let strip = &mut self.ws.strip;
@@ -337,6 +367,7 @@ impl ProbabilisticMapper {
             ..
         } = &mut self.ws;
         let intensity = &strip_corners.intensity[..];
+        let lanes = self.math.lanes;
         // A cell's index moves by `step_pos` along a line, by `step_line` across lines.
         let (step_line, step_pos) = if strip.rows { (cols, 1) } else { (1, cols) };
         let (mut eq3, mut eq5) = (0u64, 0u64);
@@ -351,7 +382,29 @@ impl ProbabilisticMapper {
             let cell0 = (first_line + i) * step_line + first * step_pos;
             let flags = &state[at..at + count];
             let probs = &strip.prob[at..at + count];
-            for q in 0..count {
+            let mut done = 0;
+            #[cfg(target_arch = "x86_64")]
+            if step_pos == 1 && lanes >= Lanes::Eight {
+                let row = RowCells {
+                    cell0,
+                    flags,
+                    probs,
+                    top,
+                    bottom,
+                };
+                let mut sums = Sums {
+                    vp: &mut vp[..],
+                    touched: &mut *touched,
+                    observed: &mut *observed,
+                    faint: &mut faint[..],
+                    faint_cells: &mut *faint_cells,
+                };
+                let visited = (side == 0).then_some((&mut visited[..], stamp));
+                // SAFETY: `Lanes::Eight` means the CPU has the instructions.
+                let (n, e3, e5) = unsafe { avx512::enter(&row, &mut sums, visited) };
+                (done, eq3, eq5) = (n, eq3 + e3, eq5 + e5);
+            }
+            for q in done..count {
                 if flags[q] & REACHED == 0 {
                     continue;
                 }
