@@ -128,18 +128,21 @@ impl SwathGeom<'_> {
 
 /// The mapper's working arrays. A stream of batches hands them from one map to the next
 /// ([`ProbabilisticMapper::with_workspace`], [`ProbabilisticMapper::finish_reusing`]), so
-/// memory is allocated once rather than per map. Between maps `vp` and `faint` are all
-/// zero: the end of a map clears the cells it touched (listed in `touched` and `faint_cells`),
-/// and the stamps in `visited` and `corner_key` only grow, so no array is reset as a whole.
+/// memory is allocated once rather than per map. Between maps `vp`, `observations` and
+/// `faint` are all zero and every row's [`Touched`] is empty: the end of a map clears the cells it touched
+/// (each row's touched columns, and `faint_cells`), and the stamps in `visited` and
+/// `corner_key` only grow, so no array is reset as a whole.
 #[derive(Default)]
 pub struct Workspace {
     /// V(q) and P(q) of each cell, side by side (one cache line for both).
     vp: Vec<[f64; 2]>,
-    /// Cells with P > 0, each once, in the order they were first observed.
-    touched: Vec<u32>,
+    /// Per grid row, the columns that hold its cells with P > 0.
+    touched: Vec<Touched>,
     /// The cells each swath observed: `observed[observed_from[id]..]` up to the next swath's
     /// start.
     observed: Vec<u32>,
+    /// Per cell, how many swaths observed it.
+    observations: Vec<u32>,
     observed_from: Vec<usize>,
     /// Cells some swath saw with 0 < P < ε (kNN fill candidates), and a list of them.
     faint: Vec<bool>,
@@ -165,16 +168,61 @@ pub struct Workspace {
     queue: Vec<(u32, u32)>,
 }
 
-/// eq. (5)-(7) for a cell observed with probability `prob` (≥ ε) whose corners have the
-/// intensities `values`, in the order (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1): their
-/// mean, without the NaN ones, weighted into V(q) and P(q) (`vp`); a cell's first observation
-/// lists it in `touched`, and every one in `observed`.
+/// The columns `lo..hi` of one grid row that hold all its cells with P > 0 (none if
+/// `lo ≥ hi`). The end of a map computes eq. (8) over them.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Touched {
+    lo: u32,
+    hi: u32,
+}
+
+impl Touched {
+    const NONE: Touched = Touched {
+        lo: u32::MAX,
+        hi: 0,
+    };
+
+    /// Takes in columns `lo..hi`.
+    #[inline(always)]
+    pub(super) fn widen(&mut self, lo: usize, hi: usize) {
+        self.lo = self.lo.min(lo as u32);
+        self.hi = self.hi.max(hi as u32);
+    }
+}
+
+/// Where observed cells go: V(q) and P(q), each row's touched columns, the list of observed
+/// cells and each cell's count of observations, and the kNN fill candidates (see
+/// [`Workspace`]).
+pub(super) struct Sums<'a> {
+    pub vp: &'a mut [[f64; 2]],
+    pub touched: &'a mut [Touched],
+    pub observed: &'a mut Vec<u32>,
+    pub observations: &'a mut [u32],
+    pub faint: &'a mut [bool],
+    pub faint_cells: &'a mut Vec<u32>,
+}
+
+impl Workspace {
+    fn sums(&mut self) -> Sums<'_> {
+        Sums {
+            vp: &mut self.vp,
+            touched: &mut self.touched,
+            observed: &mut self.observed,
+            observations: &mut self.observations,
+            faint: &mut self.faint,
+            faint_cells: &mut self.faint_cells,
+        }
+    }
+}
+
+/// eq. (5)-(7) for the cell `cell`, at `(r, c)`, observed with probability `prob` (≥ ε) whose
+/// corners have the intensities `values`, in the order (r, c), (r, c + 1), (r + 1, c),
+/// (r + 1, c + 1): their mean, without the NaN ones, weighted into V(q) and P(q); a cell's
+/// first observation widens its row's [`Touched`], and every one is listed and counted.
 #[inline(always)]
 fn accumulate(
-    vp: &mut [[f64; 2]],
-    touched: &mut Vec<u32>,
-    observed: &mut Vec<u32>,
-    cell: usize,
+    sums: &mut Sums<'_>,
+    (r, c, cell): (usize, usize, usize),
     prob: f64,
     values: [f64; 4],
 ) {
@@ -193,13 +241,14 @@ fn accumulate(
             1 => sum,
             _ => sum / 3.0,
         };
-        let v = &mut vp[cell];
+        let v = &mut sums.vp[cell];
         if v[1] == 0.0 {
-            touched.push(cell as u32);
+            sums.touched[r].widen(c, c + 1);
         }
         v[0] += prob * vm; // eq. (6)
         v[1] += prob; // eq. (7)
-        observed.push(cell as u32);
+        sums.observed.push(cell as u32);
+        sums.observations[cell] += 1;
     }
 }
 
@@ -236,7 +285,9 @@ impl ProbabilisticMapper {
         let cells = grid.rows * grid.cols;
         // All zero between maps (see [`Workspace`]); only the length changes.
         fit(&mut ws.vp, cells, [0.0; 2]);
+        fit(&mut ws.touched, grid.rows, Touched::NONE);
         fit(&mut ws.faint, cells, false);
+        fit(&mut ws.observations, cells, 0);
         fit(&mut ws.visited, cells, 0);
         fit(&mut ws.corner_key, CORNER_CACHE, 0);
         fit(&mut ws.corner_value, CORNER_CACHE + 4, [0.0; 4]);
@@ -364,23 +415,9 @@ impl ProbabilisticMapper {
             }
             cv[k][3]
         });
-        self.accumulate(cell, prob, values);
-        true
-    }
-
-    /// eq. (5)-(7) for a cell observed with probability `prob` (≥ ε): see [`accumulate`].
-    #[inline]
-    fn accumulate(&mut self, cell: usize, prob: f64, values: [f64; 4]) {
         self.counts.eq5 += 1;
-        let ws = &mut self.ws;
-        accumulate(
-            &mut ws.vp,
-            &mut ws.touched,
-            &mut ws.observed,
-            cell,
-            prob,
-            values,
-        );
+        accumulate(&mut self.ws.sums(), (r, c, cell), prob, values);
+        true
     }
 
     /// Records the swath's pose; what it observes from now on is listed under it.
@@ -767,6 +804,38 @@ mod tests {
             assert_eq!(bits(&a.intensity), bits(&b.intensity));
             assert_eq!(bits(&a.weight), bits(&b.weight));
         }
+    }
+
+    /// Each cell's observing swaths are exactly the swaths that observe it when each is mapped
+    /// alone on the same grid, in increasing order; and only cells with a weight have any.
+    #[test]
+    fn each_cell_lists_the_swaths_that_observed_it() {
+        let pings = synthetic_pings(|n: f64, e: f64| 1.0 + 0.3 * (n * 0.9).sin() * (e * 0.4).cos());
+        // Every other swath of a stretch, so neighbouring cells see different sets.
+        let refs: Vec<&SidescanPing> = pings[100..160].iter().step_by(2).collect();
+        let grid = Grid::around_swaths(&refs, 0.1, params().horizontal_opening_rad).unwrap();
+        let map = |swaths: &[&SidescanPing]| {
+            let mut m = ProbabilisticMapper::new(grid, params());
+            for p in swaths {
+                m.add_swath(p);
+            }
+            m.finish(0)
+        };
+        let all = map(&refs);
+        let alone: Vec<SonarMap> = refs.iter().map(|p| map(&[p])).collect();
+        let cells = all.rows * all.cols;
+        assert_eq!(all.observer_offsets.len(), cells + 1);
+        assert_eq!(all.observer_offsets[cells] as usize, all.observers.len());
+        let mut listed = 0;
+        for k in 0..cells {
+            let want: Vec<u32> = (0..alone.len() as u32)
+                .filter(|&i| alone[i as usize].weight[k] > 0.0)
+                .collect();
+            assert_eq!(all.observers_of(k), want, "cell {k}");
+            assert_eq!(all.weight[k] > 0.0, !want.is_empty(), "cell {k}");
+            listed += want.len();
+        }
+        assert!(listed > 20_000, "{listed} observations");
     }
 
     #[test]

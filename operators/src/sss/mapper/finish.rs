@@ -2,7 +2,7 @@
 //! compressed rows of each cell's observing swaths, leaving the working arrays ready for the
 //! next map.
 
-use super::{EquationCounts, ProbabilisticMapper, Workspace};
+use super::{EquationCounts, ProbabilisticMapper, Touched, Workspace};
 use crate::msg::SonarMap;
 
 impl ProbabilisticMapper {
@@ -15,24 +15,55 @@ impl ProbabilisticMapper {
     /// [`Self::finish`], handing back the equation counts (eq. 8 included) and the working
     /// arrays for the next map.
     pub fn finish_reusing(mut self, batch: u64) -> (SonarMap, EquationCounts, Workspace) {
-        let cells = self.grid.rows * self.grid.cols;
-        let mut intensity = vec![f32::NAN; cells];
-        let mut weight = vec![0f32; cells];
-        // eq. (8) over the observed cells, leaving V and P zero for the next map. A cell with
-        // P > 0 gets a finite value (|V| ≤ P · the largest corner value), so NaN marks the
-        // unobserved cells from here on.
-        for &k in &self.ws.touched {
-            let k = k as usize;
-            let [v, p] = std::mem::take(&mut self.ws.vp[k]);
-            intensity[k] = (v / p) as f32; // eq. (8)
-            weight[k] = p as f32;
+        let (rows, cols) = (self.grid.rows, self.grid.cols);
+        let cells = rows * cols;
+        // eq. (8) over the observed cells, leaving V, P and the observation counts zero for the
+        // next map; with it the running sum of the counts, each cell's end in the compressed
+        // rows of observing swaths (see below). Row by row in grid order, over the columns
+        // that hold the row's cells with P > 0, so each array is written once, in order. A
+        // cell with P > 0 gets a finite value (|V| ≤ P · the largest corner value), so NaN
+        // marks the unobserved cells from here on; it has been observed at least once.
+        let mut intensity = Vec::with_capacity(cells);
+        let mut weight = Vec::with_capacity(cells);
+        let mut offsets = Vec::with_capacity(cells + 1);
+        let (mut observed, mut total) = (0, 0u32);
+        for (r, touched) in self.ws.touched.iter_mut().enumerate() {
+            let Touched { lo, hi } = std::mem::replace(touched, Touched::NONE);
+            if lo >= hi {
+                continue;
+            }
+            let (lo, hi) = (r * cols + lo as usize, r * cols + hi as usize);
+            intensity.resize(lo, f32::NAN);
+            weight.resize(lo, 0.0);
+            offsets.resize(lo, total);
+            // In passes the compiler can vectorise (cells with P = 0 have V = 0).
+            let vp = &mut self.ws.vp[lo..hi];
+            intensity.extend(vp.iter().map(|&[v, p]| {
+                if p > 0.0 {
+                    (v / p) as f32 // eq. (8)
+                } else {
+                    f32::NAN
+                }
+            }));
+            weight.extend(vp.iter().map(|&[_, p]| p as f32));
+            vp.fill([0.0; 2]);
+            let seen = &mut self.ws.observations[lo..hi];
+            offsets.extend(seen.iter().map(|&n| {
+                total += n;
+                observed += u64::from(n > 0);
+                total
+            }));
+            seen.fill(0);
         }
-        self.counts.eq8 += self.ws.touched.len() as u64;
+        intensity.resize(cells, f32::NAN);
+        weight.resize(cells, 0.0);
+        offsets.resize(cells + 1, total);
+        self.counts.eq8 += observed;
         // kNN gap fill over the faint cells, from observed cells within the distance: the
         // neighbourhood's offsets in order of distance (then scan order), so the first k
         // observed ones are the k nearest.
         let reach = (self.params.knn_max_distance_m / self.grid.resolution_m).ceil() as i64;
-        let (rows, cols) = (self.grid.rows as i64, self.grid.cols as i64);
+        let (rows, cols) = (rows as i64, cols as i64);
         let mut around: Vec<(i64, i64, i64)> = (-reach..=reach)
             .flat_map(|dr| (-reach..=reach).map(move |dc| (dr * dr + dc * dc, dr, dc)))
             .filter(|&(d2, _, _)| d2 <= reach * reach)
@@ -70,19 +101,9 @@ impl ProbabilisticMapper {
             intensity[k] = v;
         }
         // The observing swaths of each cell as compressed rows, by a counting sort of what
-        // each swath observed: `offsets[k]` counts cell k's observations, then (summed) marks
-        // the end of its row, and filling the rows from the last observation backwards moves
-        // it to the row's start, with each cell's swaths in increasing order.
-        let mut offsets = vec![0u32; cells + 1];
-        for &cell in &self.ws.observed {
-            offsets[cell as usize] += 1;
-        }
-        let mut total = 0u32;
-        for o in &mut offsets[..cells] {
-            total += *o;
-            *o = total;
-        }
-        offsets[cells] = total;
+        // each swath observed: `offsets[k]` marks the end of cell k's row (the counts summed
+        // above), and filling the rows from the last observation backwards moves it to the
+        // row's start, with each cell's swaths in increasing order.
         let mut obs = vec![0u32; self.ws.observed.len()];
         self.ws.observed_from.push(self.ws.observed.len());
         for (id, w) in self.ws.observed_from.windows(2).enumerate().rev() {
@@ -92,7 +113,6 @@ impl ProbabilisticMapper {
                 obs[*at as usize] = id as u32;
             }
         }
-        self.ws.touched.clear();
         self.ws.faint_cells.clear();
         let map = SonarMap {
             time: self.swaths.last().map(|s| s.time).unwrap_or_default(),

@@ -4,7 +4,7 @@
 #[cfg(target_arch = "x86_64")]
 mod avx512;
 
-use super::{ProbabilisticMapper, SwathGeom};
+use super::{ProbabilisticMapper, Sums, SwathGeom};
 use crate::sss::corners::{interpolate_all, probabilities, Lanes};
 
 // The fill's flags, one byte per strip cell.
@@ -17,20 +17,12 @@ const REACHED: u8 = 4;
 /// Queued by the swath's other side.
 const BLOCKED: u8 = 8;
 
-/// Where the strip's cells go: V(q) and P(q), the lists of touched and observed cells, and the
-/// kNN fill candidates (see [`super::Workspace`]).
-pub(super) struct Sums<'a> {
-    pub vp: &'a mut [[f64; 2]],
-    pub touched: &'a mut Vec<u32>,
-    pub observed: &'a mut Vec<u32>,
-    pub faint: &'a mut [bool],
-    pub faint_cells: &'a mut Vec<u32>,
-}
-
-/// The cells of one line pair that a fill reached, in a grid row: the first is grid cell
-/// `cell0`, and cell `q` has the flags `flags[q]`, the probability `probs[q]` and corners
-/// `top[q]`, `top[q + 1]`, `bottom[q]`, `bottom[q + 1]`.
+/// The cells of one line pair that a fill reached, in grid row `row`: the first is grid cell
+/// `cell0`, in column `col0`, and cell `q` has the flags `flags[q]`, the probability
+/// `probs[q]` and corners `top[q]`, `top[q + 1]`, `bottom[q]`, `bottom[q + 1]`.
 pub(super) struct RowCells<'a> {
+    pub row: usize,
+    pub col0: usize,
     pub cell0: usize,
     pub flags: &'a [u8],
     pub probs: &'a [f64],
@@ -361,11 +353,20 @@ impl ProbabilisticMapper {
             vp,
             touched,
             observed,
+            observations,
             faint,
             faint_cells,
             visited,
             ..
         } = &mut self.ws;
+        let mut sums = Sums {
+            vp,
+            touched,
+            observed,
+            observations,
+            faint,
+            faint_cells,
+        };
         let intensity = &strip_corners.intensity[..];
         let lanes = self.math.lanes;
         // A cell's index moves by `step_pos` along a line, by `step_line` across lines.
@@ -386,18 +387,13 @@ impl ProbabilisticMapper {
             #[cfg(target_arch = "x86_64")]
             if step_pos == 1 && lanes >= Lanes::Eight {
                 let row = RowCells {
+                    row: first_line + i,
+                    col0: first,
                     cell0,
                     flags,
                     probs,
                     top,
                     bottom,
-                };
-                let mut sums = Sums {
-                    vp: &mut vp[..],
-                    touched: &mut *touched,
-                    observed: &mut *observed,
-                    faint: &mut faint[..],
-                    faint_cells: &mut *faint_cells,
                 };
                 let visited = (side == 0).then_some((&mut visited[..], stamp));
                 // SAFETY: `Lanes::Eight` means the CPU has the instructions.
@@ -416,9 +412,9 @@ impl ProbabilisticMapper {
                 let prob = probs[q];
                 eq3 += u64::from(prob >= 0.0);
                 if flags[q] & ACCEPTED == 0 {
-                    if prob > 0.0 && !faint[cell] {
-                        faint[cell] = true;
-                        faint_cells.push(cell as u32);
+                    if prob > 0.0 && !sums.faint[cell] {
+                        sums.faint[cell] = true;
+                        sums.faint_cells.push(cell as u32);
                     }
                     continue;
                 }
@@ -429,7 +425,13 @@ impl ProbabilisticMapper {
                     [top[q], bottom[q], top[q + 1], bottom[q + 1]]
                 };
                 eq5 += 1;
-                super::accumulate(vp, touched, observed, cell, prob, values);
+                let (line, pos) = (first_line + i, first + q);
+                let at = if strip.rows {
+                    (line, pos, cell)
+                } else {
+                    (pos, line, cell)
+                };
+                super::accumulate(&mut sums, at, prob, values);
             }
         }
         self.counts.eq3 += eq3;

@@ -108,16 +108,22 @@ pub(super) unsafe fn enter(
             _mm512_permutex2var_pd(lo, pick_p, hi),
         );
         let cells = _mm256_add_epi32(_mm256_set1_epi32(cell as i32), lane);
-        push_lanes(
-            sums.touched,
-            ok & _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(p, zero),
-            cells,
-        );
+        // First observations widen the row's touched columns.
+        let first = ok & _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(p, zero);
+        if first != 0 {
+            let col = row.col0 + q;
+            let (lo, hi) = (first.trailing_zeros(), 8 - first.leading_zeros());
+            sums.touched[row.row].widen(col + lo as usize, col + hi as usize);
+        }
         let v = _mm512_mask_add_pd(v, ok, v, _mm512_mul_pd(prob, mean)); // eq. (6)
         let p = _mm512_mask_add_pd(p, ok, p, prob); // eq. (7)
         _mm512_storeu_pd(at, _mm512_permutex2var_pd(v, put_lo, p));
         _mm512_storeu_pd(at.add(8), _mm512_permutex2var_pd(v, put_hi, p));
         push_lanes(sums.observed, ok, cells);
+        let at = sums.observations[cell..cell + 8].as_mut_ptr() as *mut i32;
+        let seen = _mm256_loadu_si256(at as *const __m256i);
+        let seen = _mm256_mask_add_epi32(seen, ok, seen, _mm256_set1_epi32(1));
+        _mm256_storeu_si256(at as *mut __m256i, seen);
     }
     (groups, eq3, eq5)
 }
