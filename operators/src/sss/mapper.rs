@@ -138,12 +138,10 @@ pub struct Workspace {
     vp: Vec<[f64; 2]>,
     /// Per grid row, the columns that hold its cells with P > 0.
     touched: Vec<Touched>,
-    /// The cells each swath observed: `observed[observed_from[id]..]` up to the next swath's
-    /// start.
-    observed: Vec<u32>,
+    /// The cells each swath observed.
+    observed: Observed,
     /// Per cell, how many swaths observed it.
     observations: Vec<u32>,
-    observed_from: Vec<usize>,
     /// Cells some swath saw with 0 < P < ε (kNN fill candidates), and a list of them.
     faint: Vec<bool>,
     faint_cells: Vec<u32>,
@@ -166,6 +164,74 @@ pub struct Workspace {
     /// The last swath's stamp; it carries on from map to map.
     stamp: u32,
     queue: Vec<(u32, u32)>,
+}
+
+/// The cells each swath observed, swath by swath, as runs of cells `start`, `start + step`,
+/// …: a strip's line pair gives one run or a few (step 1 along a grid row, the grid's width
+/// down a column), where a list of cells would take 4 bytes for each.
+#[derive(Default)]
+pub(super) struct Observed {
+    runs: Vec<Run>,
+    /// Per swath, the index of its first run.
+    from: Vec<usize>,
+    /// How many cells the runs hold.
+    cells: usize,
+}
+
+/// Cells `start`, `start + step`, … (`len` of them).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Run {
+    pub start: u32,
+    pub len: u32,
+    pub step: u32,
+}
+
+impl Observed {
+    fn clear(&mut self) {
+        self.runs.clear();
+        self.from.clear();
+        self.cells = 0;
+    }
+
+    /// What is observed from now on belongs to the next swath.
+    fn next_swath(&mut self) {
+        self.from.push(self.runs.len());
+    }
+
+    /// `len` cells from `start`, `step` apart, observed by the current swath.
+    #[inline(always)]
+    pub(super) fn push(&mut self, start: usize, len: usize, step: usize) {
+        self.cells += len;
+        let current = self.from.last().copied().unwrap_or(0);
+        if self.runs.len() > current {
+            let last = self.runs.last_mut().expect("a run of this swath");
+            let (a, n) = (last.start as usize, last.len as usize);
+            // A single cell takes the step of the cells that follow it.
+            let next = if n == 1 {
+                a + step
+            } else {
+                a + n * last.step as usize
+            };
+            if next == start && (n == 1 || last.step as usize == step) {
+                last.step = step as u32;
+                last.len += len as u32;
+                return;
+            }
+        }
+        self.runs.push(Run {
+            start: start as u32,
+            len: len as u32,
+            step: step as u32,
+        });
+    }
+
+    /// Each swath's runs, first swath first.
+    fn swaths(&self) -> impl DoubleEndedIterator<Item = &[Run]> + ExactSizeIterator {
+        (0..self.from.len()).map(|i| {
+            let end = self.from.get(i + 1).copied().unwrap_or(self.runs.len());
+            &self.runs[self.from[i]..end]
+        })
+    }
 }
 
 /// The columns `lo..hi` of one grid row that hold all its cells with P > 0 (none if
@@ -196,7 +262,7 @@ impl Touched {
 pub(super) struct Sums<'a> {
     pub vp: &'a mut [[f64; 2]],
     pub touched: &'a mut [Touched],
-    pub observed: &'a mut Vec<u32>,
+    pub observed: &'a mut Observed,
     pub observations: &'a mut [u32],
     pub faint: &'a mut [bool],
     pub faint_cells: &'a mut Vec<u32>,
@@ -218,11 +284,12 @@ impl Workspace {
 /// eq. (5)-(7) for the cell `cell`, at `(r, c)`, observed with probability `prob` (≥ ε) whose
 /// corners have the intensities `values`, in the order (r, c), (r, c + 1), (r + 1, c),
 /// (r + 1, c + 1): their mean, without the NaN ones, weighted into V(q) and P(q); a cell's
-/// first observation widens its row's [`Touched`], and every one is listed and counted.
+/// first observation widens its row's [`Touched`], and every one is listed and counted (as
+/// part of a run of cells `step` apart, see [`Observed`]).
 #[inline(always)]
 fn accumulate(
     sums: &mut Sums<'_>,
-    (r, c, cell): (usize, usize, usize),
+    (r, c, cell, step): (usize, usize, usize, usize),
     prob: f64,
     values: [f64; 4],
 ) {
@@ -247,7 +314,7 @@ fn accumulate(
         }
         v[0] += prob * vm; // eq. (6)
         v[1] += prob; // eq. (7)
-        sums.observed.push(cell as u32);
+        sums.observed.push(cell, 1, step);
         sums.observations[cell] += 1;
     }
 }
@@ -292,7 +359,6 @@ impl ProbabilisticMapper {
         fit(&mut ws.corner_key, CORNER_CACHE, 0);
         fit(&mut ws.corner_value, CORNER_CACHE + 4, [0.0; 4]);
         ws.observed.clear();
-        ws.observed_from.clear();
         ws.queue.clear();
         ProbabilisticMapper {
             grid,
@@ -416,7 +482,7 @@ impl ProbabilisticMapper {
             cv[k][3]
         });
         self.counts.eq5 += 1;
-        accumulate(&mut self.ws.sums(), (r, c, cell), prob, values);
+        accumulate(&mut self.ws.sums(), (r, c, cell, 1), prob, values);
         true
     }
 
@@ -425,7 +491,7 @@ impl ProbabilisticMapper {
         let Some(nav) = ping.nav.as_ref() else {
             return;
         };
-        self.ws.observed_from.push(self.ws.observed.len());
+        self.ws.observed.next_swath();
         self.swaths.push(SwathPose {
             time: ping.time,
             ping_number: ping.ping_number,
@@ -836,6 +902,48 @@ mod tests {
             listed += want.len();
         }
         assert!(listed > 20_000, "{listed} observations");
+    }
+
+    /// Runs hold exactly the cells pushed, swath by swath, whatever their steps.
+    #[test]
+    fn observed_runs_hold_the_cells_pushed() {
+        let mut o = Observed::default();
+        let swaths: [&[(usize, usize, usize)]; 3] = [
+            &[
+                (5, 1, 1),
+                (6, 3, 1),
+                (9, 1, 7),
+                (16, 2, 7),
+                (30, 1, 1),
+                (30, 1, 1),
+            ],
+            &[(31, 1, 1), (40, 4, 1)],
+            &[],
+        ];
+        for pushes in swaths {
+            o.next_swath();
+            for &(start, len, step) in pushes {
+                o.push(start, len, step);
+            }
+        }
+        let cells = |runs: &[Run]| -> Vec<usize> {
+            runs.iter()
+                .flat_map(|r| (0..r.len as usize).map(|j| (r.start + j as u32 * r.step) as usize))
+                .collect()
+        };
+        let got: Vec<Vec<usize>> = o.swaths().map(cells).collect();
+        let want: Vec<Vec<usize>> = swaths
+            .iter()
+            .map(|p| {
+                p.iter()
+                    .flat_map(|&(a, n, s)| (0..n).map(move |j| a + j * s))
+                    .collect()
+            })
+            .collect();
+        assert_eq!(got, want);
+        assert_eq!(o.cells, want.iter().map(Vec::len).sum::<usize>());
+        // 5..=8 and 9, 16, 23 merge; 30 twice does not; swaths never share a run.
+        assert_eq!(o.swaths().map(<[Run]>::len).collect::<Vec<_>>(), [4, 2, 0]);
     }
 
     #[test]

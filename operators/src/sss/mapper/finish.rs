@@ -104,13 +104,14 @@ impl ProbabilisticMapper {
         // each swath observed: `offsets[k]` marks the end of cell k's row (the counts summed
         // above), and filling the rows from the last observation backwards moves it to the
         // row's start, with each cell's swaths in increasing order.
-        let mut obs = vec![0u32; self.ws.observed.len()];
-        self.ws.observed_from.push(self.ws.observed.len());
-        for (id, w) in self.ws.observed_from.windows(2).enumerate().rev() {
-            for &cell in self.ws.observed[w[0]..w[1]].iter().rev() {
-                let at = &mut offsets[cell as usize];
-                *at -= 1;
-                obs[*at as usize] = id as u32;
+        let mut obs = vec![0u32; self.ws.observed.cells];
+        for (id, runs) in self.ws.observed.swaths().enumerate().rev() {
+            for run in runs.iter().rev() {
+                for j in (0..run.len as usize).rev() {
+                    let at = &mut offsets[run.start as usize + j * run.step as usize];
+                    *at -= 1;
+                    obs[*at as usize] = id as u32;
+                }
             }
         }
         self.ws.faint_cells.clear();

@@ -427,9 +427,9 @@ impl ProbabilisticMapper {
                 eq5 += 1;
                 let (line, pos) = (first_line + i, first + q);
                 let at = if strip.rows {
-                    (line, pos, cell)
+                    (line, pos, cell, step_pos)
                 } else {
-                    (pos, line, cell)
+                    (pos, line, cell, step_pos)
                 };
                 super::accumulate(&mut sums, at, prob, values);
             }

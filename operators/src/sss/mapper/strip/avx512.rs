@@ -13,22 +13,6 @@ fn bits(flags: u64, flag: u8) -> u8 {
     _pext_u64(flags, u64::from_le_bytes([flag; 8])) as u8
 }
 
-/// Appends lanes `mask` of `cells` to `list`, in lane order.
-///
-/// # Safety
-/// The CPU must have AVX-512F and AVX-512VL.
-#[target_feature(enable = "avx512f,avx512vl")]
-unsafe fn push_lanes(list: &mut Vec<u32>, mask: u8, cells: __m256i) {
-    list.reserve(8);
-    let len = list.len();
-    // SAFETY: eight slots are reserved beyond `len`; the store writes `mask`'s lanes, packed
-    // from the first.
-    unsafe {
-        _mm256_mask_compressstoreu_epi32(list.as_mut_ptr().add(len) as *mut i32, mask, cells);
-        list.set_len(len + mask.count_ones() as usize);
-    }
-}
-
 /// The whole groups of eight of `row`'s cells: eq. (3)'s count, the kNN fill candidates, and
 /// for accepted cells eq. (5)-(7) as [`super::super::accumulate`] computes them; with
 /// `visited`, each reached cell is stamped there. Returns how many cells it took and how
@@ -52,7 +36,6 @@ pub(super) unsafe fn enter(
     let pick_p = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
     let put_lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11);
     let put_hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
-    let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let load = |v: &[f64], q: usize| _mm512_loadu_pd(v[q..q + 8].as_ptr());
     for q in (0..groups).step_by(8) {
         let flags = u64::from_le_bytes(row.flags[q..q + 8].try_into().expect("eight flags"));
@@ -107,7 +90,6 @@ pub(super) unsafe fn enter(
             _mm512_permutex2var_pd(lo, pick_v, hi),
             _mm512_permutex2var_pd(lo, pick_p, hi),
         );
-        let cells = _mm256_add_epi32(_mm256_set1_epi32(cell as i32), lane);
         // First observations widen the row's touched columns.
         let first = ok & _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(p, zero);
         if first != 0 {
@@ -119,7 +101,14 @@ pub(super) unsafe fn enter(
         let p = _mm512_mask_add_pd(p, ok, p, prob); // eq. (7)
         _mm512_storeu_pd(at, _mm512_permutex2var_pd(v, put_lo, p));
         _mm512_storeu_pd(at.add(8), _mm512_permutex2var_pd(v, put_hi, p));
-        push_lanes(sums.observed, ok, cells);
+        // Observed: the runs of consecutive lanes (one, as a rule).
+        let mut rest = ok;
+        while rest != 0 {
+            let first = rest.trailing_zeros();
+            let len = (!(rest >> first)).trailing_zeros();
+            sums.observed.push(cell + first as usize, len as usize, 1);
+            rest &= !(((1u16 << len) - 1) << first) as u8;
+        }
         let at = sums.observations[cell..cell + 8].as_mut_ptr() as *mut i32;
         let seen = _mm256_loadu_si256(at as *const __m256i);
         let seen = _mm256_mask_add_epi32(seen, ok, seen, _mm256_set1_epi32(1));
