@@ -71,8 +71,25 @@ fn best_of(k: usize, mut f: impl FnMut()) -> Duration {
         .unwrap_or_default()
 }
 
-/// One row of the table: swaths; ours, kNN and ours on the footprint grid.
-type Row = (usize, Duration, Duration, Duration);
+/// One column of the table: swaths; ours, kNN, ours on the footprint grid, and ours after
+/// other memory traffic.
+type Row = (usize, Duration, Duration, Duration, Duration);
+
+/// Writes 64 MB elsewhere, so that no cache private to the core holds the next map's
+/// arrays, as in the operator's stream, where other operators run between maps. (This
+/// machine's shared last-level cache may still hold some of them.)
+fn evict(junk: &mut [u8], round: u8) {
+    for x in junk.iter_mut() {
+        *x = x.wrapping_add(round);
+    }
+    std::hint::black_box(junk);
+}
+
+fn time(f: impl FnOnce()) -> Duration {
+    let t0 = Instant::now();
+    f();
+    t0.elapsed()
+}
 
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
@@ -126,25 +143,45 @@ fn main() {
     g.finish();
     c.final_summary();
 
-    // Best of seven timed runs each for ours and three for kNN, for the table (the
-    // criterion figures above are the careful ones).
+    // The table: seven rounds, each mapping 100, 500 and 1000 swaths in turn with every
+    // variant (kNN in the first three), so that all sizes meet the same state of this shared
+    // machine; each figure is the best of its rounds.
     let refs100: Vec<&SidescanPing> = all[..100].iter().collect();
     let t_orig = best_of(1, || {
         map(&refs100, Method::Original, &mut ws);
     });
-    let mut rows: Vec<Row> = Vec::new();
-    for n in [100usize, 500, 1000] {
-        let refs: Vec<&SidescanPing> = all[..n].iter().collect();
-        let ours = best_of(7, || {
-            map(&refs, Method::Proposed, &mut ws);
-        });
-        let knn = best_of(3, || {
-            map(&refs, Method::Knn, &mut ws);
-        });
-        let tight = best_of(7, || {
-            map_batch_in(&refs, &params, 0, Method::Proposed, &mut ws);
-        });
-        rows.push((n, ours, knn, tight));
+    let sizes = [100usize, 500, 1000];
+    let mut rows: Vec<Row> = sizes
+        .map(|n| {
+            (
+                n,
+                Duration::MAX,
+                Duration::MAX,
+                Duration::MAX,
+                Duration::MAX,
+            )
+        })
+        .to_vec();
+    let mut junk = vec![0u8; 64 << 20];
+    for round in 0..7u8 {
+        for (row, &n) in rows.iter_mut().zip(&sizes) {
+            let refs: Vec<&SidescanPing> = all[..n].iter().collect();
+            row.1 = row.1.min(time(|| {
+                map(&refs, Method::Proposed, &mut ws);
+            }));
+            if round < 3 {
+                row.2 = row.2.min(time(|| {
+                    map(&refs, Method::Knn, &mut ws);
+                }));
+            }
+            row.3 = row.3.min(time(|| {
+                map_batch_in(&refs, &params, 0, Method::Proposed, &mut ws);
+            }));
+            evict(&mut junk, round);
+            row.4 = row.4.min(time(|| {
+                map(&refs, Method::Proposed, &mut ws);
+            }));
+        }
     }
     let g100 = paper_grid(&refs100);
     println!(
@@ -167,6 +204,7 @@ fn main() {
     );
     line("ours", &|r| r.1);
     line("ours, footprint grid", &|r| r.3);
+    line("ours, after 64 MB elsewhere", &|r| r.4);
     println!(
         "ours, freed memory to the kernel {:>9.1} {:>9.1} {:>9.1}",
         ms(default_alloc[0]),
@@ -175,7 +213,7 @@ fn main() {
     );
     println!("paper, ours (i5)            67.1     322.0     908.0");
     let paper = [67.1, 322.0, 908.0];
-    for (((n, ours, _, _), p), plain) in rows.iter().zip(paper).zip(&default_alloc) {
+    for (((n, ours, ..), p), plain) in rows.iter().zip(paper).zip(&default_alloc) {
         println!(
             "ratio: paper / ours at n={n}: {:.1}x faster (target >= 10); {:.1}x with freed memory returned to the kernel",
             p / ms(*ours),
@@ -183,8 +221,9 @@ fn main() {
         );
     }
     println!(
-        "ratio: ours 1000 / ours 100 = {:.2} (target <= 11)",
-        rows[2].1.as_secs_f64() / rows[0].1.as_secs_f64()
+        "ratio: ours 1000 / ours 100 = {:.2} (target <= 11); {:.2} after 64 MB elsewhere",
+        rows[2].1.as_secs_f64() / rows[0].1.as_secs_f64(),
+        rows[2].4.as_secs_f64() / rows[0].4.as_secs_f64()
     );
     println!(
         "ratio: original / ours at n=100 = {:.0}x (target >= 100)",
