@@ -7,11 +7,13 @@ zenoh and prints the landmarks and poses it publishes.
 
 Needs `pip install eclipse-zenoh cbor2`. Every sample of a sonarflow publisher carries the
 message as CBOR in its payload and a CBOR header in its attachment, the array
-[kind, type, fingerprint, time_ns, seq] with kind 0 (data), 1 (watermark) or 2 (end).
+[kind, type, fingerprint, time_ns, seq] with kind 0 (data), 1 (watermark), 2 (end) or 3
+(a batch: the payload is a CBOR sequence of each message's time_ns and then the message).
 """
 
 import argparse
 import datetime
+import io
 import json
 import sys
 import time
@@ -20,7 +22,21 @@ import cbor2
 import zenoh
 
 # The header's `kind`.
-DATA, WATERMARK, END = 0, 1, 2
+DATA, WATERMARK, END, BATCH = 0, 1, 2, 3
+
+
+def messages(kind, payload):
+    """The messages of a data sample (one) or of a batch (a CBOR sequence of each message's
+    time_ns followed by the message)."""
+    if kind == DATA:
+        return [cbor2.loads(payload)]
+    stream = io.BytesIO(payload)
+    decoder = cbor2.CBORDecoder(stream)
+    out = []
+    while stream.tell() < len(payload):
+        _time_ns = decoder.decode()
+        out.append(decoder.decode())
+    return out
 
 
 def clock(time_ns):
@@ -63,7 +79,7 @@ def main():
     conf.insert_json5("scouting/multicast/enabled", "false")
 
     prefix = f"sonarflow/{args.deployment}"
-    counts = {"poses": 0, "landmark_lists": 0, "landmarks": 0}
+    counts = {"poses": 0, "landmark_lists": 0, "landmarks": 0, "batches": 0}
     deadline = time.monotonic() + args.timeout
     with zenoh.open(conf) as session:
         # One subscription for everything the vehicle publishes: its links to the topside
@@ -82,16 +98,17 @@ def main():
             key = str(sample.key_expr)
             if kind == END and key == f"{prefix}/landmarks/landmarks":
                 break
-            if kind != DATA:
+            if kind not in (DATA, BATCH):
                 continue
-            if type_name == "NavState":
-                counts["poses"] += 1
-                print(describe_pose(cbor2.loads(sample.payload.to_bytes())))
-            elif type_name == "Landmarks" and key.endswith("/landmarks/landmarks"):
-                msg = cbor2.loads(sample.payload.to_bytes())
-                counts["landmark_lists"] += 1
-                counts["landmarks"] += len(msg["landmarks"])
-                print(describe_landmarks(msg))
+            counts["batches"] += kind == BATCH
+            for msg in messages(kind, sample.payload.to_bytes()):
+                if type_name == "NavState":
+                    counts["poses"] += 1
+                    print(describe_pose(msg))
+                elif type_name == "Landmarks" and key.endswith("/landmarks/landmarks"):
+                    counts["landmark_lists"] += 1
+                    counts["landmarks"] += len(msg["landmarks"])
+                    print(describe_landmarks(msg))
         else:
             print(f"no end of stream within {args.timeout} s", file=sys.stderr)
             print(json.dumps(counts))

@@ -21,6 +21,9 @@ fn the_python_topside_client_prints_the_vehicles_landmarks_and_poses() {
             "vehicle",
         ])
         .args(["--set", &format!("vars.port={port}"), "--quiet"])
+        // Every pose, on a link that may wait: the poses that queue up go in batches.
+        .args(["--set", "poses.link.decimate=1"])
+        .args(["--set", "poses.link.congestion=\"block\""])
         .stdout(Stdio::null())
         .stderr(std::fs::File::create(&log).unwrap())
         .spawn()
@@ -54,11 +57,11 @@ fn the_python_topside_client_prints_the_vehicles_landmarks_and_poses() {
         std::fs::read_to_string(&log).unwrap_or_default()
     );
     // The vehicle waits for its subscribers before it starts, so the client sees the whole
-    // run: one landmark list per map batch, and the 1 Hz poses.
+    // run: one landmark list per map batch, and the poses (2549, some of them in batches).
     let summary: serde_json::Value =
         serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
     assert_eq!(summary["landmark_lists"], 50, "{stdout}");
-    assert!(summary["poses"].as_u64().unwrap() > 100, "{stdout}");
+    assert!(summary["poses"].as_u64().unwrap() > 2000, "{stdout}");
     assert!(summary["landmarks"].as_u64().unwrap() > 0, "{stdout}");
     assert!(
         stdout.contains("pose ") && stdout.contains("elevated"),

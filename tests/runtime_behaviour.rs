@@ -262,9 +262,58 @@ impl Process for Marks {
     }
 }
 
+/// `test.gather`: holds what it receives and records it only when told its input is empty
+/// (`on_idle`), as a publisher that packs queued messages does; each message takes 50 µs.
+struct Gather {
+    key: String,
+    held: Vec<i64>,
+}
+impl Operator for Gather {
+    const NAME: &'static str = "test.gather";
+    const SUMMARY: &'static str = "records held messages when idle";
+    const KIND: Kind = Kind::Sink;
+    type Config = RecordConfig;
+    fn inputs() -> Vec<PortSpec> {
+        vec![PortSpec::new("in", PortType::Any, "")]
+    }
+    fn build(c: RecordConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+        Ok(NodeImpl::Process(Box::new(Gather {
+            key: c.key,
+            held: Vec::new(),
+        })))
+    }
+}
+#[async_trait]
+impl Process for Gather {
+    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+        std::thread::sleep(Duration::from_micros(50));
+        self.held.push(p.time.0);
+        Ok(())
+    }
+    fn wants_idle(&self) -> bool {
+        true
+    }
+    async fn on_idle(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        let held = std::mem::take(&mut self.held);
+        let n = held.len();
+        record(&self.key, |s| {
+            for t in held {
+                s.items.push((n, t, 0, "flushed".into()));
+            }
+        });
+        Ok(())
+    }
+    async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        let left = self.held.len();
+        record(&self.key, |s| s.finished = left == 0);
+        Ok(())
+    }
+}
+
 fn registry() -> Registry {
     let mut reg = sonarflow::registry();
     reg.register::<Recorder>()
+        .register::<Gather>()
         .register::<Jitter>()
         .register::<Fail>()
         .register::<Sparse>()
@@ -681,4 +730,31 @@ fn a_quiet_input_passes_on_its_producers_progress() {
         "strictly rising: {marks:?}"
     );
     assert!(marks.iter().all(|&t| t > 0 && t <= 2000), "{marks:?}");
+}
+
+/// A node that asks for `on_idle` gets it before every wait, the last one included: what it
+/// holds never waits for a message that does not come. Messages queued behind the one it
+/// is taking come in the same stretch.
+#[test]
+fn on_idle_comes_before_every_wait_and_before_the_end() {
+    let report = run_text(
+        r#"
+        [nodes.fast]
+        operator = "util.tick"
+        count = 2000
+        rate = "max"
+        [nodes.gather]
+        operator = "test.gather"
+        key = "gather"
+        inputs.in = { from = "fast.out", capacity = 8 }
+        "#,
+    );
+    assert!(report.ok(), "{}", report.table());
+    let s = seen("gather");
+    assert!(s.finished, "something was still held at the end");
+    assert_eq!(s.items.len(), 2000);
+    assert!(s.items.windows(2).all(|w| w[0].1 < w[1].1), "order kept");
+    // While it takes 50 µs a message the producer fills the queue: held several at a time.
+    let most = s.items.iter().map(|i| i.0).max().unwrap_or(0);
+    assert!(most > 1, "never more than one message between waits");
 }

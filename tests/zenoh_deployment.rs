@@ -315,6 +315,47 @@ fn wrong_credentials_receive_nothing() {
     assert_eq!(topside.node("link>ticks.out", "messages_out"), 50);
 }
 
+/// A fast stream over a link that may wait: the publisher packs what is queued into batch
+/// samples, and the topside still gets every message, in order, none lost.
+#[test]
+fn a_fast_stream_goes_in_batches_and_arrives_whole() {
+    let dir = scratch("batches");
+    let common = [
+        "--set",
+        "vars.port=17477",
+        "--set",
+        "vars.count=20000",
+        "--set",
+        "vars.rate=max",
+        "--set",
+        "vars.congestion=block",
+    ];
+    let mut topside = on_host(&dir, "topside", &common, "topside");
+    let mut vehicle = on_host(&dir, "vehicle", &common, "vehicle");
+    assert!(
+        topside.wait(Duration::from_secs(120)).success(),
+        "{}",
+        topside.stderr()
+    );
+    assert!(vehicle.wait(Duration::from_secs(30)).success());
+    assert_eq!(topside.node("link>ticks.out", "messages_out"), 20000);
+    assert_eq!(topside.node("link>ticks.out", "link_lost"), 0);
+    assert!(
+        !topside.stderr().contains("restarted"),
+        "{}",
+        topside.stderr()
+    );
+    // "published 20000 message(s) in N sample(s)", N well under 20000.
+    let log = vehicle.stderr();
+    let samples: u64 = log
+        .split("published 20000 message(s) in ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count of samples in the vehicle's log:\n{log}"));
+    assert!(samples < 10_000, "{samples} samples for 20000 messages");
+}
+
 #[test]
 fn a_subscriber_of_another_type_fails_naming_both_types() {
     let dir = scratch("mismatch");

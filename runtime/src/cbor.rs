@@ -73,6 +73,21 @@ pub fn from_slice<T: DeserializeOwned>(bytes: &[u8]) -> std::result::Result<T, E
     Ok(value)
 }
 
+/// The length in bytes of the one data item that starts `bytes` (more may follow it): where a
+/// CBOR sequence (RFC 8742) puts the next item.
+pub fn item_len(bytes: &[u8]) -> std::result::Result<usize, Error> {
+    let mut d = Decoder {
+        buf: bytes,
+        pos: 0,
+        depth: 0,
+    };
+    d.skip().map_err(|Failure(message)| Error {
+        offset: d.pos,
+        message: message.into_string(),
+    })?;
+    Ok(d.pos)
+}
+
 const BREAK: u8 = 0xff;
 
 /// The head of a data item: its first byte (major type and additional information) and its

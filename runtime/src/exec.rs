@@ -495,6 +495,7 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
                 async move {
                     p.on_start(&info).await?;
                     let by_edge = p.edge_inputs();
+                    let idle = p.wants_idle();
                     let mut received = 0u64;
                     let mut busy = std::time::Duration::ZERO;
                     let mut result = Ok(());
@@ -509,6 +510,12 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
                         let next = match inputs.try_next() {
                             Some(n) => Some(n),
                             None => {
+                                if idle {
+                                    result = p.on_idle(&mut out).await;
+                                    if result.is_err() {
+                                        break;
+                                    }
+                                }
                                 busy += batch_start.elapsed();
                                 let n = match (tick, ticker.as_mut()) {
                                     (Some(every), Some(ticker)) => {

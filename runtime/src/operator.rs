@@ -198,6 +198,19 @@ pub trait Process: Send + 'static {
         Ok(())
     }
 
+    /// Whether the node wants [`Process::on_idle`]; false (the default) never calls it.
+    fn wants_idle(&self) -> bool {
+        false
+    }
+
+    /// Every input is empty for now and the node is about to wait. A node that gathers
+    /// messages while more are queued (the zenoh publisher packs them into one sample) sends
+    /// what it holds here, so nothing it holds waits for a later message. Called before every
+    /// wait when [`Process::wants_idle`] says so.
+    async fn on_idle(&mut self, _out: &mut Outputs) -> Result<(), OpError> {
+        Ok(())
+    }
+
     /// The type of an output declared [`PortType::FromConfig`].
     fn output_type(&self, _output: &str) -> Option<MsgType> {
         None

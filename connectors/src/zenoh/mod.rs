@@ -10,11 +10,17 @@
 //!   recording holds; encoding `application/cbor` with the sonarflow type name as its schema;
 //! - attachment: the CBOR array `[kind, type, fingerprint, time_ns, seq]` (about 30 bytes):
 //!   `kind` is 0 for data, 1 for a watermark (no payload: the producer will send nothing
-//!   earlier than `time_ns`) or 2 for the end (no payload: the stream is over); `type` (text)
-//!   and `fingerprint` (an unsigned 64-bit integer, FNV-1a of the type's name and JSON Schema,
-//!   printed as 16 hex digits in messages) let a subscriber refuse a message it would decode
-//!   into garbage; `time_ns` is the sensor time; `seq` counts data samples from 0, so a
-//!   subscriber can count what it missed.
+//!   earlier than `time_ns`), 2 for the end (no payload: the stream is over) or 3 for a batch
+//!   (below); `type` (text) and `fingerprint` (an unsigned 64-bit integer, FNV-1a of the
+//!   type's name and JSON Schema, printed as 16 hex digits in messages) let a subscriber
+//!   refuse a message it would decode into garbage; `time_ns` is the sensor time; `seq` counts
+//!   data messages from 0, so a subscriber can count what it missed.
+//! - a batch (kind 3) carries several messages that were queued together at a publisher with
+//!   `congestion = "block"`: its payload is a CBOR sequence (RFC 8742) of each message's
+//!   `time_ns` (an integer) followed by the message, and its header has the first message's
+//!   time and `seq` (the others follow on, one each). A publisher gathers only what is already
+//!   queued behind the message it is sending, up to 8 KB, so batching adds no wait; a lone
+//!   message, or one of 8 KB or more, goes as a data sample.
 //!
 //! A publisher also declares a liveliness token on its key; subscribers watch it to tell a
 //! lost producer from a quiet one.
@@ -50,6 +56,7 @@ pub enum SampleKind {
     Data = 0,
     Watermark = 1,
     End = 2,
+    Batch = 3,
 }
 
 /// The header's fields, in their order on the wire.
@@ -76,7 +83,8 @@ impl Header {
             Some((0, 0, r)) => (SampleKind::Data, r),
             Some((0, 1, r)) => (SampleKind::Watermark, r),
             Some((0, 2, r)) => (SampleKind::End, r),
-            _ => return Err(bad("`kind` is not 0, 1 or 2")),
+            Some((0, 3, r)) => (SampleKind::Batch, r),
+            _ => return Err(bad("`kind` is not 0, 1, 2 or 3")),
         };
         let (type_name, rest) = match cbor_read_head(rest) {
             Some((3, len, r)) => {
@@ -120,18 +128,54 @@ fn header_prefix(v: &mut Vec<u8>, kind: SampleKind, type_name: &str, fingerprint
 }
 
 fn header_suffix(v: &mut Vec<u8>, time_ns: i64, seq: u64) {
-    if time_ns >= 0 {
-        cbor_head(v, 0, time_ns as u64);
-    } else {
-        cbor_head(v, 1, (-1 - time_ns) as u64);
-    }
+    cbor_int(v, time_ns);
     cbor_head(v, 0, seq);
+}
+
+/// A CBOR integer.
+fn cbor_int(v: &mut Vec<u8>, n: i64) {
+    if n >= 0 {
+        cbor_head(v, 0, n as u64);
+    } else {
+        cbor_head(v, 1, (-1 - n) as u64);
+    }
+}
+
+/// Appends one message of a batch's payload: its time, then its CBOR.
+pub fn batch_push(batch: &mut Vec<u8>, time_ns: i64, message: &[u8]) {
+    cbor_int(batch, time_ns);
+    batch.extend_from_slice(message);
+}
+
+/// The messages of a batch's payload: (time, the message's CBOR) each, or an error naming
+/// the byte where the payload stops making sense.
+pub fn batch_items(payload: &[u8]) -> impl Iterator<Item = Result<(i64, &[u8]), String>> {
+    let mut rest = payload;
+    let mut failed = false;
+    std::iter::from_fn(move || {
+        if rest.is_empty() || failed {
+            return None;
+        }
+        let at = payload.len() - rest.len();
+        let item = (|| {
+            let (time, r) = cbor_read_int(rest)
+                .ok_or_else(|| format!("byte {at}: a message's time is not an integer"))?;
+            let n = sonarflow_runtime::cbor::item_len(r).map_err(|e| {
+                format!("byte {}: {}", payload.len() - r.len() + e.offset, e.message)
+            })?;
+            let (message, r) = r.split_at(n);
+            rest = r;
+            Ok((time, message))
+        })();
+        failed = item.is_err();
+        Some(item)
+    })
 }
 
 /// Writes and reads the headers of one stream quickly: the part that never changes (kind,
 /// type, fingerprint) is encoded once; time and sequence number are appended per sample.
 pub struct HeaderCodec {
-    prefixes: [Vec<u8>; 3],
+    prefixes: [Vec<u8>; 4],
 }
 
 impl HeaderCodec {
@@ -147,6 +191,7 @@ impl HeaderCodec {
                 prefix(SampleKind::Data),
                 prefix(SampleKind::Watermark),
                 prefix(SampleKind::End),
+                prefix(SampleKind::Batch),
             ],
         }
     }
@@ -166,7 +211,16 @@ impl HeaderCodec {
     /// (time, seq) of a data sample of exactly this stream's type and schema, without a full
     /// decode; None for anything else (which then takes [`Header::decode`]).
     pub fn read_data(&self, bytes: &[u8]) -> Option<(i64, u64)> {
-        let rest = bytes.strip_prefix(self.prefix(SampleKind::Data))?;
+        self.read(SampleKind::Data, bytes)
+    }
+
+    /// As [`Self::read_data`], for a batch.
+    pub fn read_batch(&self, bytes: &[u8]) -> Option<(i64, u64)> {
+        self.read(SampleKind::Batch, bytes)
+    }
+
+    fn read(&self, kind: SampleKind, bytes: &[u8]) -> Option<(i64, u64)> {
+        let rest = bytes.strip_prefix(self.prefix(kind))?;
         let (time, rest) = cbor_read_int(rest)?;
         let (major, seq, rest) = cbor_read_head(rest)?;
         (major == 0 && rest.is_empty()).then_some((time, seq))
@@ -496,6 +550,40 @@ mod tests {
     }
 
     #[test]
+    fn a_batch_gives_back_its_messages_and_refuses_a_broken_one() {
+        let messages: Vec<(i64, Vec<u8>)> = vec![
+            (-5, vec![0x43, 1, 2, 3]),                           // h'010203'
+            (0, vec![0x82, 0x01, 0x61, b'a']),                   // [1, "a"]
+            (i64::MAX, vec![0xa1, 0x00, 0xf6]),                  // {0: null}
+            (1_700_000_000_000_000_000, vec![0x9f, 0x01, 0xff]), // [_ 1]
+        ];
+        let mut batch = Vec::new();
+        for (t, m) in &messages {
+            batch_push(&mut batch, *t, m);
+        }
+        let back: Vec<(i64, Vec<u8>)> = batch_items(&batch)
+            .map(|r| r.map(|(t, m)| (t, m.to_vec())))
+            .collect::<Result<_, _>>()
+            .unwrap();
+        assert_eq!(back, messages);
+        assert_eq!(batch_items(&[]).count(), 0);
+        // Cut inside the last message: the first three come back, then an error naming a
+        // byte, then nothing more.
+        let cut = &batch[..batch.len() - 1];
+        let items: Vec<_> = batch_items(cut).collect();
+        assert_eq!(items.len(), 4);
+        assert!(items[..3].iter().all(Result::is_ok));
+        let err = items[3].as_ref().unwrap_err();
+        assert!(err.starts_with("byte "), "{err}");
+        // A time that is not an integer.
+        let err = batch_items(&[0x61, b'x', 0x00])
+            .next()
+            .unwrap()
+            .unwrap_err();
+        assert!(err.contains("byte 0") && err.contains("time"), "{err}");
+    }
+
+    #[test]
     fn a_bad_header_is_an_error_that_names_the_field() {
         let good = Header {
             kind: SampleKind::End,
@@ -515,7 +603,7 @@ mod tests {
             "{}",
             with(0, 0xa5)
         );
-        assert!(with(1, 0x03).contains("`kind`"));
+        assert!(with(1, 0x04).contains("`kind`"));
         assert!(with(2, 0x44).contains("`type`"));
         assert!(with(3, 0xff).contains("`type` is not UTF-8"));
         assert!(with(7, 0x20).contains("`fingerprint`"));

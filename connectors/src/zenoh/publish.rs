@@ -7,7 +7,8 @@
 
 use super::session::{self, SessionConfig};
 use super::{
-    zerr, Congestion, Endpoint, Header, HeaderCodec, LinkConfig, Priority, Reliability, SampleKind,
+    batch_push, zerr, Congestion, Endpoint, Header, HeaderCodec, LinkConfig, Priority, Reliability,
+    SampleKind,
 };
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -57,7 +58,32 @@ pub struct ZenohPublish {
     seen: u64,
     last_sent: Option<Timestamp>,
     last_mark: i64,
+    /// Messages held for one sample while more are queued (`congestion = "block"`).
+    held: Held,
+    /// Data and batch samples sent.
+    samples: u64,
 }
+
+/// What a direct link holds between messages: nothing, one message, or a batch of several
+/// (see the module above): sent when the node's input runs empty ([`Process::on_idle`]), or
+/// when the next message would take the batch past [`BATCH_BYTES`].
+#[derive(Default)]
+enum Held {
+    #[default]
+    Nothing,
+    One {
+        payload: Vec<u8>,
+        time: i64,
+    },
+    Batch {
+        payload: Vec<u8>,
+        first_time: i64,
+        count: u64,
+    },
+}
+
+/// The most a batch holds.
+const BATCH_BYTES: usize = 8 << 10;
 
 /// The link of a publisher that may wait (`congestion = "block"`): puts go out from the node.
 struct Direct {
@@ -168,6 +194,8 @@ impl Operator for ZenohPublish {
             seen: 0,
             last_sent: None,
             last_mark: i64::MIN,
+            held: Held::Nothing,
+            samples: 0,
         })))
     }
 }
@@ -194,6 +222,80 @@ impl ZenohPublish {
         }
         let evicted = self.queue.push(Outgoing { payload, header }, false).await;
         out.link_lost(evicted);
+        Ok(())
+    }
+
+    /// A direct link holds the message while more are queued behind it (`express` links
+    /// send each at once).
+    async fn gather(
+        &mut self,
+        payload: Vec<u8>,
+        time: i64,
+        out: &mut Outputs,
+    ) -> Result<(), OpError> {
+        let held = match &self.held {
+            Held::Nothing => 0,
+            Held::One { payload, .. } | Held::Batch { payload, .. } => payload.len(),
+        };
+        if held > 0 && held + payload.len() + 9 > BATCH_BYTES {
+            self.flush(out).await?;
+        }
+        if self.link.express || payload.len() >= BATCH_BYTES {
+            self.held = Held::One { payload, time };
+            return self.flush(out).await;
+        }
+        self.held = match std::mem::take(&mut self.held) {
+            Held::Nothing => Held::One { payload, time },
+            Held::One {
+                payload: first,
+                time: first_time,
+            } => {
+                let mut batch = Vec::with_capacity(2 * (first.len() + payload.len() + 9));
+                batch_push(&mut batch, first_time, &first);
+                batch_push(&mut batch, time, &payload);
+                Held::Batch {
+                    payload: batch,
+                    first_time,
+                    count: 2,
+                }
+            }
+            Held::Batch {
+                payload: mut batch,
+                first_time,
+                count,
+            } => {
+                batch_push(&mut batch, time, &payload);
+                Held::Batch {
+                    payload: batch,
+                    first_time,
+                    count: count + 1,
+                }
+            }
+        };
+        Ok(())
+    }
+
+    /// Sends what the link holds.
+    async fn flush(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        match std::mem::take(&mut self.held) {
+            Held::Nothing => {}
+            Held::One { payload, time } => {
+                let header = self.header(SampleKind::Data, time);
+                self.send(payload, header, out).await?;
+                self.seq += 1;
+                self.samples += 1;
+            }
+            Held::Batch {
+                payload,
+                first_time,
+                count,
+            } => {
+                let header = self.header(SampleKind::Batch, first_time);
+                self.send(payload, header, out).await?;
+                self.seq += count;
+                self.samples += 1;
+            }
+        }
         Ok(())
     }
 
@@ -306,15 +408,30 @@ impl Process for ZenohPublish {
             .to_cbor(&p.data, &mut payload)
             .map_err(OpError::new)?;
         self.last_size = payload.len();
-        let header = self.header(SampleKind::Data, p.time.0);
         if !self.matched.load(Ordering::Acquire) {
             // Nobody listens: zenoh sends nothing, and nothing will be received.
             out.link_lost(1);
         }
-        self.send(payload, header, out).await?;
-        self.seq += 1;
+        if self.direct.is_some() {
+            self.gather(payload, p.time.0, out).await?;
+        } else {
+            // Under "drop" every message stays a sample of its own, so the queue drops and
+            // counts single messages.
+            let header = self.header(SampleKind::Data, p.time.0);
+            self.send(payload, header, out).await?;
+            self.seq += 1;
+            self.samples += 1;
+        }
         self.last_mark = self.last_mark.max(p.time.0);
         Ok(())
+    }
+
+    fn wants_idle(&self) -> bool {
+        self.direct.is_some()
+    }
+
+    async fn on_idle(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        self.flush(out).await
     }
 
     fn watermark_interval(&self) -> Option<Duration> {
@@ -322,6 +439,7 @@ impl Process for ZenohPublish {
     }
 
     async fn on_watermark(&mut self, time: Timestamp, out: &mut Outputs) -> Result<(), OpError> {
+        self.flush(out).await?;
         if time.0 > self.last_mark {
             self.last_mark = time.0;
             let header = self.header(SampleKind::Watermark, time.0);
@@ -331,6 +449,13 @@ impl Process for ZenohPublish {
     }
 
     async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        self.flush(out).await?;
+        tracing::info!(
+            key = %self.key,
+            "published {} message(s) in {} sample(s)",
+            self.seq,
+            self.samples
+        );
         let header = self.header(SampleKind::End, self.last_mark.max(0));
         if let Some(d) = self.direct.take() {
             d.publisher

@@ -6,7 +6,7 @@
 //! fails with "link lost" (`link.on_lost = "exit"`) or waits for it to come back.
 
 use super::session::{self, SessionConfig};
-use super::{zerr, Endpoint, Header, HeaderCodec, LinkConfig, OnLost, SampleKind};
+use super::{batch_items, zerr, Endpoint, Header, HeaderCodec, LinkConfig, OnLost, SampleKind};
 use ::zenoh::handlers::{FifoChannel, FifoChannelHandler};
 use ::zenoh::sample::Sample;
 use async_trait::async_trait;
@@ -93,6 +93,8 @@ impl Operator for ZenohSubscribe {
 /// What one sample means for the stream.
 enum Step {
     Data(Packet, u64),
+    /// Several messages, the first numbered `seq` (see the module above).
+    Batch(u64),
     Watermark(Timestamp),
     End,
 }
@@ -114,19 +116,19 @@ impl ZenohSubscribe {
     ) -> Result<bool, OpError> {
         match self.decode(sample)? {
             Step::Data(packet, seq) => {
-                match stream.next_seq {
-                    None if seq > 0 => tracing::info!("{}: joined at message {seq}", self.from),
-                    Some(n) if seq > n => ctx.out.link_lost(seq - n),
-                    Some(n) if seq < n => tracing::warn!(
-                        "{}: the producer restarted (message {seq} after {})",
-                        self.from,
-                        n - 1
-                    ),
-                    _ => {}
+                self.deliver(packet, seq, ctx, stream).await;
+                Ok(false)
+            }
+            Step::Batch(first) => {
+                let bytes = sample.payload().to_bytes();
+                for (k, item) in batch_items(&bytes).enumerate() {
+                    let seq = first + k as u64;
+                    let (time, message) = item.map_err(|e| {
+                        OpError::new(format!("{}: batch from message {first}: {e}", self.from))
+                    })?;
+                    let packet = self.packet(message, time, seq)?;
+                    self.deliver(packet, seq, ctx, stream).await;
                 }
-                stream.next_seq = Some(seq + 1);
-                stream.received += 1;
-                ctx.out.send(0, packet).await;
                 Ok(false)
             }
             Step::Watermark(t) => {
@@ -135,6 +137,29 @@ impl ZenohSubscribe {
             }
             Step::End => Ok(true),
         }
+    }
+
+    /// Passes a message on, counting the messages the sequence numbers say were lost.
+    async fn deliver(
+        &self,
+        packet: Packet,
+        seq: u64,
+        ctx: &mut SourceContext,
+        stream: &mut Stream,
+    ) {
+        match stream.next_seq {
+            None if seq > 0 => tracing::info!("{}: joined at message {seq}", self.from),
+            Some(n) if seq > n => ctx.out.link_lost(seq - n),
+            Some(n) if seq < n => tracing::warn!(
+                "{}: the producer restarted (message {seq} after {})",
+                self.from,
+                n - 1
+            ),
+            _ => {}
+        }
+        stream.next_seq = Some(seq + 1);
+        stream.received += 1;
+        ctx.out.send(0, packet).await;
     }
 
     fn decode(&self, sample: &Sample) -> Result<Step, OpError> {
@@ -148,6 +173,9 @@ impl ZenohSubscribe {
         if let Some((time, seq)) = self.codec.read_data(&att) {
             return self.data(sample, time, seq);
         }
+        if let Some((_, seq)) = self.codec.read_batch(&att) {
+            return Ok(Step::Batch(seq));
+        }
         let h = Header::decode(&att)
             .map_err(|e| OpError::new(format!("{}: bad sample header: {e}", self.from)))?;
         if h.type_name != self.ty.name || h.fingerprint != self.fingerprint {
@@ -159,6 +187,7 @@ impl ZenohSubscribe {
         }
         Ok(match h.kind {
             SampleKind::Data => return self.data(sample, h.time_ns, h.seq),
+            SampleKind::Batch => Step::Batch(h.seq),
             SampleKind::Watermark => Step::Watermark(Timestamp(h.time_ns)),
             SampleKind::End => Step::End,
         })
@@ -166,18 +195,22 @@ impl ZenohSubscribe {
 
     fn data(&self, sample: &Sample, time_ns: i64, seq: u64) -> Result<Step, OpError> {
         let bytes = sample.payload().to_bytes();
-        let data = self.ty.from_cbor(&bytes).map_err(|e| {
+        Ok(Step::Data(self.packet(&bytes, time_ns, seq)?, seq))
+    }
+
+    /// Message `seq`, from its CBOR.
+    fn packet(&self, bytes: &[u8], time_ns: i64, seq: u64) -> Result<Packet, OpError> {
+        let data = self.ty.from_cbor(bytes).map_err(|e| {
             OpError::new(format!(
                 "{}: message {seq} does not decode as `{}`: {e}",
                 self.from, self.ty.name
             ))
         })?;
-        let packet = Packet {
+        Ok(Packet {
             time: Timestamp(time_ns),
             data,
             type_name: self.ty.name,
-        };
-        Ok(Step::Data(packet, seq))
+        })
     }
 }
 

@@ -271,3 +271,28 @@ proptest! {
         let _ = from_slice::<serde_json::Value>(&bytes);
     }
 }
+
+/// `item_len` finds each item of a CBOR sequence, nested and indefinite ones included, and
+/// refuses a truncated item.
+#[test]
+fn item_len_walks_a_sequence_of_items() {
+    let items: Vec<Vec<u8>> = vec![
+        ciborium_bytes(&sample(-70_000, 1.5)),
+        ciborium_bytes(&vec![1u64, u64::MAX]),
+        vec![0x9f, 0x01, 0x5f, 0x41, 0x00, 0xff, 0xff], // [_ 1, (_ h'00')]
+        ciborium_bytes(&"text"),
+    ];
+    let seq: Vec<u8> = items.concat();
+    let mut at = 0;
+    for item in &items {
+        let n = item_len(&seq[at..]).unwrap();
+        assert_eq!(&seq[at..at + n], &item[..]);
+        at += n;
+    }
+    assert_eq!(at, seq.len());
+    for item in &items {
+        for cut in 0..item.len() {
+            assert!(item_len(&item[..cut]).is_err(), "cut at {cut} of {item:?}");
+        }
+    }
+}
