@@ -3,7 +3,9 @@
 //! The header of every sample, the watermarks passed on while the input is quiet and the
 //! end-of-stream marker are described in the module above. Messages published while no
 //! subscriber matches are counted as lost on the link (`link_lost` in the metrics); with
-//! `link.wait_for_subscriber` the graph does not start until one matches.
+//! `link.wait_for_subscriber` the graph does not start until one matches. Under
+//! `congestion = "block"` the messages queued behind each other go as one batch sample
+//! (described above), sent as soon as the node's input runs empty.
 
 use super::session::{self, SessionConfig};
 use super::{
