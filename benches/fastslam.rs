@@ -1,8 +1,8 @@
-//! FastSLAM speed (002_3bd69f195c20e491.txt): one filter update (prediction and the
-//! observation of one wall group) with 2000 and 10000 particles, and one full revolution of
-//! the sonar (8 s of sensor time) against real time, reported as a real-time factor. The
-//! baseline run in the same benchmark is the same filter finding each point's nearest
-//! landmark by scanning the whole map instead of the grid index.
+//! FastSLAM speed (*Sonar-based FastSLAM in an Underwater Environment Using Walls as Features*):
+//! one filter update (prediction and the observation of one wall group) with 2000 and 10000
+//! particles, and one full revolution of the sonar (8 s of sensor time) against real time, reported
+//! as a real-time factor. The baseline run in the same benchmark is the same filter finding each
+//! point's nearest landmark by scanning the whole map instead of the grid index.
 //!
 //! The filter is warmed up on the simulated harbour (seed 1, walls labelled by the
 //! simulator's truth) for 400 s (on the way back, the map holding most of the basin), so its maps hold what they hold in the middle of a run.

@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 use sonarflow::runtime::graph::{self, SourceMap};
 use sonarflow::runtime::ops::Tick;
 use sonarflow::runtime::{
-    self as rt, BuildContext, Kind, Message, NodeImpl, OpError, Operator, Outputs, Packet,
-    PortSpec, PortType, Process, Registry, Source, SourceContext, Timestamp,
+    self as rt, BuildContext, ConfigError, Dynamic, In, Kind, Message, NodeImpl, OpError, Operator,
+    Out, Outputs, PortSpec, Process, Received, Registry, Source, SourceContext, Timestamp,
 };
 use std::path::Path;
 use std::sync::{Arc, Mutex};
@@ -156,6 +156,9 @@ impl Message for Blob {
     const TYPE_NAME: &'static str = "Blob";
 }
 
+const BLOBS: Out<Blob> = Out::new("out", "");
+const ANY_IN: In<Dynamic> = In::new("in", "");
+
 /// Shared between the ping source and the ack sink of one run.
 struct PingPong {
     ack: Notify,
@@ -183,9 +186,9 @@ impl Operator for PingSource {
     const KIND: Kind = Kind::Source;
     type Config = PingConfig;
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<Blob>("out", "")]
+        vec![BLOBS.spec()]
     }
-    fn build(c: PingConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: PingConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Source(Box::new(PingSource { count: c.count })))
     }
 }
@@ -198,7 +201,7 @@ impl Source for PingSource {
         for k in 0..self.count {
             let t0 = Instant::now();
             ctx.out
-                .send(0, Packet::from_arc(Timestamp(k as i64), blob.clone()))
+                .send_arc(&BLOBS, Timestamp(k as i64), blob.clone())
                 .await;
             state.ack.notified().await;
             total += t0.elapsed();
@@ -218,15 +221,16 @@ impl Operator for AckSink {
     const KIND: Kind = Kind::Sink;
     type Config = AckConfig;
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "")]
+        vec![ANY_IN.spec()]
     }
-    fn build(_: AckConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(_: AckConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(AckSink)))
     }
 }
 #[async_trait]
 impl Process for AckSink {
-    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        let p = msg.packet;
         // Touch the payload so the message is really used.
         std::hint::black_box(p.as_ref::<Blob>()?.bytes.len());
         ping().ack.notify_one();

@@ -19,7 +19,7 @@ use criterion::Criterion;
 use sonarflow_operators::msg::SidescanPing;
 use sonarflow_operators::sim::path::PathConfig;
 use sonarflow_operators::sim::sidescan::{SideScanSim, SimConfig};
-use sonarflow_operators::sss::blind_zone::{remove_blind_zone, Config as BlindZone};
+use sonarflow_operators::sss::blind_zone::remove_blind_zone;
 use sonarflow_operators::sss::map::Config as MapConfig;
 use sonarflow_operators::sss::mapper::{
     map_batch_in, map_batch_on, EquationCounts, Grid, Method, Workspace,
@@ -35,11 +35,10 @@ fn swaths(n: usize) -> Vec<SidescanPing> {
         ..SimConfig::default()
     };
     let mut sim = SideScanSim::new(cfg).expect("scenario");
-    let bz = BlindZone::default();
     (0..n as u64)
         .map(|k| {
             let mut p = sim.ping(k).ping;
-            remove_blind_zone(&bz, &mut p);
+            remove_blind_zone(&mut p);
             normalize_side(&mut p.port, 6e-6);
             normalize_side(&mut p.starboard, 6e-6);
             p
@@ -55,7 +54,7 @@ fn paper_grid(pings: &[&SidescanPing]) -> Grid {
 
 /// One map on the paper's grid, in `ws`.
 fn map(pings: &[&SidescanPing], method: Method, ws: &mut Workspace) -> EquationCounts {
-    let params = MapConfig::default().params();
+    let params = MapConfig::default();
     let (_, counts) = map_batch_on(pings, paper_grid(pings), &params, 0, method, ws).expect("map");
     counts
 }
@@ -112,7 +111,7 @@ fn keep_freed_memory() {
 fn main() {
     let mut c = Criterion::default().configure_from_args();
     let all = swaths(1000);
-    let params = MapConfig::default().params();
+    let params = MapConfig::default();
     let mut ws = Workspace::default();
     let default_alloc: Vec<Duration> = [100usize, 500, 1000]
         .iter()

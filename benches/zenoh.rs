@@ -33,8 +33,8 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use sonarflow::runtime::graph::{self, SourceMap};
 use sonarflow::runtime::{
-    self as rt, BuildContext, Kind, Message, NodeImpl, OpError, Operator, Outputs, Packet,
-    PortSpec, PortType, Process, Registry, Source, SourceContext, Timestamp,
+    self as rt, BuildContext, ConfigError, Dynamic, In, Kind, Message, NodeImpl, OpError, Operator,
+    Out, Outputs, PortSpec, Process, Received, Registry, Source, SourceContext, Timestamp,
 };
 use std::path::Path;
 use std::sync::atomic::{AtomicU16, AtomicU64, Ordering};
@@ -68,6 +68,10 @@ struct Blob {
 impl Message for Blob {
     const TYPE_NAME: &'static str = "Blob";
 }
+
+const BLOBS: Out<Blob> = Out::new("out", "");
+const BLOBS_IN: In<Blob> = In::new("in", "");
+const ANY_IN: In<Dynamic> = In::new("in", "");
 
 /// Shared between the source and the sink of one run.
 struct Shared {
@@ -215,9 +219,9 @@ impl Operator for BlobSource {
     const KIND: Kind = Kind::Source;
     type Config = CountConfig;
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<Blob>("out", "")]
+        vec![BLOBS.spec()]
     }
-    fn build(c: CountConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: CountConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Source(Box::new(BlobSource { count: c.count })))
     }
 }
@@ -230,7 +234,7 @@ impl Source for BlobSource {
                 s.one_way.sent();
             }
             ctx.out
-                .send(0, Packet::from_arc(Timestamp(k as i64), s.blob.clone()))
+                .send_arc(&BLOBS, Timestamp(k as i64), s.blob.clone())
                 .await;
             if s.ping_pong {
                 s.ack.notified().await;
@@ -247,16 +251,17 @@ impl Operator for BlobSink {
     const KIND: Kind = Kind::Sink;
     type Config = CountConfig;
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "")]
+        vec![ANY_IN.spec()]
     }
-    fn build(c: CountConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: CountConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let _ = c.count; // the shared state knows the batch
         Ok(NodeImpl::Process(Box::new(BlobSink)))
     }
 }
 #[async_trait]
 impl Process for BlobSink {
-    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        let p = msg.packet;
         std::hint::black_box(p.as_ref::<Blob>()?.bytes.len());
         let s = shared();
         let n = s.received.fetch_add(1, Ordering::AcqRel) + 1;
@@ -306,9 +311,9 @@ impl Operator for RawPublish {
     const KIND: Kind = Kind::Sink;
     type Config = RawConfig;
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<Blob>("in", "")]
+        vec![BLOBS_IN.spec()]
     }
-    fn build(c: RawConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: RawConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(RawPublish {
             endpoint: c.endpoint,
             session: None,
@@ -339,7 +344,8 @@ impl Process for RawPublish {
         self.session = Some(s);
         Ok(())
     }
-    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        let p = msg.packet;
         let bytes = p.as_ref::<Blob>()?.bytes.clone();
         if let Some(publisher) = &self.publisher {
             publisher.put(bytes).await.map_err(op_err)?;
@@ -373,9 +379,9 @@ impl Operator for RawSubscribe {
     const KIND: Kind = Kind::Source;
     type Config = RawConfig;
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<Blob>("out", "")]
+        vec![BLOBS.spec()]
     }
-    fn build(c: RawConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: RawConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Source(Box::new(RawSubscribe {
             endpoint: c.endpoint,
             count: c.count,
@@ -408,7 +414,7 @@ impl Source for RawSubscribe {
             let blob = Blob {
                 bytes: sample.payload().to_bytes().into_owned(),
             };
-            ctx.out.send_msg(0, Timestamp(k as i64), blob).await;
+            ctx.out.send(&BLOBS, Timestamp(k as i64), blob).await;
         }
         Ok(())
     }

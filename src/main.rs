@@ -6,7 +6,9 @@ use sonarflow::runtime::{self as rt, Diagnostic, Registry};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 
+mod progress;
 mod sweep;
 
 #[derive(Parser)]
@@ -266,7 +268,9 @@ fn run(
         rt::run(
             plan,
             rt::RunOptions {
-                progress: std::io::stderr().is_terminal(),
+                progress: std::io::stderr()
+                    .is_terminal()
+                    .then(|| Arc::new(progress::Bars::new()) as Arc<dyn rt::Progress>),
                 stop: Some(stop),
             },
         )

@@ -5,23 +5,6 @@ use sonarflow::runtime::graph::{self, SourceMap};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// `graphs/mcap_replay.toml` replays what `graphs/sim_sidescan_record.toml` records: make the
-/// recording once before the shipped graphs are checked.
-fn ensure_recording() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
-            .args(["run", "graphs/sim_sidescan_record.toml", "--quiet"])
-            .output()
-            .expect("run the recording graph");
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    });
-}
-
 /// Graphs that read `../shared/data` are checked only where that data is present.
 fn needs_absent_data(path: &Path) -> bool {
     let text = std::fs::read_to_string(path).unwrap_or_default();
@@ -62,7 +45,6 @@ fn valid_fixtures_and_shipped_graphs_are_accepted() {
     files.extend(toml_files("graphs"));
     assert!(files.len() >= 4, "expected fixtures, found {files:?}");
     files.retain(|f| !needs_absent_data(f));
-    ensure_recording();
     for f in files {
         if let Err(text) = render(&f) {
             panic!("{} was rejected:\n{text}", f.display());
@@ -99,7 +81,6 @@ fn check_command_exit_codes() {
     let mut valid = toml_files("tests/graphs/valid");
     valid.extend(toml_files("graphs"));
     valid.retain(|f| !needs_absent_data(f));
-    ensure_recording();
     let out = Command::new(bin)
         .arg("check")
         .args(&valid)
@@ -126,6 +107,43 @@ fn check_command_exit_codes() {
         assert_eq!(parts.len(), 2, "{line}");
         assert!(parts.iter().all(|p| p.parse::<usize>().is_ok()), "{line}");
     }
+}
+
+/// Every shipped graph checks in a copy of `graphs/` where nothing has run: no recording, no
+/// output folder (`graphs/mcap_replay.toml` declares the channels it will replay). Graphs on
+/// `../shared/data` read their logs when built and are checked in place above.
+#[test]
+fn shipped_graphs_check_with_nothing_run_before() {
+    let dir = std::env::temp_dir().join(format!("sonarflow-fresh-{}", std::process::id()));
+    let graphs = dir.join("graphs");
+    std::fs::create_dir_all(graphs.join("models")).unwrap();
+    for e in std::fs::read_dir("graphs/models").unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, graphs.join("models").join(p.file_name().unwrap())).unwrap();
+    }
+    let mut copied = Vec::new();
+    for f in toml_files("graphs") {
+        let text = std::fs::read_to_string(&f).unwrap();
+        if text.contains("shared/data") {
+            continue;
+        }
+        let to = graphs.join(f.file_name().unwrap());
+        std::fs::write(&to, text).unwrap();
+        copied.push(to);
+    }
+    assert!(copied.iter().any(|p| p.ends_with("mcap_replay.toml")));
+    let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .arg("check")
+        .args(&copied)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!dir.join("out").exists(), "check wrote outputs");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -111,7 +111,7 @@ fn xtf_iver2_reference_facts() {
     assert!(close(port_last.mean, 8361.1416, 1e-4));
 
     // As pings: ping 0 is flagged (no navigation), not placed at 0,0.
-    let conv = convert("iver2", &data, Origin::default()).unwrap();
+    let conv = convert("iver2", &data, Origin::default(), Default::default()).unwrap();
     assert_eq!(conv.pings.len(), 461);
     assert_eq!(conv.without_nav, 1);
     assert!(conv.pings[0].nav.is_none());

@@ -7,9 +7,17 @@ use serde::{Deserialize, Serialize};
 use sonarflow::runtime::graph::{self, SourceMap};
 use sonarflow::runtime::ops::Tick;
 use sonarflow::runtime::{
-    self as rt, BuildContext, Kind, Message, NodeImpl, OpError, Operator, Outputs, Packet,
-    PortSpec, PortType, Process, Registry, RunReport, Source, SourceContext, Timestamp,
+    self as rt, BuildContext, ConfigError, Dynamic, In, Kind, Message, NodeImpl, OpError, Operator,
+    Out, Outputs, PortSpec, Process, Received, Registry, RunReport, Source, SourceContext,
+    Timestamp,
 };
+
+const ANY_IN: In<Dynamic> = In::new("in", "");
+const ITEMS: Out<Item> = Out::new("out", "");
+const TICKS_IN: In<Tick> = In::new("in", "");
+const TICKS: Out<Tick> = Out::new("out", "");
+const QUIET: Out<Item> = Out::new("quiet", "");
+const BUSY: Out<Item> = Out::new("busy", "");
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
@@ -68,9 +76,9 @@ impl Operator for Recorder {
     const KIND: Kind = Kind::Sink;
     type Config = RecordConfig;
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "").many()]
+        vec![ANY_IN.many().spec()]
     }
-    fn build(c: RecordConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: RecordConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(Recorder {
             key: c.key,
             delay: Duration::from_micros(c.delay_us),
@@ -79,12 +87,8 @@ impl Operator for Recorder {
 }
 #[async_trait]
 impl Process for Recorder {
-    async fn on_message(
-        &mut self,
-        input: usize,
-        p: Packet,
-        _: &mut Outputs,
-    ) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        let (input, p) = (0, msg.packet); // the one input port
         if !self.delay.is_zero() {
             tokio::time::sleep(self.delay).await;
         }
@@ -119,9 +123,9 @@ impl Operator for Jitter {
     const KIND: Kind = Kind::Source;
     type Config = JitterConfig;
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<Item>("out", "")]
+        vec![ITEMS.spec()]
     }
-    fn build(c: JitterConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: JitterConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Source(Box::new(Jitter(c))))
     }
 }
@@ -136,7 +140,7 @@ impl Source for Jitter {
                 source: self.0.name.clone(),
                 n,
             };
-            ctx.out.send_msg(0, t, item).await;
+            ctx.out.send(&ITEMS, t, item).await;
         }
         Ok(())
     }
@@ -160,12 +164,12 @@ impl Operator for Fail {
     const KIND: Kind = Kind::Transform;
     type Config = FailConfig;
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<Tick>("in", "")]
+        vec![TICKS_IN.spec()]
     }
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<Tick>("out", "")]
+        vec![TICKS.spec()]
     }
-    fn build(c: FailConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: FailConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(Fail {
             at: c.at,
             panic: c.panic,
@@ -175,7 +179,7 @@ impl Operator for Fail {
 }
 #[async_trait]
 impl Process for Fail {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
         if self.seen == self.at {
             if self.panic {
                 panic!("sensor exploded at message {}", self.seen);
@@ -186,7 +190,7 @@ impl Process for Fail {
             )));
         }
         self.seen += 1;
-        out.send(0, p).await;
+        out.forward(&TICKS, msg.packet).await;
         Ok(())
     }
 }
@@ -204,12 +208,9 @@ impl Operator for Sparse {
     const KIND: Kind = Kind::Source;
     type Config = SparseConfig;
     fn outputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<Item>("quiet", ""),
-            PortSpec::of::<Item>("busy", ""),
-        ]
+        vec![QUIET.spec(), BUSY.spec()]
     }
-    fn build(c: SparseConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: SparseConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Source(Box::new(Sparse(c.count))))
     }
 }
@@ -220,10 +221,10 @@ impl Source for Sparse {
             source: "s".into(),
             n,
         };
-        ctx.out.send_msg(0, Timestamp(0), item(0)).await;
+        ctx.out.send(&QUIET, Timestamp(0), item(0)).await;
         for n in 1..=self.0 {
             tokio::time::sleep(Duration::from_millis(1)).await;
-            ctx.out.send_msg(1, Timestamp(n as i64 * 10), item(n)).await;
+            ctx.out.send(&BUSY, Timestamp(n as i64 * 10), item(n)).await;
         }
         Ok(())
     }
@@ -239,15 +240,16 @@ impl Operator for Marks {
     const KIND: Kind = Kind::Sink;
     type Config = RecordConfig;
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "")]
+        vec![ANY_IN.spec()]
     }
-    fn build(c: RecordConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: RecordConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(Marks { key: c.key })))
     }
 }
 #[async_trait]
 impl Process for Marks {
-    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        let p = msg.packet;
         record(&self.key, |s| {
             s.items.push((0, p.time.0, 0, "message".into()))
         });
@@ -274,9 +276,9 @@ impl Operator for Gather {
     const KIND: Kind = Kind::Sink;
     type Config = RecordConfig;
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "")]
+        vec![ANY_IN.spec()]
     }
-    fn build(c: RecordConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: RecordConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(Gather {
             key: c.key,
             held: Vec::new(),
@@ -285,7 +287,8 @@ impl Operator for Gather {
 }
 #[async_trait]
 impl Process for Gather {
-    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        let p = msg.packet;
         std::thread::sleep(Duration::from_micros(50));
         self.held.push(p.time.0);
         Ok(())
@@ -590,7 +593,7 @@ fn stop_signal_ends_unbounded_sources_and_drains() {
         inputs.in = "src.out"
         "#,
         rt::RunOptions {
-            progress: false,
+            progress: None,
             stop: Some(stop),
         },
     );

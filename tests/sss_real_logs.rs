@@ -8,17 +8,23 @@
 mod common;
 
 use common::shared_data;
-use sonarflow_operators::msg::{SidescanPing, SonarMap};
+use sonarflow_operators::msg::{SidescanGeometry, SidescanPing, SonarMap};
 use sonarflow_operators::sources::{common::Origin, xtf::convert};
-use sonarflow_operators::sss::blind_zone::{remove_blind_zone, Config as BlindZone};
+use sonarflow_operators::sss::blind_zone::remove_blind_zone;
 use sonarflow_operators::sss::map::Config as MapConfig;
 use sonarflow_operators::sss::mapper::map_batch;
 use sonarflow_operators::sss::nav_smooth::smoothed;
 use sonarflow_operators::sss::normalize::normalize_side;
+use std::sync::Arc;
 
 /// The Iver2 geometry of `graphs/sss_xtf.toml`.
-const MOUNTING_DEG: f64 = 20.0;
-const OPENING_DEG: f64 = 50.0;
+fn iver2() -> Arc<SidescanGeometry> {
+    Arc::new(SidescanGeometry {
+        mounting_angle_deg: 20.0,
+        vertical_opening_deg: 50.0,
+        ..SidescanGeometry::default()
+    })
+}
 
 /// Unobserved cells with observed cells on both sides, along the row or along the column: the
 /// thin lines that gaps between swaths leave.
@@ -37,22 +43,12 @@ fn thin_gaps(map: &SonarMap) -> usize {
 
 /// Blind zone, normalisation and one map of all the pings, as the graph does them.
 fn map_of(mut pings: Vec<SidescanPing>) -> SonarMap {
-    let bz = BlindZone {
-        mounting_angle_deg: MOUNTING_DEG,
-        vertical_opening_deg: OPENING_DEG,
-        ..BlindZone::default()
-    };
     for p in &mut pings {
-        remove_blind_zone(&bz, p);
+        remove_blind_zone(p);
         normalize_side(&mut p.port, 6e-6);
         normalize_side(&mut p.starboard, 6e-6);
     }
-    let params = MapConfig {
-        mounting_angle_deg: MOUNTING_DEG,
-        vertical_opening_deg: OPENING_DEG,
-        ..MapConfig::default()
-    }
-    .params();
+    let params = MapConfig::default();
     let refs: Vec<&SidescanPing> = pings.iter().collect();
     map_batch(&refs, &params, 0).expect("a map").0
 }
@@ -63,7 +59,9 @@ fn smoothing_the_iver2_navigation_closes_the_gaps_between_swaths() {
         return;
     };
     let data = std::fs::read(path).unwrap();
-    let raw = convert("iver2", &data, Origin::default()).unwrap().pings;
+    let raw = convert("iver2", &data, Origin::default(), iver2())
+        .unwrap()
+        .pings;
     let refs: Vec<&SidescanPing> = raw.iter().collect();
     let mut smooth = raw.clone();
     for (i, p) in smooth.iter_mut().enumerate() {

@@ -1,6 +1,7 @@
-//! FastSLAM on the scanning-sonar simulator (002_3bd69f195c20e491.txt): the default harbour
-//! localises well below the paper's 7 m, a single straight wall drifts along itself as the
-//! paper describes, and a seed gives the same trajectory every time.
+//! FastSLAM on the scanning-sonar simulator (*Sonar-based FastSLAM in an Underwater Environment
+//! Using Walls as Features*): the default harbour localises well below the paper's 7 m, a single
+//! straight wall drifts along itself as the paper describes, and a seed gives the same trajectory
+//! every time.
 
 use sonarflow_operators::classify::svm::Model;
 use sonarflow_operators::sim::msis::MsisSim;

@@ -16,6 +16,17 @@ use std::sync::atomic::{fence, AtomicBool, AtomicI64, AtomicU64, Ordering::*};
 use std::sync::Arc;
 use tokio::sync::Notify;
 
+/// How a node with several inputs orders what it receives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Merge {
+    /// In sensor-time order: wait until every open input has a message or has ended, then take
+    /// the earliest (ties by input order). Results do not depend on scheduling.
+    #[default]
+    Time,
+    /// As messages arrive (lower latency, not reproducible).
+    Arrival,
+}
+
 /// What a full queue does with a new message.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -194,7 +205,7 @@ impl EdgeSender {
 
 impl EdgeSender {
     /// Wakes the consumer if it is waiting: the producer's watermark moved without a message
-    /// (see [`crate::exec::Outputs::advance_to`]).
+    /// (see [`crate::io::Outputs::advance_to`]).
     pub fn nudge(&self) {
         fence(SeqCst);
         if self.shared.consumer_waiting.load(Relaxed) {

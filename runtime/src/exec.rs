@@ -1,202 +1,22 @@
 //! Running a [`Plan`]: one tokio task per node, bounded queues between them, sensor-time merge
 //! of inputs, end-of-stream propagation, stop on error, panic or Ctrl-C, and metrics.
 
-pub use crate::channel::Policy;
-use crate::channel::{edge, EdgeCounters, EdgeLinks, EdgeReceiver, EdgeSender, TryRecv};
+use crate::channel::{edge, EdgeCounters, EdgeLinks, EdgeReceiver, Merge, TryRecv};
 use crate::clock::Clock;
+use crate::error::OpError;
 use crate::graph::Plan;
-use crate::message::{Message, Packet};
-use crate::metrics::{EdgeReport, NodeCounters, NodeReport, RunReport};
-use crate::operator::{InputEdge, NodeImpl, NodeInfo, OpError, SourceContext};
+use crate::io::{Outputs, Progress, SourceContext, StopSignal};
+use crate::message::Packet;
+use crate::metrics::{EdgeReport, NodeCounters, NodeFailure, NodeReport, RunReport};
+use crate::operator::{InputEdge, NodeImpl, NodeInfo};
+use crate::ports::Received;
 use crate::time::Timestamp;
 use futures::FutureExt;
 use std::panic::AssertUnwindSafe;
-use std::sync::atomic::{fence, AtomicBool, AtomicI64, Ordering};
+use std::sync::atomic::{fence, AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 use tokio::sync::Notify;
-
-/// How a node with several inputs orders what it receives.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Merge {
-    /// In sensor-time order: wait until every open input has a message or has ended, then take
-    /// the earliest (ties by input order). Results do not depend on scheduling.
-    #[default]
-    Time,
-    /// As messages arrive (lower latency, not reproducible).
-    Arrival,
-}
-
-/// Asks sources to stop. Cheap to clone.
-#[derive(Clone, Default)]
-pub struct StopSignal {
-    inner: Arc<(AtomicBool, Notify)>,
-}
-
-impl StopSignal {
-    pub fn new() -> Self {
-        StopSignal::default()
-    }
-
-    pub fn stop(&self) {
-        self.inner.0.store(true, Ordering::SeqCst);
-        self.inner.1.notify_waiters();
-    }
-
-    pub fn is_stopped(&self) -> bool {
-        self.inner.0.load(Ordering::SeqCst)
-    }
-
-    /// Completes once [`StopSignal::stop`] has been called.
-    pub async fn wait(&self) {
-        loop {
-            let notified = self.inner.1.notified();
-            tokio::pin!(notified);
-            notified.as_mut().enable();
-            if self.is_stopped() {
-                return;
-            }
-            notified.await;
-        }
-    }
-}
-
-/// A progress bar for a source that knows its length (hidden when stderr is not a terminal).
-#[derive(Clone)]
-pub(crate) struct Progress {
-    multi: indicatif::MultiProgress,
-    bar: Arc<std::sync::OnceLock<indicatif::ProgressBar>>,
-    name: String,
-}
-
-impl Progress {
-    pub(crate) fn set_length(&self, len: u64) {
-        let bar = self.bar.get_or_init(|| {
-            let b = self.multi.add(indicatif::ProgressBar::new(len));
-            if let Ok(style) = indicatif::ProgressStyle::with_template(
-                "{prefix:>12} [{bar:30}] {pos}/{len} {per_sec} eta {eta}",
-            ) {
-                b.set_style(style.progress_chars("=> "));
-            }
-            b.set_prefix(self.name.clone());
-            b
-        });
-        bar.set_length(len);
-    }
-
-    pub(crate) fn advance(&self, n: u64) {
-        if let Some(b) = self.bar.get() {
-            b.inc(n);
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(b) = self.bar.get() {
-            b.finish_and_clear();
-        }
-    }
-}
-
-/// The output ports of a running node.
-pub struct Outputs {
-    ports: Vec<Vec<EdgeSender>>,
-    counters: Arc<NodeCounters>,
-    /// This node's watermark (see [`crate::channel::EdgeLinks`]).
-    watermark: Arc<AtomicI64>,
-    out_of_order: u64,
-    // Node-local counts, published to `counters` when the node ends.
-    sent: u64,
-    unconnected: u64,
-    discarded: u64,
-    link_lost: u64,
-    blocked_ns: u64,
-}
-
-impl Drop for Outputs {
-    fn drop(&mut self) {
-        let c = &self.counters;
-        c.sent.fetch_add(self.sent, Ordering::Relaxed);
-        c.unconnected.fetch_add(self.unconnected, Ordering::Relaxed);
-        c.discarded.fetch_add(self.discarded, Ordering::Relaxed);
-        c.link_lost.fetch_add(self.link_lost, Ordering::Relaxed);
-        c.blocked_ns.fetch_add(self.blocked_ns, Ordering::Relaxed);
-        c.out_of_order
-            .fetch_add(self.out_of_order, Ordering::Relaxed);
-    }
-}
-
-impl Outputs {
-    /// Sends `packet` on output `port` to every connected input (the same `Arc` to each). Waits
-    /// where a `block` edge is full.
-    pub async fn send(&mut self, port: usize, packet: Packet) {
-        self.sent += 1;
-        // Sensor time only moves forward across a node's outputs; a node that sends an
-        // earlier message than it already sent is counted (merges downstream rely on it).
-        let wm = self.watermark.load(Ordering::Relaxed);
-        if packet.time.0 > wm {
-            self.watermark.store(packet.time.0, Ordering::Release);
-        } else if packet.time.0 < wm {
-            self.out_of_order += 1;
-        }
-        let Some(senders) = self.ports.get_mut(port) else {
-            return;
-        };
-        let Some((last, rest)) = senders.split_last_mut() else {
-            self.unconnected += 1;
-            return;
-        };
-        for s in rest.iter_mut() {
-            self.blocked_ns += send_one(s, packet.clone()).await;
-        }
-        self.blocked_ns += send_one(last, packet).await;
-    }
-
-    /// Sends a value (wrapped in a new `Arc`).
-    pub async fn send_msg<T: Message>(&mut self, port: usize, time: Timestamp, value: T) {
-        self.send(port, Packet::new(time, value)).await;
-    }
-
-    /// Counts `n` messages the operator consumed without passing on by design (a throttle, a
-    /// decimator), so the metrics show them.
-    pub fn discard(&mut self, n: u64) {
-        self.discarded += n;
-    }
-
-    /// Counts `n` messages a bridge knows were lost on its link: sent while nothing was
-    /// listening, or missing from the sequence it received.
-    pub fn link_lost(&mut self, n: u64) {
-        self.link_lost += n;
-    }
-
-    /// Promises that nothing earlier than `time` will be sent (a bridge passing on a remote
-    /// producer's progress): merges downstream may take messages up to it.
-    pub fn advance_to(&mut self, time: Timestamp) {
-        let wm = self.watermark.load(Ordering::Relaxed);
-        if time.0 > wm {
-            self.watermark.store(time.0, Ordering::Release);
-            for s in self.ports.iter().flatten() {
-                s.nudge();
-            }
-        }
-    }
-
-    /// Whether anything listens on `port`.
-    pub fn is_connected(&self, port: usize) -> bool {
-        self.ports.get(port).is_some_and(|p| !p.is_empty())
-    }
-}
-
-/// Sends on one edge; returns the nanoseconds spent waiting for room.
-async fn send_one(s: &mut EdgeSender, packet: Packet) -> u64 {
-    match s.try_send(packet) {
-        Ok(()) => 0,
-        Err(packet) => {
-            let t0 = Instant::now();
-            s.send(packet).await;
-            t0.elapsed().as_nanos() as u64
-        }
-    }
-}
 
 struct InQueue {
     rx: EdgeReceiver,
@@ -220,6 +40,18 @@ struct Inputs {
 }
 
 impl Inputs {
+    fn new(queues: Vec<InQueue>, link: &EdgeLinks, merge: Merge, watermarks: bool) -> Self {
+        let merging = queues.iter().filter(|q| !q.feedback).count() > 1 || watermarks;
+        Inputs {
+            queues,
+            notify: link.consumer.clone(),
+            waiting: link.consumer_waiting.clone(),
+            merge,
+            cursor: 0,
+            merging,
+        }
+    }
+
     fn fill(&mut self) {
         for q in &mut self.queues {
             if q.head.is_none() && !q.closed {
@@ -331,19 +163,10 @@ impl Inputs {
 /// Options of one run.
 #[derive(Clone, Default)]
 pub struct RunOptions {
-    /// Show progress bars for sources that know their length.
-    pub progress: bool,
+    /// Where sources that know their length show their progress (None: nowhere).
+    pub progress: Option<Arc<dyn Progress>>,
     /// Stop signal (Ctrl-C); a new one is made when None.
     pub stop: Option<StopSignal>,
-}
-
-/// A node that failed.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct NodeFailure {
-    pub node: String,
-    pub operator: String,
-    pub error: String,
-    pub panicked: bool,
 }
 
 /// Runs the plan to completion: until every node has finished, after end of stream, a stop, or
@@ -351,6 +174,97 @@ pub struct NodeFailure {
 pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
     let stop = opts.stop.clone().unwrap_or_default();
     let started = Instant::now();
+    let failures = prepare(&mut plan, &stop).await;
+    if !failures.is_empty() {
+        for f in &failures {
+            tracing::error!(node = %f.node, "node failed to start: {}", f.error);
+        }
+        return RunReport {
+            graph: plan.name,
+            wall_s: started.elapsed().as_secs_f64(),
+            stopped: false,
+            nodes: Vec::new(),
+            edges: Vec::new(),
+            failures,
+        };
+    }
+    // The clock starts once every node is ready.
+    let clock = Clock::new(plan.clock);
+    let Wiring {
+        mut senders,
+        mut receivers,
+        infos,
+        links,
+        edges,
+    } = wire(&plan);
+    let mut node_counters = Vec::new();
+    let mut handles = Vec::new();
+    for ((nd, link), info) in plan.nodes.into_iter().zip(links).zip(infos) {
+        let counters = Arc::new(NodeCounters::default());
+        node_counters.push((nd.id.clone(), nd.spec.name, counters.clone()));
+        let outputs = Outputs::new(
+            senders.next().unwrap_or_default(),
+            nd.outputs.iter().map(|p| p.name).collect(),
+            counters.clone(),
+            link.watermark.clone(),
+        );
+        let id = nd.id.clone();
+        let operator = nd.spec.name.to_string();
+        // Every node has its (possibly empty) list of input queues, in node order.
+        let queues = receivers.next().unwrap_or_default();
+        let task = match nd.imp {
+            NodeImpl::Source(src) => {
+                let ctx = SourceContext::new(
+                    outputs,
+                    clock.clone(),
+                    nd.rate,
+                    stop.clone(),
+                    id.clone(),
+                    opts.progress.clone(),
+                );
+                source_task(src, ctx, counters)
+            }
+            NodeImpl::Process(p) => {
+                let input_names = nd.spec.inputs.iter().map(|p| p.name).collect();
+                let inputs = Inputs::new(queues, &link, nd.merge, p.watermark_interval().is_some());
+                process_task(p, inputs, input_names, outputs, info, counters)
+            }
+        };
+        handles.push(spawn_node(task, id, operator, stop.clone()));
+    }
+    let mut failures = Vec::new();
+    for h in handles {
+        match h.await {
+            Ok(Some(f)) => failures.push(f),
+            Ok(None) => {}
+            Err(e) => failures.push(NodeFailure {
+                node: "?".into(),
+                operator: "?".into(),
+                error: e.to_string(),
+                panicked: e.is_panic(),
+            }),
+        }
+    }
+    RunReport {
+        graph: plan.name,
+        wall_s: started.elapsed().as_secs_f64(),
+        stopped: stop.is_stopped() && failures.is_empty(),
+        nodes: node_counters
+            .into_iter()
+            .map(|(id, op, c)| NodeReport::from_counters(id, op, &c))
+            .collect(),
+        edges: edges
+            .into_iter()
+            .map(|(from, to, ty, policy, capacity, c)| {
+                EdgeReport::from_counters(from, to, ty, policy, capacity, &c)
+            })
+            .collect(),
+        failures,
+    }
+}
+
+/// Calls every node's `prepare` (bridges open their links), all at once.
+async fn prepare(plan: &mut Plan, stop: &StopSignal) -> Vec<NodeFailure> {
     let prepared = futures::future::join_all(plan.nodes.iter_mut().map(|nd| {
         let stop = stop.clone();
         async move {
@@ -367,40 +281,38 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
         }
     }))
     .await;
-    let failures: Vec<NodeFailure> = prepared.into_iter().flatten().collect();
-    if !failures.is_empty() {
-        for f in &failures {
-            tracing::error!(node = %f.node, "node failed to start: {}", f.error);
-        }
-        return RunReport {
-            graph: plan.name,
-            wall_s: started.elapsed().as_secs_f64(),
-            stopped: false,
-            nodes: Vec::new(),
-            edges: Vec::new(),
-            failures,
-        };
-    }
-    // The clock starts once every node is ready.
-    let clock = Clock::new(plan.clock);
-    let multi = if opts.progress {
-        indicatif::MultiProgress::new()
-    } else {
-        indicatif::MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::hidden())
-    };
+    prepared.into_iter().flatten().collect()
+}
 
+/// One edge's metrics: from, to, type, policy, capacity and its counters.
+type EdgeMetrics = (
+    String,
+    String,
+    &'static str,
+    crate::channel::Policy,
+    usize,
+    Arc<EdgeCounters>,
+);
+
+/// The queues of a plan: each node's output senders and input queues, in node order.
+struct Wiring {
+    senders: std::vec::IntoIter<Vec<Vec<crate::channel::EdgeSender>>>,
+    receivers: std::vec::IntoIter<Vec<InQueue>>,
+    infos: Vec<NodeInfo>,
+    links: Vec<EdgeLinks>,
+    edges: Vec<EdgeMetrics>,
+}
+
+/// Makes one bounded queue per edge.
+fn wire(plan: &Plan) -> Wiring {
     let n = plan.nodes.len();
     let links: Vec<EdgeLinks> = (0..n).map(|_| EdgeLinks::default()).collect();
-    let mut senders: Vec<Vec<Vec<EdgeSender>>> = plan
-        .nodes
-        .iter()
+    let mut senders: Vec<Vec<Vec<_>>> = (plan.nodes.iter())
         .map(|nd| (0..nd.outputs.len()).map(|_| Vec::new()).collect())
         .collect();
     let mut receivers: Vec<Vec<InQueue>> = (0..n).map(|_| Vec::new()).collect();
-    let mut edge_counters = Vec::new();
-    let mut infos: Vec<NodeInfo> = plan
-        .nodes
-        .iter()
+    let mut edges = Vec::new();
+    let mut infos: Vec<NodeInfo> = (plan.nodes.iter())
         .map(|nd| NodeInfo {
             id: nd.id.clone(),
             inputs: Vec::new(),
@@ -429,209 +341,200 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
             watermark: i64::MIN,
         });
         let (from, to) = plan.edge_names(e);
-        edge_counters.push((from, to, plan.edge_type(e), e.policy, e.capacity, counters));
+        edges.push((from, to, plan.edge_type(e), e.policy, e.capacity, counters));
     }
+    Wiring {
+        senders: senders.into_iter(),
+        receivers: receivers.into_iter(),
+        infos,
+        links,
+        edges,
+    }
+}
 
-    let mut node_counters = Vec::new();
-    let mut handles = Vec::new();
-    let mut receivers = receivers.into_iter();
-    let mut senders = senders.into_iter();
-    for ((nd, link), info) in plan.nodes.into_iter().zip(links).zip(infos) {
-        let counters = Arc::new(NodeCounters::default());
-        node_counters.push((nd.id.clone(), nd.spec.name, counters.clone()));
-        let outputs = Outputs {
-            ports: senders.next().unwrap_or_default(),
-            counters: counters.clone(),
-            watermark: link.watermark.clone(),
-            out_of_order: 0,
-            sent: 0,
-            unconnected: 0,
-            discarded: 0,
-            link_lost: 0,
-            blocked_ns: 0,
-        };
-        let queues = receivers.next().unwrap_or_default();
-        let id = nd.id.clone();
-        let operator = nd.spec.name.to_string();
-        let task: futures::future::BoxFuture<'static, Result<(), OpError>> = match nd.imp {
-            NodeImpl::Source(mut src) => {
-                let progress = Progress {
-                    multi: multi.clone(),
-                    bar: Arc::new(std::sync::OnceLock::new()),
-                    name: id.clone(),
-                };
-                let mut ctx = SourceContext {
-                    out: outputs,
-                    clock: clock.clone(),
-                    rate: nd.rate,
-                    stop: stop.clone(),
-                    node: id.clone(),
-                    progress: Some(progress.clone()),
-                    paced: std::time::Duration::ZERO,
-                };
-                let counters = counters.clone();
-                async move {
-                    let t0 = Instant::now();
-                    let r = src.run(&mut ctx).await;
-                    counters.add_busy(t0.elapsed().saturating_sub(ctx.paced));
-                    progress.finish();
-                    r
-                }
-                .boxed()
-            }
-            NodeImpl::Process(mut p) => {
-                let tick = p.watermark_interval();
-                let merging = queues.iter().filter(|q| !q.feedback).count() > 1 || tick.is_some();
-                let mut inputs = Inputs {
-                    queues,
-                    notify: link.consumer.clone(),
-                    waiting: link.consumer_waiting.clone(),
-                    merge: nd.merge,
-                    cursor: 0,
-                    merging,
-                };
-                let mut out = outputs;
-                let counters = counters.clone();
-                async move {
-                    p.on_start(&info).await?;
-                    let by_edge = p.edge_inputs();
-                    let idle = p.wants_idle();
-                    let mut received = 0u64;
-                    let mut busy = std::time::Duration::ZERO;
-                    let mut result = Ok(());
-                    // The clock is read when the node wakes and when it goes back to waiting,
-                    // not per message: back-to-back messages are one busy stretch.
-                    let mut batch_start = Instant::now();
-                    let mut forwarded = i64::MIN;
-                    // One timer for the node's life, re-armed when it fires: a new timer per
-                    // wait would be registered (and the timer driver woken) once per message.
-                    let mut ticker = tick.map(|every| Box::pin(tokio::time::sleep(every)));
-                    loop {
-                        let next = match inputs.try_next() {
-                            Some(n) => Some(n),
-                            None => {
-                                if idle {
-                                    result = p.on_idle(&mut out).await;
-                                    if result.is_err() {
-                                        break;
-                                    }
-                                }
-                                busy += batch_start.elapsed();
-                                let n = match (tick, ticker.as_mut()) {
-                                    (Some(every), Some(ticker)) => {
-                                        let r = tokio::select! {
-                                            n = inputs.next() => Some(n),
-                                            _ = ticker.as_mut() => None,
-                                        };
-                                        match r {
-                                            Some(n) => n,
-                                            None => {
-                                                ticker
-                                                    .as_mut()
-                                                    .reset(tokio::time::Instant::now() + every);
-                                                batch_start = Instant::now();
-                                                if let Some(wm) = inputs.idle_watermark() {
-                                                    if wm > forwarded {
-                                                        forwarded = wm;
-                                                        result = p
-                                                            .on_watermark(Timestamp(wm), &mut out)
-                                                            .await;
-                                                        if result.is_err() {
-                                                            break;
-                                                        }
-                                                    }
-                                                }
-                                                continue;
-                                            }
-                                        }
-                                    }
-                                    _ => inputs.next().await,
-                                };
-                                batch_start = Instant::now();
-                                n
-                            }
-                        };
-                        let Some((edge, port, packet)) = next else {
-                            break;
-                        };
-                        received += 1;
-                        let input = if by_edge { edge } else { port };
-                        result = p.on_message(input, packet, &mut out).await;
-                        if result.is_err() {
-                            break;
-                        }
+type Task = futures::future::BoxFuture<'static, Result<(), OpError>>;
+
+/// A source's task: run it, then count its busy time (time spent pacing excepted).
+fn source_task(
+    mut src: Box<dyn crate::operator::Source>,
+    mut ctx: SourceContext,
+    counters: Arc<NodeCounters>,
+) -> Task {
+    async move {
+        let t0 = Instant::now();
+        let r = src.run(&mut ctx).await;
+        counters.add_busy(t0.elapsed().saturating_sub(ctx.paced));
+        ctx.finish_progress();
+        r
+    }
+    .boxed()
+}
+
+/// A transform's or sink's task: its inputs merged, message by message, then `on_finish`.
+fn process_task(
+    mut p: Box<dyn crate::operator::Process>,
+    mut inputs: Inputs,
+    input_names: Vec<&'static str>,
+    mut out: Outputs,
+    info: NodeInfo,
+    counters: Arc<NodeCounters>,
+) -> Task {
+    async move {
+        p.on_start(&info).await?;
+        let mut clock = BusyClock::start();
+        let mut received = 0u64;
+        let mut result = Ok(());
+        let mut waiter = Waiter::new(p.watermark_interval(), p.wants_idle());
+        loop {
+            let next = match inputs.try_next() {
+                Some(n) => Some(n),
+                None => match waiter
+                    .wait(&mut inputs, &mut *p, &mut out, &mut clock)
+                    .await
+                {
+                    Ok(n) => n,
+                    Err(e) => {
+                        result = Err(e);
+                        break;
                     }
-                    busy += batch_start.elapsed();
-                    drop(inputs);
-                    if result.is_ok() {
-                        let t0 = Instant::now();
-                        result = p.on_finish(&mut out).await;
-                        busy += t0.elapsed();
-                    }
-                    counters.received.fetch_add(received, Ordering::Relaxed);
-                    counters.add_busy(busy);
-                    result
-                }
-                .boxed()
-            }
-        };
-        let stop = stop.clone();
-        handles.push(tokio::spawn(async move {
-            let result = AssertUnwindSafe(task).catch_unwind().await;
-            let failure = match result {
-                Ok(Ok(())) => None,
-                Ok(Err(e)) => Some(NodeFailure {
-                    node: id.clone(),
-                    operator: operator.clone(),
-                    error: e.message,
-                    panicked: false,
-                }),
-                Err(panic) => Some(NodeFailure {
-                    node: id.clone(),
-                    operator: operator.clone(),
-                    error: panic_message(&panic),
-                    panicked: true,
-                }),
+                },
             };
-            if let Some(f) = &failure {
-                tracing::error!(node = %f.node, "node failed: {}", f.error);
-                stop.stop();
+            let Some((edge, port, packet)) = next else {
+                break;
+            };
+            received += 1;
+            let msg = Received::new(packet, input_names[port], edge);
+            result = p.on_message(msg, &mut out).await;
+            if result.is_err() {
+                break;
             }
-            failure
-        }));
+        }
+        clock.pause();
+        drop(inputs);
+        if result.is_ok() {
+            clock.resume();
+            result = p.on_finish(&mut out).await;
+            clock.pause();
+        }
+        counters.received.fetch_add(received, Ordering::Relaxed);
+        counters.add_busy(clock.busy);
+        result
     }
+    .boxed()
+}
 
-    let mut failures = Vec::new();
-    for h in handles {
-        match h.await {
-            Ok(Some(f)) => failures.push(f),
-            Ok(None) => {}
-            Err(e) => failures.push(NodeFailure {
-                node: "?".into(),
-                operator: "?".into(),
-                error: e.to_string(),
-                panicked: e.is_panic(),
-            }),
+/// Busy time of a node: read when it wakes and when it goes back to waiting, not per message
+/// (back-to-back messages are one busy stretch).
+struct BusyClock {
+    busy: std::time::Duration,
+    since: Instant,
+}
+
+impl BusyClock {
+    fn start() -> Self {
+        BusyClock {
+            busy: std::time::Duration::ZERO,
+            since: Instant::now(),
         }
     }
-    let wall = started.elapsed();
-
-    RunReport {
-        graph: plan.name,
-        wall_s: wall.as_secs_f64(),
-        stopped: stop.is_stopped() && failures.is_empty(),
-        nodes: node_counters
-            .into_iter()
-            .map(|(id, op, c)| NodeReport::from_counters(id, op, &c))
-            .collect(),
-        edges: edge_counters
-            .into_iter()
-            .map(|(from, to, ty, policy, capacity, c)| {
-                EdgeReport::from_counters(from, to, ty, policy, capacity, &c)
-            })
-            .collect(),
-        failures,
+    fn pause(&mut self) {
+        self.busy += self.since.elapsed();
     }
+    fn resume(&mut self) {
+        self.since = Instant::now();
+    }
+}
+
+/// How a node waits while its inputs are empty: `on_idle` first where it asks for it, and a
+/// timer for its watermarks where it has an interval (one timer for the node's life, re-armed
+/// when it fires: a new timer per wait would wake the timer driver once per message).
+struct Waiter {
+    tick: Option<(std::time::Duration, std::pin::Pin<Box<tokio::time::Sleep>>)>,
+    idle: bool,
+    forwarded: i64,
+}
+
+impl Waiter {
+    fn new(tick: Option<std::time::Duration>, idle: bool) -> Self {
+        Waiter {
+            tick: tick.map(|every| (every, Box::pin(tokio::time::sleep(every)))),
+            idle,
+            forwarded: i64::MIN,
+        }
+    }
+
+    /// Waits for the next message (None at end of stream), passing watermarks on meanwhile.
+    async fn wait(
+        &mut self,
+        inputs: &mut Inputs,
+        p: &mut dyn crate::operator::Process,
+        out: &mut Outputs,
+        clock: &mut BusyClock,
+    ) -> Result<Option<(usize, usize, Packet)>, OpError> {
+        if self.idle {
+            p.on_idle(out).await?;
+        }
+        clock.pause();
+        let Some((every, ticker)) = self.tick.as_mut() else {
+            let n = inputs.next().await;
+            clock.resume();
+            return Ok(n);
+        };
+        loop {
+            tokio::select! {
+                n = inputs.next() => {
+                    clock.resume();
+                    return Ok(n);
+                }
+                _ = ticker.as_mut() => {
+                    ticker.as_mut().reset(tokio::time::Instant::now() + *every);
+                    clock.resume();
+                    if let Some(wm) = inputs.idle_watermark() {
+                        if wm > self.forwarded {
+                            self.forwarded = wm;
+                            p.on_watermark(Timestamp(wm), out).await?;
+                        }
+                    }
+                    if self.idle {
+                        p.on_idle(out).await?;
+                    }
+                    clock.pause();
+                }
+            }
+        }
+    }
+}
+
+/// Spawns a node's task; a failure or panic stops the graph's sources.
+fn spawn_node(
+    task: Task,
+    id: String,
+    operator: String,
+    stop: StopSignal,
+) -> tokio::task::JoinHandle<Option<NodeFailure>> {
+    tokio::spawn(async move {
+        let result = AssertUnwindSafe(task).catch_unwind().await;
+        let failure = match result {
+            Ok(Ok(())) => None,
+            Ok(Err(e)) => Some(NodeFailure {
+                node: id,
+                operator,
+                error: e.message,
+                panicked: false,
+            }),
+            Err(panic) => Some(NodeFailure {
+                node: id,
+                operator,
+                error: panic_message(&panic),
+                panicked: true,
+            }),
+        };
+        if let Some(f) = &failure {
+            tracing::error!(node = %f.node, "node failed: {}", f.error);
+            stop.stop();
+        }
+        failure
+    })
 }
 
 fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {

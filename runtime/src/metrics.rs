@@ -118,7 +118,7 @@ pub struct RunReport {
     pub stopped: bool,
     pub nodes: Vec<NodeReport>,
     pub edges: Vec<EdgeReport>,
-    pub failures: Vec<crate::exec::NodeFailure>,
+    pub failures: Vec<NodeFailure>,
 }
 
 impl RunReport {
@@ -246,4 +246,13 @@ impl RunReport {
         }
         s
     }
+}
+
+/// A node that failed.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct NodeFailure {
+    pub node: String,
+    pub operator: String,
+    pub error: String,
+    pub panicked: bool,
 }

@@ -5,119 +5,19 @@
 //! and once more at end of stream to flush. Both are built from a typed `Config` that serde
 //! checks before anything runs.
 
-use crate::clock::{Clock, Rate};
-use crate::exec::{Outputs, StopSignal};
-use crate::message::{MsgType, Packet};
+pub use crate::check::ConfigError;
+use crate::error::OpError;
+use crate::io::{Outputs, SourceContext, StopSignal};
+use crate::message::MsgType;
+use crate::ports::Received;
+use crate::ports::{PortSpec, PortType};
 use crate::time::Timestamp;
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::de::DeserializeOwned;
 use std::collections::BTreeMap;
-use std::fmt;
 use std::path::PathBuf;
 use std::sync::Arc;
-
-/// An error raised by an operator while it runs. The runtime adds the node id.
-#[derive(Debug, Clone)]
-pub struct OpError {
-    pub message: String,
-}
-
-impl OpError {
-    pub fn new(message: impl Into<String>) -> Self {
-        OpError {
-            message: message.into(),
-        }
-    }
-}
-
-impl fmt::Display for OpError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
-    }
-}
-
-impl std::error::Error for OpError {}
-
-impl From<std::io::Error> for OpError {
-    fn from(e: std::io::Error) -> Self {
-        OpError::new(e.to_string())
-    }
-}
-
-impl From<String> for OpError {
-    fn from(e: String) -> Self {
-        OpError::new(e)
-    }
-}
-
-impl From<&str> for OpError {
-    fn from(e: &str) -> Self {
-        OpError::new(e)
-    }
-}
-
-/// What a port carries.
-#[derive(Clone, Copy, Debug)]
-pub enum PortType {
-    /// Exactly this type.
-    Is(MsgType),
-    /// Any type (inputs of generic sinks).
-    Any,
-    /// The type of whatever feeds the named input of the same node (generic transforms).
-    SameAs(&'static str),
-    /// Chosen by the node's configuration, answered by [`Process::output_type`] after build.
-    FromConfig,
-}
-
-impl PortType {
-    pub fn describe(&self) -> String {
-        match self {
-            PortType::Is(t) => t.name.to_string(),
-            PortType::Any => "any".to_string(),
-            PortType::SameAs(p) => format!("same as input `{p}`"),
-            PortType::FromConfig => "set by configuration".to_string(),
-        }
-    }
-}
-
-/// A named port of an operator.
-#[derive(Clone, Debug)]
-pub struct PortSpec {
-    pub name: &'static str,
-    pub ty: PortType,
-    /// An input that may be fed by several outputs (fan-in on one port), one queue each.
-    pub many: bool,
-    /// An input that may be left unconnected.
-    pub optional: bool,
-    pub doc: &'static str,
-}
-
-impl PortSpec {
-    pub fn new(name: &'static str, ty: PortType, doc: &'static str) -> Self {
-        PortSpec {
-            name,
-            ty,
-            many: false,
-            optional: false,
-            doc,
-        }
-    }
-
-    pub fn of<T: crate::Message>(name: &'static str, doc: &'static str) -> Self {
-        PortSpec::new(name, PortType::Is(MsgType::of::<T>()), doc)
-    }
-
-    pub fn many(mut self) -> Self {
-        self.many = true;
-        self
-    }
-
-    pub fn optional(mut self) -> Self {
-        self.optional = true;
-        self
-    }
-}
 
 /// The kind of node an operator makes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -149,6 +49,16 @@ pub struct BuildContext {
 }
 
 impl BuildContext {
+    /// A context for building a node outside a graph (tests, tools): no message types known,
+    /// relative paths resolved against `base_dir`.
+    pub fn new(node: impl Into<String>, base_dir: impl Into<PathBuf>) -> Self {
+        BuildContext {
+            node: node.into(),
+            types: BTreeMap::new(),
+            base_dir: base_dir.into(),
+        }
+    }
+
     pub fn message_type(&self, name: &str) -> Option<MsgType> {
         self.types.get(name).copied()
     }
@@ -168,13 +78,8 @@ impl BuildContext {
 /// unless the node asks for arrival order.
 #[async_trait]
 pub trait Process: Send + 'static {
-    /// One message arrived on input port `input` (its index in the operator's input list).
-    async fn on_message(
-        &mut self,
-        input: usize,
-        packet: Packet,
-        out: &mut Outputs,
-    ) -> Result<(), OpError>;
+    /// One message arrived; [`Received::on`] with the port's handle tells which input.
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError>;
 
     /// Called on every node before any node runs: a bridge opens its link here and may wait
     /// for its peer (until `stop`). An error stops the run before it starts.
@@ -185,12 +90,6 @@ pub trait Process: Send + 'static {
     /// Called once before the first message, with the node's input edges.
     async fn on_start(&mut self, _info: &NodeInfo) -> Result<(), OpError> {
         Ok(())
-    }
-
-    /// When true, `on_message`'s `input` is the index of the edge in [`NodeInfo::inputs`]
-    /// rather than the input port (recorders that tell their edges apart).
-    fn edge_inputs(&self) -> bool {
-        false
     }
 
     /// Every input has ended: flush what is held and finish.
@@ -227,53 +126,6 @@ pub trait Process: Send + 'static {
     /// `time` advanced.
     async fn on_watermark(&mut self, _time: Timestamp, _out: &mut Outputs) -> Result<(), OpError> {
         Ok(())
-    }
-}
-
-/// What a source sees while it runs.
-pub struct SourceContext {
-    pub out: Outputs,
-    pub clock: Clock,
-    pub rate: Rate,
-    pub stop: StopSignal,
-    pub node: String,
-    pub(crate) progress: Option<crate::exec::Progress>,
-    /// Time spent waiting for sensor time to come due (not busy).
-    pub(crate) paced: std::time::Duration,
-}
-
-impl SourceContext {
-    /// Waits until sensor time `t` is due by the clock and this source's rate. Returns false when
-    /// the graph is stopping (the source should return).
-    pub async fn pace(&mut self, t: Timestamp) -> bool {
-        if self.stop.is_stopped() {
-            return false;
-        }
-        if self.rate == Rate::Max {
-            return true;
-        }
-        let t0 = std::time::Instant::now();
-        let wait = self.clock.wait_until(t, self.rate);
-        let due = tokio::select! {
-            _ = wait => true,
-            _ = self.stop.wait() => false,
-        };
-        self.paced += t0.elapsed();
-        due
-    }
-
-    /// Announces how many items the source will emit (drives the progress bar).
-    pub fn set_length(&mut self, len: u64) {
-        if let Some(p) = &self.progress {
-            p.set_length(len);
-        }
-    }
-
-    /// Advances the progress bar by `n` items.
-    pub fn advance(&mut self, n: u64) {
-        if let Some(p) = &self.progress {
-            p.advance(n);
-        }
     }
 }
 
@@ -356,8 +208,9 @@ pub trait Operator: Sized {
         Vec::new()
     }
 
-    /// Checks the configuration and builds the node. Errors here stop the graph before it runs.
-    fn build(config: Self::Config, ctx: &BuildContext) -> Result<NodeImpl, String>;
+    /// Checks the configuration and builds the node. Errors here stop the graph before it runs
+    /// and point at the key they name ([`crate::check`] has the common checks).
+    fn build(config: Self::Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError>;
 }
 
 /// Type-erased constructor from a parsed parameter table.
@@ -373,7 +226,7 @@ pub enum BuildError {
         span: Option<std::ops::Range<usize>>,
     },
     /// The parameters were well-formed but the operator refused them.
-    Invalid(String),
+    Invalid(ConfigError),
 }
 
 /// The registry entry of one operator.

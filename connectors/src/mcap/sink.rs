@@ -5,8 +5,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, MsgType, NodeImpl, NodeInfo, OpError, Operator, Outputs, Packet, PortSpec,
-    PortType, Process,
+    check, BuildContext, ConfigError, Dynamic, In, Kind, MsgType, NodeImpl, NodeInfo, OpError,
+    Operator, Outputs, PortSpec, Process, Received,
 };
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -42,6 +42,8 @@ pub struct McapSink {
     written: u64,
 }
 
+const IN: In<Dynamic> = In::new("in", "the outputs to record, any number").many();
+
 impl Operator for McapSink {
     const NAME: &'static str = "sink.mcap";
     const SUMMARY: &'static str =
@@ -50,13 +52,11 @@ impl Operator for McapSink {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "the outputs to record, any number").many()]
+        vec![IN.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
-        if c.chunk_size_bytes < 1024 {
-            return Err("`chunk_size_bytes` must be at least 1024".into());
-        }
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::count_in("chunk_size_bytes", c.chunk_size_bytes, 1024, 1 << 30)?;
         Ok(NodeImpl::Process(Box::new(McapSink {
             path: ctx.resolve_path(&c.path),
             chunk_size: c.chunk_size_bytes,
@@ -126,11 +126,10 @@ impl Process for McapSink {
         Ok(())
     }
 
-    fn edge_inputs(&self) -> bool {
-        true
-    }
-
-    async fn on_message(&mut self, edge: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        // One channel per input edge, in the order of `NodeInfo::inputs`.
+        let edge = msg.edge();
+        let p = msg.packet;
         let (Some(w), Some(ch)) = (self.writer.as_mut(), self.channels.get_mut(edge)) else {
             return Err(OpError::new(
                 "sink.mcap received a message before it started",

@@ -5,8 +5,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, MsgType, NodeImpl, OpError, Operator, Packet, PortSpec, PortType, Source,
-    SourceContext, Timestamp,
+    BuildContext, ConfigError, Kind, MsgType, NodeImpl, OpError, Operator, Packet, PortId,
+    PortSpec, PortType, Source, SourceContext, Timestamp,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -17,8 +17,34 @@ use std::path::{Path, PathBuf};
 pub struct Config {
     /// The recording, relative to the graph file. Required.
     pub path: String,
-    /// Channels (`node.port` topics) to replay. Default: all.
-    pub channels: Option<Vec<String>>,
+    /// Channels to replay: topics (`"sim.pings"`), or topics with their message type
+    /// (`{ name = "sim.pings", type = "SidescanPing" }`). When every channel names its type the
+    /// graph checks without the recording, and the file is verified against them when the
+    /// graph runs. Default: every channel of the recording (read when the graph is checked).
+    pub channels: Option<Vec<ChannelDecl>>,
+}
+
+/// One channel to replay.
+#[derive(Clone, Debug, Deserialize, JsonSchema)]
+#[serde(untagged)]
+pub enum ChannelDecl {
+    /// A topic; its type is read from the recording.
+    Topic(String),
+    /// A topic and the message type it carries.
+    Typed {
+        name: String,
+        #[serde(rename = "type")]
+        type_name: String,
+    },
+}
+
+impl ChannelDecl {
+    fn topic(&self) -> &str {
+        match self {
+            ChannelDecl::Topic(t) => t,
+            ChannelDecl::Typed { name, .. } => name,
+        }
+    }
 }
 
 /// A recorded channel: its topic and message type.
@@ -91,20 +117,124 @@ pub fn scan(data: &[u8]) -> Result<Scan, mcap::McapError> {
     Ok(s)
 }
 
-struct Out {
-    channel: u16,
+/// A channel the node replays, as declared or as found in the recording.
+struct Replayed {
+    topic: &'static str,
     ty: MsgType,
 }
 
 pub struct McapSource {
     path: PathBuf,
-    data: Vec<u8>,
-    outs: Vec<Out>,
-    ports: Vec<PortSpec>,
+    replayed: Vec<Replayed>,
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, String> {
     std::fs::read(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))
+}
+
+/// Checks that a recorded channel can be replayed as `ty`.
+fn check_channel(ch: &RecordedChannel, ty: MsgType) -> Result<(), String> {
+    if ch.encoding != MESSAGE_ENCODING {
+        return Err(format!(
+            "channel `{}` is encoded `{}`; sonarflow replays `cbor`",
+            ch.topic, ch.encoding
+        ));
+    }
+    if ch.type_name != ty.name {
+        return Err(format!(
+            "channel `{}` carries `{}`, declared `{}`",
+            ch.topic, ch.type_name, ty.name
+        ));
+    }
+    let local = format!("{:016x}", ty.fingerprint());
+    match &ch.fingerprint {
+        Some(fp) if *fp != local => Err(format!(
+            "channel `{}`: recorded `{}` has schema fingerprint {fp}, this build's `{}` has {local}: the type changed since the recording",
+            ch.topic, ch.type_name, ty.name
+        )),
+        _ => Ok(()),
+    }
+}
+
+fn leak(s: &str) -> &'static str {
+    // Port names live as long as the program (the registry's are constants); a graph has few.
+    Box::leak(s.to_string().into_boxed_str())
+}
+
+/// The channels of a graph that declares every channel's type: no file is read.
+fn declared(
+    decls: &[ChannelDecl],
+    ctx: &BuildContext,
+) -> Option<Result<Vec<Replayed>, ConfigError>> {
+    let mut out = Vec::new();
+    for d in decls {
+        let ChannelDecl::Typed { name, type_name } = d else {
+            return None;
+        };
+        let Some(ty) = ctx.message_type(type_name) else {
+            return Some(Err(ConfigError::key(
+                "channels",
+                format!("channel `{name}`: `{type_name}` is not a message type this build knows"),
+            )));
+        };
+        out.push(Replayed {
+            topic: leak(name),
+            ty,
+        });
+    }
+    Some(Ok(out))
+}
+
+/// The channels found in the recording (all of them, or the topics asked for).
+fn recorded(
+    path: &Path,
+    wanted: Option<&Vec<ChannelDecl>>,
+    ctx: &BuildContext,
+) -> Result<Vec<Replayed>, ConfigError> {
+    let data = read(path).map_err(|e| ConfigError::key("path", e))?;
+    let scan = scan(&data).map_err(|e| {
+        ConfigError::key(
+            "path",
+            format!("`{}` is not a readable MCAP file: {e}", path.display()),
+        )
+    })?;
+    if let Some(w) = wanted {
+        for d in w {
+            if !scan.channels.iter().any(|ch| ch.topic == d.topic()) {
+                let have: Vec<&str> = scan.channels.iter().map(|c| c.topic.as_str()).collect();
+                return Err(ConfigError::key(
+                    "channels",
+                    format!(
+                        "`{}` has no channel `{}` (it has {})",
+                        path.display(),
+                        d.topic(),
+                        have.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for ch in &scan.channels {
+        if wanted.is_some_and(|w| !w.iter().any(|d| d.topic() == ch.topic)) {
+            continue;
+        }
+        let ty = ctx.message_type(&ch.type_name).ok_or_else(|| {
+            ConfigError::key(
+                "path",
+                format!(
+                    "channel `{}` carries `{}`, a message type this build does not know",
+                    ch.topic, ch.type_name
+                ),
+            )
+        })?;
+        check_channel(ch, ty).map_err(|e| ConfigError::key("channels", e))?;
+        out.push(Replayed {
+            topic: leak(&ch.topic),
+            ty,
+        });
+    }
+    Ok(out)
 }
 
 impl Operator for McapSource {
@@ -122,79 +252,50 @@ impl Operator for McapSource {
         )]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let path = ctx.resolve_path(&c.path);
-        let data = read(&path)?;
-        let scan = scan(&data)
-            .map_err(|e| format!("`{}` is not a readable MCAP file: {e}", path.display()))?;
-        let mut outs = Vec::new();
-        let mut ports = Vec::new();
-        let wanted: Option<&Vec<String>> = c.channels.as_ref();
-        if let Some(w) = wanted {
-            for name in w {
-                if !scan.channels.iter().any(|ch| &ch.topic == name) {
-                    let have: Vec<&str> = scan.channels.iter().map(|c| c.topic.as_str()).collect();
-                    return Err(format!(
-                        "`{}` has no channel `{name}` (it has {})",
-                        path.display(),
-                        have.join(", ")
-                    ));
-                }
-            }
-        }
-        for ch in &scan.channels {
-            if wanted.is_some_and(|w| !w.contains(&ch.topic)) {
-                continue;
-            }
-            if ch.encoding != MESSAGE_ENCODING {
-                return Err(format!(
-                    "channel `{}` is encoded `{}`; sonarflow replays `cbor`",
-                    ch.topic, ch.encoding
-                ));
-            }
-            let ty = ctx.message_type(&ch.type_name).ok_or_else(|| {
-                format!(
-                    "channel `{}` carries `{}`, a message type this build does not know",
-                    ch.topic, ch.type_name
-                )
-            })?;
-            let local = format!("{:016x}", ty.fingerprint());
-            if let Some(fp) = &ch.fingerprint {
-                if *fp != local {
-                    return Err(format!(
-                        "channel `{}`: recorded `{}` has schema fingerprint {fp}, this build's `{}` has {local}: the type changed since the recording",
-                        ch.topic, ch.type_name, ty.name
-                    ));
-                }
-            }
-            let name: &'static str = Box::leak(ch.topic.clone().into_boxed_str());
-            ports.push(PortSpec::new(name, PortType::Is(ty), "a recorded channel"));
-            outs.push(Out { channel: ch.id, ty });
-        }
-        Ok(NodeImpl::Source(Box::new(McapSource {
-            path,
-            data,
-            outs,
-            ports,
-        })))
+        let replayed = match c.channels.as_deref().and_then(|d| declared(d, ctx)) {
+            Some(r) => r?,
+            None => recorded(&path, c.channels.as_ref(), ctx)?,
+        };
+        Ok(NodeImpl::Source(Box::new(McapSource { path, replayed })))
     }
 }
 
 #[async_trait]
 impl Source for McapSource {
     fn dynamic_outputs(&self) -> Option<Vec<PortSpec>> {
-        Some(self.ports.clone())
+        Some(
+            (self.replayed.iter())
+                .map(|r| PortSpec::new(r.topic, PortType::Is(r.ty), "a recorded channel"))
+                .collect(),
+        )
     }
 
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
-        let by_channel: BTreeMap<u16, (usize, MsgType)> = self
-            .outs
-            .iter()
-            .enumerate()
-            .map(|(i, o)| (o.channel, (i, o.ty)))
-            .collect();
         let name = self.path.display().to_string();
-        let stream = messages(&self.data).map_err(|e| OpError::new(format!("{name}: {e}")))?;
+        let data = read(&self.path).map_err(OpError::new)?;
+        let found = scan(&data)
+            .map_err(|e| OpError::new(format!("`{name}` is not a readable MCAP file: {e}")))?;
+        // The channels as the graph declared them, verified against the file.
+        let mut by_channel: BTreeMap<u16, (PortId, MsgType)> = BTreeMap::new();
+        for r in &self.replayed {
+            let ch = (found.channels.iter())
+                .find(|ch| ch.topic == r.topic)
+                .ok_or_else(|| {
+                    OpError::new(format!(
+                        "{name}: the recording has no channel `{}`",
+                        r.topic
+                    ))
+                })?;
+            check_channel(ch, r.ty).map_err(|e| OpError::new(format!("{name}: {e}")))?;
+            let port = ctx
+                .out
+                .port(r.topic)
+                .ok_or_else(|| OpError::new(format!("source.mcap has no output `{}`", r.topic)))?;
+            by_channel.insert(ch.id, (port, r.ty));
+        }
+        let stream = messages(&data).map_err(|e| OpError::new(format!("{name}: {e}")))?;
         let mut replayed = 0u64;
         for m in stream {
             let m = match m {
@@ -217,16 +318,12 @@ impl Source for McapSource {
             if !ctx.pace(t).await {
                 break;
             }
-            ctx.out
-                .send(
-                    port,
-                    Packet {
-                        time: t,
-                        data: payload,
-                        type_name: ty.name,
-                    },
-                )
-                .await;
+            let packet = Packet {
+                time: t,
+                data: payload,
+                type_name: ty.name,
+            };
+            ctx.out.send_packet(port, packet).await;
             replayed += 1;
         }
         Ok(())

@@ -31,7 +31,7 @@ pub mod subscribe;
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use sonarflow_runtime::{MsgType, OpError};
+use sonarflow_runtime::{check, ConfigError, MsgType, OpError};
 
 pub use session::SessionConfig;
 
@@ -407,22 +407,13 @@ fn default_queue() -> usize {
 }
 
 impl LinkConfig {
-    fn check(&self) -> Result<(), String> {
-        if self.decimate == 0 {
-            return Err("`link.decimate` must be at least 1".into());
-        }
+    fn check(&self) -> Result<(), ConfigError> {
+        check::at_least("link.decimate", self.decimate, 1)?;
         if let Some(r) = self.max_rate_hz {
-            if !(r > 0.0 && r.is_finite()) {
-                return Err("`link.max_rate_hz` must be a positive number".into());
-            }
+            check::positive("link.max_rate_hz", r)?;
         }
-        if !(self.linger_s >= 0.0 && self.linger_s.is_finite()) {
-            return Err("`link.linger_s` must be zero or more seconds".into());
-        }
-        if self.queue == 0 {
-            return Err("`link.queue` must be at least 1".into());
-        }
-        Ok(())
+        check::non_negative("link.linger_s", self.linger_s)?;
+        check::count_in("link.queue", self.queue, 1, 1 << 20)
     }
 }
 
@@ -443,12 +434,12 @@ impl Endpoint {
         session: SessionConfig,
         link: LinkConfig,
         ctx: &sonarflow_runtime::BuildContext,
-    ) -> Result<Endpoint, String> {
-        check_key(&key)?;
+    ) -> Result<Endpoint, ConfigError> {
+        check_key(&key).map_err(|e| ConfigError::key("key", e))?;
         session.check()?;
         link.check()?;
         Ok(Endpoint {
-            ty: message_type(type_name, &ctx.types)?,
+            ty: message_type(type_name, &ctx.types).map_err(|e| ConfigError::key("type", e))?,
             config_path: session.config.as_deref().map(|p| ctx.resolve_path(p)),
             key,
             session,

@@ -16,8 +16,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, MsgType, NodeImpl, NodeInfo, OpError, Operator, Outputs, Packet, PortSpec,
-    PortType, Process, StopSignal, Timestamp,
+    BuildContext, ConfigError, Dynamic, In, Kind, MsgType, NodeImpl, NodeInfo, OpError, Operator,
+    Outputs, PortSpec, PortType, Process, Received, StopSignal, Timestamp,
 };
 use std::collections::VecDeque;
 use std::path::PathBuf;
@@ -157,6 +157,9 @@ impl SendQueue {
     }
 }
 
+/// The input; its type is the node's `type` parameter.
+const IN: In<Dynamic> = In::new("in", "the messages to publish, of type `type`");
+
 impl Operator for ZenohPublish {
     const NAME: &'static str = "zenoh.publish";
     const SUMMARY: &'static str =
@@ -165,14 +168,10 @@ impl Operator for ZenohPublish {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "in",
-            PortType::FromConfig,
-            "the messages to publish, of type `type`",
-        )]
+        vec![PortSpec::new(IN.name, PortType::FromConfig, IN.doc)]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let e = Endpoint::new(c.key, &c.type_name, c.session, c.link, ctx)?;
         let ty = e.ty;
         Ok(NodeImpl::Process(Box::new(ZenohPublish {
@@ -399,7 +398,8 @@ impl Process for ZenohPublish {
         Ok(())
     }
 
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        let p = msg.packet;
         if !self.admit(p.time) {
             out.discard(1);
             return Ok(());

@@ -49,15 +49,22 @@ fn default_mode() -> String {
 
 impl SessionConfig {
     /// Checks what can be checked before opening.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), sonarflow_runtime::ConfigError> {
+        use sonarflow_runtime::ConfigError;
         if !["peer", "client", "router"].contains(&self.mode.as_str()) {
-            return Err(format!(
-                "`session.mode` is \"peer\", \"client\" or \"router\", not \"{}\"",
-                self.mode
+            return Err(ConfigError::key(
+                "session.mode",
+                format!(
+                    "is \"peer\", \"client\" or \"router\", not \"{}\"",
+                    self.mode
+                ),
             ));
         }
         if self.mode == "client" && self.connect.is_empty() && self.config.is_none() {
-            return Err("a \"client\" session needs `connect` endpoints".into());
+            return Err(ConfigError::key(
+                "session.mode",
+                "a \"client\" session needs `session.connect` endpoints",
+            ));
         }
         Ok(())
     }

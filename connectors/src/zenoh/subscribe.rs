@@ -13,8 +13,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, MsgType, NodeImpl, OpError, Operator, Packet, PortSpec, PortType, Source,
-    SourceContext, StopSignal, Timestamp,
+    BuildContext, ConfigError, Dynamic, Kind, MsgType, NodeImpl, OpError, Operator, Out, Packet,
+    PortSpec, Source, SourceContext, StopSignal, Timestamp,
 };
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -53,6 +53,9 @@ pub struct ZenohSubscribe {
     liveliness: Option<::zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>>,
 }
 
+/// The output; its type is the node's `type` parameter.
+const OUT: Out<Dynamic> = Out::new("out", "the messages received, of type `type`").from_config();
+
 impl Operator for ZenohSubscribe {
     const NAME: &'static str = "zenoh.subscribe";
     const SUMMARY: &'static str =
@@ -61,14 +64,10 @@ impl Operator for ZenohSubscribe {
     type Config = Config;
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "out",
-            PortType::FromConfig,
-            "the messages received, of type `type`",
-        )]
+        vec![OUT.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let from = match &c.from_host {
             Some(h) => format!("`{}` from host `{h}`", c.key),
             None => format!("`{}`", c.key),
@@ -159,7 +158,7 @@ impl ZenohSubscribe {
         }
         stream.next_seq = Some(seq + 1);
         stream.received += 1;
-        ctx.out.send(0, packet).await;
+        ctx.out.forward(&OUT, packet).await;
     }
 
     fn decode(&self, sample: &Sample) -> Result<Step, OpError> {

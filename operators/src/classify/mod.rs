@@ -4,8 +4,8 @@ pub mod grid;
 pub mod svm;
 pub mod svm_op;
 
-use sonarflow_runtime::Registry;
+use sonarflow_runtime::{MapNode, Registry};
 
 pub fn register(reg: &mut Registry) {
-    reg.register::<svm_op::SvmFilter>();
+    reg.register::<MapNode<svm_op::SvmFilter>>();
 }

@@ -1,6 +1,6 @@
 //! C-support vector classification after libsvm (Chang and Lin), the classifier of the
-//! scanning-sonar papers (002_3bd69f195c20e491.txt Section IV; the pillar paper's three
-//! classes).
+//! scanning-sonar papers (*Sonar-based FastSLAM in an Underwater Environment Using Walls as
+//! Features*, Section IV; the pillar paper's three classes).
 //!
 //! - Dual of C-SVC: min ½αᵀQα − eᵀα subject to 0 ≤ αᵢ ≤ C and yᵀα = 0, with
 //!   Qᵢⱼ = yᵢyⱼK(xᵢ, xⱼ).

@@ -1,15 +1,12 @@
 //! `classify.svm`: keeps the wall candidates a trained SVM (see [`super::svm`], trained with
-//! `sonarflow train svm`) classifies as walls, Section IV-A step 3 of 002_3bd69f195c20e491.txt.
-//! The others are counted as discarded.
+//! `sonarflow train svm`) classifies as walls, Section IV-A step 3 of *Sonar-based FastSLAM in an
+//! Underwater Environment Using Walls as Features*. The others are counted as discarded.
 
 use super::svm::Model;
 use crate::msg::WallCandidate;
-use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
-use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
-};
+use sonarflow_runtime::{BuildContext, ConfigError, In, Map, OpError, Out};
 
 /// Parameters of `classify.svm`.
 #[derive(Debug, Deserialize, JsonSchema)]
@@ -31,66 +28,58 @@ pub struct SvmFilter {
     keep: i32,
 }
 
-impl Operator for SvmFilter {
+impl Map for SvmFilter {
     const NAME: &'static str = "classify.svm";
     const SUMMARY: &'static str = "Keeps the wall candidates a trained SVM classifies as walls";
-    const KIND: Kind = Kind::Transform;
     type Config = Config;
+    type In = WallCandidate;
+    type Out = WallCandidate;
+    const INPUT: In<WallCandidate> = In::new("candidates", "candidates with features");
+    const OUTPUT: Out<WallCandidate> = Out::new("walls", "the candidates classified as walls");
 
-    fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallCandidate>(
-            "candidates",
-            "candidates with features",
-        )]
-    }
-
-    fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallCandidate>(
-            "walls",
-            "the candidates classified as walls",
-        )]
-    }
-
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn new(c: Config, ctx: &BuildContext) -> Result<Self, ConfigError> {
         let path = ctx.resolve_path(&c.model);
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| format!("cannot read the model `{}`: {e}", path.display()))?;
-        let model: Model = serde_json::from_str(&text)
-            .map_err(|e| format!("`{}` is not an SVM model: {e}", path.display()))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            ConfigError::key("model", format!("cannot read `{}`: {e}", path.display()))
+        })?;
+        let model: Model = serde_json::from_str(&text).map_err(|e| {
+            ConfigError::key(
+                "model",
+                format!("`{}` is not an SVM model: {e}", path.display()),
+            )
+        })?;
         if model.scaling.min.len() != 9 {
-            return Err(format!(
-                "`{}` takes {} features; wall candidates have 9",
-                path.display(),
-                model.scaling.min.len()
+            return Err(ConfigError::key(
+                "model",
+                format!(
+                    "`{}` takes {} features; wall candidates have 9",
+                    path.display(),
+                    model.scaling.min.len()
+                ),
             ));
         }
         if !model.labels.contains(&c.keep_label) {
-            return Err(format!(
-                "the model's labels are {:?}; `keep_label` {} is not one of them",
-                model.labels, c.keep_label
+            return Err(ConfigError::key(
+                "keep_label",
+                format!(
+                    "the model's labels are {:?}; {} is not one of them",
+                    model.labels, c.keep_label
+                ),
             ));
         }
-        Ok(NodeImpl::Process(Box::new(SvmFilter {
+        Ok(SvmFilter {
             model,
             keep: c.keep_label,
-        })))
+        })
     }
-}
 
-#[async_trait]
-impl Process for SvmFilter {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let c = p.as_ref::<WallCandidate>()?;
+    /// The others are consumed (counted as discarded).
+    fn map(&mut self, c: &WallCandidate) -> Result<Option<WallCandidate>, OpError> {
         let Some(f) = c.features else {
             return Err(OpError::new(
                 "classify.svm received a candidate without features",
             ));
         };
-        if self.model.predict(&f) == self.keep {
-            out.send(0, p).await;
-        } else {
-            out.discard(1);
-        }
-        Ok(())
+        Ok((self.model.predict(&f) == self.keep).then(|| c.clone()))
     }
 }

@@ -11,7 +11,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec,
+    Process, Received,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -236,6 +237,9 @@ pub struct EvalLandmarks {
     detections: Vec<Landmark>,
 }
 
+const TRUTH: In<LandmarkList> = In::new("truth", "ground-truth landmarks");
+const DETECTIONS: In<LandmarkList> = In::new("detections", "detected landmarks (every batch)");
+
 impl Operator for EvalLandmarks {
     const NAME: &'static str = "eval.landmarks";
     const SUMMARY: &'static str =
@@ -244,15 +248,11 @@ impl Operator for EvalLandmarks {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<LandmarkList>("truth", "ground-truth landmarks"),
-            PortSpec::of::<LandmarkList>("detections", "detected landmarks (every batch)"),
-        ]
+        vec![TRUTH.spec(), DETECTIONS.spec()]
     }
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
-        if !crate::sources::common::positive(c.gate_m) {
-            return Err("`gate_m` must be positive".into());
-        }
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::positive("gate_m", c.gate_m)?;
+        check::non_negative("merge_m", c.merge_m)?;
         let json = c.json_path.as_deref().map(|p| ctx.resolve_path(p));
         Ok(NodeImpl::Process(Box::new(EvalLandmarks {
             cfg: c,
@@ -265,16 +265,11 @@ impl Operator for EvalLandmarks {
 
 #[async_trait]
 impl Process for EvalLandmarks {
-    async fn on_message(
-        &mut self,
-        input: usize,
-        p: Packet,
-        _: &mut Outputs,
-    ) -> Result<(), OpError> {
-        let list = p.get::<LandmarkList>()?;
-        if input == 0 {
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        if let Some(list) = msg.on(&TRUTH)? {
             self.truth.extend(list.landmarks.iter().cloned());
         } else {
+            let list = msg.get(&DETECTIONS)?;
             self.detections.extend(list.landmarks.iter().cloned());
         }
         Ok(())

@@ -1,5 +1,5 @@
 //! `eval.trajectory`: the pose error of an estimate against the truth over time, the measure
-//! of 002_3bd69f195c20e491.txt's Fig. 5 (distance between estimated and true position):
+//! of the FastSLAM-on-walls paper's Fig. 5 (distance between estimated and true position):
 //! mean, median, largest and percentiles, as JSON and a table; both trajectories in the TUM
 //! format (`time x y z qx qy qz qw`, x north, y east, z 0, heading as a yaw quaternion) that
 //! SLAM evaluation tools read.
@@ -14,7 +14,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+    BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec, Process,
+    Received,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -101,6 +102,10 @@ pub struct EvalTrajectory {
     text: [String; 2],
 }
 
+const TRUTH: In<NavState> = In::new("truth", "the true poses");
+const ESTIMATE: In<NavState> = In::new("estimate", "the estimated poses");
+const MAP: In<PointMap> = In::new("map", "a landmark map to draw").optional();
+
 impl Operator for EvalTrajectory {
     const NAME: &'static str = "eval.trajectory";
     const SUMMARY: &'static str =
@@ -109,14 +114,10 @@ impl Operator for EvalTrajectory {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<NavState>("truth", "the true poses"),
-            PortSpec::of::<NavState>("estimate", "the estimated poses"),
-            PortSpec::of::<PointMap>("map", "a landmark map to draw").optional(),
-        ]
+        vec![TRUTH.spec(), ESTIMATE.spec(), MAP.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(EvalTrajectory {
             json: ctx.resolve_path(&c.json_path),
             tum: [
@@ -136,21 +137,16 @@ impl Operator for EvalTrajectory {
 
 #[async_trait]
 impl Process for EvalTrajectory {
-    async fn on_message(
-        &mut self,
-        input: usize,
-        p: Packet,
-        _: &mut Outputs,
-    ) -> Result<(), OpError> {
-        if input == 2 {
-            self.map = p.as_ref::<PointMap>()?.landmarks.clone();
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        if let Some(map) = msg.on(&MAP)? {
+            self.map = map.landmarks.clone();
             return Ok(());
         }
-        let n = p.as_ref::<NavState>()?;
-        if input == 0 {
-            self.truth = Some(n.clone());
+        if let Some(truth) = msg.on(&TRUTH)? {
+            self.truth = Some((*truth).clone());
             return Ok(());
         }
+        let n = msg.as_ref(&ESTIMATE)?;
         let Some(t) = &self.truth else {
             return Ok(());
         };

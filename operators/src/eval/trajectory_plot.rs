@@ -1,4 +1,4 @@
-//! The picture of 002_3bd69f195c20e491.txt's Fig. 5: (a) the estimated path (black) against
+//! The picture of the FastSLAM-on-walls paper's Fig. 5: (a) the estimated path (black) against
 //! the true one (grey) with the landmark map, each landmark a circle that grows with how
 //! often it was observed (the paper's "confidence"); (b) below it, the position error over
 //! time, one curve per run (several seeds in one plot), the first in black.

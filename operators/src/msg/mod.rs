@@ -15,4 +15,4 @@ pub use msis::{
     BeamTruth, MapPoint, ParticleCloud, PointMap, SonarBeam, WallCandidate, WallObservation,
 };
 pub use nav::NavState;
-pub use ping::{EchoPing, SampleFormat, SidescanPing};
+pub use ping::{EchoPing, SampleFormat, SidescanGeometry, SidescanPing};

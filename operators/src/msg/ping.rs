@@ -2,6 +2,70 @@ use super::NavState;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use sonarflow_runtime::{Message, Timestamp};
+use std::sync::Arc;
+
+/// The mounting and beam of a side-scan transducer pair. The source declares it once (a log
+/// does not record it; a simulator knows it) and every ping carries the same `Arc`, so the
+/// stages that need it (`sss.blind_zone`, `sss.map`) read it from the data.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct SidescanGeometry {
+    /// Mounting angle β of the acoustic axis below the body y-axis, degrees, in (0, 90).
+    /// Default 25 (the landmark paper's sonar).
+    pub mounting_angle_deg: f64,
+    /// Vertical opening α_v, degrees, in (0, 180). Default 60.
+    pub vertical_opening_deg: f64,
+    /// Horizontal opening α_h, degrees, in (0, 45). Default 1.
+    pub horizontal_opening_deg: f64,
+    /// Transducer lever arm from the navigation reference, forward, metres. Default 0.
+    pub lever_arm_x_m: f64,
+    /// Transducer lever arm, starboard, metres. Default 0.
+    pub lever_arm_y_m: f64,
+    /// Transducer lever arm, down, metres. Default 0.
+    pub lever_arm_z_m: f64,
+}
+
+impl Default for SidescanGeometry {
+    fn default() -> Self {
+        SidescanGeometry {
+            mounting_angle_deg: 25.0,
+            vertical_opening_deg: 60.0,
+            horizontal_opening_deg: 1.0,
+            lever_arm_x_m: 0.0,
+            lever_arm_y_m: 0.0,
+            lever_arm_z_m: 0.0,
+        }
+    }
+}
+
+impl SidescanGeometry {
+    /// Checks the geometry as a source's `key` table (`geometry.mounting_angle_deg`, ...).
+    pub fn check(&self, key: &str) -> Result<(), sonarflow_runtime::ConfigError> {
+        use sonarflow_runtime::check;
+        let k = |f: &str| format!("{key}.{f}");
+        check::in_open_range(&k("mounting_angle_deg"), self.mounting_angle_deg, 0.0, 90.0)?;
+        check::in_open_range(
+            &k("vertical_opening_deg"),
+            self.vertical_opening_deg,
+            0.0,
+            180.0,
+        )?;
+        check::in_open_range(
+            &k("horizontal_opening_deg"),
+            self.horizontal_opening_deg,
+            0.0,
+            45.0,
+        )?;
+        for (f, v) in [
+            ("lever_arm_x_m", self.lever_arm_x_m),
+            ("lever_arm_y_m", self.lever_arm_y_m),
+            ("lever_arm_z_m", self.lever_arm_z_m),
+        ] {
+            check::in_range(&k(f), v, -100.0, 100.0)?;
+        }
+        Ok(())
+    }
+}
 
 /// How the sensor stored its samples (values are carried as `f32` whatever the source).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
@@ -42,6 +106,8 @@ pub struct SidescanPing {
     pub sound_speed_m_s: f64,
     /// Navigation at ping time; None when the log gives none (never silently zero).
     pub nav: Option<NavState>,
+    /// The transducers' mounting and beam, shared by every ping of the source.
+    pub sensor: Arc<SidescanGeometry>,
 }
 
 impl Message for SidescanPing {

@@ -1,5 +1,5 @@
-//! The wall filter chain of 002_3bd69f195c20e491.txt, Section IV-A and IV-B, as plain
-//! functions over one beam (bin 0 nearest the head):
+//! The wall filter chain of *Sonar-based FastSLAM in an Underwater Environment Using Walls as
+//! Features*, Section IV-A and IV-B, as plain functions over one beam (bin 0 nearest the head):
 //!
 //! 1. [`snr`]: signal over the known noise level of the sonar setting, per bin.
 //! 2. [`wall_candidate`]: the SNR smoothed with a Gaussian kernel, swept from far to near; the

@@ -9,7 +9,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+    BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec, Process,
+    Received,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -36,6 +37,8 @@ pub struct FeaturesCsv {
     rows: u64,
 }
 
+const CANDIDATES: In<WallCandidate> = In::new("candidates", "candidates with features");
+
 impl Operator for FeaturesCsv {
     const NAME: &'static str = "sink.features_csv";
     const SUMMARY: &'static str =
@@ -44,13 +47,10 @@ impl Operator for FeaturesCsv {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallCandidate>(
-            "candidates",
-            "candidates with features",
-        )]
+        vec![CANDIDATES.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(FeaturesCsv {
             path: ctx.resolve_path(&c.path),
             labelled_only: c.labelled_only,
@@ -62,8 +62,8 @@ impl Operator for FeaturesCsv {
 
 #[async_trait]
 impl Process for FeaturesCsv {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let c = p.as_ref::<WallCandidate>()?;
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        let c = msg.as_ref(&CANDIDATES)?;
         let (Some(f), label) = (c.features, c.truth_is_wall) else {
             out.discard(1);
             return Ok(());

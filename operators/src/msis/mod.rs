@@ -1,5 +1,5 @@
 //! Mechanically scanned imaging sonar (MSIS): the wall filter chain of
-//! 002_3bd69f195c20e491.txt.
+//! *Sonar-based FastSLAM in an Underwater Environment Using Walls as Features*.
 
 pub mod chain;
 pub mod features_csv;
@@ -7,11 +7,11 @@ pub mod snr;
 pub mod wall_candidates;
 pub mod walls;
 
-use sonarflow_runtime::Registry;
+use sonarflow_runtime::{MapNode, Registry};
 
 pub fn register(reg: &mut Registry) {
-    reg.register::<snr::Snr>()
-        .register::<wall_candidates::WallCandidates>()
+    reg.register::<MapNode<snr::Snr>>()
+        .register::<MapNode<wall_candidates::WallCandidates>>()
         .register::<features_csv::FeaturesCsv>()
         .register::<walls::WallHeuristics>()
         .register::<walls::Group>();

@@ -1,5 +1,6 @@
-//! `msis.snr`: Section IV-A step 1 of 002_3bd69f195c20e491.txt, the signal-to-noise ratio of
-//! each bin from the known noise levels of the sonar setting (see [`super::chain::snr`]).
+//! `msis.snr`: Section IV-A step 1 of *Sonar-based FastSLAM in an Underwater Environment Using
+//! Walls as Features*, the signal-to-noise ratio of each bin from the known noise levels of the
+//! sonar setting (see [`super::chain::snr`]).
 //!
 //! The noise level of bin i is `noise_base + noise_per_m · r_i`, r_i the range of the bin's
 //! centre; the defaults are the simulator's setting (`sim::msis::MsisSonar`). For a real head,
@@ -8,13 +9,9 @@
 use super::chain::snr;
 use crate::msg::SonarBeam;
 use crate::sim::msis::MsisSonar;
-use crate::sources::common::positive;
-use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
-use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
-};
+use sonarflow_runtime::{check, BuildContext, ConfigError, In, Map, OpError, Out};
 
 /// Parameters of `msis.snr`.
 #[derive(Debug, Deserialize, JsonSchema)]
@@ -44,13 +41,9 @@ fn per_m() -> f64 {
     MsisSonar::default().noise_per_m
 }
 
-pub struct Snr(Config);
+pub struct Snr(pub Config);
 
 impl Snr {
-    pub fn new(c: Config) -> Self {
-        Snr(c)
-    }
-
     /// The beam in SNR.
     pub fn apply(&self, b: &SonarBeam) -> SonarBeam {
         let noise: Vec<f32> = (0..b.bins.len())
@@ -67,40 +60,26 @@ impl Snr {
     }
 }
 
-impl Operator for Snr {
+impl Map for Snr {
     const NAME: &'static str = "msis.snr";
     const SUMMARY: &'static str =
         "Signal-to-noise ratio per bin from the setting's known noise levels";
-    const KIND: Kind = Kind::Transform;
     type Config = Config;
+    type In = SonarBeam;
+    type Out = SonarBeam;
+    const INPUT: In<SonarBeam> = In::new("beams", "beams of intensity");
+    const OUTPUT: Out<SonarBeam> = Out::new("beams", "the same beams, bins as SNR");
 
-    fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<SonarBeam>("beams", "beams of intensity")]
+    fn new(c: Config, _: &BuildContext) -> Result<Self, ConfigError> {
+        check::positive("noise_base", c.noise_base)?;
+        check::non_negative("noise_per_m", c.noise_per_m)?;
+        Ok(Snr(c))
     }
 
-    fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<SonarBeam>(
-            "beams",
-            "the same beams, bins as SNR",
-        )]
-    }
-
-    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if !positive(c.noise_base) || c.noise_per_m < 0.0 || !c.noise_per_m.is_finite() {
-            return Err("noise levels must be positive".into());
-        }
-        Ok(NodeImpl::Process(Box::new(Snr(c))))
-    }
-}
-
-#[async_trait]
-impl Process for Snr {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let b = p.as_ref::<SonarBeam>()?;
+    fn map(&mut self, b: &SonarBeam) -> Result<Option<SonarBeam>, OpError> {
         if b.snr {
             return Err(OpError::new("msis.snr received a beam already in SNR"));
         }
-        out.send_msg(0, p.time, self.apply(b)).await;
-        Ok(())
+        Ok(Some(self.apply(b)))
     }
 }

@@ -1,20 +1,17 @@
-//! `msis.wall_candidates`: Section IV-A step 2 of 002_3bd69f195c20e491.txt (Fig. 3): the SNR
-//! smoothed with a Gaussian kernel is swept from far to near, and the first bin reaching the
-//! threshold is the beam's wall candidate (see [`super::chain::wall_candidate`]); step 3, the
-//! features F1-F9 of eq. (5)-(14), is computed here too, since it needs the beam's SNR and the
-//! previous beam's candidate (F5).
+//! `msis.wall_candidates`: Section IV-A step 2 of *Sonar-based FastSLAM in an Underwater
+//! Environment Using Walls as Features* (Fig. 3): the SNR smoothed with a Gaussian kernel is swept
+//! from far to near, and the first bin reaching the threshold is the beam's wall candidate (see
+//! [`super::chain::wall_candidate`]); step 3, the features F1-F9 of eq. (5)-(14), is computed here
+//! too, since it needs the beam's SNR and the previous beam's candidate (F5).
 //!
 //! The paper gives neither the smoothing nor the threshold; the defaults (σ = 2 bins, SNR 4)
 //! are ours. A beam without a candidate sends nothing (counted as discarded).
 
 use super::chain::{wall_candidate, wall_features, Windows};
 use crate::msg::{SonarBeam, WallCandidate};
-use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
-use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
-};
+use sonarflow_runtime::{check, BuildContext, ConfigError, In, Map, OpError, Out};
 
 /// Parameters of `msis.wall_candidates`.
 #[derive(Debug, Deserialize, JsonSchema)]
@@ -79,7 +76,7 @@ pub struct WallCandidates {
 }
 
 impl WallCandidates {
-    pub fn new(c: Config) -> Self {
+    pub fn with_config(c: Config) -> Self {
         WallCandidates { c, previous: None }
     }
 
@@ -112,49 +109,30 @@ impl WallCandidates {
     }
 }
 
-impl Operator for WallCandidates {
+impl Map for WallCandidates {
     const NAME: &'static str = "msis.wall_candidates";
     const SUMMARY: &'static str =
         "Wall candidate per beam (first SNR crossing from far to near) with features F1-F9";
-    const KIND: Kind = Kind::Transform;
     type Config = Config;
+    type In = SonarBeam;
+    type Out = WallCandidate;
+    const INPUT: In<SonarBeam> = In::new("beams", "beams in SNR (from msis.snr)");
+    const OUTPUT: Out<WallCandidate> =
+        Out::new("candidates", "one per beam that has one, with its features");
 
-    fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<SonarBeam>(
-            "beams",
-            "beams in SNR (from msis.snr)",
-        )]
+    fn new(c: Config, _: &BuildContext) -> Result<Self, ConfigError> {
+        check::at_least("k", c.k, 1)?;
+        check::non_negative("sigma_bins", c.sigma_bins)?;
+        Ok(WallCandidates::with_config(c))
     }
 
-    fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallCandidate>(
-            "candidates",
-            "one per beam that has one, with its features",
-        )]
-    }
-
-    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if c.k == 0 || c.sigma_bins < 0.0 {
-            return Err("`k` must be at least 1 and `sigma_bins` not negative".into());
-        }
-        Ok(NodeImpl::Process(Box::new(WallCandidates::new(c))))
-    }
-}
-
-#[async_trait]
-impl Process for WallCandidates {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let b = p.as_ref::<SonarBeam>()?;
+    /// A beam without a candidate sends nothing (counted as discarded).
+    fn map(&mut self, b: &SonarBeam) -> Result<Option<WallCandidate>, OpError> {
         if !b.snr {
             return Err(OpError::new(
                 "msis.wall_candidates needs beams in SNR: put msis.snr before it",
             ));
         }
-        let Some(cand) = self.candidate(b) else {
-            out.discard(1);
-            return Ok(());
-        };
-        out.send_msg(0, p.time, cand).await;
-        Ok(())
+        Ok(self.candidate(b))
     }
 }

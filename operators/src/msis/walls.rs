@@ -1,4 +1,5 @@
-//! Section IV-A steps 4 and 5 of 002_3bd69f195c20e491.txt, as two operators:
+//! Section IV-A steps 4 and 5 of *Sonar-based FastSLAM in an Underwater Environment Using Walls as
+//! Features*, as two operators:
 //!
 //! - `msis.wall_heuristics` (step 4): the candidates the classifier kept are cut into
 //!   segments of adjacent beams whose ranges do not jump; segments shorter than `min_points`
@@ -15,12 +16,12 @@
 //! the chain directly.
 
 use crate::msg::{WallCandidate, WallObservation};
-use crate::sources::common::positive;
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Out, Outputs,
+    PortSpec, Process, Received,
 };
 
 /// Parameters of `msis.wall_heuristics` and `msis.group` (give both the same).
@@ -173,13 +174,10 @@ impl Grouper {
     }
 }
 
-fn check(cfg: &Config) -> Result<(), String> {
-    if cfg.min_points == 0 || !positive(cfg.max_jump_m) || !positive(cfg.max_step_deg) {
-        return Err(
-            "`min_points` must be at least 1, `max_jump_m` and `max_step_deg` positive".into(),
-        );
-    }
-    Ok(())
+fn check_config(cfg: &Config) -> Result<(), ConfigError> {
+    check::at_least("min_points", cfg.min_points, 1)?;
+    check::positive("max_jump_m", cfg.max_jump_m)?;
+    check::positive("max_step_deg", cfg.max_step_deg)
 }
 
 /// What a node does with each closed revolution.
@@ -197,8 +195,8 @@ struct PerRevolution {
 }
 
 impl PerRevolution {
-    fn node(cfg: Config, step: Step) -> Result<NodeImpl, String> {
-        check(&cfg)?;
+    fn node(cfg: Config, step: Step) -> Result<NodeImpl, ConfigError> {
+        check_config(&cfg)?;
         Ok(NodeImpl::Process(Box::new(PerRevolution {
             cfg,
             step,
@@ -212,12 +210,12 @@ impl PerRevolution {
                 let kept = heuristics(&run, &self.cfg);
                 out.discard((run.len() - kept.len()) as u64);
                 for c in kept {
-                    out.send_msg(0, c.time, c).await;
+                    out.send(&WALLS, c.time, c).await;
                 }
             }
             Step::Group => {
                 for o in group(&run, &self.cfg) {
-                    out.send_msg(0, o.time, o).await;
+                    out.send(&OBSERVATIONS, o.time, o).await;
                 }
             }
         }
@@ -226,8 +224,9 @@ impl PerRevolution {
 
 #[async_trait]
 impl Process for PerRevolution {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let c = p.as_ref::<WallCandidate>()?;
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        // Both steps' input is named `walls`.
+        let c = msg.as_ref(&WALLS_IN)?;
         if let Some(run) = self.revolutions.push(c) {
             self.close(run, out).await;
         }
@@ -244,6 +243,15 @@ impl Process for PerRevolution {
 /// `msis.wall_heuristics` (step 4).
 pub struct WallHeuristics;
 
+const WALLS_IN: In<WallCandidate> = In::new("walls", "the candidates classified as walls");
+const WALLS: Out<WallCandidate> = Out::new(
+    "walls",
+    "the candidates of segments long enough, once per revolution",
+);
+const GROUP_IN: In<WallCandidate> = In::new("walls", "wall points (from msis.wall_heuristics)");
+const OBSERVATIONS: Out<WallObservation> =
+    Out::new("observations", "one per group of adjacent points");
+
 impl Operator for WallHeuristics {
     const NAME: &'static str = "msis.wall_heuristics";
     const SUMMARY: &'static str =
@@ -252,20 +260,14 @@ impl Operator for WallHeuristics {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallCandidate>(
-            "walls",
-            "the candidates classified as walls",
-        )]
+        vec![WALLS_IN.spec()]
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallCandidate>(
-            "walls",
-            "the candidates of segments long enough, once per revolution",
-        )]
+        vec![WALLS.spec()]
     }
 
-    fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         PerRevolution::node(cfg, Step::Heuristics)
     }
 }
@@ -280,20 +282,14 @@ impl Operator for Group {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallCandidate>(
-            "walls",
-            "wall points (from msis.wall_heuristics)",
-        )]
+        vec![GROUP_IN.spec()]
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallObservation>(
-            "observations",
-            "one per group of adjacent points",
-        )]
+        vec![OBSERVATIONS.spec()]
     }
 
-    fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(cfg: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         PerRevolution::node(cfg, Step::Group)
     }
 }

@@ -1,5 +1,6 @@
-//! A mechanically scanned imaging sonar in a 2-D basin, for the wall pipeline of
-//! 002_3bd69f195c20e491.txt: deterministic for a seed, with ground truth.
+//! A mechanically scanned imaging sonar in a 2-D basin, for the wall pipeline of *Sonar-based
+//! FastSLAM in an Underwater Environment Using Walls as Features*: deterministic for a seed, with
+//! ground truth.
 //!
 //! - **Basin**: walls as polylines (straight, corners, and curved walls as arcs sampled into
 //!   segments) and pillars as circles.

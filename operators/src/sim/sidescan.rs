@@ -12,7 +12,7 @@
 //! amplitude carries Rayleigh speckle, plus a Rayleigh noise floor. Bins before the first
 //! bottom return see only the water column (noise): the blind zone.
 //!
-//! Defaults follow the sonar of the side-scan landmark paper (000_d5d68a332894a7fd.txt): a
+//! Defaults follow the sonar of the side-scan landmark paper (*Side-scan sonar based landmark detection for underwater vehicles*): a
 //! Deep Vision class system at 640 kHz, 30 m range in 1000 bins per side, about 12 pings per
 //! second, a vertical opening of 60° and a mounting angle of 25° (as in the authors' code),
 //! and a 1° horizontal opening.
@@ -21,10 +21,13 @@ use super::path::{Path, PathConfig};
 use super::rng::Rng;
 use super::seabed::{random_objects, Seabed, SeabedConfig, SeabedObject};
 use crate::geo::LocalFrame;
-use crate::msg::{Landmark, LandmarkClass, LandmarkList, NavState, SampleFormat, SidescanPing};
+use crate::msg::{
+    Landmark, LandmarkClass, LandmarkList, NavState, SampleFormat, SidescanGeometry, SidescanPing,
+};
 use schemars::JsonSchema;
 use serde::Deserialize;
-use sonarflow_runtime::Timestamp;
+use sonarflow_runtime::{check, ConfigError, Timestamp};
+use std::sync::Arc;
 
 /// The sonar.
 #[derive(Clone, Debug, Deserialize, JsonSchema)]
@@ -217,6 +220,9 @@ pub struct SideScanSim {
     pings: u64,
     truth: Vec<Landmark>,
     dr: DrState,
+    /// The geometry every ping carries: the simulated sonar's, with the transducers at the
+    /// navigation reference.
+    sensor: Arc<SidescanGeometry>,
 }
 
 /// Where the transducers are at one ping: position (m), depth (m), roll and heading (rad).
@@ -239,25 +245,29 @@ struct DrState {
 }
 
 impl SideScanSim {
-    pub fn new(cfg: SimConfig) -> Result<Self, String> {
+    pub fn new(cfg: SimConfig) -> Result<Self, ConfigError> {
         let s = &cfg.sonar;
-        let pos = |x: f64| x > 0.0 && x.is_finite();
-        if !(pos(s.range_m)
-            && s.bins > 0
-            && pos(s.ping_rate_hz)
-            && pos(s.vertical_opening_deg)
-            && pos(cfg.vehicle.speed_m_s)
-            && pos(cfg.vehicle.altitude_m))
-        {
-            return Err("sonar range, bins, ping rate, vertical opening and vehicle speed and altitude must be positive".into());
-        }
+        check::positive("sonar.range_m", s.range_m)?;
+        check::count_in("sonar.bins", s.bins, 1, 100_000)?;
+        check::positive("sonar.ping_rate_hz", s.ping_rate_hz)?;
+        check::in_open_range(
+            "sonar.vertical_opening_deg",
+            s.vertical_opening_deg,
+            0.0,
+            180.0,
+        )?;
+        check::positive("vehicle.speed_m_s", cfg.vehicle.speed_m_s)?;
+        check::positive("vehicle.altitude_m", cfg.vehicle.altitude_m)?;
         if cfg.vehicle.altitude_m >= s.range_m {
-            return Err(format!(
-                "altitude {} m leaves no seabed within the {} m range",
-                cfg.vehicle.altitude_m, s.range_m
+            return Err(ConfigError::key(
+                "vehicle.altitude_m",
+                format!(
+                    "altitude {} m leaves no seabed within the {} m range",
+                    cfg.vehicle.altitude_m, s.range_m
+                ),
             ));
         }
-        let path = Path::new(&cfg.path)?;
+        let path = Path::new(&cfg.path).map_err(|e| ConfigError::key("path", e))?;
         let frame = LocalFrame::new(
             cfg.origin_lat_deg.unwrap_or(63.44),
             cfg.origin_lon_deg.unwrap_or(10.40),
@@ -332,6 +342,12 @@ impl SideScanSim {
             walk: 0.0,
             rng: Rng::derive(cfg.seed, u64::MAX),
         };
+        let sensor = Arc::new(SidescanGeometry {
+            mounting_angle_deg: cfg.sonar.mounting_angle_deg,
+            vertical_opening_deg: cfg.sonar.vertical_opening_deg,
+            horizontal_opening_deg: cfg.sonar.horizontal_opening_deg,
+            ..SidescanGeometry::default()
+        });
         Ok(SideScanSim {
             seabed,
             path,
@@ -341,6 +357,7 @@ impl SideScanSim {
             truth,
             dr,
             cfg,
+            sensor,
         })
     }
 
@@ -513,6 +530,7 @@ impl SideScanSim {
             frequency_hz: s.frequency_hz,
             sound_speed_m_s: s.sound_speed_m_s,
             nav: Some(attached),
+            sensor: self.sensor.clone(),
         };
         SimPing {
             ping,

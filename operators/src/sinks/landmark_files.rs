@@ -5,7 +5,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+    BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec, Process,
+    Received,
 };
 use std::path::PathBuf;
 
@@ -50,7 +51,7 @@ pub struct LandmarkFile {
     all: Vec<(String, Landmark)>,
 }
 
-fn build(c: Config, ctx: &BuildContext, csv: bool) -> Result<NodeImpl, String> {
+fn build(c: Config, ctx: &BuildContext, csv: bool) -> Result<NodeImpl, ConfigError> {
     Ok(NodeImpl::Process(Box::new(LandmarkFile {
         path: ctx.resolve_path(&c.path),
         csv,
@@ -61,15 +62,17 @@ fn build(c: Config, ctx: &BuildContext, csv: bool) -> Result<NodeImpl, String> {
 pub struct GeoJsonSink;
 pub struct CsvSink;
 
+const LANDMARKS: In<LandmarkList> = In::new("landmarks", "landmarks").many();
+
 impl Operator for GeoJsonSink {
     const NAME: &'static str = "sink.geojson";
     const SUMMARY: &'static str = "Writes landmarks as GeoJSON points (opens in QGIS)";
     const KIND: Kind = Kind::Sink;
     type Config = Config;
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<LandmarkList>("landmarks", "landmarks").many()]
+        vec![LANDMARKS.spec()]
     }
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         build(c, ctx, false)
     }
 }
@@ -80,17 +83,17 @@ impl Operator for CsvSink {
     const KIND: Kind = Kind::Sink;
     type Config = Config;
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<LandmarkList>("landmarks", "landmarks").many()]
+        vec![LANDMARKS.spec()]
     }
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         build(c, ctx, true)
     }
 }
 
 #[async_trait]
 impl Process for LandmarkFile {
-    async fn on_message(&mut self, _: usize, p: Packet, _: &mut Outputs) -> Result<(), OpError> {
-        let list = p.get::<LandmarkList>()?;
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        let list = msg.get(&LANDMARKS)?;
         let t = crate::formats::time::iso8601(list.time);
         self.all
             .extend(list.landmarks.iter().map(|l| (t.clone(), l.clone())));

@@ -11,7 +11,8 @@ use image::{Rgb, RgbImage};
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec,
+    Process, Received,
 };
 use std::path::{Path, PathBuf};
 
@@ -165,6 +166,11 @@ pub struct MapPng {
     landmarks: Vec<LandmarkList>,
 }
 
+const MAPS: In<SonarMap> = In::new("maps", "maps to draw");
+const LANDMARKS: In<LandmarkList> = In::new("landmarks", "landmarks to draw on them")
+    .optional()
+    .many();
+
 impl Operator for MapPng {
     const NAME: &'static str = "sink.png";
     const SUMMARY: &'static str =
@@ -173,20 +179,24 @@ impl Operator for MapPng {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<SonarMap>("maps", "maps to draw"),
-            PortSpec::of::<LandmarkList>("landmarks", "landmarks to draw on them")
-                .optional()
-                .many(),
-        ]
+        vec![MAPS.spec(), LANDMARKS.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         if c.path.is_none() && c.mosaic_path.is_none() {
-            return Err("give `path` (per batch, with {batch}) and/or `mosaic_path`".into());
+            return Err(ConfigError::node(
+                "give `path` (per batch, with {batch}) and/or `mosaic_path`",
+            ));
         }
-        if c.high.partial_cmp(&c.low) != Some(std::cmp::Ordering::Greater) {
-            return Err("`high` must exceed `low`".into());
+        check::finite("low", c.low)?;
+        if !(c.high.is_finite() && c.high > c.low) {
+            return Err(ConfigError::key(
+                "high",
+                format!(
+                    "must be finite and exceed `low` ({}), got {}",
+                    c.low, c.high
+                ),
+            ));
         }
         Ok(NodeImpl::Process(Box::new(MapPng {
             path: c.path,
@@ -206,16 +216,11 @@ fn save(img: RgbImage, path: &Path) -> Result<(), OpError> {
 
 #[async_trait]
 impl Process for MapPng {
-    async fn on_message(
-        &mut self,
-        input: usize,
-        p: Packet,
-        _: &mut Outputs,
-    ) -> Result<(), OpError> {
-        if input == 0 {
-            self.maps.push((*p.get::<SonarMap>()?).clone());
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        if let Some(map) = msg.on(&MAPS)? {
+            self.maps.push((*map).clone());
         } else {
-            self.landmarks.push((*p.get::<LandmarkList>()?).clone());
+            self.landmarks.push((*msg.get(&LANDMARKS)?).clone());
         }
         Ok(())
     }

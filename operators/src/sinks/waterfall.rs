@@ -10,7 +10,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec,
+    Process, Received,
 };
 use std::path::PathBuf;
 
@@ -146,6 +147,8 @@ pub struct WaterfallSink {
     waterfall: Waterfall,
 }
 
+const PINGS: In<SidescanPing> = In::new("pings", "side-scan pings");
+
 impl Operator for WaterfallSink {
     const NAME: &'static str = "sink.waterfall";
     const SUMMARY: &'static str =
@@ -154,21 +157,23 @@ impl Operator for WaterfallSink {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<SidescanPing>("pings", "side-scan pings")]
+        vec![PINGS.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
-        let ordered = (0.0..100.0).contains(&c.low_percentile)
-            && c.low_percentile < c.high_percentile
-            && c.high_percentile <= 100.0;
-        if !ordered {
-            return Err(
-                "percentiles must satisfy 0 <= low_percentile < high_percentile <= 100".into(),
-            );
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::in_range("low_percentile", c.low_percentile, 0.0, 100.0)?;
+        check::in_range("high_percentile", c.high_percentile, 0.0, 100.0)?;
+        if c.low_percentile >= c.high_percentile {
+            return Err(ConfigError::key(
+                "high_percentile",
+                format!(
+                    "must exceed `low_percentile` ({}), got {}",
+                    c.low_percentile, c.high_percentile
+                ),
+            ));
         }
-        if !crate::sources::common::positive(c.gamma) || c.every == 0 {
-            return Err("`gamma` must be positive and `every` at least 1".into());
-        }
+        check::positive("gamma", c.gamma)?;
+        check::at_least("every", c.every, 1)?;
         Ok(NodeImpl::Process(Box::new(WaterfallSink {
             path: ctx.resolve_path(&c.path),
             every: c.every,
@@ -180,9 +185,9 @@ impl Operator for WaterfallSink {
 
 #[async_trait]
 impl Process for WaterfallSink {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
         if self.seen.is_multiple_of(self.every) {
-            self.waterfall.push(p.as_ref::<SidescanPing>()?);
+            self.waterfall.push(msg.as_ref(&PINGS)?);
         } else {
             out.discard(1);
         }

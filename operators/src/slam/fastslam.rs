@@ -1,5 +1,6 @@
-//! FastSLAM 1.0 on point landmarks, as 002_3bd69f195c20e491.txt uses it (Section III, after
-//! Montemerlo et al. and Tim Bailey's implementation):
+//! FastSLAM 1.0 on point landmarks, as *Sonar-based FastSLAM in an Underwater Environment Using
+//! Walls as Features* uses it (Section III, after Montemerlo et al. and Tim Bailey's
+//! implementation):
 //!
 //! - eq. (2): the path posterior as particles, each with its own map of landmarks, one 2-D EKF
 //!   per landmark;

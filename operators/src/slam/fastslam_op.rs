@@ -1,5 +1,5 @@
 //! `slam.fastslam`: FastSLAM 1.0 (see [`super::fastslam`]) on wall observations, the sink of
-//! 002_3bd69f195c20e491.txt's pipeline. Each observation group is one update: the particles
+//! the FastSLAM-on-walls paper's pipeline. Each observation group is one update: the particles
 //! move by the random walk of the time since the last update (eq. 3), then take the group's
 //! points (eq. 4). The filter starts at the pose given (the paper starts at the first GPS
 //! fix). Outputs the pose estimate (weighted mean or best particle) with the covariance of
@@ -8,12 +8,12 @@
 use super::fastslam::{FastSlam, FastSlamConfig, Motion, PointObs};
 use crate::geo::LocalFrame;
 use crate::msg::{MapPoint, NavState, ParticleCloud, PointMap, WallObservation};
-use crate::sources::common::positive;
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process, Timestamp,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Out, Outputs,
+    PortSpec, Process, Received, Timestamp,
 };
 
 /// Parameters of `slam.fastslam`.
@@ -169,6 +169,20 @@ pub struct SlamNode {
     last: Option<Timestamp>,
 }
 
+const OBSERVATIONS: In<WallObservation> = In::new("observations", "wall point groups");
+const POSE: Out<NavState> = Out::new(
+    "pose",
+    "the estimate after each update, with its position covariance",
+);
+const MAP: Out<PointMap> = Out::new("map", "the heaviest particle's landmarks, at the end");
+const PARTICLES: Out<ParticleCloud> = Out::new(
+    "particles",
+    "every particle after each update (with `send_particles`)",
+);
+
+/// The most particles a filter may hold (each carries its own map).
+const MAX_PARTICLES: usize = 100_000;
+
 impl Operator for SlamNode {
     const NAME: &'static str = "slam.fastslam";
     const SUMMARY: &'static str = "FastSLAM 1.0 on wall point clouds: pose estimate and map";
@@ -176,30 +190,15 @@ impl Operator for SlamNode {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<WallObservation>(
-            "observations",
-            "wall point groups",
-        )]
+        vec![OBSERVATIONS.spec()]
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<NavState>(
-                "pose",
-                "the estimate after each update, with its position covariance",
-            ),
-            PortSpec::of::<PointMap>("map", "the heaviest particle's landmarks, at the end"),
-            PortSpec::of::<ParticleCloud>(
-                "particles",
-                "every particle after each update (with `send_particles`)",
-            ),
-        ]
+        vec![POSE.spec(), MAP.spec(), PARTICLES.spec()]
     }
 
-    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if c.particles == 0 {
-            return Err("`particles` must be at least 1".into());
-        }
+    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::count_in("particles", c.particles, 1, MAX_PARTICLES)?;
         let positives = [
             ("max_speed_m_s", c.max_speed_m_s),
             ("max_turn_deg_s", c.max_turn_deg_s),
@@ -209,8 +208,8 @@ impl Operator for SlamNode {
             ("gate_m", c.gate_m),
             ("gate_chi2", c.gate_chi2),
         ];
-        if let Some((name, v)) = positives.iter().find(|(_, v)| !positive(*v)) {
-            return Err(format!("`{name}` must be positive, not {v}"));
+        for (key, v) in positives {
+            check::positive(key, v)?;
         }
         let non_negative = [
             ("accel_m_s2", c.accel_m_s2),
@@ -218,21 +217,23 @@ impl Operator for SlamNode {
             ("drift_m_s", c.drift_m_s),
             ("footprint_fraction", c.footprint_fraction),
         ];
-        if let Some((name, v)) = non_negative
-            .iter()
-            .find(|(_, v)| !(*v >= 0.0 && v.is_finite()))
-        {
-            return Err(format!("`{name}` must be zero or more, not {v}"));
+        for (key, v) in non_negative {
+            check::non_negative(key, v)?;
         }
-        if !(0.0..=1.0).contains(&c.tempering) || !(0.0..=1.0).contains(&c.resample_fraction) {
-            return Err("`tempering` and `resample_fraction` lie in [0, 1]".into());
+        check::in_range("tempering", c.tempering, 0.0, 1.0)?;
+        check::in_range("resample_fraction", c.resample_fraction, 0.0, 1.0)?;
+        for v in c.start {
+            check::finite("start", v)?;
         }
+        check::in_range("origin_deg", c.origin_deg[0], -90.0, 90.0)?;
+        check::in_range("origin_deg", c.origin_deg[1], -180.0, 360.0)?;
         let best = match c.estimate.as_str() {
             "mean" => false,
             "best" => true,
             other => {
-                return Err(format!(
-                    "`estimate` is \"mean\" or \"best\", not \"{other}\""
+                return Err(ConfigError::key(
+                    "estimate",
+                    format!("is \"mean\" or \"best\", not \"{other}\""),
                 ))
             }
         };
@@ -240,8 +241,9 @@ impl Operator for SlamNode {
             "velocity" => Motion::Velocity,
             "random_walk" => Motion::RandomWalk,
             other => {
-                return Err(format!(
-                    "`motion` is \"velocity\" or \"random_walk\", not \"{other}\""
+                return Err(ConfigError::key(
+                    "motion",
+                    format!("is \"velocity\" or \"random_walk\", not \"{other}\""),
                 ))
             }
         };
@@ -277,8 +279,8 @@ impl Operator for SlamNode {
 
 #[async_trait]
 impl Process for SlamNode {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let o = p.as_ref::<WallObservation>()?;
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        let o = msg.as_ref(&OBSERVATIONS)?;
         let dt = self.last.map_or(0.0, |t| (o.time.0 - t.0) as f64 * 1e-9);
         self.last = Some(o.time);
         self.slam.predict(dt.max(0.0));
@@ -293,7 +295,7 @@ impl Process for SlamNode {
         let mut nav = NavState::at(o.time, lat, lon, pose[0], pose[1]);
         nav.heading_deg = Some(pose[2].to_degrees().rem_euclid(360.0));
         nav.position_cov_m2 = Some([cov.a, cov.b, cov.b, cov.d]);
-        out.send_msg(0, o.time, nav).await;
+        out.send(&POSE, o.time, nav).await;
         if self.send_particles {
             let cloud = ParticleCloud {
                 time: o.time,
@@ -305,7 +307,7 @@ impl Process for SlamNode {
                     .collect(),
                 weights: self.slam.weights(),
             };
-            out.send_msg(2, o.time, cloud).await;
+            out.send(&PARTICLES, o.time, cloud).await;
         }
         Ok(())
     }
@@ -329,7 +331,7 @@ impl Process for SlamNode {
                 })
                 .collect(),
         };
-        out.send_msg(1, time, map).await;
+        out.send(&MAP, time, map).await;
         Ok(())
     }
 }

@@ -1,4 +1,5 @@
-//! SLAM sinks: FastSLAM 1.0 on point landmarks (002_3bd69f195c20e491.txt).
+//! SLAM sinks: FastSLAM 1.0 on point landmarks (*Sonar-based FastSLAM in an Underwater Environment
+//! Using Walls as Features*).
 
 pub mod fastslam;
 pub mod fastslam_op;

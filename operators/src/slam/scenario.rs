@@ -1,8 +1,8 @@
-//! The scanning-sonar pipeline of 002_3bd69f195c20e491.txt as plain function calls, without
-//! the runtime: simulator → SNR → wall candidates → classifier → wall groups → FastSLAM, with
-//! the true pose at every beam. `graphs/msis_fastslam.toml` runs the same steps as operators
-//! (the same code: each operator's own step function); the tests and `benches/fastslam.rs`
-//! drive them directly.
+//! The scanning-sonar pipeline of *Sonar-based FastSLAM in an Underwater Environment Using Walls as
+//! Features* as plain function calls, without the runtime: simulator → SNR → wall candidates →
+//! classifier → wall groups → FastSLAM, with the true pose at every beam.
+//! `graphs/msis_fastslam.toml` runs the same steps as operators (the same code: each operator's own
+//! step function); the tests and `benches/fastslam.rs` drive them directly.
 
 use super::fastslam::{FastSlam, FastSlamConfig};
 use super::fastslam_op::points_of;
@@ -35,8 +35,8 @@ pub struct ChainRun {
 
 /// Runs the simulator through the chain with each operator's default parameters.
 pub fn chain(sim: &MsisSim, labeller: Labeller) -> ChainRun {
-    let snr = Snr::new(SnrConfig::default());
-    let mut candidates = WallCandidates::new(CandidatesConfig::default());
+    let snr = Snr(SnrConfig::default());
+    let mut candidates = WallCandidates::with_config(CandidatesConfig::default());
     let mut grouper = Grouper::new(WallsConfig::default());
     let (mut groups, mut truth) = (Vec::new(), Vec::new());
     for k in 0..sim.beams() {

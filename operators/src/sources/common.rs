@@ -4,7 +4,7 @@ use crate::geo::LocalFrame;
 use crate::msg::NavState;
 use schemars::JsonSchema;
 use serde::Deserialize;
-use sonarflow_runtime::Timestamp;
+use sonarflow_runtime::{check, ConfigError, Timestamp};
 
 /// Where the local NED frame is anchored.
 #[derive(Debug, Default, Clone, Copy, Deserialize, JsonSchema)]
@@ -22,18 +22,20 @@ pub struct NavFrame {
 }
 
 impl NavFrame {
-    pub fn new(origin: Origin) -> Result<Self, String> {
+    pub fn new(origin: Origin) -> Result<Self, ConfigError> {
         match (origin.lat_deg, origin.lon_deg) {
             (Some(lat), Some(lon)) => {
-                if !(-90.0..=90.0).contains(&lat) || !(-180.0..=360.0).contains(&lon) {
-                    return Err(format!("origin {lat}, {lon} is not a latitude/longitude"));
-                }
+                check::in_range("origin.lat_deg", lat, -90.0, 90.0)?;
+                check::in_range("origin.lon_deg", lon, -180.0, 360.0)?;
                 Ok(NavFrame {
                     frame: Some(LocalFrame::new(lat, lon)),
                 })
             }
             (None, None) => Ok(NavFrame { frame: None }),
-            _ => Err("give both `origin.lat_deg` and `origin.lon_deg`, or neither".into()),
+            _ => Err(ConfigError::key(
+                "origin",
+                "give both `origin.lat_deg` and `origin.lon_deg`, or neither",
+            )),
         }
     }
 

@@ -11,13 +11,15 @@
 use super::common::{NavFrame, Origin};
 use crate::formats::humminbird::{Recording, SonPing, SonReader};
 use crate::formats::read_file;
-use crate::msg::{EchoPing, NavState, SampleFormat, SidescanPing};
+use crate::msg::{EchoPing, NavState, SampleFormat, SidescanGeometry, SidescanPing};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext, Timestamp,
+    check, BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
+    SourceContext, Timestamp,
 };
+use std::sync::Arc;
 
 /// Parameters of `source.humminbird`.
 #[derive(Debug, Deserialize, JsonSchema)]
@@ -34,6 +36,11 @@ pub struct Config {
     /// Anchor of the local NED frame (default: the first fix).
     #[serde(default)]
     pub origin: Origin,
+    /// The side-scan's mounting and beam (logs do not record it): `geometry = {
+    /// mounting_angle_deg = 20, vertical_opening_deg = 50 }`. Default: 25°, 60°, 1°, no lever
+    /// arm (the landmark paper's sonar).
+    #[serde(default)]
+    pub geometry: SidescanGeometry,
 }
 
 fn default_resolution() -> f64 {
@@ -46,11 +53,15 @@ fn default_sound_speed() -> f64 {
 pub struct HumminbirdSource {
     rec: Recording,
     cfg: Config,
+    sensor: Arc<SidescanGeometry>,
 }
 
-pub const SIDESCAN: usize = 0;
-pub const ECHO: usize = 1;
-pub const NAV: usize = 2;
+const SIDESCAN: Out<SidescanPing> = Out::new("sidescan", "B002 port + B003 starboard");
+const ECHO: Out<EchoPing> = Out::new(
+    "echo",
+    "B000 (83 kHz) and B001 (200 kHz) down-looking pings",
+);
+const NAV: Out<NavState> = Out::new("nav", "the position of each side-scan ping");
 
 impl Operator for HumminbirdSource {
     const NAME: &'static str = "source.humminbird";
@@ -60,23 +71,21 @@ impl Operator for HumminbirdSource {
     type Config = Config;
 
     fn outputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<SidescanPing>("sidescan", "B002 port + B003 starboard"),
-            PortSpec::of::<EchoPing>(
-                "echo",
-                "B000 (83 kHz) and B001 (200 kHz) down-looking pings",
-            ),
-            PortSpec::of::<NavState>("nav", "the position of each side-scan ping"),
-        ]
+        vec![SIDESCAN.spec(), ECHO.spec(), NAV.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
-        let rec = Recording::open(&ctx.resolve_path(&c.path)).map_err(|e| e.to_string())?;
-        if !super::common::positive(c.sample_resolution_m) {
-            return Err("`sample_resolution_m` must be positive".into());
-        }
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        let rec = Recording::open(&ctx.resolve_path(&c.path))
+            .map_err(|e| ConfigError::key("path", e.to_string()))?;
+        check::positive("sample_resolution_m", c.sample_resolution_m)?;
         NavFrame::new(c.origin)?;
-        Ok(NodeImpl::Source(Box::new(HumminbirdSource { rec, cfg: c })))
+        c.geometry.check("geometry")?;
+        let sensor = Arc::new(c.geometry.clone());
+        Ok(NodeImpl::Source(Box::new(HumminbirdSource {
+            rec,
+            cfg: c,
+            sensor,
+        })))
     }
 }
 
@@ -122,7 +131,7 @@ impl HumminbirdSource {
     fn events(&self, node: &str) -> Result<Vec<Event>, OpError> {
         let dat = &self.rec.dat;
         let res = self.cfg.sample_resolution_m;
-        let mut frame = NavFrame::new(self.cfg.origin).map_err(OpError::new)?;
+        let mut frame = NavFrame::new(self.cfg.origin).map_err(|e| OpError::new(e.to_string()))?;
         let mut events = Vec::new();
         let (port, w2) = read_beam(&self.rec, 2)?;
         let (stbd, w3) = read_beam(&self.rec, 3)?;
@@ -158,6 +167,7 @@ impl HumminbirdSource {
                 frequency_hz: p.frequency_hz as f64,
                 sound_speed_m_s: self.cfg.sound_speed_m_s,
                 nav: Some(self.nav(&mut frame, p, t)),
+                sensor: self.sensor.clone(),
             }));
         }
         if mismatched > 0 {
@@ -205,11 +215,11 @@ impl Source for HumminbirdSource {
             match e {
                 Event::Side(p) => {
                     if let Some(nav) = &p.nav {
-                        ctx.out.send_msg(NAV, p.time, nav.clone()).await;
+                        ctx.out.send(&NAV, p.time, nav.clone()).await;
                     }
-                    ctx.out.send_msg(SIDESCAN, p.time, p).await;
+                    ctx.out.send(&SIDESCAN, p.time, p).await;
                 }
-                Event::Echo(p) => ctx.out.send_msg(ECHO, p.time, p).await,
+                Event::Echo(p) => ctx.out.send(&ECHO, p.time, p).await,
             }
             ctx.advance(1);
         }

@@ -11,7 +11,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext, Timestamp,
+    check, BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
+    SourceContext, Timestamp,
 };
 use std::path::PathBuf;
 
@@ -43,6 +44,8 @@ pub struct Source852 {
     cfg: Config,
 }
 
+const ECHO: Out<EchoPing> = Out::new("echo", "one ping per shot (0, 252 or 500 bins)");
+
 impl Operator for Source852 {
     const NAME: &'static str = "source.imagenex852";
     const SUMMARY: &'static str = "Echo pings from an Imagenex 852 file";
@@ -50,19 +53,15 @@ impl Operator for Source852 {
     type Config = Config;
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<EchoPing>(
-            "echo",
-            "one ping per shot (0, 252 or 500 bins)",
-        )]
+        vec![ECHO.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let path = ctx.resolve_path(&c.path);
-        let data = read_file(&path).map_err(|e| e.to_string())?;
-        Reader852::new(&path.display().to_string(), &data).map_err(|e| e.to_string())?;
-        if !super::common::positive(c.ping_interval_s) {
-            return Err("`ping_interval_s` must be positive".into());
-        }
+        let data = read_file(&path).map_err(|e| ConfigError::key("path", e.to_string()))?;
+        Reader852::new(&path.display().to_string(), &data)
+            .map_err(|e| ConfigError::key("path", e.to_string()))?;
+        check::positive("ping_interval_s", c.ping_interval_s)?;
         Ok(NodeImpl::Source(Box::new(Source852 { path, data, cfg: c })))
     }
 }
@@ -113,7 +112,11 @@ impl Source for Source852 {
                 break;
             }
             ctx.out
-                .send_msg(0, t, echo_ping(shot, i as u64, t, self.cfg.frequency_hz))
+                .send(
+                    &ECHO,
+                    t,
+                    echo_ping(shot, i as u64, t, self.cfg.frequency_hz),
+                )
                 .await;
             ctx.advance(1);
         }

@@ -3,12 +3,12 @@
 use crate::geo::LocalFrame;
 use crate::msg::{BeamTruth, NavState, SonarBeam};
 use crate::sim::msis::{Basin, MsisSim, MsisSonar, Route, SimBeam};
-use crate::sources::common::positive;
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext, Timestamp,
+    check, BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
+    SourceContext, Timestamp,
 };
 
 /// Parameters of `source.sim.msis`.
@@ -77,8 +77,8 @@ pub fn sonar_beam(b: SimBeam, time: Timestamp, bin_size_m: f64) -> SonarBeam {
     }
 }
 
-pub const BEAMS: usize = 0;
-pub const POSE: usize = 1;
+const BEAMS: Out<SonarBeam> = Out::new("beams", "one beam per 6° step, with the true wall range");
+const POSE: Out<NavState> = Out::new("pose", "the true pose at each beam (the GPS stand-in)");
 
 impl Operator for SimMsis {
     const NAME: &'static str = "source.sim.msis";
@@ -88,26 +88,29 @@ impl Operator for SimMsis {
     type Config = Config;
 
     fn outputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<SonarBeam>("beams", "one beam per 6° step, with the true wall range"),
-            PortSpec::of::<NavState>("pose", "the true pose at each beam (the GPS stand-in)"),
-        ]
+        vec![BEAMS.spec(), POSE.spec()]
     }
 
-    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let Some((basin, default_route)) = Basin::scenario(&c.scenario) else {
-            return Err(format!(
-                "unknown scenario \"{}\": \"harbour\" or \"one_wall\"",
-                c.scenario
+            return Err(ConfigError::key(
+                "scenario",
+                format!(
+                    "unknown scenario \"{}\": \"harbour\" or \"one_wall\"",
+                    c.scenario
+                ),
             ));
         };
         let points = c.route.unwrap_or(default_route);
-        if points.len() < 2 {
-            return Err("`route` needs two waypoints or more".into());
+        check::count_in("route", points.len(), 2, 10_000)?;
+        if let Some(p) = points.iter().flatten().find(|v| !v.is_finite()) {
+            return Err(ConfigError::key(
+                "route",
+                format!("waypoints must be finite, got {p}"),
+            ));
         }
-        if !positive(c.speed_m_s) || !positive(c.turn_rate_deg_s) {
-            return Err("`speed_m_s` and `turn_rate_deg_s` must be positive".into());
-        }
+        check::positive("speed_m_s", c.speed_m_s)?;
+        check::positive("turn_rate_deg_s", c.turn_rate_deg_s)?;
         Ok(NodeImpl::Source(Box::new(SimMsis {
             sim: MsisSim {
                 basin,
@@ -155,8 +158,8 @@ impl Source for SimMsis {
                 position_cov_m2: None,
                 attitude_var_deg2: None,
             };
-            ctx.out.send_msg(POSE, t, pose).await;
-            ctx.out.send_msg(BEAMS, t, sonar_beam(b, t, bin)).await;
+            ctx.out.send(&POSE, t, pose).await;
+            ctx.out.send(&BEAMS, t, sonar_beam(b, t, bin)).await;
             ctx.advance(1);
         }
         Ok(())

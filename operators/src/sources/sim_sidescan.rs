@@ -4,17 +4,21 @@ use crate::msg::{LandmarkList, NavState, SidescanPing};
 use crate::sim::sidescan::{SideScanSim, SimConfig};
 use async_trait::async_trait;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext,
+    BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
+    SourceContext,
 };
 
 pub struct SimSidescan {
     sim: SideScanSim,
 }
 
-pub const PINGS: usize = 0;
-pub const NAV: usize = 1;
-pub const NAV_DR: usize = 2;
-pub const TRUTH: usize = 3;
+const PINGS: Out<SidescanPing> = Out::new("pings", "side-scan pings");
+const NAV: Out<NavState> = Out::new("nav", "true navigation at each ping");
+const NAV_DR: Out<NavState> = Out::new("nav_dr", "dead-reckoned navigation at each ping (drifts)");
+const TRUTH: Out<LandmarkList> = Out::new(
+    "truth",
+    "the ground-truth landmarks, once, at the first ping",
+);
 
 impl Operator for SimSidescan {
     const NAME: &'static str = "source.sim.sidescan";
@@ -23,18 +27,10 @@ impl Operator for SimSidescan {
     type Config = SimConfig;
 
     fn outputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<SidescanPing>("pings", "side-scan pings"),
-            PortSpec::of::<NavState>("nav", "true navigation at each ping"),
-            PortSpec::of::<NavState>("nav_dr", "dead-reckoned navigation at each ping (drifts)"),
-            PortSpec::of::<LandmarkList>(
-                "truth",
-                "the ground-truth landmarks, once, at the first ping",
-            ),
-        ]
+        vec![PINGS.spec(), NAV.spec(), NAV_DR.spec(), TRUTH.spec()]
     }
 
-    fn build(c: SimConfig, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: SimConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Source(Box::new(SimSidescan {
             sim: SideScanSim::new(c)?,
         })))
@@ -47,16 +43,16 @@ impl Source for SimSidescan {
         let n = self.sim.num_pings();
         ctx.set_length(n);
         let t0 = self.sim.ping_time(0);
-        ctx.out.send_msg(TRUTH, t0, self.sim.truth()).await;
+        ctx.out.send(&TRUTH, t0, self.sim.truth()).await;
         for k in 0..n {
             let t = self.sim.ping_time(k);
             if !ctx.pace(t).await {
                 break;
             }
             let p = self.sim.ping(k);
-            ctx.out.send_msg(NAV, t, p.truth).await;
-            ctx.out.send_msg(NAV_DR, t, p.dead_reckoning).await;
-            ctx.out.send_msg(PINGS, t, p.ping).await;
+            ctx.out.send(&NAV, t, p.truth).await;
+            ctx.out.send(&NAV_DR, t, p.dead_reckoning).await;
+            ctx.out.send(&PINGS, t, p.ping).await;
             ctx.advance(1);
         }
         Ok(())

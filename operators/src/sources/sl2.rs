@@ -9,14 +9,16 @@
 use super::common::{NavFrame, Origin, FEET_TO_M, KNOTS_TO_M_S};
 use crate::formats::read_file;
 use crate::formats::sl2::{channel_name, frequency_hz, Sl2Frame, Sl2Reader};
-use crate::msg::{EchoPing, NavState, SampleFormat, SidescanPing};
+use crate::msg::{EchoPing, NavState, SampleFormat, SidescanGeometry, SidescanPing};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext, Timestamp,
+    BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
+    SourceContext, Timestamp,
 };
 use std::path::PathBuf;
+use std::sync::Arc;
 
 /// Parameters of `source.sl2`.
 #[derive(Debug, Deserialize, JsonSchema)]
@@ -30,6 +32,11 @@ pub struct Config {
     /// Anchor of the local NED frame (default: the first fix).
     #[serde(default)]
     pub origin: Origin,
+    /// The side-scan's mounting and beam (logs do not record it): `geometry = {
+    /// mounting_angle_deg = 20, vertical_opening_deg = 50 }`. Default: 25°, 60°, 1°, no lever
+    /// arm (the landmark paper's sonar).
+    #[serde(default)]
+    pub geometry: SidescanGeometry,
 }
 
 fn default_sound_speed() -> f64 {
@@ -40,11 +47,12 @@ pub struct Sl2Source {
     path: PathBuf,
     data: Vec<u8>,
     cfg: Config,
+    sensor: Arc<SidescanGeometry>,
 }
 
-pub const SIDESCAN: usize = 0;
-pub const ECHO: usize = 1;
-pub const NAV: usize = 2;
+const SIDESCAN: Out<SidescanPing> = Out::new("sidescan", "channels 3+4, and 5 split in halves");
+const ECHO: Out<EchoPing> = Out::new("echo", "channels 0, 1, 2 (primary, secondary, down scan)");
+const NAV: Out<NavState> = Out::new("nav", "the position of every frame");
 
 impl Operator for Sl2Source {
     const NAME: &'static str = "source.sl2";
@@ -54,19 +62,23 @@ impl Operator for Sl2Source {
     type Config = Config;
 
     fn outputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<SidescanPing>("sidescan", "channels 3+4, and 5 split in halves"),
-            PortSpec::of::<EchoPing>("echo", "channels 0, 1, 2 (primary, secondary, down scan)"),
-            PortSpec::of::<NavState>("nav", "the position of every frame"),
-        ]
+        vec![SIDESCAN.spec(), ECHO.spec(), NAV.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let path = ctx.resolve_path(&c.path);
-        let data = read_file(&path).map_err(|e| e.to_string())?;
-        Sl2Reader::new(&path.display().to_string(), &data).map_err(|e| e.to_string())?;
+        let data = read_file(&path).map_err(|e| ConfigError::key("path", e.to_string()))?;
+        Sl2Reader::new(&path.display().to_string(), &data)
+            .map_err(|e| ConfigError::key("path", e.to_string()))?;
         NavFrame::new(c.origin)?;
-        Ok(NodeImpl::Source(Box::new(Sl2Source { path, data, cfg: c })))
+        c.geometry.check("geometry")?;
+        let sensor = Arc::new(c.geometry.clone());
+        Ok(NodeImpl::Source(Box::new(Sl2Source {
+            path,
+            data,
+            cfg: c,
+            sensor,
+        })))
     }
 }
 
@@ -98,6 +110,7 @@ impl Sl2Source {
             frequency_hz: frequency_hz(f.frequency_code),
             sound_speed_m_s: self.cfg.sound_speed_m_s,
             nav: Some(n.clone()),
+            sensor: self.sensor.clone(),
         }
     }
 }
@@ -112,7 +125,7 @@ impl Source for Sl2Source {
         for w in &reader.warnings {
             tracing::warn!(node = %ctx.node, "{w}; the frames before it are kept");
         }
-        let mut frame = NavFrame::new(self.cfg.origin).map_err(OpError::new)?;
+        let mut frame = NavFrame::new(self.cfg.origin).map_err(|e| OpError::new(e.to_string()))?;
         let mut left: Option<Sl2Frame> = None;
         let mut unpaired = 0u64;
         let mut truncated = 0u64;
@@ -127,7 +140,7 @@ impl Source for Sl2Source {
                 break;
             }
             let n = nav(&mut frame, &f, t);
-            ctx.out.send_msg(NAV, t, n.clone()).await;
+            ctx.out.send(&NAV, t, n.clone()).await;
             let samples: Vec<f32> = f.samples.iter().map(|&v| v as f32).collect();
             match f.channel {
                 3 => {
@@ -139,7 +152,7 @@ impl Source for Sl2Source {
                     Some(l) => {
                         let port = l.samples.iter().map(|&v| v as f32).collect();
                         let ping = self.side(&f, port, samples, &n);
-                        ctx.out.send_msg(SIDESCAN, t, ping).await;
+                        ctx.out.send(&SIDESCAN, t, ping).await;
                     }
                     None => unpaired += 1,
                 },
@@ -149,7 +162,7 @@ impl Source for Sl2Source {
                     port.reverse();
                     let stbd = samples[half..].to_vec();
                     let ping = self.side(&f, port, stbd, &n);
-                    ctx.out.send_msg(SIDESCAN, t, ping).await;
+                    ctx.out.send(&SIDESCAN, t, ping).await;
                 }
                 ch => {
                     let range = (f.lower_limit_ft - f.upper_limit_ft) as f64 * FEET_TO_M;
@@ -166,7 +179,7 @@ impl Source for Sl2Source {
                         depth_m: Some(f.depth_ft as f64 * FEET_TO_M),
                         nav: Some(n),
                     };
-                    ctx.out.send_msg(ECHO, t, ping).await;
+                    ctx.out.send(&ECHO, t, ping).await;
                 }
             }
             ctx.advance(1);

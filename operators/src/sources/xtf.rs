@@ -7,14 +7,16 @@
 use super::common::{interpolate, interpolate_angle, NavFrame, Origin, KNOTS_TO_M_S};
 use crate::formats::xtf::{ChannelRole, XtfPing, XtfReader, XtfRecord};
 use crate::formats::{read_file, FormatError};
-use crate::msg::{NavState, SampleFormat, SidescanPing};
+use crate::msg::{NavState, SampleFormat, SidescanGeometry, SidescanPing};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext, Timestamp,
+    BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
+    SourceContext, Timestamp,
 };
 use std::path::PathBuf;
+use std::sync::Arc;
 
 /// Parameters of `source.xtf`.
 #[derive(Debug, Deserialize, JsonSchema)]
@@ -25,16 +27,22 @@ pub struct Config {
     /// Anchor of the local NED frame (default: the first fix).
     #[serde(default)]
     pub origin: Origin,
+    /// The side-scan's mounting and beam (logs do not record it): `geometry = {
+    /// mounting_angle_deg = 20, vertical_opening_deg = 50 }`. Default: 25°, 60°, 1°, no lever
+    /// arm (the landmark paper's sonar).
+    #[serde(default)]
+    pub geometry: SidescanGeometry,
 }
 
 pub struct XtfSource {
     path: PathBuf,
     data: Vec<u8>,
     origin: Origin,
+    sensor: Arc<SidescanGeometry>,
 }
 
-pub const PINGS: usize = 0;
-pub const NAV: usize = 1;
+const PINGS: Out<SidescanPing> = Out::new("pings", "side-scan pings (port and starboard channels)");
+const NAV: Out<NavState> = Out::new("nav", "the navigation attached to each ping");
 
 impl Operator for XtfSource {
     const NAME: &'static str = "source.xtf";
@@ -43,21 +51,21 @@ impl Operator for XtfSource {
     type Config = Config;
 
     fn outputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::of::<SidescanPing>("pings", "side-scan pings (port and starboard channels)"),
-            PortSpec::of::<NavState>("nav", "the navigation attached to each ping"),
-        ]
+        vec![PINGS.spec(), NAV.spec()]
     }
 
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let path = ctx.resolve_path(&c.path);
-        let data = read_file(&path).map_err(|e| e.to_string())?;
-        XtfReader::new(&path.display().to_string(), &data).map_err(|e| e.to_string())?;
+        let data = read_file(&path).map_err(|e| ConfigError::key("path", e.to_string()))?;
+        XtfReader::new(&path.display().to_string(), &data)
+            .map_err(|e| ConfigError::key("path", e.to_string()))?;
         NavFrame::new(c.origin)?;
+        c.geometry.check("geometry")?;
         Ok(NodeImpl::Source(Box::new(XtfSource {
             path,
             data,
             origin: c.origin,
+            sensor: Arc::new(c.geometry),
         })))
     }
 }
@@ -82,8 +90,14 @@ pub struct Converted {
     pub warnings: Vec<crate::formats::ReadWarning>,
 }
 
-/// Reads every ping of an XTF file held in memory into [`SidescanPing`]s.
-pub fn convert(name: &str, data: &[u8], origin: Origin) -> Result<Converted, FormatError> {
+/// Reads every ping of an XTF file held in memory into [`SidescanPing`]s of the side-scan
+/// geometry `sensor`.
+pub fn convert(
+    name: &str,
+    data: &[u8],
+    origin: Origin,
+    sensor: Arc<SidescanGeometry>,
+) -> Result<Converted, FormatError> {
     let reader = XtfReader::new(name, data)?;
     let latlon = reader.header.nav_units == 3;
     let mut series = Series::default();
@@ -118,7 +132,7 @@ pub fn convert(name: &str, data: &[u8], origin: Origin) -> Result<Converted, For
     ] {
         s.sort_by_key(|(t, _)| *t);
     }
-    let mut frame = NavFrame::new(origin).map_err(|e| FormatError::new(name, 0, e))?;
+    let mut frame = NavFrame::new(origin).map_err(|e| FormatError::new(name, 0, e.to_string()))?;
     let mut out = Converted {
         pings: Vec::with_capacity(pings.len()),
         without_nav: 0,
@@ -154,6 +168,7 @@ pub fn convert(name: &str, data: &[u8], origin: Origin) -> Result<Converted, For
                     frequency_hz: freq,
                     sound_speed_m_s: 2.0 * p.sound_velocity_half_m_s,
                     nav,
+                    sensor: sensor.clone(),
                 })
             }
             None => out.without_sides += 1,
@@ -218,8 +233,8 @@ fn nav_for(
 impl Source for XtfSource {
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let name = self.path.display().to_string();
-        let conv =
-            convert(&name, &self.data, self.origin).map_err(|e| OpError::new(e.to_string()))?;
+        let conv = convert(&name, &self.data, self.origin, self.sensor.clone())
+            .map_err(|e| OpError::new(e.to_string()))?;
         for w in &conv.warnings {
             tracing::warn!(node = %ctx.node, "{w}; the pings before it are kept");
         }
@@ -238,9 +253,9 @@ impl Source for XtfSource {
                 break;
             }
             if let Some(nav) = &ping.nav {
-                ctx.out.send_msg(NAV, ping.time, nav.clone()).await;
+                ctx.out.send(&NAV, ping.time, nav.clone()).await;
             }
-            ctx.out.send_msg(PINGS, ping.time, ping).await;
+            ctx.out.send(&PINGS, ping.time, ping).await;
             ctx.advance(1);
         }
         Ok(())

@@ -1,5 +1,6 @@
-//! The map's grid corners seen from one side of one swath (000_d5d68a332894a7fd.txt, eq. 2-3):
-//! squared ground range, azimuth relative to the side's acoustic axis, and Φ(azimuth / σ).
+//! The map's grid corners seen from one side of one swath (*Side-scan sonar based landmark
+//! detection for underwater vehicles*, eq. 2-3): squared ground range, azimuth relative to the
+//! side's acoustic axis, and Φ(azimuth / σ).
 //!
 //! [`CornerMath::corner`] computes one corner; [`CornerMath::run`] computes a run of
 //! consecutive corners along a grid row or column, eight at a time with AVX-512 or four with

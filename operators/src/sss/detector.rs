@@ -1,5 +1,5 @@
-//! Semantic shadow landmark detection with height estimation (000_d5d68a332894a7fd.txt,
-//! Section V).
+//! Semantic shadow landmark detection with height estimation (*Side-scan sonar based landmark
+//! detection for underwater vehicles*, Section V).
 //!
 //! 1. Candidates by intensity thresholding: cells below `t_i,l` and below `t_i,h`, each mask
 //!    cleaned by a 3×3 opening then closing.
@@ -30,22 +30,31 @@ use super::fit::{fit_gaussian_derivative, Bounds};
 use crate::geo::LocalFrame;
 use crate::msg::{Landmark, LandmarkClass, SonarMap};
 
-/// Table I of the paper.
-#[derive(Clone, Debug)]
+/// Parameters of the detector and of `sss.landmarks` (Table I of the paper).
+#[derive(Clone, Debug, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields, default)]
 pub struct DetectorParams {
+    /// Low intensity threshold t_i,l. Table I: 0.96.
     pub low_threshold: f64,
+    /// High intensity threshold t_i,h. Table I: 0.98.
     pub high_threshold: f64,
+    /// Smallest area t_A,l, m². Table I: 0.4.
     pub min_area_m2: f64,
+    /// Largest area t_A,h, m². Table I: 10.
     pub max_area_m2: f64,
+    /// Smallest bounding-box fill ratio t_ρbb. Table I: 0.15.
     pub min_fill_ratio: f64,
+    /// Profile smoothing σ_lc, samples. Table I: 10.
     pub sigma_lc: f64,
+    /// Smallest height t_h, metres. Table I: 0.15.
     pub min_height_m: f64,
-    /// Ours: the darkest tenth of a candidate's cells must lie below this (see the module
-    /// documentation).
+    /// Darkness of a shadow (ours, not the paper's): the darkest tenth of a candidate's
+    /// cells must lie below this normalised intensity (see the module documentation).
+    /// Default 0.5; 1 or more turns it off.
     pub max_shadow_intensity: f64,
     /// Spacing of the profile samples the class fit takes, metres: the swath's ground-range
     /// resolution (the paper's sonar: 30 m in 1000 bins, 0.03 m), so that σ_lc counts the
-    /// same samples as the paper's fit on the raw swath.
+    /// same samples as the paper's fit on the raw swath. Default 0.03.
     pub profile_step_m: f64,
 }
 

@@ -1,5 +1,5 @@
-//! The map area of a batch of swaths (000_d5d68a332894a7fd.txt, Section IV): a north-up grid
-//! of δ_m cells.
+//! The map area of a batch of swaths (*Side-scan sonar based landmark detection for underwater
+//! vehicles*, Section IV): a north-up grid of δ_m cells.
 
 use crate::msg::SidescanPing;
 

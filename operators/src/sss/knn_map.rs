@@ -1,15 +1,14 @@
 //! The map generator the paper compares against, its reference [20] (Table II).
 
 use super::grid::Grid;
-use super::mapper::MapParams;
 use crate::msg::{SidescanPing, SonarMap, SwathPose};
 use std::f64::consts::FRAC_PI_2;
 
 /// The kNN map generation of the paper's reference [20]: every valid bin is placed on the
 /// seabed (flat-seabed ground range from slant range and altitude); each cell takes the mean
-/// of its `knn_k` nearest bins if the nearest lies within `knn_max_distance_m`. Bins are
+/// of its `k` nearest bins if the nearest lies within `max_distance_m`. Bins are
 /// bucketed by cell for the search.
-pub fn map_knn(pings: &[&SidescanPing], grid: Grid, params: &MapParams) -> SonarMap {
+pub fn map_knn(pings: &[&SidescanPing], grid: Grid, k: usize, max_distance_m: f64) -> SonarMap {
     let cells = grid.rows * grid.cols;
     let mut buckets: Vec<Vec<(f32, f32, f32)>> = vec![Vec::new(); cells];
     let mut swaths = Vec::new();
@@ -45,8 +44,8 @@ pub fn map_knn(pings: &[&SidescanPing], grid: Grid, params: &MapParams) -> Sonar
             }
         }
     }
-    let reach = (params.knn_max_distance_m / grid.resolution_m).ceil() as i64;
-    let max2 = (params.knn_max_distance_m * params.knn_max_distance_m) as f32;
+    let reach = (max_distance_m / grid.resolution_m).ceil() as i64;
+    let max2 = (max_distance_m * max_distance_m) as f32;
     let mut intensity = vec![f32::NAN; cells];
     let mut near: Vec<(f32, f32)> = Vec::new();
     for r in 0..grid.rows as i64 {
@@ -73,7 +72,7 @@ pub fn map_knn(pings: &[&SidescanPing], grid: Grid, params: &MapParams) -> Sonar
             if near.is_empty() {
                 continue;
             }
-            let k = params.knn_k.max(1).min(near.len());
+            let k = k.max(1).min(near.len());
             near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
             intensity[(r * grid.cols as i64 + c) as usize] =
                 near[..k].iter().map(|x| x.1).sum::<f32>() / k as f32;

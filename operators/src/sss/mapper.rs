@@ -1,5 +1,5 @@
-//! Computationally efficient probabilistic map generation (000_d5d68a332894a7fd.txt, Section IV,
-//! eq. 2-8, Algorithm 1).
+//! Computationally efficient probabilistic map generation (*Side-scan sonar based landmark
+//! detection for underwater vehicles*, Section IV, eq. 2-8, Algorithm 1).
 //!
 //! Each swath has a deterministic slant range and a Gaussian azimuth, σ = α_h / 2 (eq. 2). A
 //! cell's observation probability is the Gaussian mass between the smallest and largest azimuth
@@ -33,24 +33,58 @@ mod sums;
 use strip::Strip;
 use sums::{accumulate, Observed, Sums, Touched};
 
-use super::blind_zone::{first_bottom_return, transducer_altitudes, Config as BlindZoneConfig};
 use super::corners::{cell_probability, Bins, CornerMath, CornerRuns, Frame, Swept, PENDING};
 use super::fastmath::NormalCdf;
+use super::geometry::first_bottom_returns;
 pub use super::grid::Grid;
 pub use super::knn_map::map_knn;
 use crate::msg::{SidescanPing, SonarMap, SwathPose};
 use std::f64::consts::FRAC_PI_2;
 
-/// Sensor and algorithm parameters (Table I: δ_m = 0.1 m, ε = 0.1).
-#[derive(Clone, Debug)]
+/// Parameters of the mapper and of `sss.map` (Table I; Section V for the batches). The sonar's
+/// geometry (α_h, β, α_v, lever arm) comes with the pings.
+#[derive(Clone, Debug, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields, default)]
 pub struct MapParams {
+    /// Map resolution δ_m, metres, in (0, 10]. Table I: 0.1.
     pub resolution_m: f64,
+    /// Observation probability threshold ε, in [0, 1). Table I: 0.1.
     pub probability_threshold: f64,
-    /// α_h, radians.
-    pub horizontal_opening_rad: f64,
-    pub geometry: BlindZoneConfig,
+    /// Neighbours of the kNN gap fill (or, for `method = "knn"`, of the map itself), in
+    /// [1, 64]. Default 2.
     pub knn_k: usize,
+    /// Largest distance to those neighbours, metres. Default 0.2.
     pub knn_max_distance_m: f64,
+    /// Swaths per map, in [2, 100000]. Section V: 100.
+    pub batch_swaths: usize,
+    /// Fraction of a batch shared with the next one, in [0, 1). Section V: 0.5.
+    pub overlap: f64,
+    /// "proposed" (the paper's, default), "original" (every cell against every swath, its
+    /// reference [11]) or "knn" (k nearest bins, its reference [20]).
+    pub method: Method,
+}
+
+impl Default for MapParams {
+    fn default() -> Self {
+        MapParams {
+            resolution_m: 0.1,
+            probability_threshold: 0.1,
+            knn_k: 2,
+            knn_max_distance_m: 0.2,
+            batch_swaths: 100,
+            overlap: 0.5,
+            method: Method::Proposed,
+        }
+    }
+}
+
+/// α_h of a batch, radians: its first ping's (a batch comes from one sonar).
+pub fn horizontal_opening_rad(pings: &[&SidescanPing]) -> f64 {
+    let deg = pings.first().map_or(
+        crate::msg::SidescanGeometry::default().horizontal_opening_deg,
+        |p| p.sensor.horizontal_opening_deg,
+    );
+    deg.to_radians()
 }
 
 /// Counters of how often the equations were evaluated (the paper's Table III).
@@ -192,12 +226,19 @@ pub struct ProbabilisticMapper {
 }
 
 impl ProbabilisticMapper {
-    pub fn new(grid: Grid, params: MapParams) -> Self {
-        Self::with_workspace(grid, params, Workspace::default())
+    /// A mapper for swaths of horizontal opening α_h (`horizontal_opening_rad`, eq. 2's σ = α_h /
+    /// 2).
+    pub fn new(grid: Grid, params: MapParams, horizontal_opening_rad: f64) -> Self {
+        Self::with_workspace(grid, params, horizontal_opening_rad, Workspace::default())
     }
 
     /// A mapper working in the arrays of an earlier one.
-    pub fn with_workspace(grid: Grid, params: MapParams, mut ws: Workspace) -> Self {
+    pub fn with_workspace(
+        grid: Grid,
+        params: MapParams,
+        horizontal_opening_rad: f64,
+        mut ws: Workspace,
+    ) -> Self {
         let cells = grid.rows * grid.cols;
         // All zero between maps (see [`Workspace`]); only the length changes.
         fit(&mut ws.vp, cells, [0.0; 2]);
@@ -211,10 +252,7 @@ impl ProbabilisticMapper {
         ws.queue.clear();
         ProbabilisticMapper {
             grid,
-            math: CornerMath::new(
-                params.horizontal_opening_rad / 2.0,
-                params.probability_threshold,
-            ),
+            math: CornerMath::new(horizontal_opening_rad / 2.0, params.probability_threshold),
             params,
             ws,
             counts: EquationCounts::default(),
@@ -226,23 +264,10 @@ impl ProbabilisticMapper {
 
     fn geometry<'a>(&self, ping: &'a SidescanPing) -> Option<SwathGeom<'a>> {
         let nav = ping.nav.as_ref()?;
-        let alt = nav.altitude_m?;
         if !mappable(ping) {
             return None;
         }
-        let roll = nav.roll_deg.unwrap_or(0.0).to_radians();
-        let pitch = nav.pitch_deg.unwrap_or(0.0).to_radians();
-        let g = &self.params.geometry;
-        let (h_port, h_stb) = transducer_altitudes(g, alt, roll, pitch);
-        let (beta, alpha) = (
-            g.mounting_angle_deg.to_radians(),
-            g.vertical_opening_deg.to_radians(),
-        );
-        let r_fbr = [
-            first_bottom_return(h_port, -roll, beta, alpha),
-            first_bottom_return(h_stb, roll, beta, alpha),
-        ];
-        let alt = [h_port, h_stb];
+        let (r_fbr, alt) = first_bottom_returns(&ping.sensor, nav)?;
         let ground2 = |r: f64, h: f64| (r * r - h * h).max(0.0);
         let g2_fbr = [ground2(r_fbr[0], alt[0]), ground2(r_fbr[1], alt[1])];
         let heading = nav.heading_deg.unwrap_or(0.0).to_radians();
@@ -480,7 +505,7 @@ pub fn map_batch_in(
     method: Method,
     ws: &mut Workspace,
 ) -> Option<(SonarMap, EquationCounts)> {
-    let grid = Grid::around_swaths(pings, params.resolution_m, params.horizontal_opening_rad)?;
+    let grid = Grid::around_swaths(pings, params.resolution_m, horizontal_opening_rad(pings))?;
     map_batch_on(pings, grid, params, batch, method, ws)
 }
 
@@ -494,11 +519,16 @@ pub fn map_batch_on(
     ws: &mut Workspace,
 ) -> Option<(SonarMap, EquationCounts)> {
     if method == Method::Knn {
-        let mut map = map_knn(pings, grid, params);
+        let mut map = map_knn(pings, grid, params.knn_k, params.knn_max_distance_m);
         map.batch = batch;
         return Some((map, EquationCounts::default()));
     }
-    let mut m = ProbabilisticMapper::with_workspace(grid, params.clone(), std::mem::take(ws));
+    let mut m = ProbabilisticMapper::with_workspace(
+        grid,
+        params.clone(),
+        horizontal_opening_rad(pings),
+        std::mem::take(ws),
+    );
     for p in pings {
         if method == Method::Original {
             m.add_swath_exhaustive(p);
@@ -518,15 +548,11 @@ mod tests {
     use sonarflow_runtime::Timestamp;
 
     fn params() -> MapParams {
-        MapParams {
-            resolution_m: 0.1,
-            probability_threshold: 0.1,
-            horizontal_opening_rad: 1f64.to_radians(),
-            geometry: BlindZoneConfig::default(),
-            knn_k: 2,
-            knn_max_distance_m: 0.2,
-        }
+        MapParams::default()
     }
+
+    /// α_h of the test pings (the default geometry's 1°).
+    const ALPHA_H: f64 = 1.0 * std::f64::consts::PI / 180.0;
 
     #[test]
     fn observation_probability_is_a_gaussian_mass() {
@@ -579,6 +605,7 @@ mod tests {
                     frequency_hz: 640e3,
                     sound_speed_m_s: 1500.0,
                     nav: Some(nav),
+                    sensor: std::sync::Arc::new(crate::msg::SidescanGeometry::default()),
                 }
             })
             .collect()
@@ -697,9 +724,9 @@ mod tests {
                 nav.altitude_m = Some(alt);
             }
             let refs: Vec<&SidescanPing> = pings.iter().collect();
-            let grid = Grid::around_swaths(&refs, 0.1, params().horizontal_opening_rad).unwrap();
+            let grid = Grid::around_swaths(&refs, 0.1, ALPHA_H).unwrap();
             let map = |strip: bool| {
-                let mut m = ProbabilisticMapper::new(grid, params());
+                let mut m = ProbabilisticMapper::new(grid, params(), ALPHA_H);
                 m.use_strip = strip;
                 for p in &refs {
                     m.add_swath(p);
@@ -728,9 +755,9 @@ mod tests {
         let pings = synthetic_pings(|n: f64, e: f64| 1.0 + 0.3 * (n * 0.9).sin() * (e * 0.4).cos());
         // Every other swath of a stretch, so neighbouring cells see different sets.
         let refs: Vec<&SidescanPing> = pings[100..160].iter().step_by(2).collect();
-        let grid = Grid::around_swaths(&refs, 0.1, params().horizontal_opening_rad).unwrap();
+        let grid = Grid::around_swaths(&refs, 0.1, ALPHA_H).unwrap();
         let map = |swaths: &[&SidescanPing]| {
-            let mut m = ProbabilisticMapper::new(grid, params());
+            let mut m = ProbabilisticMapper::new(grid, params(), ALPHA_H);
             for p in swaths {
                 m.add_swath(p);
             }
@@ -764,7 +791,7 @@ mod tests {
         no_heading.nav.as_mut().unwrap().heading_deg = Some(f64::INFINITY);
         assert!(!mappable(&no_heading));
         let grid = Grid::around_swaths(&[&pings[150]], 0.1, 0.02).unwrap();
-        let mut m = ProbabilisticMapper::new(grid, params());
+        let mut m = ProbabilisticMapper::new(grid, params(), ALPHA_H);
         assert!(!m.add_swath(&bad));
         assert!(m.add_swath(&pings[150]));
         let (map, counts, _) = m.finish_reusing(0);

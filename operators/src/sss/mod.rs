@@ -1,10 +1,12 @@
-//! The side-scan landmark pipeline of 000_d5d68a332894a7fd.txt: blind zone, normalisation, map.
+//! The side-scan landmark pipeline of *Side-scan sonar based landmark detection for underwater
+//! vehicles*: blind zone, normalisation, map.
 
 pub mod blind_zone;
 mod corners;
 pub mod detector;
 pub mod fastmath;
 pub mod fit;
+pub mod geometry;
 pub mod grid;
 pub mod knn_map;
 pub mod landmarks;
@@ -13,13 +15,15 @@ pub mod mapper;
 pub mod nav_smooth;
 pub mod normalize;
 pub mod spline;
+pub mod tvg;
 
-use sonarflow_runtime::Registry;
+use sonarflow_runtime::{MapNode, Registry};
 
 pub fn register(reg: &mut Registry) {
-    reg.register::<blind_zone::BlindZone>()
-        .register::<normalize::Normalize>()
+    reg.register::<MapNode<blind_zone::BlindZone>>()
+        .register::<MapNode<normalize::Normalize>>()
         .register::<map::MapOp>()
         .register::<landmarks::Landmarks>()
-        .register::<nav_smooth::NavSmooth>();
+        .register::<nav_smooth::NavSmooth>()
+        .register::<MapNode<tvg::Tvg>>();
 }

@@ -15,12 +15,12 @@
 //! the merge waits on this node.
 
 use crate::msg::{NavState, SidescanPing};
-use crate::sources::common::positive;
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Out, Outputs,
+    PortSpec, Process, Received,
 };
 use std::collections::VecDeque;
 
@@ -95,6 +95,9 @@ pub struct NavSmooth {
     sent: usize,
 }
 
+const PINGS_IN: In<SidescanPing> = In::new("pings", "side-scan pings with navigation");
+const PINGS: Out<SidescanPing> = Out::new("pings", "the same pings, navigation smoothed");
+
 impl Operator for NavSmooth {
     const NAME: &'static str = "sss.nav_smooth";
     const SUMMARY: &'static str =
@@ -103,23 +106,15 @@ impl Operator for NavSmooth {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<SidescanPing>(
-            "pings",
-            "side-scan pings with navigation",
-        )]
+        vec![PINGS_IN.spec()]
     }
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<SidescanPing>(
-            "pings",
-            "the same pings, navigation smoothed",
-        )]
+        vec![PINGS.spec()]
     }
 
-    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if !positive(c.window_s) {
-            return Err("`window_s` must be positive".into());
-        }
+    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::positive("window_s", c.window_s)?;
         Ok(NodeImpl::Process(Box::new(NavSmooth {
             window_s: c.window_s,
             pings: VecDeque::new(),
@@ -142,7 +137,7 @@ impl NavSmooth {
             if nav.is_some() {
                 p.nav = nav;
             }
-            out.send_msg(0, p.time, p).await;
+            out.send(&PINGS, p.time, p).await;
             self.sent += 1;
         }
         // Forget what no later window reaches (everything, once all is sent).
@@ -163,8 +158,8 @@ impl NavSmooth {
 
 #[async_trait]
 impl Process for NavSmooth {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let ping = p.as_ref::<SidescanPing>()?.clone();
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        let ping = msg.as_ref(&PINGS_IN)?.clone();
         let t = ping.time.0 as f64 * 1e-9;
         self.pings.push_back(ping);
         self.send_ready(Some(t), out).await;
@@ -197,6 +192,7 @@ mod tests {
             frequency_hz: 455e3,
             sound_speed_m_s: 1500.0,
             nav: Some(nav),
+            sensor: Default::default(),
         }
     }
 

@@ -1,96 +1,99 @@
-//! `sss.normalize`: intensity normalisation by a smoothing cubic spline (000_d5d68a332894a7fd.txt,
-//! Section III).
-//!
-//! Each side of a ping is modelled as luminance × reflectance, `I(r_s) = L(r_s) R(r_s)`; the
-//! luminance is estimated by a smoothing spline fitted to the valid (non-NaN) bins of that side
-//! and the output is `I / L̂`, so values centre on 1 (the landmark thresholds 0.96 and 0.98
-//! assume it). The spline is in the csaps convention with `x` the bin index and `p` from the
-//! paper's Table I (6·10⁻⁶, which smooths over about 20 bins); see [`super::spline`].
+//! `sss.normalize`: intensity normalisation by a smoothing cubic spline (*Side-scan sonar based
+//! landmark detection for underwater vehicles*, Section III). Each side is `I(r_s) = L(r_s)
+//! R(r_s)`; the luminance `L̂` is a smoothing spline through the side's valid bins (csaps
+//! convention, x the bin index, [`super::spline`]) and the output is `I / L̂`, centred on 1.
 
 use super::spline::smooth;
 use crate::msg::SidescanPing;
-use async_trait::async_trait;
-use schemars::JsonSchema;
-use serde::Deserialize;
-use sonarflow_runtime::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, Outputs, Packet, PortSpec, Process,
-};
+use sonarflow_runtime::{check, BuildContext, ConfigError, In, Map, OpError, Out};
 
 /// Parameters of `sss.normalize`.
-#[derive(Clone, Debug, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
-pub struct Config {
-    /// Smoothing parameter p (csaps convention, x in bin index). Table I: 6e-6.
+pub struct Normalize {
+    /// Smoothing parameter p (csaps convention, x in bins), in (0, 1]. Table I: 6e-6.
     pub p: f64,
 }
 
-impl Default for Config {
+impl Default for Normalize {
     fn default() -> Self {
-        Config { p: 6.0e-6 }
+        Normalize { p: 6.0e-6 }
     }
 }
 
-/// Normalises one side in place: valid bins divided by the fitted luminance; bins whose fit is
-/// not positive become NaN.
-pub fn normalize_side(samples: &mut [f32], p: f64) {
-    let (x, y): (Vec<f64>, Vec<f64>) = samples
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.is_finite())
-        .map(|(i, v)| (i as f64, *v as f64))
-        .unzip();
-    if x.len() < 3 {
-        return;
-    }
-    let fit = smooth(&x, &y, p);
-    for (&xi, f) in x.iter().zip(fit) {
-        let v = &mut samples[xi as usize];
-        *v = if f > 1e-9 {
-            (*v as f64 / f) as f32
-        } else {
-            f32::NAN
-        };
-    }
-}
-
-pub struct Normalize {
-    p: f64,
-}
-
-impl Operator for Normalize {
+impl Map for Normalize {
     const NAME: &'static str = "sss.normalize";
     const SUMMARY: &'static str =
         "Divides each side by a smoothing-spline luminance estimate (values centre on 1)";
-    const KIND: Kind = Kind::Transform;
-    type Config = Config;
+    type Config = Self;
+    type In = SidescanPing;
+    type Out = SidescanPing;
+    const INPUT: In<SidescanPing> = In::new("pings", "side-scan pings (blind zone NaN)");
+    const OUTPUT: Out<SidescanPing> = Out::new("pings", "normalised pings (reflectance around 1)");
 
-    fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<SidescanPing>(
-            "pings",
-            "side-scan pings (blind zone NaN)",
-        )]
+    fn new(c: Self, _: &BuildContext) -> Result<Self, ConfigError> {
+        check::in_left_open_range("p", c.p, 0.0, 1.0)?;
+        Ok(c)
     }
-    fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<SidescanPing>(
-            "pings",
-            "normalised pings (reflectance around 1)",
-        )]
-    }
-    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if !(c.p > 0.0 && c.p <= 1.0) {
-            return Err(format!("`p` must lie in (0, 1], got {}", c.p));
-        }
-        Ok(NodeImpl::Process(Box::new(Normalize { p: c.p })))
+
+    fn map(&mut self, ping: &SidescanPing) -> Result<Option<SidescanPing>, OpError> {
+        let mut ping = ping.clone();
+        normalize_side(&mut ping.port, self.p);
+        normalize_side(&mut ping.starboard, self.p);
+        Ok(Some(ping))
     }
 }
 
-#[async_trait]
-impl Process for Normalize {
-    async fn on_message(&mut self, _: usize, p: Packet, out: &mut Outputs) -> Result<(), OpError> {
-        let mut ping = (*p.get::<SidescanPing>()?).clone();
-        normalize_side(&mut ping.port, self.p);
-        normalize_side(&mut ping.starboard, self.p);
-        out.send_msg(0, p.time, ping).await;
-        Ok(())
+/// Divides the valid bins of one side by the fitted luminance; a bin whose fit is not positive
+/// becomes NaN (it cannot be normalised).
+pub fn normalize_side(samples: &mut [f32], p: f64) {
+    let (x, y): (Vec<f64>, Vec<f64>) = (samples.iter().enumerate())
+        .filter(|(_, v)| v.is_finite())
+        .map(|(i, v)| (i as f64, *v as f64))
+        .unzip();
+    if x.len() >= 3 {
+        for (&xi, f) in x.iter().zip(smooth(&x, &y, p)) {
+            let v = &mut samples[xi as usize];
+            *v = if f > 1e-9 {
+                (*v as f64 / f) as f32
+            } else {
+                f32::NAN
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_side_of_constant_reflectance_under_a_smooth_luminance_becomes_one() {
+        // Luminance falling linearly with range, reflectance 1: a spline reproduces a line
+        // exactly, so every bin comes out at 1.
+        let mut side: Vec<f32> = (0..200).map(|i| 2.0 - i as f32 * 0.005).collect();
+        side[..20].fill(f32::NAN); // the blind zone stays NaN and is not fitted
+        normalize_side(&mut side, 6e-6);
+        assert!(side[..20].iter().all(|v| v.is_nan()));
+        assert!(
+            side[20..].iter().all(|v| (v - 1.0).abs() < 1e-4),
+            "{side:?}"
+        );
+    }
+
+    #[test]
+    fn a_bright_echo_stands_out_of_the_fit() {
+        let mut side = vec![1.0f32; 300];
+        side[150] = 3.0;
+        normalize_side(&mut side, 6e-6);
+        assert!(side[150] > 2.0 && (side[10] - 1.0).abs() < 0.05);
+    }
+
+    #[test]
+    fn p_outside_its_range_is_refused_by_key() {
+        let ctx = BuildContext::new("test", ".");
+        let e = Normalize::new(Normalize { p: 0.0 }, &ctx).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("p"));
+        assert!(Normalize::new(Normalize::default(), &ctx).is_ok());
     }
 }

@@ -14,11 +14,12 @@
 //! edge's `link` table as parameters, with their spans, so a bad setting is reported at its
 //! place in the graph file.
 
+use super::def::{EdgeDef, GraphDef, HostDef, InputDef, NodeDef, Value, DEFAULT_CAPACITY};
 use super::diagnostic::{did_you_mean, Diagnostic, Span};
-use super::load::{EdgeDef, GraphDef, HostDef, InputDef, NodeDef, Value, DEFAULT_CAPACITY};
-use crate::exec::{Merge, Policy};
+use crate::channel::{Merge, Policy};
 use crate::message::MsgType;
-use crate::operator::{PortType, Registry};
+use crate::operator::Registry;
+use crate::ports::PortType;
 use std::collections::BTreeMap;
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;

@@ -1,8 +1,8 @@
 //! Input declarations: `inputs.PORT = "node.port"`, an edge table, or a list of them.
 
+use super::def::{EdgeDef, InputDef, Value, DEFAULT_CAPACITY};
 use super::diagnostic::{did_you_mean, Diagnostic, Span};
-use super::load::{EdgeDef, InputDef, Value, DEFAULT_CAPACITY};
-use crate::exec::Policy;
+use crate::channel::Policy;
 use toml::de::DeValue;
 use toml::Spanned;
 

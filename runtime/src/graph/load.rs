@@ -3,105 +3,20 @@
 //! The result is a [`GraphDef`]: nodes with their operator names, parameter tables (still as
 //! spanned TOML, so configuration errors can point at the line) and input declarations.
 
+use super::def::*;
 use super::diagnostic::{did_you_mean, Diagnostic, SourceMap, Span};
 use super::edges::input_def;
 use super::overrides::apply_overrides;
 use super::record::record_def;
-pub use super::record::RecordDef;
+use crate::channel::Merge;
 use crate::clock::{ClockMode, Rate};
-use crate::exec::{Merge, Policy};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use toml::de::{DeArray, DeTable, DeValue};
+use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
-pub type Value = Spanned<DeValue<'static>>;
-
-/// The default queue capacity of an edge, in messages.
-pub const DEFAULT_CAPACITY: usize = 16;
-
-/// A whole graph as written, before operators are looked up.
-#[derive(Debug)]
-pub struct GraphDef {
-    pub name: String,
-    pub description: String,
-    pub clock: ClockMode,
-    pub nodes: Vec<NodeDef>,
-    /// Tables this loader does not interpret itself, for later stages.
-    pub extra: Vec<(String, Span, Value)>,
-    /// `[record]`: edges to record without editing the nodes.
-    pub record: Option<RecordDef>,
-    /// `[hosts.NAME]`: the machines of a deployment (empty: one process).
-    pub hosts: Vec<HostDef>,
-}
-
-/// One `[hosts.NAME]` table. Its keys (session settings) belong to the transport and are
-/// checked by the bridge operators that receive them.
-#[derive(Debug, Clone)]
-pub struct HostDef {
-    pub name: String,
-    pub name_span: Span,
-    pub params: Value,
-}
-
-/// One `[nodes.ID]` table.
-#[derive(Debug)]
-pub struct NodeDef {
-    pub id: String,
-    pub id_span: Span,
-    pub operator: String,
-    pub operator_span: Span,
-    /// Every key but the reserved ones, for the operator's `Config`.
-    pub params: Value,
-    pub inputs: Vec<InputDef>,
-    pub rate: Option<(Rate, Span)>,
-    pub merge: Merge,
-    pub merge_span: Option<Span>,
-    /// Other reserved keys (`host`) with their values, for later stages.
-    pub placement: Option<(String, Span)>,
-    /// Folder of the file that declared the node.
-    pub base_dir: PathBuf,
-}
-
-/// `inputs.PORT = ...`: one input port and the edges feeding it.
-#[derive(Debug)]
-pub struct InputDef {
-    pub port: String,
-    pub port_span: Span,
-    pub edges: Vec<EdgeDef>,
-}
-
-/// One edge into an input.
-#[derive(Debug, Clone)]
-pub struct EdgeDef {
-    pub from_node: String,
-    pub from_port: String,
-    /// The `"node.port"` string.
-    pub from_span: Span,
-    pub capacity: usize,
-    pub policy: Policy,
-    /// Closes a cycle on purpose: not waited on for ordering or end of stream.
-    pub feedback: bool,
-    /// Where the edge is declared (string or inline table).
-    pub span: Span,
-    /// `link = { ... }`: transport options of an edge between hosts, for the bridge.
-    pub link: Option<Value>,
-}
-
-/// Reserved keys of a node table; everything else is a parameter.
-pub const RESERVED_NODE_KEYS: &[&str] = &["operator", "inputs", "rate", "merge", "host"];
-const TOP_LEVEL_KEYS: &[&str] = &["graph", "vars", "hosts", "nodes", "include", "record"];
 const GRAPH_KEYS: &[&str] = &["name", "description", "clock"];
-
-/// What one file contributed.
-pub(super) struct FileDoc {
-    pub(super) record: Option<RecordDef>,
-    pub(super) vars: BTreeMap<String, Value>,
-    pub(super) nodes: Vec<(String, Span, Value, PathBuf)>,
-    graph: Option<Value>,
-    extra: Vec<(String, Span, Value)>,
-    hosts: Vec<(String, Span, Value)>,
-}
+const TOP_LEVEL_KEYS: &[&str] = &["graph", "vars", "hosts", "nodes", "include", "record"];
 
 /// Loads `path` and everything it includes, applies `--set` overrides and variables.
 pub fn load_graph(
@@ -225,6 +140,10 @@ fn list(keys: &[&str]) -> String {
         .join(", ")
 }
 
+/// Graph files included within each other deeper than this are refused (a chain this deep is
+/// a mistake, and each level holds a file open on the stack).
+const MAX_INCLUDE_DEPTH: usize = 64;
+
 fn load_file(
     path: &Path,
     text: Option<String>,
@@ -234,8 +153,42 @@ fn load_file(
     diags: &mut Vec<Diagnostic>,
 ) -> Option<FileDoc> {
     let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
-    if stack.contains(&canonical) {
-        let mut d = Diagnostic::error(
+    if let Some(d) = include_refused(path, &canonical, stack, included_at.clone()) {
+        diags.push(d);
+        return None;
+    }
+    let root = read_table(path, &canonical, text, included_at, sources, diags)?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut doc = FileDoc {
+        record: None,
+        vars: BTreeMap::new(),
+        nodes: Vec::new(),
+        graph: None,
+        extra: Vec::new(),
+        hosts: Vec::new(),
+    };
+    stack.push(canonical);
+    // Includes first: what they declare comes before this file's own nodes, and this file's
+    // variables override theirs.
+    if let Some(inc) = root.get("include") {
+        load_includes(inc, &dir, &mut doc, sources, stack, diags);
+    }
+    for (k, v) in root {
+        top_level_entry(k, v, &dir, &mut doc, diags);
+    }
+    stack.pop();
+    Some(doc)
+}
+
+/// An include that would close a loop or go deeper than [`MAX_INCLUDE_DEPTH`].
+fn include_refused(
+    path: &Path,
+    canonical: &PathBuf,
+    stack: &[PathBuf],
+    included_at: Option<Span>,
+) -> Option<Diagnostic> {
+    let (d, label) = if stack.contains(canonical) {
+        let d = Diagnostic::error(
             "include-cycle",
             format!(
                 "`{}` includes itself (through {})",
@@ -243,12 +196,37 @@ fn load_file(
                 stack.len()
             ),
         );
-        if let Some(s) = included_at {
-            d = d.label(s, "this include closes the loop");
-        }
-        diags.push(d);
+        (d, "this include closes the loop")
+    } else if stack.len() >= MAX_INCLUDE_DEPTH {
+        let d = Diagnostic::error(
+            "include-depth",
+            format!(
+                "`{}` is included {} files deep; at most {MAX_INCLUDE_DEPTH} are allowed",
+                path.display(),
+                stack.len()
+            ),
+        )
+        .help("include the fragments from one file instead of from each other");
+        (d, "included here")
+    } else {
         return None;
-    }
+    };
+    Some(match included_at {
+        Some(s) => d.label(s, label),
+        None => d,
+    })
+}
+
+/// Reads and parses one graph file into its top-level table, spans in the source map's
+/// address space.
+fn read_table(
+    path: &Path,
+    canonical: &Path,
+    text: Option<String>,
+    included_at: Option<Span>,
+    sources: &mut SourceMap,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<DeTable<'static>> {
     let text = match text
         .map(Ok)
         .unwrap_or_else(|| std::fs::read_to_string(path))
@@ -266,9 +244,12 @@ fn load_file(
             return None;
         }
     };
-    let base = sources.add(path.display().to_string(), Some(canonical.clone()), text);
-    let text = sources.text_at(base);
-    let root = match DeTable::parse(text) {
+    let base = sources.add(
+        path.display().to_string(),
+        Some(canonical.to_path_buf()),
+        text,
+    );
+    let root = match DeTable::parse(sources.text_at(base)) {
         Ok(t) => t,
         Err(e) => {
             let span = e
@@ -289,158 +270,168 @@ fn load_file(
         Spanned::new(root.span(), DeValue::Table(root.into_inner())),
         base,
     );
-    let DeValue::Table(root) = root.into_inner() else {
-        return None;
-    };
-    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    match root.into_inner() {
+        DeValue::Table(t) => Some(t),
+        _ => None,
+    }
+}
 
-    let mut doc = FileDoc {
-        record: None,
-        vars: BTreeMap::new(),
-        nodes: Vec::new(),
-        graph: None,
-        extra: Vec::new(),
-        hosts: Vec::new(),
+/// `include = ["a.toml", ...]`: loads each file and adds what it declares to `doc`.
+fn load_includes(
+    inc: &Value,
+    dir: &Path,
+    doc: &mut FileDoc,
+    sources: &mut SourceMap,
+    stack: &mut Vec<PathBuf>,
+    diags: &mut Vec<Diagnostic>,
+) {
+    let items: Vec<&Value> = match inc.get_ref() {
+        DeValue::Array(a) => a.iter().collect(),
+        DeValue::String(_) => vec![inc],
+        _ => {
+            diags.push(
+                Diagnostic::error("bad-value", "`include` is a list of file paths")
+                    .label(inc.span(), "expected [\"fragment.toml\", ...]"),
+            );
+            Vec::new()
+        }
     };
-    stack.push(canonical);
-
-    // Includes first: what they declare comes before this file's own nodes, and this file's
-    // variables override theirs.
-    if let Some(inc) = root.get("include") {
-        let items: Vec<&Value> = match inc.get_ref() {
-            DeValue::Array(a) => a.iter().collect(),
-            DeValue::String(_) => vec![inc],
-            _ => {
-                diags.push(
-                    Diagnostic::error("bad-value", "`include` is a list of file paths")
-                        .label(inc.span(), "expected [\"fragment.toml\", ...]"),
-                );
-                Vec::new()
-            }
+    for item in items {
+        let DeValue::String(p) = item.get_ref() else {
+            diags.push(
+                Diagnostic::error("bad-value", "`include` entries are file paths")
+                    .label(item.span(), "expected a string"),
+            );
+            continue;
         };
-        for item in items {
-            let DeValue::String(p) = item.get_ref() else {
-                diags.push(
-                    Diagnostic::error("bad-value", "`include` entries are file paths")
-                        .label(item.span(), "expected a string"),
-                );
-                continue;
-            };
-            let sub = dir.join(p.as_ref());
-            if let Some(sub_doc) = load_file(&sub, None, Some(item.span()), sources, stack, diags) {
-                doc.vars.extend(sub_doc.vars);
-                for n in sub_doc.nodes {
-                    push_node(&mut doc.nodes, n, diags);
-                }
-                if doc.graph.is_none() {
-                    doc.graph = sub_doc.graph;
-                }
-                doc.extra.extend(sub_doc.extra);
-                doc.hosts.extend(sub_doc.hosts);
-            }
+        let sub = dir.join(p.as_ref());
+        let Some(sub_doc) = load_file(&sub, None, Some(item.span()), sources, stack, diags) else {
+            continue;
+        };
+        doc.vars.extend(sub_doc.vars);
+        for n in sub_doc.nodes {
+            push_node(&mut doc.nodes, n, diags);
         }
+        if doc.graph.is_none() {
+            doc.graph = sub_doc.graph;
+        }
+        doc.extra.extend(sub_doc.extra);
+        doc.hosts.extend(sub_doc.hosts);
     }
+}
 
-    for (k, v) in root {
-        let key = k.get_ref().to_string();
-        match key.as_str() {
-            "include" => {}
-            "record" => {
-                if let Some(r) = record_def(&v, k.span(), &dir, diags) {
-                    doc.record = Some(r);
-                }
+/// One top-level key of a graph file.
+fn top_level_entry(
+    k: Spanned<toml::de::DeString<'static>>,
+    v: Value,
+    dir: &Path,
+    doc: &mut FileDoc,
+    diags: &mut Vec<Diagnostic>,
+) {
+    let key = k.get_ref().to_string();
+    match key.as_str() {
+        "include" => {}
+        "record" => {
+            if let Some(r) = record_def(&v, k.span(), dir, diags) {
+                doc.record = Some(r);
             }
-            "graph" => {
-                if matches!(v.get_ref(), DeValue::Table(_)) {
-                    doc.graph = Some(v);
-                } else {
-                    diags.push(
-                        Diagnostic::error("bad-value", "`graph` is a table")
-                            .label(v.span(), "expected `[graph]`"),
-                    );
-                }
-            }
-            "vars" => match v.into_inner() {
-                DeValue::Table(t) => {
-                    for (name, value) in t {
-                        doc.vars.insert(name.get_ref().to_string(), value);
-                    }
-                }
-                _ => diags.push(
-                    Diagnostic::error("bad-value", "`vars` is a table")
-                        .label(k.span(), "expected `[vars]`"),
-                ),
-            },
-            "hosts" => match v.into_inner() {
-                DeValue::Table(t) => {
-                    for (name, table) in t {
-                        if !matches!(table.get_ref(), DeValue::Table(_)) {
-                            diags.push(
-                                Diagnostic::error(
-                                    "bad-value",
-                                    format!("host `{}` must be a table", name.get_ref()),
-                                )
-                                .label(name.span(), "expected `[hosts.NAME]` with its session"),
-                            );
-                            continue;
-                        }
-                        let span = name.span();
-                        let name = name.into_inner().to_string();
-                        if let Some(prev) = doc.hosts.iter().find(|h| h.0 == name) {
-                            diags.push(
-                                Diagnostic::error(
-                                    "duplicate-id",
-                                    format!("host `{name}` is declared twice"),
-                                )
-                                .label(span, "declared again here")
-                                .label(prev.1.clone(), "first declared here"),
-                            );
-                            continue;
-                        }
-                        doc.hosts.push((name, span, table));
-                    }
-                }
-                _ => diags.push(
-                    Diagnostic::error("bad-value", "`hosts` is a table of host tables")
-                        .label(k.span(), "expected `[hosts.NAME]`"),
-                ),
-            },
-            "nodes" => match v.into_inner() {
-                DeValue::Table(t) => {
-                    for (id, table) in t {
-                        let id_span = id.span();
-                        if !matches!(table.get_ref(), DeValue::Table(_)) {
-                            diags.push(
-                                Diagnostic::error(
-                                    "bad-value",
-                                    format!("node `{}` must be a table", id.get_ref()),
-                                )
-                                .label(id_span, "expected `[nodes.ID]` with `operator = ...`"),
-                            );
-                            continue;
-                        }
-                        push_node(
-                            &mut doc.nodes,
-                            (id.into_inner().to_string(), id_span, table, dir.clone()),
-                            diags,
-                        );
-                    }
-                }
-                _ => diags.push(
-                    Diagnostic::error("bad-value", "`nodes` is a table of node tables")
-                        .label(k.span(), "expected `[nodes.ID]`"),
-                ),
-            },
-            other => diags.push(
-                Diagnostic::error("unknown-key", format!("unknown top-level key `{other}`"))
-                    .label(k.span(), "not part of a graph file")
-                    .help_opt(did_you_mean(other, TOP_LEVEL_KEYS.iter().copied()))
-                    .help(format!("a graph file holds {}", list(TOP_LEVEL_KEYS))),
-            ),
         }
+        "graph" => {
+            if matches!(v.get_ref(), DeValue::Table(_)) {
+                doc.graph = Some(v);
+            } else {
+                diags.push(
+                    Diagnostic::error("bad-value", "`graph` is a table")
+                        .label(v.span(), "expected `[graph]`"),
+                );
+            }
+        }
+        "vars" => match v.into_inner() {
+            DeValue::Table(t) => {
+                for (name, value) in t {
+                    doc.vars.insert(name.get_ref().to_string(), value);
+                }
+            }
+            _ => diags.push(
+                Diagnostic::error("bad-value", "`vars` is a table")
+                    .label(k.span(), "expected `[vars]`"),
+            ),
+        },
+        "hosts" => match v.into_inner() {
+            DeValue::Table(t) => host_tables(t, doc, diags),
+            _ => diags.push(
+                Diagnostic::error("bad-value", "`hosts` is a table of host tables")
+                    .label(k.span(), "expected `[hosts.NAME]`"),
+            ),
+        },
+        "nodes" => match v.into_inner() {
+            DeValue::Table(t) => node_tables(t, dir, doc, diags),
+            _ => diags.push(
+                Diagnostic::error("bad-value", "`nodes` is a table of node tables")
+                    .label(k.span(), "expected `[nodes.ID]`"),
+            ),
+        },
+        other => diags.push(
+            Diagnostic::error("unknown-key", format!("unknown top-level key `{other}`"))
+                .label(k.span(), "not part of a graph file")
+                .help_opt(did_you_mean(other, TOP_LEVEL_KEYS.iter().copied()))
+                .help(format!("a graph file holds {}", list(TOP_LEVEL_KEYS))),
+        ),
     }
-    stack.pop();
-    Some(doc)
+}
+
+/// `[hosts.NAME]` tables.
+fn host_tables(t: DeTable<'static>, doc: &mut FileDoc, diags: &mut Vec<Diagnostic>) {
+    for (name, table) in t {
+        if !matches!(table.get_ref(), DeValue::Table(_)) {
+            diags.push(
+                Diagnostic::error(
+                    "bad-value",
+                    format!("host `{}` must be a table", name.get_ref()),
+                )
+                .label(name.span(), "expected `[hosts.NAME]` with its session"),
+            );
+            continue;
+        }
+        let span = name.span();
+        let name = name.into_inner().to_string();
+        if let Some(prev) = doc.hosts.iter().find(|h| h.0 == name) {
+            diags.push(
+                Diagnostic::error("duplicate-id", format!("host `{name}` is declared twice"))
+                    .label(span, "declared again here")
+                    .label(prev.1.clone(), "first declared here"),
+            );
+            continue;
+        }
+        doc.hosts.push((name, span, table));
+    }
+}
+
+/// `[nodes.ID]` tables.
+fn node_tables(t: DeTable<'static>, dir: &Path, doc: &mut FileDoc, diags: &mut Vec<Diagnostic>) {
+    for (id, table) in t {
+        let id_span = id.span();
+        if !matches!(table.get_ref(), DeValue::Table(_)) {
+            diags.push(
+                Diagnostic::error(
+                    "bad-value",
+                    format!("node `{}` must be a table", id.get_ref()),
+                )
+                .label(id_span, "expected `[nodes.ID]` with `operator = ...`"),
+            );
+            continue;
+        }
+        push_node(
+            &mut doc.nodes,
+            (
+                id.into_inner().to_string(),
+                id_span,
+                table,
+                dir.to_path_buf(),
+            ),
+            diags,
+        );
+    }
 }
 
 fn push_node(
@@ -461,30 +452,6 @@ fn push_node(
         return;
     }
     nodes.push(node);
-}
-
-/// Shifts every span in `v` by `base`, into the source map's global address space.
-pub fn rebase(v: Value, base: usize) -> Value {
-    let s = v.span();
-    let span = s.start + base..s.end + base;
-    let inner = match v.into_inner() {
-        DeValue::Table(t) => {
-            let mut out = DeTable::new();
-            for (k, v) in t {
-                let ks = k.span();
-                out.insert(
-                    Spanned::new(ks.start + base..ks.end + base, k.into_inner()),
-                    rebase(v, base),
-                );
-            }
-            DeValue::Table(out)
-        }
-        DeValue::Array(a) => {
-            DeValue::Array(a.into_iter().map(|e| rebase(e, base)).collect::<DeArray>())
-        }
-        other => other,
-    };
-    Spanned::new(span, inner)
 }
 
 /// Replaces `${name}` in strings. A string that is only `${name}` takes the variable's value
@@ -691,6 +658,7 @@ pub fn invalid_chunk(id: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::channel::Policy;
 
     fn load(text: &str, overrides: &[&str]) -> Result<GraphDef, Vec<Diagnostic>> {
         let mut sm = SourceMap::new();

@@ -1,5 +1,9 @@
-//! Graph files: loading, validation and drawing.
+//! Graph files: loading, validation and drawing, as one-way passes over [`def`]'s types:
+//! load (parse, `include`, `[vars]`) → `--set` overrides → `[record]` → deployment split
+//! ([`deploy`]) → validation passes (operators, configurations, edges, cycles, types) → the
+//! [`Plan`] that [`crate::exec::run`] runs.
 
+pub mod def;
 pub mod deploy;
 pub mod diagnostic;
 pub mod draw;
@@ -9,9 +13,10 @@ mod overrides;
 mod record;
 pub mod validate;
 
+pub use def::{GraphDef, HostDef, NodeDef};
 pub use deploy::Bridge;
 pub use diagnostic::{Diagnostic, SourceMap, Span};
-pub use load::{load_graph, load_graph_text, GraphDef, HostDef, NodeDef};
+pub use load::{load_graph, load_graph_text};
 pub use validate::{plan, Plan, PlannedEdge, PlannedNode};
 
 use crate::operator::Registry;

@@ -1,8 +1,8 @@
 //! `--set` overrides: `vars.NAME=value`, `record.KEY=value` and `NODE.KEY[.KEY]=value`, each
 //! parsed as TOML (or taken as a bare string) and pointed at on the command line when wrong.
 
+use super::def::{rebase, FileDoc, Value};
 use super::diagnostic::{did_you_mean, Diagnostic, SourceMap, Span};
-use super::load::{rebase, FileDoc, Value};
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 

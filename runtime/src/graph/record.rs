@@ -1,25 +1,11 @@
 //! `[record]`: recording edges without editing the nodes.
 
+use super::def::{EdgeDef, GraphDef, InputDef, NodeDef, RecordDef, Value, DEFAULT_CAPACITY};
 use super::diagnostic::{Diagnostic, Span};
-use super::load::{EdgeDef, GraphDef, InputDef, NodeDef, Value, DEFAULT_CAPACITY};
-use crate::exec::{Merge, Policy};
+use crate::channel::{Merge, Policy};
 use std::path::{Path, PathBuf};
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
-
-/// `[record] path = "run.mcap"  edges = ["sonar.pings", ...]` (all connected outputs when
-/// `edges` is absent).
-#[derive(Debug, Clone)]
-pub struct RecordDef {
-    pub path: String,
-    /// Further keys, passed to the recorder as parameters (`chunk_size_bytes`).
-    pub params: Vec<(Spanned<toml::de::DeString<'static>>, Value)>,
-    pub edges: Option<Vec<(String, Span)>>,
-    pub span: Span,
-    pub base_dir: PathBuf,
-    /// `host = "..."`: where the recorder runs in a deployment.
-    pub host: Option<(String, Span)>,
-}
 
 impl GraphDef {
     /// Adds a node of `operator` (a recorder such as `sink.mcap`) that writes `path` and takes

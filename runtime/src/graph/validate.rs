@@ -2,12 +2,13 @@
 //! edges resolved, types checked, cycles and loose ends found. Every problem becomes a
 //! [`Diagnostic`] pointing into the graph file; nothing runs until there are none.
 
+use super::def::{GraphDef, NodeDef, Value};
 use super::diagnostic::{did_you_mean, Diagnostic};
-use super::load::{GraphDef, NodeDef};
+use crate::channel::{Merge, Policy};
 use crate::clock::{ClockMode, Rate};
-use crate::exec::{Merge, Policy};
 use crate::message::MsgType;
-use crate::operator::{BuildContext, BuildError, Kind, NodeImpl, OperatorSpec, PortType, Registry};
+use crate::operator::{BuildContext, BuildError, Kind, NodeImpl, OperatorSpec, Registry};
+use crate::ports::{PortSpec, PortType};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -20,7 +21,7 @@ pub struct PlannedNode {
     pub merge: Merge,
     pub host: Option<String>,
     /// Output ports: the operator's, or the ones its configuration chose.
-    pub outputs: Vec<crate::operator::PortSpec>,
+    pub outputs: Vec<crate::ports::PortSpec>,
     /// Resolved type of each output port (None: not determinable, e.g. unconnected generic).
     pub output_types: Vec<Option<MsgType>>,
     /// Resolved type of each input port.
@@ -69,16 +70,54 @@ impl Plan {
     }
 }
 
-/// Looks up operators, builds every node from its configuration and checks the wiring.
+/// Validates a graph: each pass below adds its diagnostics; the plan is made only when there
+/// are none.
 pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>> {
     let mut diags = Vec::new();
-    let ids: Vec<&str> = def.nodes.iter().map(|n| n.id.as_str()).collect();
-    let index: HashMap<&str, usize> = ids.iter().enumerate().map(|(i, id)| (*id, i)).collect();
-
-    // Operators.
-    let specs: Vec<Option<Arc<OperatorSpec>>> = def
+    let specs = operators_pass(&def, registry, &mut diags);
+    let imps = configs_pass(&def, &specs, registry, &mut diags);
+    let outs = output_ports(&specs, &imps);
+    let wiring = edges_pass(&def, &specs, &outs, &mut diags);
+    cycles_pass(&def, &wiring, &mut diags);
+    let types = types_pass(&def, &specs, &imps, &outs, &wiring, &mut diags);
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    let nodes = def
         .nodes
-        .iter()
+        .into_iter()
+        .zip(specs)
+        .zip(imps)
+        .zip(types.outputs.into_iter().zip(types.inputs))
+        .zip(outs)
+        .filter_map(|((((n, spec), imp), (out_types, ins)), outputs)| {
+            Some(PlannedNode {
+                outputs,
+                id: n.id,
+                spec: spec?,
+                imp: imp?,
+                rate: n.rate.map(|r| r.0).unwrap_or_default(),
+                merge: n.merge,
+                host: n.placement.map(|p| p.0),
+                output_types: out_types,
+                input_types: ins,
+            })
+        })
+        .collect();
+    Ok(Plan {
+        name: def.name,
+        description: def.description,
+        clock: def.clock,
+        nodes,
+        edges: wiring.edges,
+    })
+}
+
+type Specs = Vec<Option<Arc<OperatorSpec>>>;
+
+/// Pass 1: every node's operator exists.
+fn operators_pass(def: &GraphDef, registry: &Registry, diags: &mut Vec<Diagnostic>) -> Specs {
+    (def.nodes.iter())
         .map(|n| {
             let spec = registry.get(&n.operator).cloned();
             if spec.is_none() {
@@ -94,16 +133,20 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
             }
             spec
         })
-        .collect();
+        .collect()
+}
 
-    // Configurations.
-    let mut imps: Vec<Option<NodeImpl>> = Vec::new();
+/// Pass 2: every node's configuration builds (and `rate` is only on sources).
+fn configs_pass(
+    def: &GraphDef,
+    specs: &Specs,
+    registry: &Registry,
+    diags: &mut Vec<Diagnostic>,
+) -> Vec<Option<NodeImpl>> {
     let types = registry.message_types();
-    for (n, spec) in def.nodes.iter().zip(&specs) {
-        imps.push(
-            spec.as_ref()
-                .and_then(|s| build_node(n, s, &types, &mut diags)),
-        );
+    let mut imps = Vec::with_capacity(def.nodes.len());
+    for (n, spec) in def.nodes.iter().zip(specs) {
+        imps.push(spec.as_ref().and_then(|s| build_node(n, s, &types, diags)));
         if let (Some(spec), Some((_, span))) = (spec, &n.rate) {
             if spec.kind != Kind::Source {
                 diags.push(
@@ -115,49 +158,50 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
             }
         }
     }
+    imps
+}
 
-    // Output ports of each node (declared, or chosen by its configuration).
-    let outs: Vec<Vec<crate::operator::PortSpec>> = specs
+/// The output ports of each node: declared, or chosen by its configuration.
+fn output_ports(specs: &Specs, imps: &[Option<NodeImpl>]) -> Vec<Vec<PortSpec>> {
+    specs
         .iter()
-        .zip(&imps)
+        .zip(imps)
         .map(|(s, imp)| {
             imp.as_ref()
                 .and_then(|i| i.dynamic_outputs())
                 .or_else(|| s.as_ref().map(|s| s.outputs.clone()))
                 .unwrap_or_default()
         })
-        .collect();
+        .collect()
+}
 
-    // Edges.
-    let mut edges = Vec::new();
-    let mut edge_spans = Vec::new();
+/// The resolved edges, with the declaration each came from.
+struct Wiring {
+    edges: Vec<PlannedEdge>,
+    declared: Vec<super::def::EdgeDef>,
+}
+
+/// Pass 3: every edge names a node and ports that exist; inputs are fed once (unless they take
+/// many) and none required is left unconnected.
+fn edges_pass(
+    def: &GraphDef,
+    specs: &Specs,
+    outs: &[Vec<PortSpec>],
+    diags: &mut Vec<Diagnostic>,
+) -> Wiring {
+    let index: HashMap<&str, usize> = (def.nodes.iter().enumerate())
+        .map(|(i, n)| (n.id.as_str(), i))
+        .collect();
+    let mut wiring = Wiring {
+        edges: Vec::new(),
+        declared: Vec::new(),
+    };
     let mut fed: HashMap<(usize, usize), usize> = HashMap::new();
     for (ni, n) in def.nodes.iter().enumerate() {
         let Some(spec) = &specs[ni] else { continue };
         for input in &n.inputs {
             let Some((pi, port)) = spec.input(&input.port) else {
-                let d = Diagnostic::error(
-                    "unknown-port",
-                    format!("`{}` has no input `{}`", spec.name, input.port),
-                )
-                .label(input.port_span.clone(), "no such input");
-                let d = if spec.inputs.is_empty() {
-                    d.help(format!(
-                        "`{}` is a {} and takes no inputs",
-                        spec.name,
-                        spec.kind.as_str()
-                    ))
-                } else {
-                    d.help_opt(did_you_mean(
-                        &input.port,
-                        spec.inputs.iter().map(|p| p.name),
-                    ))
-                    .help(format!(
-                        "its inputs are {}",
-                        port_list(spec.inputs.iter().map(|p| p.name))
-                    ))
-                };
-                diags.push(d);
+                diags.push(unknown_input(spec, input));
                 continue;
             };
             for e in &input.edges {
@@ -182,7 +226,10 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                             format!("unknown node `{}`", e.from_node),
                         )
                         .label(e.from_span.clone(), "no node with this id")
-                        .help_opt(did_you_mean(&e.from_node, ids.iter().copied())),
+                        .help_opt(did_you_mean(
+                            &e.from_node,
+                            def.nodes.iter().map(|n| n.id.as_str()),
+                        )),
                     );
                     continue;
                 };
@@ -190,37 +237,19 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
                     continue;
                 };
                 let Some(po) = outs[src].iter().position(|p| p.name == e.from_port) else {
-                    let d = Diagnostic::error(
-                        "unknown-port",
-                        format!(
-                            "node `{}` ({}) has no output `{}`",
-                            e.from_node, src_spec.name, e.from_port
-                        ),
-                    )
-                    .label(e.from_span.clone(), "no such output");
-                    let d = if outs[src].is_empty() {
-                        d.help(format!("`{}` is a sink and has no outputs", src_spec.name))
-                    } else {
-                        d.help_opt(did_you_mean(&e.from_port, outs[src].iter().map(|p| p.name)))
-                            .help(format!(
-                                "its outputs are {}",
-                                port_list(outs[src].iter().map(|p| p.name))
-                            ))
-                    };
-                    diags.push(d);
+                    diags.push(unknown_output(e, src_spec, &outs[src]));
                     continue;
                 };
-                edges.push(super::PlannedEdge {
+                wiring.edges.push(PlannedEdge {
                     from: (src, po),
                     to: (ni, pi),
                     capacity: e.capacity,
                     policy: e.policy,
                     feedback: e.feedback,
                 });
-                edge_spans.push(e.clone());
+                wiring.declared.push(e.clone());
             }
         }
-        // Inputs left unconnected.
         for (pi, port) in spec.inputs.iter().enumerate() {
             if !fed.contains_key(&(ni, pi)) && !port.optional {
                 diags.push(
@@ -241,141 +270,194 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
             }
         }
     }
+    wiring
+}
 
-    // Cycles (feedback edges excepted).
-    if let Some(cycle) = find_cycle(def.nodes.len(), &edges) {
-        let names: Vec<&str> = cycle.iter().map(|&e| ids[edges[e].from.0]).collect();
-        let last = *cycle.last().unwrap_or(&0);
-        let path = names
-            .iter()
-            .chain(std::iter::once(&names[0]))
-            .copied()
-            .collect::<Vec<_>>()
-            .join(" -> ");
-        diags.push(
-            Diagnostic::error("cycle", format!("the graph has a cycle: {path}"))
-                .label(edge_spans[last].span.clone(), "this edge closes the cycle")
-                .help("mark an edge `{ from = \"...\", feedback = true }` if the loop is intended"),
-        );
+fn unknown_input(spec: &OperatorSpec, input: &super::def::InputDef) -> Diagnostic {
+    let d = Diagnostic::error(
+        "unknown-port",
+        format!("`{}` has no input `{}`", spec.name, input.port),
+    )
+    .label(input.port_span.clone(), "no such input");
+    if spec.inputs.is_empty() {
+        d.help(format!(
+            "`{}` is a {} and takes no inputs",
+            spec.name,
+            spec.kind.as_str()
+        ))
+    } else {
+        d.help_opt(did_you_mean(
+            &input.port,
+            spec.inputs.iter().map(|p| p.name),
+        ))
+        .help(format!(
+            "its inputs are {}",
+            port_list(spec.inputs.iter().map(|p| p.name))
+        ))
     }
+}
 
-    // Types.
-    let mut output_types: Vec<Vec<Option<MsgType>>> =
-        outs.iter().map(|o| vec![None; o.len()]).collect();
-    let mut input_types: Vec<Vec<Option<MsgType>>> = specs
-        .iter()
-        .map(|s| {
-            s.as_ref()
-                .map(|s| vec![None; s.inputs.len()])
-                .unwrap_or_default()
-        })
+fn unknown_output(e: &super::def::EdgeDef, src: &OperatorSpec, outs: &[PortSpec]) -> Diagnostic {
+    let d = Diagnostic::error(
+        "unknown-port",
+        format!(
+            "node `{}` ({}) has no output `{}`",
+            e.from_node, src.name, e.from_port
+        ),
+    )
+    .label(e.from_span.clone(), "no such output");
+    if outs.is_empty() {
+        d.help(format!("`{}` is a sink and has no outputs", src.name))
+    } else {
+        d.help_opt(did_you_mean(&e.from_port, outs.iter().map(|p| p.name)))
+            .help(format!(
+                "its outputs are {}",
+                port_list(outs.iter().map(|p| p.name))
+            ))
+    }
+}
+
+/// Pass 4: no cycle but through edges marked `feedback`.
+fn cycles_pass(def: &GraphDef, wiring: &Wiring, diags: &mut Vec<Diagnostic>) {
+    let edges = &wiring.edges;
+    let Some(cycle) = find_cycle(def.nodes.len(), edges) else {
+        return;
+    };
+    let names: Vec<&str> = (cycle.iter())
+        .map(|&e| def.nodes[edges[e].from.0].id.as_str())
         .collect();
-    for _ in 0..=def.nodes.len() {
-        let mut changed = false;
-        for e in &edges {
-            if let Some(t) = output_types[e.from.0][e.from.1] {
-                if input_types[e.to.0][e.to.1].is_none() {
-                    input_types[e.to.0][e.to.1] = Some(t);
-                    changed = true;
-                }
-            }
-        }
-        for (ni, spec) in specs.iter().enumerate() {
-            let Some(spec) = spec else { continue };
-            for (po, port) in outs[ni].iter().enumerate() {
-                if output_types[ni][po].is_some() {
-                    continue;
-                }
-                let t = match port.ty {
-                    PortType::Is(t) => Some(t),
-                    PortType::SameAs(input) => {
-                        spec.input(input).and_then(|(pi, _)| input_types[ni][pi])
-                    }
-                    PortType::FromConfig => {
-                        imps[ni].as_ref().and_then(|i| i.output_type(port.name))
-                    }
-                    PortType::Any => None,
-                };
-                if t.is_some() {
-                    output_types[ni][po] = t;
-                    changed = true;
-                }
-            }
-        }
-        if !changed {
-            break;
-        }
-    }
-    for (e, def_edge) in edges.iter().zip(&edge_spans) {
-        let (Some(_), Some(dst_spec)) = (&specs[e.from.0], &specs[e.to.0]) else {
+    let last = *cycle.last().unwrap_or(&0);
+    let path = names
+        .iter()
+        .chain(std::iter::once(&names[0]))
+        .copied()
+        .collect::<Vec<_>>()
+        .join(" -> ");
+    diags.push(
+        Diagnostic::error("cycle", format!("the graph has a cycle: {path}"))
+            .label(
+                wiring.declared[last].span.clone(),
+                "this edge closes the cycle",
+            )
+            .help("mark an edge `{ from = \"...\", feedback = true }` if the loop is intended"),
+    );
+}
+
+/// The message type of every port, where it can be known.
+struct Types {
+    outputs: Vec<Vec<Option<MsgType>>>,
+    inputs: Vec<Vec<Option<MsgType>>>,
+}
+
+/// Pass 5: types flow along the edges (generic ports take theirs from what feeds them) and
+/// every edge carries what its input takes.
+fn types_pass(
+    def: &GraphDef,
+    specs: &Specs,
+    imps: &[Option<NodeImpl>],
+    outs: &[Vec<PortSpec>],
+    wiring: &Wiring,
+    diags: &mut Vec<Diagnostic>,
+) -> Types {
+    let types = propagate_types(specs, imps, outs, &wiring.edges);
+    for (e, declared) in wiring.edges.iter().zip(&wiring.declared) {
+        let Some(dst_spec) = &specs[e.to.0] else {
             continue;
         };
-        let Some(have) = output_types[e.from.0][e.from.1] else {
+        let Some(have) = types.outputs[e.from.0][e.from.1] else {
             continue;
         };
         let dst_port = &dst_spec.inputs[e.to.1];
         let want = match dst_port.ty {
             PortType::Is(t) => Some(t),
             // A generic input is bound by its first edge; later edges must agree.
-            PortType::SameAs(_) | PortType::FromConfig => input_types[e.to.0][e.to.1],
+            PortType::SameAs(_) | PortType::FromConfig => types.inputs[e.to.0][e.to.1],
             PortType::Any => None,
         };
-        if let Some(want) = want {
-            if want != have {
-                let src = format!("{}.{}", ids[e.from.0], outs[e.from.0][e.from.1].name);
-                let dst = format!("{}.{}", ids[e.to.0], dst_port.name);
-                diags.push(
-                    Diagnostic::error(
-                        "type-mismatch",
-                        format!(
-                            "type mismatch: output `{src}` gives `{}`, input `{dst}` takes `{}`",
-                            have.name, want.name
-                        ),
-                    )
-                    .label(
-                        def_edge.from_span.clone(),
-                        format!("`{src}` is `{}`", have.name),
-                    )
-                    .help(format!(
-                        "`{}` ({}) input `{}` takes `{}`; connect an output of that type",
-                        ids[e.to.0], dst_spec.name, dst_port.name, want.name
-                    )),
-                );
+        let Some(want) = want.filter(|w| *w != have) else {
+            continue;
+        };
+        let ids = |i: usize| def.nodes[i].id.as_str();
+        let src = format!("{}.{}", ids(e.from.0), outs[e.from.0][e.from.1].name);
+        let dst = format!("{}.{}", ids(e.to.0), dst_port.name);
+        diags.push(
+            Diagnostic::error(
+                "type-mismatch",
+                format!(
+                    "type mismatch: output `{src}` gives `{}`, input `{dst}` takes `{}`",
+                    have.name, want.name
+                ),
+            )
+            .label(
+                declared.from_span.clone(),
+                format!("`{src}` is `{}`", have.name),
+            )
+            .help(format!(
+                "`{}` ({}) input `{}` takes `{}`; connect an output of that type",
+                ids(e.to.0),
+                dst_spec.name,
+                dst_port.name,
+                want.name
+            )),
+        );
+    }
+    types
+}
+
+/// Resolves port types from the declared ones along the edges: an input takes the type of its
+/// first typed edge, a `SameAs` output the type of its input. A worklist visits each node again
+/// only when one of its inputs gained a type, so the work is linear in the graph's size.
+fn propagate_types(
+    specs: &Specs,
+    imps: &[Option<NodeImpl>],
+    outs: &[Vec<PortSpec>],
+    edges: &[PlannedEdge],
+) -> Types {
+    let mut t = Types {
+        outputs: outs.iter().map(|o| vec![None; o.len()]).collect(),
+        inputs: (specs.iter())
+            .map(|s| {
+                s.as_ref()
+                    .map(|s| vec![None; s.inputs.len()])
+                    .unwrap_or_default()
+            })
+            .collect(),
+    };
+    let mut from_node: Vec<Vec<usize>> = vec![Vec::new(); specs.len()];
+    for (i, e) in edges.iter().enumerate() {
+        from_node[e.from.0].push(i);
+    }
+    let mut work: Vec<usize> = (0..specs.len()).collect();
+    let mut queued = vec![true; specs.len()];
+    while let Some(ni) = work.pop() {
+        queued[ni] = false;
+        let Some(spec) = &specs[ni] else { continue };
+        for (po, port) in outs[ni].iter().enumerate() {
+            if t.outputs[ni][po].is_some() {
+                continue;
+            }
+            t.outputs[ni][po] = match port.ty {
+                PortType::Is(ty) => Some(ty),
+                PortType::SameAs(input) => spec.input(input).and_then(|(pi, _)| t.inputs[ni][pi]),
+                PortType::FromConfig => imps[ni].as_ref().and_then(|i| i.output_type(port.name)),
+                PortType::Any => None,
+            };
+        }
+        for &ei in &from_node[ni] {
+            let e = &edges[ei];
+            let Some(ty) = t.outputs[e.from.0][e.from.1] else {
+                continue;
+            };
+            if t.inputs[e.to.0][e.to.1].is_none() {
+                t.inputs[e.to.0][e.to.1] = Some(ty);
+                if !queued[e.to.0] {
+                    queued[e.to.0] = true;
+                    work.push(e.to.0);
+                }
             }
         }
     }
-
-    if !diags.is_empty() {
-        return Err(diags);
-    }
-    let nodes = def
-        .nodes
-        .into_iter()
-        .zip(specs)
-        .zip(imps)
-        .zip(output_types.into_iter().zip(input_types))
-        .zip(outs)
-        .filter_map(|((((n, spec), imp), (out_types, ins)), outputs)| {
-            Some(PlannedNode {
-                outputs,
-                id: n.id,
-                spec: spec?,
-                imp: imp?,
-                rate: n.rate.map(|r| r.0).unwrap_or_default(),
-                merge: n.merge,
-                host: n.placement.map(|p| p.0),
-                output_types: out_types,
-                input_types: ins,
-            })
-        })
-        .collect();
-    Ok(Plan {
-        name: def.name,
-        description: def.description,
-        clock: def.clock,
-        nodes,
-        edges,
-    })
+    t
 }
 
 fn port_list<'a>(names: impl Iterator<Item = &'a str>) -> String {
@@ -420,17 +502,35 @@ fn build_node(
             diags.push(d);
             None
         }
-        Err(BuildError::Invalid(message)) => {
-            diags.push(
-                Diagnostic::error(
-                    "invalid-config",
-                    format!("node `{}` ({}): {message}", n.id, spec.name),
-                )
-                .label(n.id_span.clone(), "in this node"),
+        Err(BuildError::Invalid(e)) => {
+            let d = Diagnostic::error(
+                "invalid-config",
+                format!("node `{}` ({}): {e}", n.id, spec.name),
             );
+            // Point at the key's value where the graph sets it; a default that was refused
+            // (or a refusal of the whole node) points at the node.
+            let d = match e.key.as_deref() {
+                Some(key) => match key_span(&n.params, key) {
+                    Some(span) => d.label(span, "invalid value"),
+                    None => d
+                        .label(n.id_span.clone(), format!("`{key}` takes its default here"))
+                        .help(format!("set `{key}` in this node")),
+                },
+                None => d.label(n.id_span.clone(), "in this node"),
+            };
+            diags.push(d);
             None
         }
     }
+}
+
+/// The span of the value of `key` (dotted for nested tables) in a node's parameters.
+fn key_span(params: &Value, key: &str) -> Option<std::ops::Range<usize>> {
+    let mut value = params;
+    for part in key.split('.') {
+        value = value.get_ref().get(part)?;
+    }
+    Some(value.span())
 }
 
 fn label_for(code: &str) -> &'static str {
@@ -460,46 +560,46 @@ fn classify_config_error(message: &str, names: &[&str]) -> (&'static str, Option
     ("invalid-parameter", None)
 }
 
-/// A cycle of non-feedback edges, as the edge indices along it.
-fn find_cycle(n: usize, edges: &[super::PlannedEdge]) -> Option<Vec<usize>> {
+/// A cycle of non-feedback edges, as the edge indices along it. Depth-first without recursion,
+/// so a graph of any depth is searched without overflowing the stack.
+fn find_cycle(n: usize, edges: &[PlannedEdge]) -> Option<Vec<usize>> {
     let mut out: Vec<Vec<usize>> = vec![Vec::new(); n];
     for (i, e) in edges.iter().enumerate() {
         if !e.feedback {
             out[e.from.0].push(i);
         }
     }
-    // 0 unvisited, 1 on stack, 2 done
+    // 0 unvisited, 1 on the path, 2 done
     let mut state = vec![0u8; n];
-    let mut path: Vec<usize> = Vec::new();
-    fn dfs(
-        v: usize,
-        out: &[Vec<usize>],
-        edges: &[super::PlannedEdge],
-        state: &mut [u8],
-        path: &mut Vec<usize>,
-    ) -> Option<Vec<usize>> {
-        state[v] = 1;
-        for &ei in &out[v] {
-            let w = edges[ei].to.0;
-            path.push(ei);
-            if state[w] == 1 {
-                let start = path.iter().position(|&p| edges[p].from.0 == w).unwrap_or(0);
-                return Some(path[start..].to_vec());
-            }
-            if state[w] == 0 {
-                if let Some(c) = dfs(w, out, edges, state, path) {
-                    return Some(c);
-                }
-            }
-            path.pop();
+    for root in 0..n {
+        if state[root] != 0 {
+            continue;
         }
-        state[v] = 2;
-        None
-    }
-    for v in 0..n {
-        if state[v] == 0 {
-            if let Some(c) = dfs(v, &out, edges, &mut state, &mut path) {
-                return Some(c);
+        // (node, next out-edge to look at); `path` holds the edges taken to reach the top.
+        let mut stack: Vec<(usize, usize)> = vec![(root, 0)];
+        let mut path: Vec<usize> = Vec::new();
+        state[root] = 1;
+        while let Some(&mut (v, ref mut next)) = stack.last_mut() {
+            let Some(&ei) = out[v].get(*next) else {
+                state[v] = 2;
+                stack.pop();
+                path.pop();
+                continue;
+            };
+            *next += 1;
+            let w = edges[ei].to.0;
+            match state[w] {
+                1 => {
+                    path.push(ei);
+                    let start = path.iter().position(|&p| edges[p].from.0 == w).unwrap_or(0);
+                    return Some(path[start..].to_vec());
+                }
+                0 => {
+                    state[w] = 1;
+                    path.push(ei);
+                    stack.push((w, 0));
+                }
+                _ => {}
             }
         }
     }

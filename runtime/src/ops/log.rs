@@ -1,10 +1,11 @@
 //! `util.log`: a sink that logs messages through `tracing`.
 
-use crate::exec::Outputs;
-use crate::message::Packet;
-use crate::operator::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
-};
+use crate::check::{self, ConfigError};
+use crate::error::OpError;
+use crate::io::Outputs;
+use crate::operator::{BuildContext, Kind, NodeImpl, Operator, Process};
+use crate::ports::PortSpec;
+use crate::ports::{Dynamic, In, Received};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -29,6 +30,8 @@ pub struct Log {
     seen: u64,
 }
 
+const IN: In<Dynamic> = In::new("in", "any messages, from any number of outputs").many();
+
 impl Operator for Log {
     const NAME: &'static str = "util.log";
     const SUMMARY: &'static str =
@@ -37,17 +40,10 @@ impl Operator for Log {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "in",
-            PortType::Any,
-            "any messages, from any number of outputs",
-        )
-        .many()]
+        vec![IN.spec()]
     }
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, String> {
-        if c.every == 0 {
-            return Err("`every` must be at least 1".into());
-        }
+    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::at_least("every", c.every, 1)?;
         Ok(NodeImpl::Process(Box::new(Log {
             node: ctx.node.clone(),
             every: c.every,
@@ -58,12 +54,8 @@ impl Operator for Log {
 
 #[async_trait]
 impl Process for Log {
-    async fn on_message(
-        &mut self,
-        _: usize,
-        packet: Packet,
-        _: &mut Outputs,
-    ) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+        let packet = &msg.packet;
         if self.seen.is_multiple_of(self.every) {
             tracing::info!(target: "sonarflow::log", node = %self.node, time = %packet.time, "{}", packet.type_name);
         }

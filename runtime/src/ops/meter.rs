@@ -1,10 +1,12 @@
 //! `util.meter`: message rate of a stream, per window of sensor time.
 
-use crate::exec::Outputs;
-use crate::message::{Message, Packet};
-use crate::operator::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
-};
+use crate::check::{self, ConfigError};
+use crate::error::OpError;
+use crate::io::Outputs;
+use crate::message::Message;
+use crate::operator::{BuildContext, Kind, NodeImpl, Operator, Process};
+use crate::ports::PortSpec;
+use crate::ports::{Dynamic, In, Out, Received};
 use crate::time::Timestamp;
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -46,6 +48,12 @@ pub struct MeterOp {
     count: u64,
 }
 
+const IN: In<Dynamic> = In::new("in", "the stream to measure");
+const OUT: Out<Meter> = Out::new(
+    "out",
+    "one Meter per window (windows with no message are emitted as 0)",
+);
+
 impl Operator for MeterOp {
     const NAME: &'static str = "util.meter";
     const SUMMARY: &'static str = "Counts messages per window of sensor time and emits the rate";
@@ -53,18 +61,13 @@ impl Operator for MeterOp {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "the stream to measure")]
+        vec![IN.spec()]
     }
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<Meter>(
-            "out",
-            "one Meter per window (windows with no message are emitted as 0)",
-        )]
+        vec![OUT.spec()]
     }
-    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if !(c.window_s > 0.0 && c.window_s.is_finite()) {
-            return Err(format!("`window_s` must be positive, got {}", c.window_s));
-        }
+    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::positive("window_s", c.window_s)?;
         Ok(NodeImpl::Process(Box::new(MeterOp {
             window_ns: (c.window_s * 1e9).round() as i64,
             start: None,
@@ -82,20 +85,15 @@ impl MeterOp {
             messages: self.count,
             rate_hz: self.count as f64 / window_s,
         };
-        out.send_msg(0, Timestamp(start + self.window_ns), m).await;
+        out.send(&OUT, Timestamp(start + self.window_ns), m).await;
         self.count = 0;
     }
 }
 
 #[async_trait]
 impl Process for MeterOp {
-    async fn on_message(
-        &mut self,
-        _: usize,
-        packet: Packet,
-        out: &mut Outputs,
-    ) -> Result<(), OpError> {
-        let t = packet.time.0;
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        let t = msg.time().0;
         let mut start = *self.start.get_or_insert(t);
         while t >= start + self.window_ns {
             self.emit(start, out).await;

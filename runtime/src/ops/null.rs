@@ -1,10 +1,11 @@
 //! `util.null`: a sink that accepts and counts everything.
 
-use crate::exec::Outputs;
-use crate::message::Packet;
-use crate::operator::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
-};
+use crate::check::ConfigError;
+use crate::error::OpError;
+use crate::io::Outputs;
+use crate::operator::{BuildContext, Kind, NodeImpl, Operator, Process};
+use crate::ports::PortSpec;
+use crate::ports::{Dynamic, In, Received};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -16,6 +17,8 @@ pub struct Config {}
 
 pub struct Null;
 
+const IN: In<Dynamic> = In::new("in", "any messages, from any number of outputs").many();
+
 impl Operator for Null {
     const NAME: &'static str = "util.null";
     const SUMMARY: &'static str =
@@ -24,21 +27,16 @@ impl Operator for Null {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "in",
-            PortType::Any,
-            "any messages, from any number of outputs",
-        )
-        .many()]
+        vec![IN.spec()]
     }
-    fn build(_: Config, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(_: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(Null)))
     }
 }
 
 #[async_trait]
 impl Process for Null {
-    async fn on_message(&mut self, _: usize, _: Packet, _: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, _: Received, _: &mut Outputs) -> Result<(), OpError> {
         Ok(())
     }
 }

@@ -1,10 +1,11 @@
 //! `util.passthrough`: forwards every message unchanged (the same `Arc`).
 
-use crate::exec::Outputs;
-use crate::message::Packet;
-use crate::operator::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
-};
+use crate::check::ConfigError;
+use crate::error::OpError;
+use crate::io::Outputs;
+use crate::operator::{BuildContext, Kind, NodeImpl, Operator, Process};
+use crate::ports::PortSpec;
+use crate::ports::{Dynamic, In, Out, Received};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -16,6 +17,9 @@ pub struct Config {}
 
 pub struct Passthrough;
 
+const IN: In<Dynamic> = In::new("in", "any message");
+const OUT: Out<Dynamic> = Out::new("out", "what came in").same_as("in");
+
 impl Operator for Passthrough {
     const NAME: &'static str = "util.passthrough";
     const SUMMARY: &'static str = "Forwards every message unchanged";
@@ -23,25 +27,20 @@ impl Operator for Passthrough {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "any message")]
+        vec![IN.spec()]
     }
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("out", PortType::SameAs("in"), "what came in")]
+        vec![OUT.spec()]
     }
-    fn build(_: Config, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(_: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(Passthrough)))
     }
 }
 
 #[async_trait]
 impl Process for Passthrough {
-    async fn on_message(
-        &mut self,
-        _: usize,
-        packet: Packet,
-        out: &mut Outputs,
-    ) -> Result<(), OpError> {
-        out.send(0, packet).await;
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        out.forward(&OUT, msg.packet).await;
         Ok(())
     }
 }

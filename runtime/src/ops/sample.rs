@@ -5,11 +5,13 @@
 //! at most once; messages overtaken before a tick are counted as discarded.
 
 use super::tick::Tick;
-use crate::exec::Outputs;
+use crate::check::ConfigError;
+use crate::error::OpError;
+use crate::io::Outputs;
 use crate::message::Packet;
-use crate::operator::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
-};
+use crate::operator::{BuildContext, Kind, NodeImpl, Operator, Process};
+use crate::ports::PortSpec;
+use crate::ports::{Dynamic, In, Out, Received};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -28,7 +30,9 @@ pub struct Sample {
     fresh: bool,
 }
 
-const IN: usize = 0;
+const IN: In<Dynamic> = In::new("in", "the stream to resample");
+const TRIGGER: In<Tick> = In::new("trigger", "when to emit (e.g. a util.tick)");
+const OUT: Out<Dynamic> = Out::new("out", "the newest `in` message at each tick").same_as("in");
 
 impl Operator for Sample {
     const NAME: &'static str = "util.sample";
@@ -37,19 +41,12 @@ impl Operator for Sample {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![
-            PortSpec::new("in", PortType::Any, "the stream to resample"),
-            PortSpec::of::<Tick>("trigger", "when to emit (e.g. a util.tick)"),
-        ]
+        vec![IN.spec(), TRIGGER.spec()]
     }
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "out",
-            PortType::SameAs("in"),
-            "the newest `in` message at each tick",
-        )]
+        vec![OUT.spec()]
     }
-    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
+    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         Ok(NodeImpl::Process(Box::new(Sample {
             repeat: c.repeat,
             held: None,
@@ -60,23 +57,18 @@ impl Operator for Sample {
 
 #[async_trait]
 impl Process for Sample {
-    async fn on_message(
-        &mut self,
-        input: usize,
-        packet: Packet,
-        out: &mut Outputs,
-    ) -> Result<(), OpError> {
-        if input == IN {
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        if msg.is(&IN) {
             if self.fresh {
                 out.discard(1);
             }
-            self.held = Some(packet);
+            self.held = Some(msg.packet);
             self.fresh = true;
             return Ok(());
         }
         if let Some(held) = &self.held {
             if self.fresh || self.repeat {
-                out.send(0, held.clone()).await;
+                out.forward(&OUT, held.clone()).await;
                 self.fresh = false;
             }
         }

@@ -3,11 +3,12 @@
 //! Decisions use message timestamps, not wall time, so the same input gives the same output.
 //! Every message it holds back is counted as discarded in the node metrics.
 
-use crate::exec::Outputs;
-use crate::message::Packet;
-use crate::operator::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, PortType, Process,
-};
+use crate::check::{self, ConfigError};
+use crate::error::OpError;
+use crate::io::Outputs;
+use crate::operator::{BuildContext, Kind, NodeImpl, Operator, Process};
+use crate::ports::PortSpec;
+use crate::ports::{Dynamic, In, Out, Received};
 use crate::time::Timestamp;
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -26,6 +27,9 @@ pub struct Throttle {
     last: Option<Timestamp>,
 }
 
+const IN: In<Dynamic> = In::new("in", "any message");
+const OUT: Out<Dynamic> = Out::new("out", "the thinned stream").same_as("in");
+
 impl Operator for Throttle {
     const NAME: &'static str = "util.throttle";
     const SUMMARY: &'static str = "Passes at most `max_rate_hz` messages per second of sensor time";
@@ -33,22 +37,13 @@ impl Operator for Throttle {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![PortSpec::new("in", PortType::Any, "any message")]
+        vec![IN.spec()]
     }
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::new(
-            "out",
-            PortType::SameAs("in"),
-            "the thinned stream",
-        )]
+        vec![OUT.spec()]
     }
-    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, String> {
-        if !(c.max_rate_hz > 0.0 && c.max_rate_hz.is_finite()) {
-            return Err(format!(
-                "`max_rate_hz` must be positive, got {}",
-                c.max_rate_hz
-            ));
-        }
+    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::positive("max_rate_hz", c.max_rate_hz)?;
         Ok(NodeImpl::Process(Box::new(Throttle {
             min_gap_ns: (1e9 / c.max_rate_hz).round() as i64,
             last: None,
@@ -58,18 +53,14 @@ impl Operator for Throttle {
 
 #[async_trait]
 impl Process for Throttle {
-    async fn on_message(
-        &mut self,
-        _: usize,
-        packet: Packet,
-        out: &mut Outputs,
-    ) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        let packet = msg.packet;
         let due = self
             .last
             .is_none_or(|last| packet.time.0 - last.0 >= self.min_gap_ns);
         if due {
             self.last = Some(packet.time);
-            out.send(0, packet).await;
+            out.forward(&OUT, packet).await;
         } else {
             out.discard(1);
         }

@@ -1,10 +1,13 @@
 //! `util.tick`: a timer and counter source.
 
+use crate::check::{self, ConfigError};
 use crate::clock::ClockMode;
+use crate::error::OpError;
+use crate::io::SourceContext;
 use crate::message::Message;
-use crate::operator::{
-    BuildContext, Kind, NodeImpl, OpError, Operator, PortSpec, Source, SourceContext,
-};
+use crate::operator::{BuildContext, Kind, NodeImpl, Operator, Source};
+use crate::ports::Out;
+use crate::ports::PortSpec;
 use crate::time::Timestamp;
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -47,6 +50,8 @@ pub struct TickSource {
     config: Config,
 }
 
+const OUT: Out<Tick> = Out::new("out", "one Tick per period");
+
 impl Operator for TickSource {
     const NAME: &'static str = "util.tick";
     const SUMMARY: &'static str = "Emits a counter every `period_s` of sensor time, `count` times";
@@ -54,16 +59,11 @@ impl Operator for TickSource {
     type Config = Config;
 
     fn outputs() -> Vec<PortSpec> {
-        vec![PortSpec::of::<Tick>("out", "one Tick per period")]
+        vec![OUT.spec()]
     }
 
-    fn build(config: Config, _ctx: &BuildContext) -> Result<NodeImpl, String> {
-        if !(config.period_s > 0.0 && config.period_s.is_finite()) {
-            return Err(format!(
-                "`period_s` must be positive, got {}",
-                config.period_s
-            ));
-        }
+    fn build(config: Config, _ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::positive("period_s", config.period_s)?;
         Ok(NodeImpl::Source(Box::new(TickSource { config })))
     }
 }
@@ -87,7 +87,7 @@ impl Source for TickSource {
             if !ctx.pace(t).await {
                 break;
             }
-            ctx.out.send_msg(0, t, Tick { seq }).await;
+            ctx.out.send(&OUT, t, Tick { seq }).await;
             ctx.advance(1);
             seq += 1;
         }
