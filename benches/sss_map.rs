@@ -111,7 +111,6 @@ fn keep_freed_memory() {
 fn main() {
     let mut c = Criterion::default().configure_from_args();
     let all = swaths(1000);
-    let params = MapConfig::default();
     let mut ws = Workspace::default();
     let default_alloc: Vec<Duration> = [100usize, 500, 1000]
         .iter()
@@ -123,6 +122,30 @@ fn main() {
         })
         .collect();
     keep_freed_memory();
+    criterion_rows(&mut c, &all);
+    c.final_summary();
+    let refs100: Vec<&SidescanPing> = all[..100].iter().collect();
+    let t_orig = best_of(1, || {
+        map(&refs100, Method::Original, &mut ws);
+    });
+    let rows = table_rounds(&all, &mut ws);
+    print_table2(&rows, &default_alloc, t_orig, &paper_grid(&refs100));
+    let ours = map(&refs100, Method::Proposed, &mut ws);
+    let orig = map(&refs100, Method::Original, &mut ws);
+    println!("\nTable III analogue (100 swaths)     (3)        (5)        (8)");
+    println!(
+        "original probabilistic     {:>10} {:>10} {:>10}",
+        orig.eq3, orig.eq5, orig.eq8
+    );
+    println!(
+        "ours                       {:>10} {:>10} {:>10}",
+        ours.eq3, ours.eq5, ours.eq8
+    );
+}
+
+/// Criterion's own figures for each size, each variant timed on its own.
+fn criterion_rows(c: &mut Criterion, all: &[SidescanPing]) {
+    let params = MapConfig::default();
     let mut g = c.benchmark_group("sss_map");
     g.sample_size(10);
     g.measurement_time(Duration::from_secs(5));
@@ -140,15 +163,13 @@ fn main() {
         });
     }
     g.finish();
-    c.final_summary();
+}
 
-    // The table: seven rounds, each mapping 100, 500 and 1000 swaths in turn with every
-    // variant (kNN in the first three), so that all sizes meet the same state of this shared
-    // machine; each figure is the best of its rounds.
-    let refs100: Vec<&SidescanPing> = all[..100].iter().collect();
-    let t_orig = best_of(1, || {
-        map(&refs100, Method::Original, &mut ws);
-    });
+/// The table: seven rounds, each mapping 100, 500 and 1000 swaths in turn with every variant
+/// (kNN in the first three), so that all sizes meet the same state of this shared machine;
+/// each figure is the best of its rounds.
+fn table_rounds(all: &[SidescanPing], ws: &mut Workspace) -> Vec<Row> {
+    let params = MapConfig::default();
     let sizes = [100usize, 500, 1000];
     let mut rows: Vec<Row> = sizes
         .map(|n| {
@@ -166,23 +187,27 @@ fn main() {
         for (row, &n) in rows.iter_mut().zip(&sizes) {
             let refs: Vec<&SidescanPing> = all[..n].iter().collect();
             row.1 = row.1.min(time(|| {
-                map(&refs, Method::Proposed, &mut ws);
+                map(&refs, Method::Proposed, ws);
             }));
             if round < 3 {
                 row.2 = row.2.min(time(|| {
-                    map(&refs, Method::Knn, &mut ws);
+                    map(&refs, Method::Knn, ws);
                 }));
             }
             row.3 = row.3.min(time(|| {
-                map_batch_in(&refs, &params, 0, Method::Proposed, &mut ws);
+                map_batch_in(&refs, &params, 0, Method::Proposed, ws);
             }));
             evict(&mut junk, round);
             row.4 = row.4.min(time(|| {
-                map(&refs, Method::Proposed, &mut ws);
+                map(&refs, Method::Proposed, ws);
             }));
         }
     }
-    let g100 = paper_grid(&refs100);
+    rows
+}
+
+/// Table II beside the paper's, and the ratios the targets are stated in.
+fn print_table2(rows: &[Row], default_alloc: &[Duration], t_orig: Duration, g100: &Grid) {
     println!(
         "\nTable II analogue (ms), paper's grid ({} x {} cells for 100 swaths; paper 617 x 655)",
         g100.rows, g100.cols
@@ -212,7 +237,7 @@ fn main() {
     );
     println!("paper, ours (i5)            67.1     322.0     908.0");
     let paper = [67.1, 322.0, 908.0];
-    for (((n, ours, ..), p), plain) in rows.iter().zip(paper).zip(&default_alloc) {
+    for (((n, ours, ..), p), plain) in rows.iter().zip(paper).zip(default_alloc) {
         println!(
             "ratio: paper / ours at n={n}: {:.1}x faster (target >= 10); {:.1}x with freed memory returned to the kernel",
             p / ms(*ours),
@@ -227,17 +252,5 @@ fn main() {
     println!(
         "ratio: original / ours at n=100 = {:.0}x (target >= 100)",
         t_orig.as_secs_f64() / rows[0].1.as_secs_f64()
-    );
-
-    let ours = map(&refs100, Method::Proposed, &mut ws);
-    let orig = map(&refs100, Method::Original, &mut ws);
-    println!("\nTable III analogue (100 swaths)     (3)        (5)        (8)");
-    println!(
-        "original probabilistic     {:>10} {:>10} {:>10}",
-        orig.eq3, orig.eq5, orig.eq8
-    );
-    println!(
-        "ours                       {:>10} {:>10} {:>10}",
-        ours.eq3, ours.eq5, ours.eq8
     );
 }

@@ -84,42 +84,8 @@ pub fn sweep(registry: &Registry, s: &Sweep) -> Result<(), String> {
     let mut rows: Vec<(String, Vec<(String, f64)>)> = Vec::new();
     let mut series: Vec<Vec<[f64; 2]>> = Vec::new();
     for v in &values {
-        let mut set = s.set.to_vec();
-        set.push(format!("vars.{name}={v}"));
-        let mut sources = SourceMap::new();
-        let plan =
-            sonarflow::load_plan(s.graph, &set, None, registry, &mut sources).map_err(|diags| {
-                diags
-                    .iter()
-                    .map(|d| d.render(&sources))
-                    .collect::<Vec<_>>()
-                    .join("\n")
-            })?;
         let started = std::time::Instant::now();
-        let report = runtime.block_on(rt::run(plan, rt::RunOptions::default()));
-        if !report.ok() {
-            let why: Vec<String> = report
-                .failures
-                .iter()
-                .map(|f| format!("node `{}` ({}): {}", f.node, f.operator, f.error))
-                .collect();
-            return Err(format!("run {name} = {v} failed: {}", why.join("; ")));
-        }
-        let path = PathBuf::from(s.collect.replace(&format!("{{{name}}}"), v));
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            format!(
-                "run {name} = {v}: cannot read the result `{}`: {e}",
-                path.display()
-            )
-        })?;
-        let json: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
-            format!(
-                "run {name} = {v}: `{}` is not JSON: {e} (line {}, column {})",
-                path.display(),
-                e.line(),
-                e.column()
-            )
-        })?;
+        let json = run_one(registry, &runtime, s, &name, v)?;
         if let Some(arr) = json.get("series").and_then(|x| x.as_array()) {
             series.push(
                 arr.iter()
@@ -139,7 +105,88 @@ pub fn sweep(registry: &Registry, s: &Sweep) -> Result<(), String> {
         );
         rows.push((v.clone(), fields));
     }
-    // The fields every run has, in the first run's order.
+    let summary = summarise(&rows, &name);
+    if let Some(path) = s.summary {
+        let runs: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(v, f)| {
+                let fields: serde_json::Map<String, serde_json::Value> =
+                    f.iter().map(|(k, x)| (k.clone(), (*x).into())).collect();
+                serde_json::json!({ "value": v, "fields": fields })
+            })
+            .collect();
+        let doc = serde_json::json!({
+            "graph": s.graph.display().to_string(),
+            "var": name,
+            "runs": runs,
+            "summary": summary,
+        });
+        write(path, serde_json::to_string_pretty(&doc).unwrap_or_default())?;
+    }
+    if let Some(path) = s.series_png {
+        if series.is_empty() {
+            return Err(format!(
+                "`--series-png`: the collected files have no `series` ({})",
+                s.collect
+            ));
+        }
+        let img = sonarflow_operators::eval::trajectory_plot::render_errors(&series);
+        sonarflow_operators::sinks::save_png(img.into(), path).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// Runs the graph once with `vars.NAME = v` and reads its JSON result.
+fn run_one(
+    registry: &Registry,
+    runtime: &tokio::runtime::Runtime,
+    s: &Sweep,
+    name: &str,
+    v: &str,
+) -> Result<serde_json::Value, String> {
+    let mut set = s.set.to_vec();
+    set.push(format!("vars.{name}={v}"));
+    let mut sources = SourceMap::new();
+    let plan =
+        sonarflow::load_plan(s.graph, &set, None, registry, &mut sources).map_err(|diags| {
+            diags
+                .iter()
+                .map(|d| d.render(&sources))
+                .collect::<Vec<_>>()
+                .join("\n")
+        })?;
+    let report = runtime.block_on(rt::run(plan, rt::RunOptions::default()));
+    if !report.ok() {
+        let why: Vec<String> = report
+            .failures
+            .iter()
+            .map(|f| format!("node `{}` ({}): {}", f.node, f.operator, f.error))
+            .collect();
+        return Err(format!("run {name} = {v} failed: {}", why.join("; ")));
+    }
+    let path = PathBuf::from(s.collect.replace(&format!("{{{name}}}"), v));
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        format!(
+            "run {name} = {v}: cannot read the result `{}`: {e}",
+            path.display()
+        )
+    })?;
+    serde_json::from_str(&text).map_err(|e| {
+        format!(
+            "run {name} = {v}: `{}` is not JSON: {e} (line {}, column {})",
+            path.display(),
+            e.line(),
+            e.column()
+        )
+    })
+}
+
+/// Prints mean, sd, min and max of the fields every run has (in the first run's order) and
+/// returns them as JSON.
+fn summarise(
+    rows: &[(String, Vec<(String, f64)>)],
+    name: &str,
+) -> serde_json::Map<String, serde_json::Value> {
     let names: Vec<String> = rows[0]
         .1
         .iter()
@@ -169,34 +216,7 @@ pub fn sweep(registry: &Registry, s: &Sweep) -> Result<(), String> {
             serde_json::json!({"mean": mean, "sd": sd, "min": min, "max": max}),
         );
     }
-    if let Some(path) = s.summary {
-        let runs: Vec<serde_json::Value> = rows
-            .iter()
-            .map(|(v, f)| {
-                let fields: serde_json::Map<String, serde_json::Value> =
-                    f.iter().map(|(k, x)| (k.clone(), (*x).into())).collect();
-                serde_json::json!({ "value": v, "fields": fields })
-            })
-            .collect();
-        let doc = serde_json::json!({
-            "graph": s.graph.display().to_string(),
-            "var": name,
-            "runs": runs,
-            "summary": summary,
-        });
-        write(path, serde_json::to_string_pretty(&doc).unwrap_or_default())?;
-    }
-    if let Some(path) = s.series_png {
-        if series.is_empty() {
-            return Err(format!(
-                "`--series-png`: the collected files have no `series` ({})",
-                s.collect
-            ));
-        }
-        let img = sonarflow_operators::eval::trajectory_plot::render_errors(&series);
-        sonarflow_operators::sinks::save_png(img.into(), path).map_err(|e| e.to_string())?;
-    }
-    Ok(())
+    summary
 }
 
 fn write(path: &Path, text: String) -> Result<(), String> {

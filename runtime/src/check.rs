@@ -121,6 +121,18 @@ pub fn in_left_open_range(key: &str, x: f64, lo: f64, hi: f64) -> Result<(), Con
     }
 }
 
+/// `x` (parameter `key`) must not exceed `limit` (parameter `limit_key`).
+pub fn not_above(key: &str, x: f64, limit_key: &str, limit: f64) -> Result<(), ConfigError> {
+    if x <= limit {
+        Ok(())
+    } else {
+        Err(ConfigError::key(
+            key,
+            format!("must not exceed `{limit_key}` ({limit}), got {x}"),
+        ))
+    }
+}
+
 /// A count of at least `min`.
 pub fn at_least<N: PartialOrd + fmt::Display>(key: &str, n: N, min: N) -> Result<(), ConfigError> {
     if n >= min {
@@ -175,5 +187,10 @@ mod tests {
         assert!(at_least("k", 0usize, 1).is_err() && at_least("k", 1usize, 1).is_ok());
         assert!(count_in("n", 5u32, 1, 4).is_err());
         assert_eq!(ConfigError::node("x").to_string(), "x");
+        assert!(not_above("lo", 1.0, "hi", 1.0).is_ok());
+        assert_eq!(
+            not_above("lo", 2.0, "hi", 1.0).unwrap_err().to_string(),
+            "`lo`: must not exceed `hi` (1), got 2"
+        );
     }
 }

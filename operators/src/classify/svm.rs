@@ -92,70 +92,106 @@ pub struct Solution {
 /// Solves the C-SVC dual for points `x` with labels `y` (±1) by SMO (libsvm's `Solver`).
 pub fn solve(x: &[&[f64]], y: &[f64], p: &TrainParams) -> Solution {
     let l = x.len();
-    let c = p.c;
     // The kernel matrix, once: these problems are small (hundreds of points).
     let k: Vec<f64> = (0..l * l)
         .map(|ij| p.kernel.eval(x[ij / l], x[ij % l]))
         .collect();
-    let q = |i: usize, j: usize| y[i] * y[j] * k[i * l + j];
+    let smo = Smo { k, y, l, c: p.c };
     let mut alpha = vec![0.0; l];
     let mut grad = vec![-1.0; l]; // ∇ = Qα − e at α = 0
-    let tau = 1e-12;
-    let upper = |a: f64| a >= c;
-    let lower = |a: f64| a <= 0.0;
     let max_iter = p.max_iter.min((100 * l).max(10_000_000));
     let mut iter = 0;
     while iter < max_iter {
-        // Working set selection (WSS 3): i maximises the violation −yᵢ∇ᵢ over I_up ...
+        let Some((i, j, gap)) = smo.working_set(&alpha, &grad) else {
+            break;
+        };
+        if gap < p.eps {
+            break;
+        }
+        iter += 1;
+        let (ai, aj) = (alpha[i], alpha[j]);
+        smo.update_pair(&mut alpha, &grad, i, j);
+        let (di, dj) = (alpha[i] - ai, alpha[j] - aj);
+        for (t, g) in grad.iter_mut().enumerate() {
+            *g += smo.q(t, i) * di + smo.q(t, j) * dj;
+        }
+    }
+    Solution {
+        rho: smo.rho(&alpha, &grad),
+        alpha,
+        iterations: iter,
+    }
+}
+
+/// The SMO problem: the kernel matrix, the labels and the box [0, C].
+struct Smo<'a> {
+    k: Vec<f64>,
+    y: &'a [f64],
+    l: usize,
+    c: f64,
+}
+
+/// Smallest curvature used where the kernel gives none.
+const TAU: f64 = 1e-12;
+
+impl Smo<'_> {
+    fn q(&self, i: usize, j: usize) -> f64 {
+        self.y[i] * self.y[j] * self.k[i * self.l + j]
+    }
+    fn upper(&self, a: f64) -> bool {
+        a >= self.c
+    }
+    fn lower(a: f64) -> bool {
+        a <= 0.0
+    }
+
+    /// Working set selection (WSS 3): i maximises the violation −yᵢ∇ᵢ over I_up, j the largest
+    /// second-order decrease over I_low. Returns (i, j, the duality gap m − M).
+    fn working_set(&self, alpha: &[f64], grad: &[f64]) -> Option<(usize, usize, f64)> {
+        let (k, y, l) = (&self.k, self.y, self.l);
         let (mut gmax, mut gmax_i) = (f64::NEG_INFINITY, None);
         for t in 0..l {
             let in_up = if y[t] > 0.0 {
-                !upper(alpha[t])
+                !self.upper(alpha[t])
             } else {
-                !lower(alpha[t])
+                !Self::lower(alpha[t])
             };
             if in_up && -y[t] * grad[t] >= gmax {
                 gmax = -y[t] * grad[t];
                 gmax_i = Some(t);
             }
         }
-        // ... and j the largest second-order decrease over I_low.
+        let i = gmax_i?;
         let (mut gmax2, mut obj_min, mut gmin_j) = (f64::NEG_INFINITY, f64::INFINITY, None);
-        if let Some(i) = gmax_i {
-            for t in 0..l {
-                let in_low = if y[t] > 0.0 {
-                    !lower(alpha[t])
-                } else {
-                    !upper(alpha[t])
-                };
-                if !in_low {
-                    continue;
-                }
-                let yg = y[t] * grad[t];
-                gmax2 = gmax2.max(yg);
-                let grad_diff = gmax + yg;
-                if grad_diff > 0.0 {
-                    let quad = k[i * l + i] + k[t * l + t] - 2.0 * k[i * l + t];
-                    let obj = -(grad_diff * grad_diff) / if quad > 0.0 { quad } else { tau };
-                    if obj <= obj_min {
-                        obj_min = obj;
-                        gmin_j = Some(t);
-                    }
+        for t in 0..l {
+            let in_low = if y[t] > 0.0 {
+                !Self::lower(alpha[t])
+            } else {
+                !self.upper(alpha[t])
+            };
+            if !in_low {
+                continue;
+            }
+            let yg = y[t] * grad[t];
+            gmax2 = gmax2.max(yg);
+            let grad_diff = gmax + yg;
+            if grad_diff > 0.0 {
+                let quad = k[i * l + i] + k[t * l + t] - 2.0 * k[i * l + t];
+                let obj = -(grad_diff * grad_diff) / if quad > 0.0 { quad } else { TAU };
+                if obj <= obj_min {
+                    obj_min = obj;
+                    gmin_j = Some(t);
                 }
             }
         }
-        let (Some(i), Some(j)) = (gmax_i, gmin_j) else {
-            break;
-        };
-        if gmax + gmax2 < p.eps {
-            break;
-        }
-        iter += 1;
+        Some((i, gmin_j?, gmax + gmax2))
+    }
 
-        // The pair's update with clipping to the box (libsvm's two cases).
-        let (ai, aj) = (alpha[i], alpha[j]);
-        if y[i] != y[j] {
-            let quad = (k[i * l + i] + k[j * l + j] + 2.0 * q(i, j)).max(tau);
+    /// The pair's analytic update with clipping to the box (libsvm's two cases).
+    fn update_pair(&self, alpha: &mut [f64], grad: &[f64], i: usize, j: usize) {
+        let (k, l, c) = (&self.k, self.l, self.c);
+        if self.y[i] != self.y[j] {
+            let quad = (k[i * l + i] + k[j * l + j] + 2.0 * self.q(i, j)).max(TAU);
             let delta = (-grad[i] - grad[j]) / quad;
             let diff = alpha[i] - alpha[j];
             alpha[i] += delta;
@@ -179,7 +215,7 @@ pub fn solve(x: &[&[f64]], y: &[f64], p: &TrainParams) -> Solution {
                 alpha[i] = c + diff;
             }
         } else {
-            let quad = (k[i * l + i] + k[j * l + j] - 2.0 * q(i, j)).max(tau);
+            let quad = (k[i * l + i] + k[j * l + j] - 2.0 * self.q(i, j)).max(TAU);
             let delta = (grad[i] - grad[j]) / quad;
             let sum = alpha[i] + alpha[j];
             alpha[i] -= delta;
@@ -203,42 +239,36 @@ pub fn solve(x: &[&[f64]], y: &[f64], p: &TrainParams) -> Solution {
                 alpha[j] = sum;
             }
         }
-        let (di, dj) = (alpha[i] - ai, alpha[j] - aj);
-        for (t, g) in grad.iter_mut().enumerate() {
-            *g += q(t, i) * di + q(t, j) * dj;
-        }
     }
 
-    // ρ: the mean of yᵢ∇ᵢ over free αᵢ, or the middle of the interval the bounds allow.
-    let (mut ub, mut lb, mut sum, mut free) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0);
-    for t in 0..l {
-        let yg = y[t] * grad[t];
-        if upper(alpha[t]) {
-            if y[t] < 0.0 {
-                ub = ub.min(yg);
+    /// ρ: the mean of yᵢ∇ᵢ over free αᵢ, or the middle of the interval the bounds allow.
+    fn rho(&self, alpha: &[f64], grad: &[f64]) -> f64 {
+        let y = self.y;
+        let (mut ub, mut lb, mut sum, mut free) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0);
+        for t in 0..self.l {
+            let yg = y[t] * grad[t];
+            if self.upper(alpha[t]) {
+                if y[t] < 0.0 {
+                    ub = ub.min(yg);
+                } else {
+                    lb = lb.max(yg);
+                }
+            } else if Self::lower(alpha[t]) {
+                if y[t] > 0.0 {
+                    ub = ub.min(yg);
+                } else {
+                    lb = lb.max(yg);
+                }
             } else {
-                lb = lb.max(yg);
+                free += 1;
+                sum += yg;
             }
-        } else if lower(alpha[t]) {
-            if y[t] > 0.0 {
-                ub = ub.min(yg);
-            } else {
-                lb = lb.max(yg);
-            }
-        } else {
-            free += 1;
-            sum += yg;
         }
-    }
-    let rho = if free > 0 {
-        sum / free as f64
-    } else {
-        (ub + lb) / 2.0
-    };
-    Solution {
-        alpha,
-        rho,
-        iterations: iter,
+        if free > 0 {
+            sum / free as f64
+        } else {
+            (ub + lb) / 2.0
+        }
     }
 }
 

@@ -13,6 +13,22 @@
 //!   1/n (population); a ratio with an empty or zero denominator is 0.
 //! - The paper's indices run from 1; here bins run from 0, so "δ ∈ [1, x_w]" is bins 0..=x_w.
 
+use crate::msg::SonarBeam;
+
+/// Step 1 on a whole beam: the noise level of bin i is `noise_base + noise_per_m · r_i`, r_i
+/// the range of the bin's centre; the beam comes back in SNR.
+pub fn beam_snr(b: &SonarBeam, noise_base: f64, noise_per_m: f64) -> SonarBeam {
+    let noise: Vec<f32> = (0..b.bins.len())
+        .map(|i| (noise_base + noise_per_m * (i as f64 + 0.5) * b.bin_size_m) as f32)
+        .collect();
+    let v = snr(&b.bins, &noise);
+    SonarBeam {
+        bins: v.iter().map(|&x| x as f32).collect(),
+        snr: true,
+        ..b.clone()
+    }
+}
+
 /// eq. step 1: SNR per bin from the beam's samples and the noise level of each bin.
 pub fn snr(samples: &[f32], noise: &[f32]) -> Vec<f64> {
     samples

@@ -9,6 +9,19 @@ pub mod walls;
 
 use sonarflow_runtime::{MapNode, Registry};
 
+/// The noise level at the head of the simulated setting, in intensity units (`msis.snr`'s
+/// default).
+pub const NOISE_BASE: f64 = 4.0;
+/// The rise of the simulated setting's noise level per metre of range.
+pub const NOISE_PER_M: f64 = 0.4;
+
+fn default_noise_base() -> f64 {
+    NOISE_BASE
+}
+fn default_noise_per_m() -> f64 {
+    NOISE_PER_M
+}
+
 pub fn register(reg: &mut Registry) {
     reg.register::<MapNode<snr::Snr>>()
         .register::<MapNode<wall_candidates::WallCandidates>>()

@@ -164,13 +164,9 @@ impl Operator for WaterfallSink {
         check::in_range("low_percentile", c.low_percentile, 0.0, 100.0)?;
         check::in_range("high_percentile", c.high_percentile, 0.0, 100.0)?;
         if c.low_percentile >= c.high_percentile {
-            return Err(ConfigError::key(
-                "high_percentile",
-                format!(
-                    "must exceed `low_percentile` ({}), got {}",
-                    c.low_percentile, c.high_percentile
-                ),
-            ));
+            let (lo, hi) = (c.low_percentile, c.high_percentile);
+            let why = format!("must exceed `low_percentile` ({lo}), got {hi}");
+            return Err(ConfigError::key("high_percentile", why));
         }
         check::positive("gamma", c.gamma)?;
         check::at_least("every", c.every, 1)?;

@@ -29,7 +29,7 @@
 //!    the wall's local tangent ([`observation_noise`]); otherwise the fixed 6° beam pattern
 //!    makes the stationary hypothesis fit each revolution best.
 //! 3. **Correlated points.** A group's log likelihood is tempered by n^(−τ)
-//!    ([`FastSlamConfig::tempering`]): with the product over 5-25 points the effective
+//!    ([`FastSlamConfig::tempering`], in [`super::config`]): with the product over 5-25 points the effective
 //!    sample size fell to 1-10 of 2000 at each update and the filter degenerated.
 //!
 //! Association: the nearest landmark within `gate_m` (through the tiles), accepted when
@@ -38,6 +38,7 @@
 //!
 //! Frames: north-east, heading clockwise from north, bearings clockwise from the heading.
 
+pub use super::config::{FastSlamConfig, Motion};
 pub use super::landmark_map::{Landmark, LandmarkRef, Map, Sym2, TILE_MIN_M};
 use super::observation::{congruence, wrap};
 pub use super::observation::{ekf_update, observation_noise, EkfUpdate, PointNoise, PointObs};
@@ -52,86 +53,6 @@ pub struct Particle {
     pub vel: [f64; 2],
     pub log_w: f64,
     pub map: Arc<Map>,
-}
-
-/// How a particle moves between updates. Neither uses odometry.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Motion {
-    /// The paper's eq. (3): the pose itself takes a random step as large as the vehicle
-    /// could have moved (σ = largest speed · Δt, largest turn rate · Δt).
-    RandomWalk,
-    /// A random walk one level down: each particle carries a surge speed and a turn rate,
-    /// which take random steps (σ = `accel_m_s2` · Δt, `yaw_accel_rad_s2` · Δt) bounded by
-    /// the largest speed and turn rate, and the pose integrates them, plus a small drift
-    /// (`drift_m_s` · Δt) for sway and current. The vehicle's velocity is then estimated from
-    /// the walls alone, and each point is taken from the pose of its own time.
-    Velocity,
-}
-
-/// Parameters; the defaults are the paper's where it gives them (2000 particles) and ours,
-/// measured on the simulator (see the README), where it does not.
-#[derive(Clone, Debug, PartialEq)]
-pub struct FastSlamConfig {
-    pub particles: usize,
-    pub motion: Motion,
-    /// Largest speed over ground, m/s (eq. 3's step under the random walk; the bound of the
-    /// speed under the velocity walk). Default 0.5.
-    pub max_speed_m_s: f64,
-    /// Largest turn rate, rad/s. Default 0.07 (4°/s).
-    pub max_turn_rad_s: f64,
-    /// Random steps of the surge speed and the turn rate per second (velocity walk).
-    pub accel_m_s2: f64,
-    pub yaw_accel_rad_s2: f64,
-    /// Random drift of the position per second (velocity walk).
-    pub drift_m_s: f64,
-    /// Range and bearing noise of an observed point (1σ).
-    pub range_sigma_m: f64,
-    pub bearing_sigma_rad: f64,
-    /// Association gate: the nearest landmark within this distance is the candidate.
-    pub gate_m: f64,
-    /// Acceptance of the candidate: the innovation's squared Mahalanobis distance at most
-    /// this (9: 3σ). A point with no accepted landmark starts one.
-    pub gate_chi2: f64,
-    /// Along-wall spread of a point, as a fraction of the spacing to its neighbours (see
-    /// [`observation_noise`]).
-    pub footprint_fraction: f64,
-    /// The sonar's step between beams, rad (a lone point's piece of wall).
-    pub step_rad: f64,
-    /// The points of one group are not independent (they share the pose, and one wall's
-    /// map errors): a group of n points adds n^(−τ) times the sum of its points' log
-    /// likelihoods to a particle's weight. 0 treats them as independent (the textbook
-    /// product), 1 as one observation. Default 0.7.
-    pub tempering: f64,
-    /// Resample when N_eff falls below this fraction of the particles.
-    pub resample_fraction: f64,
-    /// Find the nearest landmark by scanning the whole map instead of the tiles (the
-    /// benchmark's baseline; same results).
-    pub linear_search: bool,
-    pub seed: u64,
-}
-
-impl Default for FastSlamConfig {
-    fn default() -> Self {
-        FastSlamConfig {
-            particles: 2000,
-            motion: Motion::Velocity,
-            max_speed_m_s: 0.5,
-            max_turn_rad_s: 4f64.to_radians(),
-            accel_m_s2: 0.05,
-            yaw_accel_rad_s2: 0.3f64.to_radians(),
-            drift_m_s: 0.05,
-            range_sigma_m: 0.3,
-            bearing_sigma_rad: 1.5f64.to_radians(),
-            gate_m: 1.5,
-            gate_chi2: 9.0,
-            footprint_fraction: 0.5,
-            step_rad: 6f64.to_radians(),
-            tempering: 0.7,
-            resample_fraction: 0.5,
-            linear_search: false,
-            seed: 1,
-        }
-    }
 }
 
 /// The filter.
@@ -237,13 +158,13 @@ impl FastSlam {
     pub fn predict(&mut self, dt_s: f64) {
         let c = &self.config;
         if c.motion == Motion::Velocity {
-            let (su, sw) = (c.accel_m_s2 * dt_s, c.yaw_accel_rad_s2 * dt_s);
+            let (su, sw) = (c.accel_m_s2 * dt_s, c.yaw_accel_rad_s2() * dt_s);
             let s_xy = c.drift_m_s * dt_s;
             for p in &mut self.particles {
                 p.vel[0] =
                     (p.vel[0] + su * self.rng.normal()).clamp(-c.max_speed_m_s, c.max_speed_m_s);
-                p.vel[1] =
-                    (p.vel[1] + sw * self.rng.normal()).clamp(-c.max_turn_rad_s, c.max_turn_rad_s);
+                p.vel[1] = (p.vel[1] + sw * self.rng.normal())
+                    .clamp(-c.max_turn_rad_s(), c.max_turn_rad_s());
                 let psi_mid = p.pose[2] + 0.5 * p.vel[1] * dt_s;
                 p.pose[0] += p.vel[0] * dt_s * psi_mid.cos() + s_xy * self.rng.normal();
                 p.pose[1] += p.vel[0] * dt_s * psi_mid.sin() + s_xy * self.rng.normal();
@@ -252,7 +173,7 @@ impl FastSlam {
             return;
         }
         let s_xy = c.max_speed_m_s * dt_s;
-        let s_psi = c.max_turn_rad_s * dt_s;
+        let s_psi = c.max_turn_rad_s() * dt_s;
         for p in &mut self.particles {
             p.pose[0] += s_xy * self.rng.normal();
             p.pose[1] += s_xy * self.rng.normal();

@@ -1,7 +1,7 @@
 //! The observation model of FastSLAM (see [`super::fastslam`]): a wall point's noise in
 //! range and bearing, and one landmark's EKF update by a point (eq. 4).
 
-use super::fastslam::FastSlamConfig;
+use super::config::FastSlamConfig;
 use super::landmark_map::{Landmark, Sym2};
 use std::f64::consts::PI;
 
@@ -65,7 +65,7 @@ pub fn observation_noise(points: &[PointObs], c: &FastSlamConfig) -> Vec<PointNo
             ]
         })
         .collect();
-    let (sr2, sb2) = (c.range_sigma_m.powi(2), c.bearing_sigma_rad.powi(2));
+    let (sr2, sb2) = (c.range_sigma_m.powi(2), c.bearing_sigma_rad().powi(2));
     (0..points.len())
         .map(|i| {
             let z = points[i];
@@ -77,7 +77,7 @@ pub fn observation_noise(points: &[PointObs], c: &FastSlamConfig) -> Vec<PointNo
                 (None, Some(q)) => ([q[0] - xy[i][0], q[1] - xy[i][1]], 1.0),
                 (None, None) => {
                     let (cb, sb) = (z.bearing_rad.cos(), z.bearing_rad.sin());
-                    ([-sb * r * c.step_rad, cb * r * c.step_rad], 1.0)
+                    ([-sb * r * c.step_rad(), cb * r * c.step_rad()], 1.0)
                 }
             };
             let len = (t[0] * t[0] + t[1] * t[1]).sqrt();

@@ -8,9 +8,10 @@ use super::fastslam::{FastSlam, FastSlamConfig};
 use super::fastslam_op::points_of;
 use crate::classify::svm::Model;
 use crate::msg::WallObservation;
-use crate::msis::snr::{Config as SnrConfig, Snr};
+use crate::msis::chain::beam_snr;
 use crate::msis::wall_candidates::{Config as CandidatesConfig, WallCandidates};
 use crate::msis::walls::{Config as WallsConfig, Grouper};
+use crate::msis::{NOISE_BASE, NOISE_PER_M};
 use crate::sim::msis::MsisSim;
 use crate::sources::sim_msis::sonar_beam;
 use sonarflow_runtime::Timestamp;
@@ -35,7 +36,6 @@ pub struct ChainRun {
 
 /// Runs the simulator through the chain with each operator's default parameters.
 pub fn chain(sim: &MsisSim, labeller: Labeller) -> ChainRun {
-    let snr = Snr(SnrConfig::default());
     let mut candidates = WallCandidates::with_config(CandidatesConfig::default());
     let mut grouper = Grouper::new(WallsConfig::default());
     let (mut groups, mut truth) = (Vec::new(), Vec::new());
@@ -43,7 +43,7 @@ pub fn chain(sim: &MsisSim, labeller: Labeller) -> ChainRun {
         let b = sim.beam(k);
         let t = Timestamp((b.time_s * 1e9).round() as i64);
         truth.push((t.0, b.pose));
-        let beam = snr.apply(&sonar_beam(b, t, sim.sonar.bin_m));
+        let beam = beam_snr(&sonar_beam(b, t, sim.sonar.bin_m), NOISE_BASE, NOISE_PER_M);
         let Some(c) = candidates.candidate(&beam) else {
             continue;
         };

@@ -3,7 +3,7 @@
 //! Bins nearer than the first bottom return are set to NaN (invalid), not removed, so every bin
 //! keeps its slant range. The geometry is the one the ping carries, declared by its source.
 
-use super::geometry::first_bottom_returns;
+pub use super::geometry::remove_blind_zone;
 use crate::msg::SidescanPing;
 use sonarflow_runtime::{BuildContext, ConfigError, In, Map, OpError, Out};
 
@@ -45,50 +45,33 @@ impl Map for BlindZone {
     }
 }
 
-/// Marks the blind zone of one ping as NaN. Returns false (ping unchanged) without altitude.
-pub fn remove_blind_zone(ping: &mut SidescanPing) -> bool {
-    let Some((r_fbr, _)) = ping
-        .nav
-        .as_ref()
-        .and_then(|n| first_bottom_returns(&ping.sensor, n))
-    else {
-        return false;
-    };
-    let bin = ping.bin_size_m;
-    for (side, r) in [(&mut ping.port, r_fbr[0]), (&mut ping.starboard, r_fbr[1])] {
-        let blind = side
-            .iter()
-            .enumerate()
-            .take_while(|(i, _)| (*i as f64 + 0.5) * bin < r);
-        let n = blind.count();
-        side[..n].fill(f32::NAN);
-    }
-    true
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::msg::{NavState, SampleFormat, SidescanGeometry};
+
+    fn ping(bins: usize, nav: Option<NavState>) -> SidescanPing {
+        SidescanPing {
+            time: sonarflow_runtime::Timestamp(0),
+            ping_number: 0,
+            port: vec![1.0; bins],
+            starboard: vec![1.0; bins],
+            bin_size_m: 0.03,
+            range_m: 0.03 * bins as f64,
+            sample_format: SampleFormat::U16,
+            frequency_hz: 640e3,
+            sound_speed_m_s: 1500.0,
+            nav,
+            sensor: std::sync::Arc::new(SidescanGeometry::default()),
+        }
+    }
 
     #[test]
     fn blind_zone_bins_become_nan_and_keep_their_index() {
         let mut nav = NavState::at(sonarflow_runtime::Timestamp(0), 0.0, 0.0, 0.0, 0.0);
         nav.altitude_m = Some(10.0);
         nav.roll_deg = Some(0.0);
-        let mut ping = SidescanPing {
-            time: sonarflow_runtime::Timestamp(0),
-            ping_number: 0,
-            port: vec![1.0; 1000],
-            starboard: vec![1.0; 1000],
-            bin_size_m: 0.03,
-            range_m: 30.0,
-            sample_format: SampleFormat::U16,
-            frequency_hz: 640e3,
-            sound_speed_m_s: 1500.0,
-            nav: Some(nav),
-            sensor: std::sync::Arc::new(SidescanGeometry::default()),
-        };
+        let mut ping = ping(1000, Some(nav));
         assert!(remove_blind_zone(&mut ping));
         assert_eq!(ping.starboard.len(), 1000);
         // 12.2077 m / 0.03 m: bins 0..=406 have centres nearer than r_fbr.
@@ -99,19 +82,7 @@ mod tests {
 
     #[test]
     fn a_ping_without_altitude_passes_unchanged_and_is_counted() {
-        let mut ping = SidescanPing {
-            time: sonarflow_runtime::Timestamp(0),
-            ping_number: 0,
-            port: vec![1.0; 10],
-            starboard: vec![1.0; 10],
-            bin_size_m: 0.03,
-            range_m: 0.3,
-            sample_format: SampleFormat::U16,
-            frequency_hz: 640e3,
-            sound_speed_m_s: 1500.0,
-            nav: None,
-            sensor: std::sync::Arc::new(SidescanGeometry::default()),
-        };
+        let mut ping = ping(10, None);
         assert!(!remove_blind_zone(&mut ping));
         let mut op = BlindZone::default();
         assert_eq!(op.map(&ping).unwrap().unwrap(), ping);

@@ -7,7 +7,7 @@
 //! the roll, `β` the mounting angle below the body y-axis and `α_v` the vertical opening; for
 //! port the sign of `φ` is flipped.
 
-use crate::msg::{NavState, SidescanGeometry};
+use crate::msg::{NavState, SidescanGeometry, SidescanPing};
 
 /// eq. (1): slant range of the first bottom return, metres. `roll_rad` is the vehicle's roll
 /// as seen by this transducer (flip its sign for port).
@@ -48,6 +48,27 @@ pub fn first_bottom_returns(g: &SidescanGeometry, nav: &NavState) -> Option<([f6
     let r_port = first_bottom_return(h_port, -roll, beta, alpha); // sign of roll flipped for port
     let r_stb = first_bottom_return(h_stb, roll, beta, alpha);
     Some(([r_port, r_stb], [h_port, h_stb]))
+}
+
+/// Marks the blind zone of one ping as NaN. Returns false (ping unchanged) without altitude.
+pub fn remove_blind_zone(ping: &mut SidescanPing) -> bool {
+    let Some((r_fbr, _)) = ping
+        .nav
+        .as_ref()
+        .and_then(|n| first_bottom_returns(&ping.sensor, n))
+    else {
+        return false;
+    };
+    let bin = ping.bin_size_m;
+    for (side, r) in [(&mut ping.port, r_fbr[0]), (&mut ping.starboard, r_fbr[1])] {
+        let blind = side
+            .iter()
+            .enumerate()
+            .take_while(|(i, _)| (*i as f64 + 0.5) * bin < r);
+        let n = blind.count();
+        side[..n].fill(f32::NAN);
+    }
+    true
 }
 
 #[cfg(test)]

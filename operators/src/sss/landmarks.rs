@@ -33,25 +33,14 @@ impl Operator for Landmarks {
         vec![LANDMARKS.spec()]
     }
     fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
-        if c.low_threshold > c.high_threshold {
-            return Err(ConfigError::key(
-                "low_threshold",
-                format!(
-                    "must not exceed `high_threshold` ({}), got {}",
-                    c.high_threshold, c.low_threshold
-                ),
-            ));
-        }
+        check::not_above(
+            "low_threshold",
+            c.low_threshold,
+            "high_threshold",
+            c.high_threshold,
+        )?;
         check::non_negative("min_area_m2", c.min_area_m2)?;
-        if c.min_area_m2 > c.max_area_m2 {
-            return Err(ConfigError::key(
-                "min_area_m2",
-                format!(
-                    "must not exceed `max_area_m2` ({}), got {}",
-                    c.max_area_m2, c.min_area_m2
-                ),
-            ));
-        }
+        check::not_above("min_area_m2", c.min_area_m2, "max_area_m2", c.max_area_m2)?;
         check::in_range("min_fill_ratio", c.min_fill_ratio, 0.0, 1.0)?;
         check::positive("sigma_lc", c.sigma_lc)?;
         check::finite("min_height_m", c.min_height_m)?;

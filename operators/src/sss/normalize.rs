@@ -3,7 +3,7 @@
 //! R(r_s)`; the luminance `L̂` is a smoothing spline through the side's valid bins (csaps
 //! convention, x the bin index, [`super::spline`]) and the output is `I / L̂`, centred on 1.
 
-use super::spline::smooth;
+pub use super::spline::normalize_side;
 use crate::msg::SidescanPing;
 use sonarflow_runtime::{check, BuildContext, ConfigError, In, Map, OpError, Out};
 
@@ -23,8 +23,7 @@ impl Default for Normalize {
 
 impl Map for Normalize {
     const NAME: &'static str = "sss.normalize";
-    const SUMMARY: &'static str =
-        "Divides each side by a smoothing-spline luminance estimate (values centre on 1)";
+    const SUMMARY: &'static str = "Divides each side by a spline fit of its luminance";
     type Config = Self;
     type In = SidescanPing;
     type Out = SidescanPing;
@@ -41,25 +40,6 @@ impl Map for Normalize {
         normalize_side(&mut ping.port, self.p);
         normalize_side(&mut ping.starboard, self.p);
         Ok(Some(ping))
-    }
-}
-
-/// Divides the valid bins of one side by the fitted luminance; a bin whose fit is not positive
-/// becomes NaN (it cannot be normalised).
-pub fn normalize_side(samples: &mut [f32], p: f64) {
-    let (x, y): (Vec<f64>, Vec<f64>) = (samples.iter().enumerate())
-        .filter(|(_, v)| v.is_finite())
-        .map(|(i, v)| (i as f64, *v as f64))
-        .unzip();
-    if x.len() >= 3 {
-        for (&xi, f) in x.iter().zip(smooth(&x, &y, p)) {
-            let v = &mut samples[xi as usize];
-            *v = if f > 1e-9 {
-                (*v as f64 / f) as f32
-            } else {
-                f32::NAN
-            };
-        }
     }
 }
 

@@ -111,6 +111,23 @@ fn solve_pentadiagonal(d: &mut [f64], e: &mut [f64], f: &mut [f64], b: &mut [f64
     }
 }
 
+/// Divides the valid bins of one side by the fitted luminance; a bin whose fit is not positive
+/// becomes NaN (it cannot be normalised).
+pub fn normalize_side(samples: &mut [f32], p: f64) {
+    let valid = samples.iter().enumerate().filter(|(_, v)| v.is_finite());
+    let (x, y): (Vec<f64>, Vec<f64>) = valid.map(|(i, v)| (i as f64, *v as f64)).unzip();
+    if x.len() >= 3 {
+        for (&xi, f) in x.iter().zip(smooth(&x, &y, p)) {
+            let v = &mut samples[xi as usize];
+            *v = if f > 1e-9 {
+                (*v as f64 / f) as f32
+            } else {
+                f32::NAN
+            };
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -153,24 +153,7 @@ impl GraphDef {
         registry: &Registry,
         bridge: &Bridge,
     ) -> Result<GraphDef, Vec<Diagnostic>> {
-        let names: Vec<&str> = self.hosts.iter().map(|h| h.name.as_str()).collect();
-        if self.hosts.is_empty() {
-            return Err(vec![Diagnostic::error(
-                "unknown-host",
-                format!("`--host {host}`, but the graph declares no hosts"),
-            )
-            .label(host_span, "no hosts to choose from")
-            .help("run without `--host`, or declare `[hosts.NAME]` tables")]);
-        }
-        let Some(local) = self.host(host).cloned() else {
-            return Err(vec![Diagnostic::error(
-                "unknown-host",
-                format!("unknown host `{host}`"),
-            )
-            .label(host_span, "no such host")
-            .help_opt(did_you_mean(host, names.iter().copied()))
-            .help(format!("the hosts are {}", quoted(&names)))]);
-        };
+        let local = self.chosen_host(host, host_span)?;
         let mut diags = self.check_placement();
         if !diags.is_empty() {
             return Err(diags);
@@ -180,24 +163,84 @@ impl GraphDef {
         if !diags.is_empty() {
             return Err(diags);
         }
-
-        let host_of = |id: &str| -> Option<String> {
-            self.nodes
-                .iter()
-                .find(|n| n.id == id)
-                .and_then(|n| n.placement.as_ref().map(|p| p.0.clone()))
-        };
-        let hosts: BTreeMap<String, Option<String>> = self
-            .nodes
-            .iter()
-            .map(|n| (n.id.clone(), host_of(&n.id)))
-            .collect();
-        let base_dir = self
-            .nodes
-            .first()
+        let base_dir = (self.nodes.first())
             .map(|n| n.base_dir.clone())
             .unwrap_or_default();
+        let mut nodes = self.local_nodes(host, &local, bridge);
+        for c in &crossings {
+            let key = key_expr(&deployment, &c.node, &c.port);
+            let mut params = DeTable::new();
+            put_str(&mut params, "key", &key, &c.span);
+            put_str(&mut params, "type", c.ty.name, &c.span);
+            params.insert(
+                Spanned::new(local.name_span.clone(), "session".into()),
+                local.params.clone(),
+            );
+            if let Some(link) = &c.link {
+                params.insert(Spanned::new(link.span(), "link".into()), link.clone());
+            }
+            let node = |id, operator: &str, params, inputs| NodeDef {
+                id,
+                id_span: c.span.clone(),
+                operator: operator.into(),
+                operator_span: c.span.clone(),
+                params: Spanned::new(c.span.clone(), DeValue::Table(params)),
+                inputs,
+                rate: None,
+                merge: Merge::Time,
+                merge_span: None,
+                placement: Some((host.into(), c.span.clone())),
+                base_dir: base_dir.clone(),
+            };
+            if c.host == host {
+                let input = publisher_input(c);
+                nodes.push(node(
+                    publisher_id(&c.node, &c.port),
+                    bridge.publish,
+                    params,
+                    vec![input],
+                ));
+            } else if c.to_hosts.iter().any(|h| h == host) {
+                put_str(&mut params, "from_host", &c.host, &c.span);
+                nodes.push(node(
+                    subscriber_id(&c.node, &c.port),
+                    bridge.subscribe,
+                    params,
+                    Vec::new(),
+                ));
+            }
+        }
+        self.nodes = nodes;
+        Ok(self)
+    }
 
+    /// The `[hosts.NAME]` table of `--host NAME`.
+    fn chosen_host(&self, host: &str, host_span: Span) -> Result<HostDef, Vec<Diagnostic>> {
+        let names: Vec<&str> = self.hosts.iter().map(|h| h.name.as_str()).collect();
+        if self.hosts.is_empty() {
+            return Err(vec![Diagnostic::error(
+                "unknown-host",
+                format!("`--host {host}`, but the graph declares no hosts"),
+            )
+            .label(host_span, "no hosts to choose from")
+            .help("run without `--host`, or declare `[hosts.NAME]` tables")]);
+        }
+        self.host(host).cloned().ok_or_else(|| {
+            vec![
+                Diagnostic::error("unknown-host", format!("unknown host `{host}`"))
+                    .label(host_span, "no such host")
+                    .help_opt(did_you_mean(host, names.iter().copied()))
+                    .help(format!("the hosts are {}", quoted(&names))),
+            ]
+        })
+    }
+
+    /// The nodes placed on `host`, their inputs from other hosts fed by subscribers, and the
+    /// host's session given to the nodes that open one.
+    fn local_nodes(&mut self, host: &str, local: &HostDef, bridge: &Bridge) -> Vec<NodeDef> {
+        let hosts: BTreeMap<String, Option<String>> = (self.nodes.iter())
+            .map(|n| (n.id.clone(), n.placement.as_ref().map(|p| p.0.clone())))
+            .collect();
         let mut nodes: Vec<NodeDef> = Vec::new();
         for mut n in std::mem::take(&mut self.nodes) {
             if n.placement.as_ref().map(|p| p.0.as_str()) != Some(host) {
@@ -225,72 +268,7 @@ impl GraphDef {
             }
             nodes.push(n);
         }
-
-        for c in &crossings {
-            let key = key_expr(&deployment, &c.node, &c.port);
-            let common = |params: &mut DeTable<'static>| {
-                put_str(params, "key", &key, &c.span);
-                put_str(params, "type", c.ty.name, &c.span);
-                params.insert(
-                    Spanned::new(local.name_span.clone(), "session".into()),
-                    local.params.clone(),
-                );
-                if let Some(link) = &c.link {
-                    params.insert(Spanned::new(link.span(), "link".into()), link.clone());
-                }
-            };
-            if c.host == host {
-                let mut params = DeTable::new();
-                common(&mut params);
-                // The publisher queues and drops by itself (its `congestion` option).
-                let policy = Policy::Block;
-                nodes.push(NodeDef {
-                    id: publisher_id(&c.node, &c.port),
-                    id_span: c.span.clone(),
-                    operator: bridge.publish.into(),
-                    operator_span: c.span.clone(),
-                    params: Spanned::new(c.span.clone(), DeValue::Table(params)),
-                    inputs: vec![InputDef {
-                        port: "in".into(),
-                        port_span: c.span.clone(),
-                        edges: vec![EdgeDef {
-                            from_node: c.node.clone(),
-                            from_port: c.port.clone(),
-                            from_span: c.span.clone(),
-                            capacity: DEFAULT_CAPACITY,
-                            policy,
-                            feedback: false,
-                            span: c.span.clone(),
-                            link: None,
-                        }],
-                    }],
-                    rate: None,
-                    merge: Merge::Time,
-                    merge_span: None,
-                    placement: Some((host.into(), c.span.clone())),
-                    base_dir: base_dir.clone(),
-                });
-            } else if c.to_hosts.iter().any(|h| h == host) {
-                let mut params = DeTable::new();
-                common(&mut params);
-                put_str(&mut params, "from_host", &c.host, &c.span);
-                nodes.push(NodeDef {
-                    id: subscriber_id(&c.node, &c.port),
-                    id_span: c.span.clone(),
-                    operator: bridge.subscribe.into(),
-                    operator_span: c.span.clone(),
-                    params: Spanned::new(c.span.clone(), DeValue::Table(params)),
-                    inputs: Vec::new(),
-                    rate: None,
-                    merge: Merge::Time,
-                    merge_span: None,
-                    placement: Some((host.into(), c.span.clone())),
-                    base_dir: base_dir.clone(),
-                });
-            }
-        }
-        self.nodes = nodes;
-        Ok(self)
+        nodes
     }
 
     /// Every output with a consumer on another host, with the type it carries.
@@ -415,6 +393,25 @@ impl GraphDef {
 }
 
 /// The id of the bridge node that publishes `node.port`.
+/// The publisher's input: the crossing output, on a `block` edge (the publisher queues and
+/// drops by itself, as its `congestion` option says).
+fn publisher_input(c: &Crossing) -> InputDef {
+    InputDef {
+        port: "in".into(),
+        port_span: c.span.clone(),
+        edges: vec![EdgeDef {
+            from_node: c.node.clone(),
+            from_port: c.port.clone(),
+            from_span: c.span.clone(),
+            capacity: DEFAULT_CAPACITY,
+            policy: Policy::Block,
+            feedback: false,
+            span: c.span.clone(),
+            link: None,
+        }],
+    }
+}
+
 pub fn publisher_id(node: &str, port: &str) -> String {
     format!("{node}.{port}>link")
 }

@@ -193,12 +193,26 @@ impl ProbabilisticMapper {
     /// the cells the general fill would. Returns false, having changed nothing, if the fill
     /// would leave the strip; the caller then runs the general fill.
     pub(super) fn fill_in_strip(&mut self, side: usize, seed: (usize, usize)) -> bool {
-        let eps = self.params.probability_threshold;
-        let (rows, cols) = (self.grid.rows, self.grid.cols);
-        let strip = &mut self.ws.strip;
-        if !strip.active {
+        if !self.ws.strip.active {
             return false;
         }
+        let bounds = self.strip_flags(side);
+        if !self.flood_strip(seed) {
+            return false;
+        }
+        self.enter_strip(side);
+        if side == 0 {
+            self.ws.side0_box = Some(bounds);
+        }
+        true
+    }
+
+    /// The strip's cells flagged accepted (P ≥ ε) or, on the starboard side, blocked where
+    /// port queued them; returns the grid rows and columns the cells span.
+    fn strip_flags(&mut self, side: usize) -> [(usize, usize); 2] {
+        let eps = self.params.probability_threshold;
+        let cols = self.grid.cols;
+        let strip = &mut self.ws.strip;
         let state = &mut strip.state;
         state.clear();
         state.extend(
@@ -207,11 +221,6 @@ impl ProbabilisticMapper {
                 .iter()
                 .map(|&p| if p >= eps && p > 0.0 { ACCEPTED } else { 0 }),
         );
-        let (line_count, pos_count) = if strip.rows {
-            (rows, cols)
-        } else {
-            (cols, rows)
-        };
         let (visited, stamp) = (&self.ws.visited, self.ws.stamp);
         // The grid rows and columns the strip's cells span.
         let lines = (
@@ -251,43 +260,22 @@ impl ProbabilisticMapper {
                 }
             }
         }
+        bounds
+    }
+
+    /// The accepted cells 4-connected to an accepted seed, span by span, flagged reached
+    /// (with their evaluated neighbours). False if the fill would leave the strip.
+    fn flood_strip(&mut self, seed: (usize, usize)) -> bool {
+        let (rows, cols) = (self.grid.rows, self.grid.cols);
+        let strip = &mut self.ws.strip;
+        let state = &mut strip.state;
+        let lines = StripLines {
+            cells: &strip.cells,
+            first_line: strip.first_line,
+            line_count: if strip.rows { rows } else { cols },
+            pos_count: if strip.rows { cols } else { rows },
+        };
         let (cells, first_line) = (&strip.cells, strip.first_line);
-        // Marks (i, pos) reached; false if it is in the grid but not in the strip.
-        let reach = |state: &mut Vec<u8>, i: isize, pos: isize| -> bool {
-            let line = first_line as isize + i;
-            if line < 0 || line >= line_count as isize || pos < 0 || pos >= pos_count as isize {
-                return true; // beyond the grid: nothing to evaluate
-            }
-            let Some(&(first, count, at)) = cells.get(i as usize).filter(|_| i >= 0) else {
-                return false;
-            };
-            let k = (pos as usize).wrapping_sub(first);
-            if k >= count {
-                return false;
-            }
-            if state[at + k] & BLOCKED == 0 {
-                state[at + k] |= REACHED;
-            }
-            true
-        };
-        // Marks positions lo..=hi (inside the grid) of line pair i reached; false if it is in
-        // the grid but not all in the strip.
-        let reach_span = |state: &mut Vec<u8>, i: isize, lo: usize, hi: usize| -> bool {
-            let line = first_line as isize + i;
-            if line < 0 || line >= line_count as isize {
-                return true;
-            }
-            let Some(&(first, count, at)) = cells.get(i as usize).filter(|_| i >= 0) else {
-                return false;
-            };
-            if lo < first || hi >= first + count {
-                return false;
-            }
-            for x in &mut state[at + lo - first..=at + hi - first] {
-                *x |= REACHED * u8::from(*x & BLOCKED == 0);
-            }
-            true
-        };
         let stack = &mut self.ws.spans;
         stack.clear();
         let (r0, c0) = seed;
@@ -295,13 +283,12 @@ impl ProbabilisticMapper {
             for c in c0.saturating_sub(1)..(c0 + 2).min(cols) {
                 let (line, pos) = if strip.rows { (r, c) } else { (c, r) };
                 let i = line as isize - first_line as isize;
-                if !reach(state, i, pos as isize) {
+                if !lines.reach(state, i, pos as isize) {
                     return false;
                 }
                 stack.push((i as usize, pos));
             }
         }
-        // The accepted cells 4-connected to an accepted seed, span by span.
         let open = |x: u8| x & (ACCEPTED | EXPANDED | BLOCKED | REACHED) == ACCEPTED | REACHED;
         let fresh = |x: u8| x & (ACCEPTED | EXPANDED | BLOCKED) == ACCEPTED;
         while let Some((i, pos)) = stack.pop() {
@@ -323,11 +310,11 @@ impl ProbabilisticMapper {
             // the two neighbouring lines, where accepted ones start new spans.
             let il = i as isize;
             let (lo_i, hi_i) = (lo as isize, hi as isize);
-            if !reach(state, il, lo_i - 1) || !reach(state, il, hi_i + 1) {
+            if !lines.reach(state, il, lo_i - 1) || !lines.reach(state, il, hi_i + 1) {
                 return false;
             }
             for j in [il - 1, il + 1] {
-                if !reach_span(state, j, lo, hi) {
+                if !lines.reach_span(state, j, lo, hi) {
                     return false;
                 }
                 let Some(&(jf, jn, ja)) = cells.get(j as usize).filter(|_| j >= 0) else {
@@ -343,9 +330,15 @@ impl ProbabilisticMapper {
                 }
             }
         }
-        // Into the map, as the general fill would have done cell by cell (`evaluate_cell`
-        // and `accumulate`, with the same operations in the same order), line pair by line
-        // pair with the line's arrays at hand.
+        true
+    }
+
+    /// Enters the reached cells into the map, as the general fill would have done cell by cell
+    /// (`evaluate_cell` and `accumulate`, with the same operations in the same order), line
+    /// pair by line pair with the line's arrays at hand.
+    fn enter_strip(&mut self, side: usize) {
+        let cols = self.grid.cols;
+        let stamp = self.ws.stamp;
         let state = std::mem::take(&mut self.ws.strip.state);
         let super::Workspace {
             strip,
@@ -359,6 +352,7 @@ impl ProbabilisticMapper {
             visited,
             ..
         } = &mut self.ws;
+        let first_line = strip.first_line;
         let mut sums = Sums {
             vp,
             touched,
@@ -436,10 +430,57 @@ impl ProbabilisticMapper {
         }
         self.counts.eq3 += eq3;
         self.counts.eq5 += eq5;
-        if side == 0 {
-            self.ws.side0_box = Some(bounds);
-        }
         self.ws.strip.state = state;
+    }
+}
+
+/// The strip's cells line by line, for the flood fill's bounds checks.
+struct StripLines<'a> {
+    cells: &'a [(usize, usize, usize)],
+    first_line: usize,
+    line_count: usize,
+    pos_count: usize,
+}
+
+impl StripLines<'_> {
+    /// Marks (i, pos) reached; false if it is in the grid but not in the strip.
+    #[inline]
+    fn reach(&self, state: &mut [u8], i: isize, pos: isize) -> bool {
+        let line = self.first_line as isize + i;
+        if line < 0 || line >= self.line_count as isize || pos < 0 || pos >= self.pos_count as isize
+        {
+            return true; // beyond the grid: nothing to evaluate
+        }
+        let Some(&(first, count, at)) = self.cells.get(i as usize).filter(|_| i >= 0) else {
+            return false;
+        };
+        let k = (pos as usize).wrapping_sub(first);
+        if k >= count {
+            return false;
+        }
+        if state[at + k] & BLOCKED == 0 {
+            state[at + k] |= REACHED;
+        }
+        true
+    }
+
+    /// Marks positions lo..=hi (inside the grid) of line pair i reached; false if it is in
+    /// the grid but not all in the strip.
+    #[inline]
+    fn reach_span(&self, state: &mut [u8], i: isize, lo: usize, hi: usize) -> bool {
+        let line = self.first_line as isize + i;
+        if line < 0 || line >= self.line_count as isize {
+            return true;
+        }
+        let Some(&(first, count, at)) = self.cells.get(i as usize).filter(|_| i >= 0) else {
+            return false;
+        };
+        if lo < first || hi >= first + count {
+            return false;
+        }
+        for x in &mut state[at + lo - first..=at + hi - first] {
+            *x |= REACHED * u8::from(*x & BLOCKED == 0);
+        }
         true
     }
 }
