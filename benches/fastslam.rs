@@ -12,7 +12,10 @@ use sonarflow_operators::msg::WallObservation;
 use sonarflow_operators::sim::msis::MsisSim;
 use sonarflow_operators::slam::fastslam::{FastSlam, FastSlamConfig};
 use sonarflow_operators::slam::fastslam_op::points_of;
-use sonarflow_operators::slam::scenario::{chain, Labeller};
+#[path = "../tests/common/msis_chain.rs"]
+#[allow(dead_code)] // the bench uses part of the test harness
+mod msis_chain;
+use msis_chain::{chain, Labeller};
 use std::time::{Duration, Instant};
 
 const WARM_S: f64 = 400.0;

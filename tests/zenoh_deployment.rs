@@ -251,6 +251,9 @@ fn a_topside_told_to_wait_keeps_waiting_for_a_lost_vehicle() {
     until(Duration::from_secs(30), "the topside to receive", || {
         topside.stderr().contains("link up")
     });
+    // "link up" is the publisher seen; give the first samples time to arrive before the
+    // vehicle dies (on a loaded machine they may lag the liveliness token).
+    std::thread::sleep(Duration::from_millis(500));
     vehicle.child.kill().unwrap();
     until(Duration::from_secs(30), "the loss to be noticed", || {
         topside.stderr().contains("waiting for it to come back")

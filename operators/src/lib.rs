@@ -7,6 +7,7 @@ pub mod formats;
 pub mod geo;
 pub mod msg;
 pub mod msis;
+pub mod rng;
 pub mod sim;
 pub mod sinks;
 pub mod slam;

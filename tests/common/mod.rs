@@ -1,6 +1,8 @@
 //! Helpers shared by integration tests.
 #![allow(dead_code)]
 
+pub mod msis_chain;
+
 use std::path::PathBuf;
 
 /// A file of `../shared/data`, or None (with the reason printed) when the data is absent.

@@ -8,7 +8,7 @@
 //! accurate settings.
 
 use super::svm::{train, Kernel, Model, SvmError, TrainParams};
-use crate::sim::rng::Rng;
+use crate::rng::Rng;
 use serde::Serialize;
 
 /// Which kernel to search, with the parameters that are not searched.

@@ -2,6 +2,5 @@
 
 pub mod msis;
 pub mod path;
-pub mod rng;
 pub mod seabed;
 pub mod sidescan;

@@ -17,7 +17,7 @@
 //! Approximations, stated: 2-D geometry (walls are vertical, the ground is flat), echo
 //! strength by the cosine of the incidence angle, no multipath.
 
-use super::rng::Rng;
+use crate::rng::Rng;
 use std::f64::consts::{PI, TAU};
 
 /// A circle (pillar): centre (north, east) and radius.

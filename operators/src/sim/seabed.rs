@@ -1,7 +1,7 @@
 //! The simulated seabed: a gently sloping plane, a reflectivity texture (sediment patches and
 //! optional sand ripples), and objects: elevated (rocks, boulders) and lowered (holes).
 
-use super::rng::Rng;
+use crate::rng::Rng;
 use crate::msg::LandmarkClass;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};

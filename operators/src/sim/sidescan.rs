@@ -18,7 +18,7 @@
 //! and a 1° horizontal opening.
 
 use super::path::{Path, PathConfig};
-use super::rng::Rng;
+use crate::rng::Rng;
 use super::seabed::{random_objects, Seabed, SeabedConfig, SeabedObject};
 use crate::geo::LocalFrame;
 use crate::msg::{

@@ -42,7 +42,7 @@ pub use super::config::{FastSlamConfig, Motion};
 pub use super::landmark_map::{Landmark, LandmarkRef, Map, Sym2, TILE_MIN_M};
 use super::observation::{congruence, wrap};
 pub use super::observation::{ekf_update, observation_noise, EkfUpdate, PointNoise, PointObs};
-use crate::sim::rng::Rng;
+use crate::rng::Rng;
 use std::sync::Arc;
 
 /// One hypothesis: pose (north, east, heading rad), log weight, and its map.

@@ -181,7 +181,7 @@ pub const TILE_MIN_M: f64 = 4.0;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::rng::Rng;
+    use crate::rng::Rng;
 
     #[test]
     fn the_grid_index_finds_what_a_full_scan_finds() {

@@ -6,7 +6,6 @@ pub mod fastslam;
 pub mod fastslam_op;
 pub mod landmark_map;
 pub mod observation;
-pub mod scenario;
 
 use sonarflow_runtime::Registry;
 

@@ -82,11 +82,6 @@ pub fn interpolate_angle(series: &[(Timestamp, f64)], t: Timestamp) -> Option<f6
     Some((v0 + w * d).rem_euclid(360.0))
 }
 
-/// A positive, finite number (parameters that are lengths, rates, periods).
-pub fn positive(x: f64) -> bool {
-    x > 0.0 && x.is_finite()
-}
-
 pub const KNOTS_TO_M_S: f64 = 1852.0 / 3600.0;
 pub const FEET_TO_M: f64 = 0.3048;
 

@@ -121,7 +121,7 @@ mod tests {
     use super::*;
 
     fn profile(a: f64, noise_seed: u64) -> (Vec<f64>, Vec<f64>) {
-        let mut r = crate::sim::rng::Rng::new(noise_seed);
+        let mut r = crate::rng::Rng::new(noise_seed);
         let x: Vec<f64> = (0..120).map(|i| i as f64 * 0.1).collect();
         let y = x
             .iter()

@@ -174,7 +174,7 @@ mod oracle {
     #[test]
     fn agrees_with_csaps_on_sonar_like_swaths() {
         // A decaying, speckled swath of 600 valid bins (x = bin index, as the normaliser uses).
-        let mut r = crate::sim::rng::Rng::new(9);
+        let mut r = crate::rng::Rng::new(9);
         let x: Vec<f64> = (400..1000).map(|i| i as f64).collect();
         let y: Vec<f64> = x
             .iter()

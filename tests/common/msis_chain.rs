@@ -1,19 +1,19 @@
-//! The scanning-sonar pipeline of *Sonar-based FastSLAM in an Underwater Environment Using Walls as
+//! A test harness: the scanning-sonar pipeline of *Sonar-based FastSLAM in an Underwater Environment Using Walls as
 //! Features* as plain function calls, without the runtime: simulator → SNR → wall candidates →
 //! classifier → wall groups → FastSLAM, with the true pose at every beam.
 //! `graphs/msis_fastslam.toml` runs the same steps as operators (the same code: each operator's own
 //! step function); the tests and `benches/fastslam.rs` drive them directly.
 
-use super::fastslam::{FastSlam, FastSlamConfig};
-use super::fastslam_op::points_of;
-use crate::classify::svm::Model;
-use crate::msg::WallObservation;
-use crate::msis::chain::beam_snr;
-use crate::msis::wall_candidates::{Config as CandidatesConfig, WallCandidates};
-use crate::msis::walls::{Config as WallsConfig, Grouper};
-use crate::msis::{NOISE_BASE, NOISE_PER_M};
-use crate::sim::msis::MsisSim;
-use crate::sources::sim_msis::sonar_beam;
+use sonarflow_operators::slam::fastslam::{FastSlam, FastSlamConfig};
+use sonarflow_operators::slam::fastslam_op::points_of;
+use sonarflow_operators::classify::svm::Model;
+use sonarflow_operators::msg::WallObservation;
+use sonarflow_operators::msis::chain::beam_snr;
+use sonarflow_operators::msis::wall_candidates::{Config as CandidatesConfig, WallCandidates};
+use sonarflow_operators::msis::walls::{Config as WallsConfig, Grouper};
+use sonarflow_operators::msis::{NOISE_BASE, NOISE_PER_M};
+use sonarflow_operators::sim::msis::MsisSim;
+use sonarflow_operators::sources::sim_msis::sonar_beam;
 use sonarflow_runtime::Timestamp;
 
 /// Which candidates count as walls.

@@ -3,15 +3,17 @@
 //! straight wall drifts along itself as the paper describes, and a seed gives the same trajectory
 //! every time.
 
+mod common;
+
 use sonarflow_operators::classify::svm::Model;
 use sonarflow_operators::sim::msis::MsisSim;
 use sonarflow_operators::slam::fastslam::FastSlamConfig;
-use sonarflow_operators::slam::scenario::{chain, slam, Labeller};
+use common::msis_chain::{chain, slam, Labeller};
 
 fn model() -> Model {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../graphs/models/msis_walls.json"
+        "/graphs/models/msis_walls.json"
     );
     serde_json::from_str(&std::fs::read_to_string(path).expect("the shipped model")).unwrap()
 }

@@ -1,12 +1,16 @@
-//! A small deterministic random number generator (SplitMix64): the same seed gives the same
-//! sequence on every platform and every version, which recordings compared byte for byte need.
+//! The seeded random numbers of the simulators and filters: SplitMix64 (the `rand_xoshiro`
+//! crate's), so the same seed gives the same sequence on every platform and every version,
+//! which recordings compared byte for byte need. The distributions on top are ours.
+
+use rand_xoshiro::rand_core::{Rng as _, SeedableRng};
+use rand_xoshiro::SplitMix64;
 
 #[derive(Clone, Debug)]
-pub struct Rng(u64);
+pub struct Rng(SplitMix64);
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
+        Rng(SplitMix64::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15))
     }
 
     /// A generator for one item of a stream (ping `k`), independent of the others.
@@ -17,11 +21,7 @@ impl Rng {
     }
 
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in [0, 1).
@@ -73,5 +73,20 @@ mod tests {
         assert!((m / n as f64).abs() < 0.02);
         assert!((m2 / n as f64 - 1.0).abs() < 0.02);
         assert!((ray2 / n as f64 - 1.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn the_sequence_is_splitmix64_from_the_seed_xor_the_golden_gamma() {
+        // SplitMix64 written out (Steele, Lea and Flood; Vigna's reference code): the pinned
+        // recordings and figures depend on exactly this sequence.
+        let mut x: u64 = 42 ^ 0x9E37_79B9_7F4A_7C15;
+        let mut r = Rng::new(42);
+        for _ in 0..100 {
+            x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = x;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            assert_eq!(r.next_u64(), z ^ (z >> 31));
+        }
     }
 }
