@@ -55,6 +55,20 @@ pub fn load_plan_on(
     sources: &mut SourceMap,
 ) -> Result<Plan, Vec<Diagnostic>> {
     let mut def = graph::load_graph(path, overrides, sources)?;
+    // `--record FILE` sets where the recording goes: on a graph with a `[record]` table it
+    // replaces the table's path (its edges and options stay) and adds no second recorder; on
+    // any other graph it records every edge.
+    let mut record_all = record_all;
+    if let (Some(file), Some(r)) = (record_all, def.record.as_mut()) {
+        let to = std::env::current_dir().unwrap_or_default().join(file);
+        tracing::warn!(
+            "--record {} replaces the path of the graph's [record] table ({})",
+            file.display(),
+            r.path
+        );
+        r.path = to.display().to_string();
+        record_all = None;
+    }
     if let Some(r) = def.record.clone() {
         def.attach_recorder(RECORDER, &r.path, r.edges, r.params, r.span, r.base_dir)
             .map_err(|d| vec![d])?;

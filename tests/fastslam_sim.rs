@@ -5,16 +5,13 @@
 
 mod common;
 
+use common::msis_chain::{chain, slam, Labeller};
 use sonarflow_operators::classify::svm::Model;
 use sonarflow_operators::sim::msis::MsisSim;
 use sonarflow_operators::slam::fastslam::FastSlamConfig;
-use common::msis_chain::{chain, slam, Labeller};
 
 fn model() -> Model {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/graphs/models/msis_walls.json"
-    );
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/graphs/models/msis_walls.json");
     serde_json::from_str(&std::fs::read_to_string(path).expect("the shipped model")).unwrap()
 }
 

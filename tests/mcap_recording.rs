@@ -195,3 +195,101 @@ fn a_recording_cut_by_sigkill_is_readable_to_its_last_chunk() {
     assert_eq!(v["complete"], false);
     assert_eq!(v["messages"], good);
 }
+
+/// `--record FILE` on every shipped graph finishes (the recorder merges its inputs in time
+/// order, and the queues of the sparse outputs' neighbours spill while it waits instead of
+/// stopping the graph) and writes a readable recording. A graph with a `[record]` table
+/// records once, the table's edges, to the `--record` file.
+#[test]
+fn record_flag_records_every_shipped_graph() {
+    let dir = tmp("every");
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = dir.join("base.mcap");
+    record(1, &base, 5.0);
+    let absent = !Path::new("../shared/data").exists();
+    let mut graphs: Vec<PathBuf> = std::fs::read_dir("graphs")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    graphs.sort();
+    for g in graphs {
+        let text = std::fs::read_to_string(&g).unwrap();
+        if absent && text.contains("shared/data") {
+            println!("skipping {}: ../shared/data is absent", g.display());
+            continue;
+        }
+        let name = g.file_stem().unwrap().to_string_lossy().into_owned();
+        let file = dir.join(format!("{name}.mcap"));
+        let mut cmd = Command::new(bin());
+        cmd.args(["run", "--quiet"])
+            .arg(&g)
+            .arg("--record")
+            .arg(&file);
+        cmd.arg("--set")
+            .arg(format!("vars.out=\"{}\"", dir.join(&name).display()));
+        if text.contains("operator = \"source.sim.sidescan\"") {
+            cmd.args(["--set", "sim.duration_s=20"]);
+        }
+        if name == "mcap_replay" {
+            cmd.arg("--set")
+                .arg(format!("replay.path=\"{}\"", base.display()));
+            let png = dir.join("replay.png");
+            cmd.arg("--set")
+                .arg(format!("waterfall.path=\"{}\"", png.display()));
+        }
+        if name == "sim_sidescan_record" {
+            let other = dir.join("table.mcap");
+            cmd.arg("--set")
+                .arg(format!("record.path=\"{}\"", other.display()));
+        }
+        for (k, v) in [
+            ("sim_waterfall", "waterfall.path"),
+            ("xtf_waterfall", "waterfall.path"),
+        ] {
+            if name == k {
+                cmd.arg("--set")
+                    .arg(format!("{v}=\"{}\"", dir.join("w.png").display()));
+            }
+        }
+        let mut child = cmd
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let t0 = std::time::Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            if t0.elapsed() > std::time::Duration::from_secs(180) {
+                child.kill().unwrap();
+                panic!("`{}` --record did not finish in 180 s", g.display());
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        let mut err = String::new();
+        use std::io::Read;
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
+        assert!(status.success(), "{}: {err}", g.display());
+        let n = messages(&file).len();
+        assert!(n > 0, "{}: the recording holds no message", g.display());
+        if name == "sim_sidescan_record" {
+            assert!(
+                err.contains("replaces the path of the graph's [record] table"),
+                "{err}"
+            );
+            assert!(
+                !dir.join("table.mcap").exists(),
+                "the [record] table recorded too"
+            );
+        }
+        println!("{name}: {n} messages recorded");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -313,6 +313,54 @@ impl Process for Gather {
     }
 }
 
+/// `test.batch`: holds `n` messages, then sends them all (a mapper's batches, a smoother's
+/// window): its output's time lags its input's by up to `n` messages.
+#[derive(Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct BatchConfig {
+    n: usize,
+}
+struct Batch {
+    n: usize,
+    held: Vec<rt::Packet>,
+}
+impl Operator for Batch {
+    const NAME: &'static str = "test.batch";
+    const SUMMARY: &'static str = "holds n messages, then sends them";
+    const KIND: Kind = Kind::Transform;
+    type Config = BatchConfig;
+    fn inputs() -> Vec<PortSpec> {
+        vec![TICKS_IN.spec()]
+    }
+    fn outputs() -> Vec<PortSpec> {
+        vec![TICKS.spec()]
+    }
+    fn build(c: BatchConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        Ok(NodeImpl::Process(Box::new(Batch {
+            n: c.n,
+            held: Vec::new(),
+        })))
+    }
+}
+#[async_trait]
+impl Process for Batch {
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        self.held.push(msg.packet);
+        if self.held.len() >= self.n {
+            for p in std::mem::take(&mut self.held) {
+                out.forward(&TICKS, p).await;
+            }
+        }
+        Ok(())
+    }
+    async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        for p in std::mem::take(&mut self.held) {
+            out.forward(&TICKS, p).await;
+        }
+        Ok(())
+    }
+}
+
 fn registry() -> Registry {
     let mut reg = sonarflow::registry();
     reg.register::<Recorder>()
@@ -320,7 +368,8 @@ fn registry() -> Registry {
         .register::<Jitter>()
         .register::<Fail>()
         .register::<Sparse>()
-        .register::<Marks>();
+        .register::<Marks>()
+        .register::<Batch>();
     reg
 }
 
@@ -519,6 +568,84 @@ fn a_panicking_operator_stops_the_graph_and_is_named() {
         f.error
     );
     assert!(seen("fail-panic").finished);
+}
+
+/// One source, two paths that meet again in a time-ordered merge, one path holding 50
+/// messages back: at the default capacity (16) the merge waits for the held path while the
+/// direct path's queue is full, and the source waits for the merge. That deadlocked; now the
+/// full queue spills into its overflow while the merge waits, nothing is lost, the order is
+/// still by time, and the metrics say how far it spilled.
+#[test]
+fn a_merge_of_two_paths_of_one_source_does_not_deadlock() {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let report = run_text(
+            r#"
+            [nodes.src]
+            operator = "util.tick"
+            rate = "max"
+            count = 1000
+            [nodes.held]
+            operator = "test.batch"
+            n = 50
+            inputs.in = "src.out"
+            [nodes.sink]
+            operator = "test.record"
+            key = "two-paths"
+            inputs.in = ["src.out", "held.out"]
+            "#,
+        );
+        let _ = tx.send(report);
+    });
+    let report = rx
+        .recv_timeout(Duration::from_secs(60))
+        .expect("the merge of two paths of one source deadlocked");
+    assert!(report.ok(), "{}", report.table());
+    let s = seen("two-paths");
+    assert_eq!(s.items.len(), 2000);
+    assert!(
+        s.items.windows(2).all(|w| w[0].1 <= w[1].1),
+        "delivered in time order"
+    );
+    let direct = report.edge("sink.in").unwrap();
+    assert_eq!(direct.sent, direct.delivered);
+    let spilled: u64 = report.edges.iter().map(|e| e.spilled).sum();
+    assert!(spilled > 0, "{}", report.table());
+    // Bounded by the held-back path (50) and the queues, not by the stream (1000).
+    assert!(
+        report.edges.iter().all(|e| e.peak_overflow <= 100),
+        "{}",
+        report.table()
+    );
+}
+
+/// A source that never waits, into a `drop_oldest` edge: the consumer still gets its share
+/// (before the fix, 32 of 5 million arrived). A null sink is far faster than a tick source, so
+/// a fair scheduler delivers most messages; a tenth is the bound, with room for a loaded
+/// machine.
+#[test]
+fn a_dropping_producer_leaves_its_consumer_a_fair_share() {
+    let n = 200_000u64;
+    let report = run_text(&format!(
+        r#"
+        [nodes.src]
+        operator = "util.tick"
+        rate = "max"
+        count = {n}
+        [nodes.sink]
+        operator = "util.null"
+        inputs.in = {{ from = "src.out", policy = "drop_oldest" }}
+        "#
+    ));
+    assert!(report.ok());
+    let e = report.edge("sink.in").unwrap();
+    assert_eq!(e.sent, n);
+    assert_eq!(e.sent, e.delivered + e.dropped + e.undelivered);
+    assert!(
+        e.delivered * 10 >= n,
+        "{} of {n} delivered under drop_oldest",
+        e.delivered
+    );
 }
 
 #[test]

@@ -47,7 +47,14 @@ pub struct EdgeCounters {
     pub dropped: AtomicU64,
     pub undelivered: AtomicU64,
     pub peak_depth: AtomicU64,
+    /// Messages that went to the overflow (see [`Shared::overflow`]), and its largest length.
+    pub spilled: AtomicU64,
+    pub peak_overflow: AtomicU64,
 }
+
+/// The most messages an edge's overflow holds; past it the producer waits again (and the
+/// graph is told why, see the README's deadlock section).
+pub const MAX_OVERFLOW: usize = 100_000;
 
 struct Shared {
     queue: ArrayQueue<Packet>,
@@ -67,13 +74,24 @@ struct Shared {
     /// Wakes a producer waiting for room.
     space: Notify,
     counters: Arc<EdgeCounters>,
+    /// Where a `block` edge's messages go while its queue is full and its consumer's
+    /// time-ordered merge waits on another input: without it the producer would wait for a
+    /// consumer that waits for another producer, which may wait for this one (a source whose
+    /// outputs meet again after one path holds messages back). Only the producer adds to it,
+    /// only the consumer takes from it, and the consumer takes from the queue first: while it
+    /// holds anything, new messages go behind them, so the edge stays first in, first out.
+    overflow: std::sync::Mutex<std::collections::VecDeque<Packet>>,
+    overflow_len: std::sync::atomic::AtomicUsize,
+    /// Set by the consumer while its merge waits on another input and this queue holds the
+    /// message it waits to take.
+    may_spill: AtomicBool,
 }
 
 impl Drop for Shared {
     fn drop(&mut self) {
         // Whatever neither end took (a send racing a failed consumer's exit).
-        let left = self.queue.len() as u64;
-        self.counters.undelivered.fetch_add(left, Relaxed);
+        let left = self.queue.len() + self.overflow_len.load(Relaxed);
+        self.counters.undelivered.fetch_add(left as u64, Relaxed);
     }
 }
 
@@ -133,6 +151,9 @@ pub fn edge(
         watermark: links.watermark,
         space: Notify::new(),
         counters,
+        overflow: Default::default(),
+        overflow_len: Default::default(),
+        may_spill: AtomicBool::new(false),
     });
     (
         EdgeSender {
@@ -160,7 +181,12 @@ impl EdgeSender {
             return Ok(());
         }
         match sh.policy {
-            Policy::Block => sh.queue.push(packet)?,
+            Policy::Block if sh.overflow_len.load(Acquire) == 0 => {
+                if let Err(packet) = sh.queue.push(packet) {
+                    Self::spill(sh, packet)?;
+                }
+            }
+            Policy::Block => Self::spill(sh, packet)?,
             Policy::DropOldest | Policy::Latest => {
                 if sh.queue.force_push(packet).is_some() {
                     self.dropped += 1;
@@ -178,6 +204,33 @@ impl EdgeSender {
             sh.consumer.notify_one();
         }
         Ok(())
+    }
+
+    /// Puts `packet` behind the overflow if the consumer lets it (its merge waits on another
+    /// input), or behind a non-empty overflow while that drains; otherwise hands it back (the
+    /// producer waits for room).
+    fn spill(sh: &Shared, packet: Packet) -> Result<(), Packet> {
+        let mut o = sh.overflow.lock().unwrap_or_else(|e| e.into_inner());
+        let allowed = sh.may_spill.load(Acquire) && o.len() < MAX_OVERFLOW;
+        if !allowed {
+            // Nothing waits behind the overflow for room in the queue: room there may have
+            // come since the producer looked.
+            if o.is_empty() {
+                return sh.queue.push(packet);
+            }
+            return Err(packet);
+        }
+        o.push_back(packet);
+        sh.overflow_len.store(o.len(), Release);
+        let c = &sh.counters;
+        c.spilled.fetch_add(1, Relaxed);
+        c.peak_overflow.fetch_max(o.len() as u64, Relaxed);
+        Ok(())
+    }
+
+    /// Messages this edge has dropped so far (by its policy).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
     }
 
     /// Sends, waiting for room under `block`.
@@ -232,12 +285,35 @@ impl EdgeReceiver {
         self.shared.watermark.load(Acquire)
     }
 
+    /// Lets the producer spill past a full queue while this consumer's merge waits on another
+    /// input (`true`), or ends that (`false`).
+    pub fn allow_spill(&self, allow: bool) {
+        self.shared.may_spill.store(allow, Release);
+        if allow {
+            // A producer already waiting for room may now spill.
+            self.shared.space.notify_one();
+        }
+    }
+
+    fn pop(&self) -> Option<Packet> {
+        let sh = &*self.shared;
+        sh.queue.pop().or_else(|| {
+            if sh.overflow_len.load(Acquire) == 0 {
+                return None;
+            }
+            let mut o = sh.overflow.lock().unwrap_or_else(|e| e.into_inner());
+            let p = o.pop_front();
+            sh.overflow_len.store(o.len(), Release);
+            p
+        })
+    }
+
     pub fn try_recv(&mut self) -> TryRecv {
         let sh = &*self.shared;
-        let item = sh.queue.pop().or_else(|| {
+        let item = self.pop().or_else(|| {
             if sh.producer_done.load(Acquire) {
                 // The producer may have pushed just before finishing.
-                sh.queue.pop()
+                self.pop()
             } else {
                 None
             }
@@ -262,7 +338,7 @@ impl Drop for EdgeReceiver {
         let sh = &*self.shared;
         sh.consumer_gone.store(true, SeqCst);
         let mut left = 0u64;
-        while sh.queue.pop().is_some() {
+        while self.pop().is_some() {
             left += 1;
         }
         sh.counters.delivered.fetch_add(self.delivered, Relaxed);

@@ -37,6 +37,9 @@ struct Inputs {
     cursor: usize,
     /// More than one input to order, or the node asked for them: watermarks are needed.
     merging: bool,
+    /// The queues holding a message the merge waits to take may spill past their capacity
+    /// (see [`crate::channel`]'s overflow) while the merge waits on another input.
+    spilling: bool,
 }
 
 impl Inputs {
@@ -49,6 +52,7 @@ impl Inputs {
             merge,
             cursor: 0,
             merging,
+            spilling: false,
         }
     }
 
@@ -86,6 +90,7 @@ impl Inputs {
     fn try_next(&mut self) -> Option<(usize, usize, Packet)> {
         self.fill();
         let i = self.pick()?;
+        self.stop_spilling();
         let q = &mut self.queues[i];
         q.head.take().map(|p| (i, q.port, p))
     }
@@ -137,6 +142,7 @@ impl Inputs {
                 return None;
             }
             if let Some(i) = self.pick() {
+                self.stop_spilling();
                 let q = &mut self.queues[i];
                 if let Some(p) = q.head.take() {
                     return Some((i, q.port, p));
@@ -149,13 +155,41 @@ impl Inputs {
             self.fill();
             if let Some(i) = self.pick() {
                 self.waiting.store(false, Ordering::Relaxed);
+                self.stop_spilling();
                 let q = &mut self.queues[i];
                 if let Some(p) = q.head.take() {
                     return Some((i, q.port, p));
                 }
             }
+            self.start_spilling();
             self.notify.notified().await;
             self.waiting.store(false, Ordering::Relaxed);
+        }
+    }
+
+    /// The merge waits on an input while others hold messages: the producers may go on past
+    /// their queues' capacity, so none of them waits for this node while it waits for another.
+    fn start_spilling(&mut self) {
+        if self.merge != Merge::Time || self.spilling {
+            return;
+        }
+        // Every queue may spill: one that is empty now may fill while the merge waits, and
+        // its producer must not wait either (the inputs waited on are empty, so they do not).
+        if !self.queues.iter().any(|q| q.head.is_some()) {
+            return;
+        }
+        for q in &self.queues {
+            q.rx.allow_spill(true);
+        }
+        self.spilling = true;
+    }
+
+    fn stop_spilling(&mut self) {
+        if self.spilling {
+            for q in &self.queues {
+                q.rx.allow_spill(false);
+            }
+            self.spilling = false;
         }
     }
 }

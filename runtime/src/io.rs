@@ -207,10 +207,19 @@ impl Outputs {
     }
 }
 
-/// Sends on one edge; returns the nanoseconds spent waiting for room.
+/// Sends on one edge; returns the nanoseconds spent waiting for room. A send that made the
+/// edge drop a message (its consumer is behind) yields to the scheduler: a producer that never
+/// waits would otherwise keep its worker thread, and the consumer it wakes would rarely run
+/// (a dropping edge then delivered a handful of millions).
 async fn send_one(s: &mut EdgeSender, packet: Packet) -> u64 {
+    let dropped = s.dropped();
     match s.try_send(packet) {
-        Ok(()) => 0,
+        Ok(()) => {
+            if s.dropped() > dropped {
+                tokio::task::yield_now().await;
+            }
+            0
+        }
         Err(packet) => {
             let t0 = Instant::now();
             s.send(packet).await;

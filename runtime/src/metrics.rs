@@ -83,6 +83,11 @@ pub struct EdgeReport {
     /// Sent after the consumer had stopped (failed), or left in its queue then.
     pub undelivered: u64,
     pub peak_depth: u64,
+    /// Messages that went past a full queue into its overflow while the consumer's
+    /// time-ordered merge waited on another input (nothing lost), and the overflow's largest
+    /// length.
+    pub spilled: u64,
+    pub peak_overflow: u64,
 }
 
 impl EdgeReport {
@@ -105,6 +110,8 @@ impl EdgeReport {
             dropped: c.dropped.load(Relaxed),
             undelivered: c.undelivered.load(Relaxed),
             peak_depth: c.peak_depth.load(Relaxed),
+            spilled: c.spilled.load(Relaxed),
+            peak_overflow: c.peak_overflow.load(Relaxed),
         }
     }
 }
@@ -198,7 +205,11 @@ impl RunReport {
                     e.delivered,
                     e.dropped,
                     e.undelivered,
-                    format!("{}/{}", e.peak_depth, e.capacity)
+                    if e.peak_overflow > 0 {
+                        format!("{}/{} +{}", e.peak_depth, e.capacity, e.peak_overflow)
+                    } else {
+                        format!("{}/{}", e.peak_depth, e.capacity)
+                    }
                 );
             }
         }

@@ -4,8 +4,6 @@
 //! `graphs/msis_fastslam.toml` runs the same steps as operators (the same code: each operator's own
 //! step function); the tests and `benches/fastslam.rs` drive them directly.
 
-use sonarflow_operators::slam::fastslam::{FastSlam, FastSlamConfig};
-use sonarflow_operators::slam::fastslam_op::points_of;
 use sonarflow_operators::classify::svm::Model;
 use sonarflow_operators::msg::WallObservation;
 use sonarflow_operators::msis::chain::beam_snr;
@@ -13,6 +11,8 @@ use sonarflow_operators::msis::wall_candidates::{Config as CandidatesConfig, Wal
 use sonarflow_operators::msis::walls::{Config as WallsConfig, Grouper};
 use sonarflow_operators::msis::{NOISE_BASE, NOISE_PER_M};
 use sonarflow_operators::sim::msis::MsisSim;
+use sonarflow_operators::slam::fastslam::{FastSlam, FastSlamConfig};
+use sonarflow_operators::slam::fastslam_op::points_of;
 use sonarflow_operators::sources::sim_msis::sonar_beam;
 use sonarflow_runtime::Timestamp;
 

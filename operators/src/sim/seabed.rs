@@ -1,8 +1,8 @@
 //! The simulated seabed: a gently sloping plane, a reflectivity texture (sediment patches and
 //! optional sand ripples), and objects: elevated (rocks, boulders) and lowered (holes).
 
-use crate::rng::Rng;
 use crate::msg::LandmarkClass;
+use crate::rng::Rng;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 

@@ -18,12 +18,12 @@
 //! and a 1° horizontal opening.
 
 use super::path::{Path, PathConfig};
-use crate::rng::Rng;
 use super::seabed::{random_objects, Seabed, SeabedConfig, SeabedObject};
 use crate::geo::LocalFrame;
 use crate::msg::{
     Landmark, LandmarkClass, LandmarkList, NavState, SampleFormat, SidescanGeometry, SidescanPing,
 };
+use crate::rng::Rng;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{check, ConfigError, Timestamp};
