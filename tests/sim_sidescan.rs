@@ -213,3 +213,55 @@ fn nav_smoothing_passes_every_ping_on() {
     assert_eq!(node.messages_in, node.messages_out);
     assert_eq!(node.out_of_order, 0);
 }
+
+/// Parameters that made the simulator spin at 100 % forever (a NaN or infinite path) or abort
+/// on allocation (4e9 bins, 1e8 objects, 1e9 lines) are refused by `check`, at once, naming
+/// the key.
+#[test]
+fn impossible_simulator_parameters_are_refused_by_name() {
+    let bin = env!("CARGO_BIN_EXE_sonarflow");
+    let graph = |sim: &str| {
+        format!(
+            "[nodes.sim]\noperator = \"source.sim.sidescan\"\n{sim}\n[nodes.rest]\noperator = \"util.null\"\ninputs.in = [\"sim.pings\", \"sim.nav\", \"sim.nav_dr\", \"sim.truth\"]\n"
+        )
+    };
+    let cases = [
+        (
+            "path = { kind = \"lawnmower\", line_length_m = nan }",
+            "line_length_m",
+        ),
+        (
+            "path = { kind = \"lawnmower\", line_length_m = inf }",
+            "line_length_m",
+        ),
+        (
+            "path = { kind = \"lawnmower\", lines = 1000000000 }",
+            "lines",
+        ),
+        (
+            "path = { kind = \"waypoints\", points = [[0.0, 0.0], [nan, 1.0]] }",
+            "waypoints",
+        ),
+        ("sonar = { bins = 4000000000 }", "sonar.bins"),
+        ("objects = { count = 100000000 }", "objects.count"),
+        ("vehicle = { roll_period_s = 0.0 }", "vehicle.roll_period_s"),
+    ];
+    let dir = std::env::temp_dir().join(format!("sonarflow-simparams-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (k, (sim, key)) in cases.iter().enumerate() {
+        let file = dir.join(format!("case{k}.toml"));
+        std::fs::write(&file, graph(sim)).unwrap();
+        let out = std::process::Command::new(bin)
+            .arg("check")
+            .arg(&file)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{sim}: {err}");
+        assert!(
+            err.contains(key),
+            "{sim}: the diagnostic names `{key}`:\n{err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -98,6 +98,11 @@ impl Segment {
     }
 }
 
+/// The most survey lines and waypoints, and the largest distance from the origin, metres.
+pub const MAX_LINES: usize = 10_000;
+pub const MAX_WAYPOINTS: usize = 100_000;
+pub const MAX_EXTENT_M: f64 = 100_000.0;
+
 /// A path as segments with their cumulative lengths.
 pub struct Path {
     segments: Vec<Segment>,
@@ -113,11 +118,20 @@ impl Path {
                 line_length_m,
                 line_spacing_m,
             } => {
-                if *lines == 0 || *line_length_m <= 0.0 || *line_spacing_m == 0.0 {
-                    return Err(
-                        "a lawnmower needs lines >= 1, line_length_m > 0, line_spacing_m != 0"
-                            .into(),
-                    );
+                // Finite and bounded: a NaN length or a billion lines would spin or exhaust
+                // memory instead of failing.
+                if !(1..=MAX_LINES).contains(lines) {
+                    return Err(format!("`lines` must lie in [1, {MAX_LINES}], got {lines}"));
+                }
+                if !(*line_length_m > 0.0 && *line_length_m <= MAX_EXTENT_M) {
+                    return Err(format!(
+                        "`line_length_m` must lie in (0, {MAX_EXTENT_M}], got {line_length_m}"
+                    ));
+                }
+                if !(*line_spacing_m != 0.0 && line_spacing_m.abs() <= MAX_EXTENT_M) {
+                    return Err(format!(
+                        "`line_spacing_m` must be non-zero and at most {MAX_EXTENT_M} in size, got {line_spacing_m}"
+                    ));
                 }
                 for k in 0..*lines {
                     let e = k as f64 * line_spacing_m;
@@ -147,8 +161,19 @@ impl Path {
                 }
             }
             PathConfig::Waypoints { points } => {
-                if points.len() < 2 {
-                    return Err("a waypoint path needs at least two points".into());
+                if !(2..=MAX_WAYPOINTS).contains(&points.len()) {
+                    return Err(format!(
+                        "a waypoint path needs 2 to {MAX_WAYPOINTS} points, got {}",
+                        points.len()
+                    ));
+                }
+                if let Some(p) = points
+                    .iter()
+                    .find(|p| !p.iter().all(|v| v.abs() <= MAX_EXTENT_M))
+                {
+                    return Err(format!(
+                        "waypoints must be finite, within {MAX_EXTENT_M} m of the origin, got {p:?}"
+                    ));
                 }
                 for w in points.windows(2) {
                     segments.push(Segment::Line {
