@@ -110,8 +110,8 @@ fn check_command_exit_codes() {
 }
 
 /// Every shipped graph checks in a copy of `graphs/` where nothing has run: no recording, no
-/// output folder (`graphs/mcap_replay.toml` declares the channels it will replay). Graphs on
-/// `../shared/data` read their logs when built and are checked in place above.
+/// output folder, no logs (`graphs/mcap_replay.toml` declares the channels it will replay; the
+/// log sources read their files when the graph starts, not when it is checked).
 #[test]
 fn shipped_graphs_check_with_nothing_run_before() {
     let dir = std::env::temp_dir().join(format!("sonarflow-fresh-{}", std::process::id()));
@@ -124,9 +124,6 @@ fn shipped_graphs_check_with_nothing_run_before() {
     let mut copied = Vec::new();
     for f in toml_files("graphs") {
         let text = std::fs::read_to_string(&f).unwrap();
-        if text.contains("shared/data") {
-            continue;
-        }
         let to = graphs.join(f.file_name().unwrap());
         std::fs::write(&to, text).unwrap();
         copied.push(to);

@@ -4,6 +4,7 @@ mod common;
 
 use common::{run_graph_text as run, shared_data};
 use sonarflow::runtime::RunReport;
+use std::process::Command;
 
 fn delivered(r: &RunReport, to: &str) -> u64 {
     r.edge(to)
@@ -161,5 +162,75 @@ fn xtf_waterfall_graph_writes_the_image() {
         water_stbd < 0.5 * seabed_stbd,
         "{water_stbd} vs {seabed_stbd}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// One rule for every log source: a file that cannot be opened, or holds no readable record,
+/// is a run error (exit 1) naming the file, before any node runs, so nothing is written; the
+/// graph itself is valid (`check` exits 0). XTF and SL2 used to exit 2 as an invalid graph,
+/// Humminbird exited 1 after writing a 2×1 waterfall.
+#[test]
+fn an_unreadable_log_is_a_run_error_naming_the_file_and_nothing_is_written() {
+    let bin = env!("CARGO_BIN_EXE_sonarflow");
+    let dir = std::env::temp_dir().join(format!("sonarflow-badlogs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let zeros = dir.join("zeros.bin");
+    std::fs::write(&zeros, vec![0u8; 4096]).unwrap();
+    let missing = dir.join("missing.log");
+    let sources = [
+        ("source.xtf", "pings", vec!["nav"]),
+        ("source.sl2", "sidescan", vec!["nav", "echo"]),
+        ("source.humminbird", "sidescan", vec!["nav", "echo"]),
+        ("source.imagenex852", "", vec!["echo"]),
+    ];
+    for (op, side, rest) in sources {
+        for file in [&zeros, &missing] {
+            let png = dir.join("waterfall.png");
+            let mut g = format!(
+                "[nodes.log]\noperator = \"{op}\"\npath = \"{}\"\n",
+                file.display()
+            );
+            if !side.is_empty() {
+                g += &format!(
+                    "[nodes.w]\noperator = \"sink.waterfall\"\npath = \"{}\"\ninputs.pings = \"log.{side}\"\n",
+                    png.display()
+                );
+            }
+            let rest: Vec<String> = rest.iter().map(|p| format!("\"log.{p}\"")).collect();
+            g += &format!(
+                "[nodes.rest]\noperator = \"util.null\"\ninputs.in = [{}]\n",
+                rest.join(", ")
+            );
+            let graph = dir.join("g.toml");
+            std::fs::write(&graph, g).unwrap();
+            let check = Command::new(bin).arg("check").arg(&graph).output().unwrap();
+            assert!(
+                check.status.success(),
+                "{op}: {}",
+                String::from_utf8_lossy(&check.stderr)
+            );
+            let run = Command::new(bin)
+                .args(["run", "--quiet"])
+                .arg(&graph)
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&run.stderr);
+            assert_eq!(
+                run.status.code(),
+                Some(1),
+                "{op} on {}: {err}",
+                file.display()
+            );
+            let name = file.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(
+                err.contains(&name),
+                "{op}: the error names the file:\n{err}"
+            );
+            assert!(
+                !png.exists(),
+                "{op}: a waterfall was written for an unreadable log"
+            );
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

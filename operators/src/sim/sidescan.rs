@@ -210,6 +210,86 @@ pub struct SimPing {
     pub dead_reckoning: NavState,
 }
 
+/// Every numeric parameter finite and within its range, each refused by its key.
+fn check_config(cfg: &SimConfig) -> Result<(), ConfigError> {
+    let s = &cfg.sonar;
+    check::positive("sonar.range_m", s.range_m)?;
+    check::count_in("sonar.bins", s.bins, 1, 100_000)?;
+    check::positive("sonar.ping_rate_hz", s.ping_rate_hz)?;
+    check::in_open_range(
+        "sonar.vertical_opening_deg",
+        s.vertical_opening_deg,
+        0.0,
+        180.0,
+    )?;
+    check::positive("vehicle.speed_m_s", cfg.vehicle.speed_m_s)?;
+    check::positive("vehicle.altitude_m", cfg.vehicle.altitude_m)?;
+    if cfg.vehicle.altitude_m >= s.range_m {
+        return Err(ConfigError::key(
+            "vehicle.altitude_m",
+            format!(
+                "altitude {} m leaves no seabed within the {} m range",
+                cfg.vehicle.altitude_m, s.range_m
+            ),
+        ));
+    }
+    check::count_in("objects.count", cfg.objects.count, 0, 100_000)?;
+    if let Some(d) = cfg.objects.density_per_1000_m2 {
+        check::in_range("objects.density_per_1000_m2", d, 0.0, 100.0)?;
+    }
+    check::in_range(
+        "objects.lowered_fraction",
+        cfg.objects.lowered_fraction,
+        0.0,
+        1.0,
+    )?;
+    check::count_in("sonar.looks", cfg.sonar.looks, 1, 1024)?;
+    for (key, v) in [
+        ("sonar.frequency_hz", s.frequency_hz),
+        ("sonar.sound_speed_m_s", s.sound_speed_m_s),
+        ("sonar.gain", s.gain),
+    ] {
+        check::positive(key, v)?;
+    }
+    for (key, v) in [
+        ("sonar.noise", s.noise),
+        ("sonar.absorption_db_per_km", s.absorption_db_per_km),
+        ("sonar.tvg_spreading_db", s.tvg_spreading_db),
+    ] {
+        check::non_negative(key, v)?;
+    }
+    if let Some(d) = cfg.duration_s {
+        check::positive("duration_s", d)?;
+    }
+    let v = &cfg.vehicle;
+    for (key, x) in [
+        ("vehicle.roll_amplitude_deg", v.roll_amplitude_deg),
+        ("vehicle.pitch_amplitude_deg", v.pitch_amplitude_deg),
+        ("vehicle.yaw_amplitude_deg", v.yaw_amplitude_deg),
+        ("vehicle.attitude_noise_deg", v.attitude_noise_deg),
+    ] {
+        check::in_range(key, x, 0.0, 45.0)?;
+    }
+    for (key, x) in [
+        ("vehicle.roll_period_s", v.roll_period_s),
+        ("vehicle.pitch_period_s", v.pitch_period_s),
+        ("vehicle.yaw_period_s", v.yaw_period_s),
+    ] {
+        check::positive(key, x)?;
+    }
+    if let Some(lat) = cfg.origin_lat_deg {
+        check::in_range("origin_lat_deg", lat, -90.0, 90.0)?;
+    }
+    if let Some(lon) = cfg.origin_lon_deg {
+        check::in_range("origin_lon_deg", lon, -180.0, 360.0)?;
+    }
+    if let Some(t) = cfg.start_time_s {
+        check::in_range("start_time_s", t, 0.0, 4.0e9)?;
+    }
+    check::in_range("sonar.range_m", s.range_m, 0.0, 1_000.0)?;
+    Ok(())
+}
+
 /// The simulator: seabed, path and sonar, ready to produce ping `k`.
 pub struct SideScanSim {
     cfg: SimConfig,
@@ -246,81 +326,8 @@ struct DrState {
 
 impl SideScanSim {
     pub fn new(cfg: SimConfig) -> Result<Self, ConfigError> {
+        check_config(&cfg)?;
         let s = &cfg.sonar;
-        check::positive("sonar.range_m", s.range_m)?;
-        check::count_in("sonar.bins", s.bins, 1, 100_000)?;
-        check::positive("sonar.ping_rate_hz", s.ping_rate_hz)?;
-        check::in_open_range(
-            "sonar.vertical_opening_deg",
-            s.vertical_opening_deg,
-            0.0,
-            180.0,
-        )?;
-        check::positive("vehicle.speed_m_s", cfg.vehicle.speed_m_s)?;
-        check::positive("vehicle.altitude_m", cfg.vehicle.altitude_m)?;
-        if cfg.vehicle.altitude_m >= s.range_m {
-            return Err(ConfigError::key(
-                "vehicle.altitude_m",
-                format!(
-                    "altitude {} m leaves no seabed within the {} m range",
-                    cfg.vehicle.altitude_m, s.range_m
-                ),
-            ));
-        }
-        check::count_in("objects.count", cfg.objects.count, 0, 100_000)?;
-        if let Some(d) = cfg.objects.density_per_1000_m2 {
-            check::in_range("objects.density_per_1000_m2", d, 0.0, 100.0)?;
-        }
-        check::in_range(
-            "objects.lowered_fraction",
-            cfg.objects.lowered_fraction,
-            0.0,
-            1.0,
-        )?;
-        check::count_in("sonar.looks", cfg.sonar.looks, 1, 1024)?;
-        for (key, v) in [
-            ("sonar.frequency_hz", s.frequency_hz),
-            ("sonar.sound_speed_m_s", s.sound_speed_m_s),
-            ("sonar.gain", s.gain),
-        ] {
-            check::positive(key, v)?;
-        }
-        for (key, v) in [
-            ("sonar.noise", s.noise),
-            ("sonar.absorption_db_per_km", s.absorption_db_per_km),
-            ("sonar.tvg_spreading_db", s.tvg_spreading_db),
-        ] {
-            check::non_negative(key, v)?;
-        }
-        if let Some(d) = cfg.duration_s {
-            check::positive("duration_s", d)?;
-        }
-        let v = &cfg.vehicle;
-        for (key, x) in [
-            ("vehicle.roll_amplitude_deg", v.roll_amplitude_deg),
-            ("vehicle.pitch_amplitude_deg", v.pitch_amplitude_deg),
-            ("vehicle.yaw_amplitude_deg", v.yaw_amplitude_deg),
-            ("vehicle.attitude_noise_deg", v.attitude_noise_deg),
-        ] {
-            check::in_range(key, x, 0.0, 45.0)?;
-        }
-        for (key, x) in [
-            ("vehicle.roll_period_s", v.roll_period_s),
-            ("vehicle.pitch_period_s", v.pitch_period_s),
-            ("vehicle.yaw_period_s", v.yaw_period_s),
-        ] {
-            check::positive(key, x)?;
-        }
-        if let Some(lat) = cfg.origin_lat_deg {
-            check::in_range("origin_lat_deg", lat, -90.0, 90.0)?;
-        }
-        if let Some(lon) = cfg.origin_lon_deg {
-            check::in_range("origin_lon_deg", lon, -180.0, 360.0)?;
-        }
-        if let Some(t) = cfg.start_time_s {
-            check::in_range("start_time_s", t, 0.0, 4.0e9)?;
-        }
-        check::in_range("sonar.range_m", s.range_m, 0.0, 1_000.0)?;
         let path = Path::new(&cfg.path).map_err(|e| ConfigError::key("path", e))?;
         let frame = LocalFrame::new(
             cfg.origin_lat_deg.unwrap_or(63.44),

@@ -17,8 +17,9 @@ use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
     check, BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
-    SourceContext, Timestamp,
+    SourceContext, StopSignal, Timestamp,
 };
+use std::path::PathBuf;
 use std::sync::Arc;
 
 /// Parameters of `source.humminbird`.
@@ -51,9 +52,12 @@ fn default_sound_speed() -> f64 {
 }
 
 pub struct HumminbirdSource {
-    rec: Recording,
+    path: PathBuf,
+    node: String,
     cfg: Config,
     sensor: Arc<SidescanGeometry>,
+    /// The recording's pings in time order, read when the graph starts.
+    events: Vec<Event>,
 }
 
 const SIDESCAN: Out<SidescanPing> = Out::new("sidescan", "B002 port + B003 starboard");
@@ -75,16 +79,16 @@ impl Operator for HumminbirdSource {
     }
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
-        let rec = Recording::open(&ctx.resolve_path(&c.path))
-            .map_err(|e| ConfigError::key("path", e.to_string()))?;
         check::positive("sample_resolution_m", c.sample_resolution_m)?;
         NavFrame::new(c.origin)?;
         c.geometry.check("geometry")?;
         let sensor = Arc::new(c.geometry.clone());
         Ok(NodeImpl::Source(Box::new(HumminbirdSource {
-            rec,
+            path: ctx.resolve_path(&c.path),
+            node: ctx.node.clone(),
             cfg: c,
             sensor,
+            events: Vec::new(),
         })))
     }
 }
@@ -128,13 +132,13 @@ impl HumminbirdSource {
         nav
     }
 
-    fn events(&self, node: &str) -> Result<Vec<Event>, OpError> {
-        let dat = &self.rec.dat;
+    fn events(&self, rec: &Recording, node: &str) -> Result<Vec<Event>, OpError> {
+        let dat = &rec.dat;
         let res = self.cfg.sample_resolution_m;
         let mut frame = NavFrame::new(self.cfg.origin).map_err(|e| OpError::new(e.to_string()))?;
         let mut events = Vec::new();
-        let (port, w2) = read_beam(&self.rec, 2)?;
-        let (stbd, w3) = read_beam(&self.rec, 3)?;
+        let (port, w2) = read_beam(rec, 2)?;
+        let (stbd, w3) = read_beam(rec, 3)?;
         for w in w2.iter().chain(&w3) {
             tracing::warn!(node, "{w}; the pings before it are kept");
         }
@@ -177,7 +181,7 @@ impl HumminbirdSource {
             );
         }
         for beam in [0, 1] {
-            let (pings, warnings) = read_beam(&self.rec, beam)?;
+            let (pings, warnings) = read_beam(rec, beam)?;
             for w in warnings {
                 tracing::warn!(node, "{w}; the pings before it are kept");
             }
@@ -205,8 +209,22 @@ impl HumminbirdSource {
 
 #[async_trait]
 impl Source for HumminbirdSource {
+    /// Reads the file before the graph starts: one that cannot be read, or holds no record, is
+    /// a run error naming it, and no node has run (nothing is written).
+    async fn prepare(&mut self, _: &StopSignal) -> Result<(), OpError> {
+        let rec = Recording::open(&self.path).map_err(|e| OpError::new(e.to_string()))?;
+        self.events = self.events(&rec, &self.node)?;
+        if !self.events.iter().any(|e| matches!(e, Event::Side(_))) {
+            return Err(OpError::new(format!(
+                "{}: no readable side-scan ping",
+                self.path.display()
+            )));
+        }
+        Ok(())
+    }
+
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
-        let events = self.events(&ctx.node)?;
+        let events = std::mem::take(&mut self.events);
         ctx.set_length(events.len() as u64);
         for e in events {
             if !ctx.pace(e.time()).await {

@@ -12,7 +12,7 @@ use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
     check, BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
-    SourceContext, Timestamp,
+    SourceContext, StopSignal, Timestamp,
 };
 use std::path::PathBuf;
 
@@ -57,12 +57,12 @@ impl Operator for Source852 {
     }
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
-        let path = ctx.resolve_path(&c.path);
-        let data = read_file(&path).map_err(|e| ConfigError::key("path", e.to_string()))?;
-        Reader852::new(&path.display().to_string(), &data)
-            .map_err(|e| ConfigError::key("path", e.to_string()))?;
         check::positive("ping_interval_s", c.ping_interval_s)?;
-        Ok(NodeImpl::Source(Box::new(Source852 { path, data, cfg: c })))
+        Ok(NodeImpl::Source(Box::new(Source852 {
+            path: ctx.resolve_path(&c.path),
+            data: Vec::new(),
+            cfg: c,
+        })))
     }
 }
 
@@ -87,6 +87,19 @@ pub fn echo_ping(shot: &Shot, index: u64, t: Timestamp, frequency_hz: f64) -> Ec
 
 #[async_trait]
 impl Source for Source852 {
+    /// Reads the file before the graph starts: one that cannot be read, or holds no record, is
+    /// a run error naming it, and no node has run (nothing is written).
+    async fn prepare(&mut self, _: &StopSignal) -> Result<(), OpError> {
+        let name = self.path.display().to_string();
+        self.data = read_file(&self.path).map_err(|e| OpError::new(e.to_string()))?;
+        let mut reader =
+            Reader852::new(&name, &self.data).map_err(|e| OpError::new(e.to_string()))?;
+        if reader.next().is_none() {
+            return Err(OpError::new(format!("{name}: no readable shot")));
+        }
+        Ok(())
+    }
+
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let name = self.path.display().to_string();
         let mut reader =

@@ -15,7 +15,7 @@ use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
     BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
-    SourceContext, Timestamp,
+    SourceContext, StopSignal, Timestamp,
 };
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -67,9 +67,7 @@ impl Operator for Sl2Source {
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let path = ctx.resolve_path(&c.path);
-        let data = read_file(&path).map_err(|e| ConfigError::key("path", e.to_string()))?;
-        Sl2Reader::new(&path.display().to_string(), &data)
-            .map_err(|e| ConfigError::key("path", e.to_string()))?;
+        let data = Vec::new();
         NavFrame::new(c.origin)?;
         c.geometry.check("geometry")?;
         let sensor = Arc::new(c.geometry.clone());
@@ -117,6 +115,19 @@ impl Sl2Source {
 
 #[async_trait]
 impl Source for Sl2Source {
+    /// Reads the file before the graph starts: one that cannot be read, or holds no record, is
+    /// a run error naming it, and no node has run (nothing is written).
+    async fn prepare(&mut self, _: &StopSignal) -> Result<(), OpError> {
+        let name = self.path.display().to_string();
+        self.data = read_file(&self.path).map_err(|e| OpError::new(e.to_string()))?;
+        let mut reader =
+            Sl2Reader::new(&name, &self.data).map_err(|e| OpError::new(e.to_string()))?;
+        if reader.next().is_none() {
+            return Err(OpError::new(format!("{name}: no readable frame")));
+        }
+        Ok(())
+    }
+
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let name = self.path.display().to_string();
         let mut reader =

@@ -13,7 +13,7 @@ use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
     BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
-    SourceContext, Timestamp,
+    SourceContext, StopSignal, Timestamp,
 };
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -36,9 +36,10 @@ pub struct Config {
 
 pub struct XtfSource {
     path: PathBuf,
-    data: Vec<u8>,
     origin: Origin,
     sensor: Arc<SidescanGeometry>,
+    /// The file's pings, read when the graph starts.
+    conv: Option<Converted>,
 }
 
 const PINGS: Out<SidescanPing> = Out::new("pings", "side-scan pings (port and starboard channels)");
@@ -55,17 +56,13 @@ impl Operator for XtfSource {
     }
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
-        let path = ctx.resolve_path(&c.path);
-        let data = read_file(&path).map_err(|e| ConfigError::key("path", e.to_string()))?;
-        XtfReader::new(&path.display().to_string(), &data)
-            .map_err(|e| ConfigError::key("path", e.to_string()))?;
         NavFrame::new(c.origin)?;
         c.geometry.check("geometry")?;
         Ok(NodeImpl::Source(Box::new(XtfSource {
-            path,
-            data,
+            path: ctx.resolve_path(&c.path),
             origin: c.origin,
             sensor: Arc::new(c.geometry),
+            conv: None,
         })))
     }
 }
@@ -231,10 +228,25 @@ fn nav_for(
 
 #[async_trait]
 impl Source for XtfSource {
+    /// Reads the file before the graph starts: one that cannot be read, or holds no ping, is a
+    /// run error naming it, and no node has run (nothing is written).
+    async fn prepare(&mut self, _: &StopSignal) -> Result<(), OpError> {
+        let name = self.path.display().to_string();
+        let data = read_file(&self.path).map_err(|e| OpError::new(e.to_string()))?;
+        let conv = convert(&name, &data, self.origin, self.sensor.clone())
+            .map_err(|e| OpError::new(e.to_string()))?;
+        if conv.pings.is_empty() {
+            return Err(OpError::new(format!("{name}: no readable side-scan ping")));
+        }
+        self.conv = Some(conv);
+        Ok(())
+    }
+
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let name = self.path.display().to_string();
-        let conv = convert(&name, &self.data, self.origin, self.sensor.clone())
-            .map_err(|e| OpError::new(e.to_string()))?;
+        let Some(conv) = self.conv.take() else {
+            return Err(OpError::new("source.xtf run before it was prepared"));
+        };
         for w in &conv.warnings {
             tracing::warn!(node = %ctx.node, "{w}; the pings before it are kept");
         }
