@@ -260,9 +260,25 @@ fn run(
     let report = rt.block_on(async {
         let s = stop.clone();
         tokio::spawn(async move {
-            if tokio::signal::ctrl_c().await.is_ok() {
-                eprintln!("stopping sources (Ctrl-C); draining the graph");
-                s.stop();
+            // First Ctrl-C: the sources stop and the graph drains. Second: the run ends at
+            // once, with the metrics counted so far. Third: the process exits.
+            let mut presses = 0;
+            while tokio::signal::ctrl_c().await.is_ok() {
+                presses += 1;
+                match presses {
+                    1 => {
+                        eprintln!("stopping sources (Ctrl-C); draining the graph (Ctrl-C again ends it at once)");
+                        s.stop();
+                    }
+                    2 => {
+                        eprintln!("ending the run without draining (Ctrl-C again exits at once)");
+                        s.abort();
+                    }
+                    _ => {
+                        eprintln!("exiting");
+                        std::process::exit(130);
+                    }
+                }
             }
         });
         rt::run(
@@ -276,6 +292,8 @@ fn run(
         )
         .await
     });
+    // A node stuck in a long computation after an abort must not hold the process.
+    rt.shutdown_timeout(std::time::Duration::from_millis(500));
     if !quiet {
         eprint!("{}", report.table());
     }

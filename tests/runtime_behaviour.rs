@@ -361,6 +361,29 @@ impl Process for Batch {
     }
 }
 
+/// `test.stuck`: takes its first message and never returns from it (a node that cannot
+/// drain).
+struct Stuck;
+impl Operator for Stuck {
+    const NAME: &'static str = "test.stuck";
+    const SUMMARY: &'static str = "never finishes its first message";
+    const KIND: Kind = Kind::Sink;
+    type Config = BatchConfig;
+    fn inputs() -> Vec<PortSpec> {
+        vec![ANY_IN.spec()]
+    }
+    fn build(_: BatchConfig, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        Ok(NodeImpl::Process(Box::new(Stuck)))
+    }
+}
+#[async_trait]
+impl Process for Stuck {
+    async fn on_message(&mut self, _: Received, _: &mut Outputs) -> Result<(), OpError> {
+        tokio::time::sleep(Duration::from_secs(3600)).await;
+        Ok(())
+    }
+}
+
 fn registry() -> Registry {
     let mut reg = sonarflow::registry();
     reg.register::<Recorder>()
@@ -369,7 +392,8 @@ fn registry() -> Registry {
         .register::<Fail>()
         .register::<Sparse>()
         .register::<Marks>()
-        .register::<Batch>();
+        .register::<Batch>()
+        .register::<Stuck>();
     reg
 }
 
@@ -617,6 +641,46 @@ fn a_merge_of_two_paths_of_one_source_does_not_deadlock() {
         "{}",
         report.table()
     );
+}
+
+/// A first stop (Ctrl-C) drains; a node that cannot drain keeps the run going until the
+/// second (`abort`), which ends it at once: the report comes back with the nodes still running
+/// reported as aborted and the messages counted so far.
+#[test]
+fn an_abort_ends_a_run_that_cannot_drain_and_still_reports() {
+    let stop = rt::StopSignal::new();
+    let s2 = stop.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(300));
+        s2.stop();
+        std::thread::sleep(Duration::from_millis(300));
+        s2.abort();
+    });
+    let t0 = std::time::Instant::now();
+    let report = run_with(
+        r#"
+        [nodes.src]
+        operator = "util.tick"
+        period_s = 0.01
+        [nodes.sink]
+        operator = "test.stuck"
+        n = 1
+        inputs.in = "src.out"
+        "#,
+        rt::RunOptions {
+            progress: None,
+            stop: Some(stop),
+        },
+    );
+    assert!(
+        t0.elapsed() < Duration::from_secs(60),
+        "the abort did not end the run"
+    );
+    assert!(!report.ok());
+    let f = report.failures.iter().find(|f| f.node == "sink").unwrap();
+    assert!(f.error.contains("aborted"), "{}", f.error);
+    let src = report.nodes.iter().find(|n| n.node == "src").unwrap();
+    assert!(src.messages_out > 0, "{}", report.table());
 }
 
 /// A source that never waits, into a `drop_oldest` edge: the consumer still gets its share

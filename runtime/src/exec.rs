@@ -264,21 +264,10 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
                 process_task(p, inputs, input_names, outputs, info, counters)
             }
         };
-        handles.push(spawn_node(task, id, operator, stop.clone()));
+        let handle = spawn_node(task, id.clone(), operator.clone(), stop.clone());
+        handles.push((id, operator, handle));
     }
-    let mut failures = Vec::new();
-    for h in handles {
-        match h.await {
-            Ok(Some(f)) => failures.push(f),
-            Ok(None) => {}
-            Err(e) => failures.push(NodeFailure {
-                node: "?".into(),
-                operator: "?".into(),
-                error: e.to_string(),
-                panicked: e.is_panic(),
-            }),
-        }
-    }
+    let failures = join_nodes(handles, &stop).await;
     RunReport {
         graph: plan.name,
         wall_s: started.elapsed().as_secs_f64(),
@@ -294,6 +283,64 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
             })
             .collect(),
         failures,
+    }
+}
+
+/// Waits for every node's task; after an abort, cancels the ones still running (their
+/// counters are published as their outputs are dropped) and reports each as aborted.
+async fn join_nodes(
+    handles: Vec<(String, String, tokio::task::JoinHandle<Option<NodeFailure>>)>,
+    stop: &StopSignal,
+) -> Vec<NodeFailure> {
+    let mut failures = Vec::new();
+    let mut handles = handles.into_iter();
+    for (node, operator, mut h) in handles.by_ref() {
+        let joined = tokio::select! {
+            r = &mut h => Some(r),
+            _ = stop.aborted() => None,
+        };
+        match joined {
+            Some(Ok(Some(f))) => failures.push(f),
+            Some(Ok(None)) => {}
+            Some(Err(e)) => failures.push(NodeFailure {
+                node,
+                operator,
+                error: e.to_string(),
+                panicked: e.is_panic(),
+            }),
+            None => {
+                cancel(h).await;
+                failures.push(aborted(node, operator));
+                break;
+            }
+        }
+    }
+    for (node, operator, h) in handles {
+        if h.is_finished() {
+            if let Ok(Some(f)) = h.await {
+                failures.push(f);
+            }
+        } else {
+            cancel(h).await;
+            failures.push(aborted(node, operator));
+        }
+    }
+    failures
+}
+
+/// Cancels a node's task and gives it a moment to be dropped, so that what it counted is in
+/// the report; a task stuck in a computation that never yields is left behind.
+async fn cancel(h: tokio::task::JoinHandle<Option<NodeFailure>>) {
+    h.abort();
+    let _ = tokio::time::timeout(std::time::Duration::from_millis(500), h).await;
+}
+
+fn aborted(node: String, operator: String) -> NodeFailure {
+    NodeFailure {
+        node,
+        operator,
+        error: "aborted (a second Ctrl-C): ended without draining".into(),
+        panicked: false,
     }
 }
 

@@ -12,10 +12,12 @@ use std::sync::Arc;
 use std::time::Instant;
 use tokio::sync::Notify;
 
-/// Asks sources to stop. Cheap to clone.
+/// Asks sources to stop (the graph then drains), or the run to end at once (`abort`). Cheap
+/// to clone.
 #[derive(Clone, Default)]
 pub struct StopSignal {
     inner: Arc<(AtomicBool, Notify)>,
+    abort: Arc<(AtomicBool, Notify)>,
 }
 
 impl StopSignal {
@@ -34,15 +36,36 @@ impl StopSignal {
 
     /// Completes once [`StopSignal::stop`] has been called.
     pub async fn wait(&self) {
-        loop {
-            let notified = self.inner.1.notified();
-            tokio::pin!(notified);
-            notified.as_mut().enable();
-            if self.is_stopped() {
-                return;
-            }
-            notified.await;
+        wait_flag(&self.inner).await
+    }
+
+    /// Ends the run without draining: the engine stops waiting for its nodes, cancels them
+    /// and reports what was counted so far (a second Ctrl-C).
+    pub fn abort(&self) {
+        self.stop();
+        self.abort.0.store(true, Ordering::SeqCst);
+        self.abort.1.notify_waiters();
+    }
+
+    pub fn is_aborted(&self) -> bool {
+        self.abort.0.load(Ordering::SeqCst)
+    }
+
+    /// Completes once [`StopSignal::abort`] has been called.
+    pub async fn aborted(&self) {
+        wait_flag(&self.abort).await
+    }
+}
+
+async fn wait_flag(flag: &(AtomicBool, Notify)) {
+    loop {
+        let notified = flag.1.notified();
+        tokio::pin!(notified);
+        notified.as_mut().enable();
+        if flag.0.load(Ordering::SeqCst) {
+            return;
         }
+        notified.await;
     }
 }
 
