@@ -293,3 +293,65 @@ fn record_flag_records_every_shipped_graph() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A flipped bit inside a chunk is caught by the chunk's CRC: the recording reads to the chunk
+/// before it, and replay warns and stops there, instead of replaying corrupt bytes as if
+/// nothing had happened.
+#[test]
+fn a_flipped_bit_in_a_chunk_stops_the_replay_at_that_chunk() {
+    let good = tmp("crc-good.mcap");
+    let out = Command::new(bin())
+        .args(["run", "graphs/sim_sidescan_record.toml", "--quiet"])
+        .args([
+            "--set",
+            "sim.duration_s=10",
+            "--set",
+            "record.chunk_size_bytes=65536",
+        ])
+        .arg("--set")
+        .arg(format!("record.path=\"{}\"", good.display()))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut data = std::fs::read(&good).unwrap();
+    let all = messages(&good).len();
+    // The middle of the file lies in ping samples (most of its bytes): a payload bit, which
+    // the record structure does not notice.
+    let at = data.len() / 2;
+    data[at] ^= 1;
+    let bad = tmp("crc-bad.mcap");
+    std::fs::write(&bad, &data).unwrap();
+    let mut read = 0;
+    let mut fault = None;
+    for m in sonarflow_connectors::mcap::source::messages(&data).unwrap() {
+        match m {
+            Ok(_) => read += 1,
+            Err(e) => {
+                fault = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    let fault = fault.expect("the corrupt chunk was read as if intact");
+    assert!(fault.to_lowercase().contains("crc"), "{fault}");
+    assert!(read < all, "{read} of {all}");
+    let png = tmp("crc.png");
+    let out = Command::new(bin())
+        .args(["run", "graphs/mcap_replay.toml", "--quiet"])
+        .arg("--set")
+        .arg(format!("replay.path=\"{}\"", bad.display()))
+        .arg("--set")
+        .arg(format!("waterfall.path=\"{}\"", png.display()))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("recording ends early") && err.to_lowercase().contains("crc"),
+        "{err}"
+    );
+}

@@ -68,14 +68,18 @@ pub struct Scan {
     pub fault: Option<String>,
 }
 
-/// Iterates the messages of a recording, tolerating a cut-short end.
+/// Iterates the messages of a recording, tolerating a cut-short end; every chunk's CRC is
+/// checked, so a corrupt chunk ends the stream with an error instead of replaying bad bytes.
 pub fn messages(
     data: &[u8],
 ) -> Result<
     impl Iterator<Item = Result<mcap::Message<'static>, mcap::McapError>> + '_,
     mcap::McapError,
 > {
-    mcap::MessageStream::new_with_options(data, mcap::read::Options::IgnoreEndMagic.into())
+    mcap::MessageStream::new_with_options(
+        data,
+        mcap::read::Options::IgnoreEndMagic | mcap::read::Options::ValidateChunkCrcs,
+    )
 }
 
 /// Reads the channels and counts of a recording (to its last complete chunk).
