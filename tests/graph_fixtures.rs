@@ -218,3 +218,29 @@ fn operators_command_documents_parameters() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("did you mean `util.tick`?"));
 }
+
+/// A chain of includes deeper than the loader allows is refused with a diagnostic, not a stack
+/// overflow (3000 levels aborted the process with exit 134).
+#[test]
+fn a_chain_of_includes_too_deep_is_refused() {
+    let dir = std::env::temp_dir().join(format!("sonarflow-deep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let depth = 3000;
+    for k in 0..depth {
+        let text = if k + 1 < depth {
+            format!("include = [\"g{}.toml\"]\n", k + 1)
+        } else {
+            "[nodes.t]\noperator = \"util.tick\"\ncount = 1\n".to_string()
+        };
+        std::fs::write(dir.join(format!("g{k}.toml")), text).unwrap();
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .arg("check")
+        .arg(dir.join("g0.toml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("include-depth"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

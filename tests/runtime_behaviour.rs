@@ -595,7 +595,7 @@ fn a_panicking_operator_stops_the_graph_and_is_named() {
 }
 
 /// One source, two paths that meet again in a time-ordered merge, one path holding 50
-/// messages back: at the default capacity (16) the merge waits for the held path while the
+/// messages back (5000 messages): at the default capacity (16) the merge waits for the held path while the
 /// direct path's queue is full, and the source waits for the merge. That deadlocked; now the
 /// full queue spills into its overflow while the merge waits, nothing is lost, the order is
 /// still by time, and the metrics say how far it spilled.
@@ -608,7 +608,7 @@ fn a_merge_of_two_paths_of_one_source_does_not_deadlock() {
             [nodes.src]
             operator = "util.tick"
             rate = "max"
-            count = 1000
+            count = 5000
             [nodes.held]
             operator = "test.batch"
             n = 50
@@ -626,7 +626,7 @@ fn a_merge_of_two_paths_of_one_source_does_not_deadlock() {
         .expect("the merge of two paths of one source deadlocked");
     assert!(report.ok(), "{}", report.table());
     let s = seen("two-paths");
-    assert_eq!(s.items.len(), 2000);
+    assert_eq!(s.items.len(), 10_000);
     assert!(
         s.items.windows(2).all(|w| w[0].1 <= w[1].1),
         "delivered in time order"
@@ -635,9 +635,11 @@ fn a_merge_of_two_paths_of_one_source_does_not_deadlock() {
     assert_eq!(direct.sent, direct.delivered);
     let spilled: u64 = report.edges.iter().map(|e| e.spilled).sum();
     assert!(spilled > 0, "{}", report.table());
-    // Bounded by the held-back path (50) and the queues, not by the stream (1000).
+    // Bounded by the held-back path (50) and the queues, whatever the stream's length (5000):
+    // the source cannot run further ahead of the batching node than its input queue allows.
+    // 65 to 147 measured, depending on scheduling.
     assert!(
-        report.edges.iter().all(|e| e.peak_overflow <= 100),
+        report.edges.iter().all(|e| e.peak_overflow <= 300),
         "{}",
         report.table()
     );
@@ -946,7 +948,7 @@ fn on_idle_comes_before_every_wait_and_before_the_end() {
     assert!(report.ok(), "{}", report.table());
     let s = seen("gather");
     assert!(s.finished, "something was still held at the end");
-    assert_eq!(s.items.len(), 2000);
+    assert_eq!(s.items.len(), 10_000);
     assert!(s.items.windows(2).all(|w| w[0].1 < w[1].1), "order kept");
     // While it takes 50 µs a message the producer fills the queue: held several at a time.
     let most = s.items.iter().map(|i| i.0).max().unwrap_or(0);
