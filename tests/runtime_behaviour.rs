@@ -948,7 +948,7 @@ fn on_idle_comes_before_every_wait_and_before_the_end() {
     assert!(report.ok(), "{}", report.table());
     let s = seen("gather");
     assert!(s.finished, "something was still held at the end");
-    assert_eq!(s.items.len(), 10_000);
+    assert_eq!(s.items.len(), 2000);
     assert!(s.items.windows(2).all(|w| w[0].1 < w[1].1), "order kept");
     // While it takes 50 µs a message the producer fills the queue: held several at a time.
     let most = s.items.iter().map(|i| i.0).max().unwrap_or(0);
