@@ -19,6 +19,7 @@ use criterion::Criterion;
 use sonarflow_operators::msg::SidescanPing;
 use sonarflow_operators::sim::path::PathConfig;
 use sonarflow_operators::sim::sidescan::{SideScanSim, SimConfig};
+use sonarflow_operators::simd::Isa;
 use sonarflow_operators::sss::blind_zone::remove_blind_zone;
 use sonarflow_operators::sss::map::Config as MapConfig;
 use sonarflow_operators::sss::mapper::{
@@ -70,9 +71,21 @@ fn best_of(k: usize, mut f: impl FnMut()) -> Duration {
         .unwrap_or_default()
 }
 
-/// One column of the table: swaths; ours, kNN, ours on the footprint grid, and ours after
-/// other memory traffic.
-type Row = (usize, Duration, Duration, Duration, Duration);
+/// One column of the table: the best time of each variant for `n` swaths.
+struct Row {
+    n: usize,
+    ours: Duration,
+    knn: Duration,
+    footprint: Duration,
+    /// Ours after other memory traffic.
+    evicted: Duration,
+    /// Ours with the vectorised loops' scalar reference code, and with the chunked loops
+    /// built for the baseline instructions only (SSE2 on x86-64).
+    scalar: Duration,
+    baseline: Duration,
+    /// Ours in the rounds of `scalar` and `baseline`.
+    ours_again: Duration,
+}
 
 /// Writes 64 MB elsewhere, so that no cache private to the core holds the next map's
 /// arrays, as in the operator's stream, where other operators run between maps. (This
@@ -161,6 +174,10 @@ fn criterion_rows(c: &mut Criterion, all: &[SidescanPing]) {
         g.bench_function(format!("ours_footprint_grid_{n}"), |b| {
             b.iter(|| map_batch_in(&refs, &params, 0, Method::Proposed, &mut ws))
         });
+        let mut scalar = Workspace::with_isa(Isa::Scalar);
+        g.bench_function(format!("ours_scalar_{n}"), |b| {
+            b.iter(|| map(&refs, Method::Proposed, &mut scalar))
+        });
     }
     g.finish();
 }
@@ -170,37 +187,56 @@ fn criterion_rows(c: &mut Criterion, all: &[SidescanPing]) {
 /// each figure is the best of its rounds.
 fn table_rounds(all: &[SidescanPing], ws: &mut Workspace) -> Vec<Row> {
     let params = MapConfig::default();
-    let sizes = [100usize, 500, 1000];
-    let mut rows: Vec<Row> = sizes
-        .map(|n| {
-            (
-                n,
-                Duration::MAX,
-                Duration::MAX,
-                Duration::MAX,
-                Duration::MAX,
-            )
+    let mut rows: Vec<Row> = [100usize, 500, 1000]
+        .map(|n| Row {
+            n,
+            ours: Duration::MAX,
+            knn: Duration::MAX,
+            footprint: Duration::MAX,
+            evicted: Duration::MAX,
+            scalar: Duration::MAX,
+            baseline: Duration::MAX,
+            ours_again: Duration::MAX,
         })
-        .to_vec();
+        .into();
     let mut junk = vec![0u8; 64 << 20];
+    let mut scalar = Workspace::with_isa(Isa::Scalar);
+    let mut baseline = Workspace::with_isa(Isa::Baseline);
+    let best = |d: &mut Duration, f: &mut dyn FnMut()| *d = (*d).min(time(f));
     for round in 0..7u8 {
-        for (row, &n) in rows.iter_mut().zip(&sizes) {
-            let refs: Vec<&SidescanPing> = all[..n].iter().collect();
-            row.1 = row.1.min(time(|| {
+        for row in rows.iter_mut() {
+            let refs: Vec<&SidescanPing> = all[..row.n].iter().collect();
+            best(&mut row.ours, &mut || {
                 map(&refs, Method::Proposed, ws);
-            }));
+            });
             if round < 3 {
-                row.2 = row.2.min(time(|| {
+                best(&mut row.knn, &mut || {
                     map(&refs, Method::Knn, ws);
-                }));
+                });
             }
-            row.3 = row.3.min(time(|| {
+            best(&mut row.footprint, &mut || {
                 map_batch_in(&refs, &params, 0, Method::Proposed, ws);
-            }));
+            });
             evict(&mut junk, round);
-            row.4 = row.4.min(time(|| {
+            best(&mut row.evicted, &mut || {
                 map(&refs, Method::Proposed, ws);
-            }));
+            });
+        }
+    }
+    // The instruction sets in rounds of their own, each in its own workspace, beside ours
+    // again, so that their arrays do not evict ours from the caches in the table's rounds.
+    for _ in 0..5 {
+        for row in rows.iter_mut() {
+            let refs: Vec<&SidescanPing> = all[..row.n].iter().collect();
+            best(&mut row.scalar, &mut || {
+                map(&refs, Method::Proposed, &mut scalar);
+            });
+            best(&mut row.baseline, &mut || {
+                map(&refs, Method::Proposed, &mut baseline);
+            });
+            best(&mut row.ours_again, &mut || {
+                map(&refs, Method::Proposed, ws);
+            });
         }
     }
     rows
@@ -221,14 +257,14 @@ fn print_table2(rows: &[Row], default_alloc: &[Duration], t_orig: Duration, g100
             ms(f(&rows[2]))
         );
     };
-    line("kNN [20]", &|r| r.2);
+    line("kNN [20]", &|r| r.knn);
     println!(
         "original probabilistic {:>9.1}         -         -",
         ms(t_orig)
     );
-    line("ours", &|r| r.1);
-    line("ours, footprint grid", &|r| r.3);
-    line("ours, after 64 MB elsewhere", &|r| r.4);
+    line(&format!("ours ({})", Isa::selected()), &|r| r.ours);
+    line("ours, footprint grid", &|r| r.footprint);
+    line("ours, after 64 MB elsewhere", &|r| r.evicted);
     println!(
         "ours, freed memory to the kernel {:>9.1} {:>9.1} {:>9.1}",
         ms(default_alloc[0]),
@@ -236,21 +272,37 @@ fn print_table2(rows: &[Row], default_alloc: &[Duration], t_orig: Duration, g100
         ms(default_alloc[2])
     );
     println!("paper, ours (i5)            67.1     322.0     908.0");
+    println!("in rounds of their own:");
+    line(&format!("ours ({})", Isa::selected()), &|r| r.ours_again);
+    line("ours, scalar", &|r| r.scalar);
+    line("ours, baseline (SSE2)", &|r| r.baseline);
     let paper = [67.1, 322.0, 908.0];
-    for (((n, ours, ..), p), plain) in rows.iter().zip(paper).zip(default_alloc) {
+    for ((r, p), plain) in rows.iter().zip(paper).zip(default_alloc) {
         println!(
-            "ratio: paper / ours at n={n}: {:.1}x faster (target >= 10); {:.1}x with freed memory returned to the kernel",
-            p / ms(*ours),
-            p / ms(*plain)
+            "ratio: paper / ours at n={}: {:.1}x faster (target >= 10); {:.1}x with freed memory returned to the kernel; {:.1}x scalar",
+            r.n,
+            p / ms(r.ours),
+            p / ms(*plain),
+            p / ms(r.scalar)
         );
     }
+    for r in rows {
+        println!(
+            "ratio: scalar / {} at n={}: {:.2}; scalar / baseline: {:.2} (rounds of their own)",
+            Isa::selected(),
+            r.n,
+            r.scalar.as_secs_f64() / r.ours_again.as_secs_f64(),
+            r.scalar.as_secs_f64() / r.baseline.as_secs_f64()
+        );
+    }
+    let ratio = |f: fn(&Row) -> Duration| f(&rows[2]).as_secs_f64() / f(&rows[0]).as_secs_f64();
     println!(
         "ratio: ours 1000 / ours 100 = {:.2} (target <= 11); {:.2} after 64 MB elsewhere",
-        rows[2].1.as_secs_f64() / rows[0].1.as_secs_f64(),
-        rows[2].4.as_secs_f64() / rows[0].4.as_secs_f64()
+        ratio(|r| r.ours),
+        ratio(|r| r.evicted)
     );
     println!(
         "ratio: original / ours at n=100 = {:.0}x (target >= 100)",
-        t_orig.as_secs_f64() / rows[0].1.as_secs_f64()
+        t_orig.as_secs_f64() / rows[0].ours.as_secs_f64()
     );
 }

@@ -9,6 +9,7 @@ pub mod msg;
 pub mod msis;
 pub mod rng;
 pub mod sim;
+pub mod simd;
 pub mod sinks;
 pub mod slam;
 pub mod sources;

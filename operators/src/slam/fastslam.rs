@@ -39,7 +39,7 @@
 //! Frames: north-east, heading clockwise from north, bearings clockwise from the heading.
 
 pub use super::config::{FastSlamConfig, Motion};
-pub use super::landmark_map::{Landmark, LandmarkRef, Map, Sym2, TILE_MIN_M};
+pub use super::landmark_map::{Cov2, Landmark, LandmarkRef, Map, TILE_MIN_M};
 use super::observation::{congruence, wrap};
 pub use super::observation::{ekf_update, observation_noise, EkfUpdate, PointNoise, PointObs};
 use crate::rng::Rng;
@@ -220,7 +220,7 @@ impl FastSlam {
                         // observation noise carried through the inverse model: G R Gᵀ.
                         let (ca, sa) = (a.cos(), a.sin());
                         let rr = z.range_m;
-                        let g = [[ca, -rr * sa], [sa, rr * ca]];
+                        let g = nalgebra::Matrix2::new(ca, -rr * sa, sa, rr * ca);
                         map.add(Landmark {
                             mean: w,
                             cov: congruence(g, r.cov),
@@ -272,7 +272,7 @@ impl FastSlam {
     }
 
     /// The weighted mean pose and the covariance of (north, east).
-    pub fn mean_pose(&self) -> ([f64; 3], Sym2) {
+    pub fn mean_pose(&self) -> ([f64; 3], Cov2) {
         let w = self.weights();
         let (mut n, mut e, mut s, mut c) = (0.0, 0.0, 0.0, 0.0);
         for (p, wi) in self.particles.iter().zip(&w) {
@@ -281,18 +281,14 @@ impl FastSlam {
             s += wi * p.pose[2].sin();
             c += wi * p.pose[2].cos();
         }
-        let mut cov = Sym2 {
-            a: 0.0,
-            b: 0.0,
-            d: 0.0,
-        };
+        let (mut a, mut b, mut d) = (0.0, 0.0, 0.0);
         for (p, wi) in self.particles.iter().zip(&w) {
             let (dn, de) = (p.pose[0] - n, p.pose[1] - e);
-            cov.a += wi * dn * dn;
-            cov.b += wi * dn * de;
-            cov.d += wi * de * de;
+            a += wi * dn * dn;
+            b += wi * dn * de;
+            d += wi * de * de;
         }
-        ([n, e, s.atan2(c)], cov)
+        ([n, e, s.atan2(c)], Cov2::new(a, b, b, d))
     }
 
     /// The particle of largest weight; among equals (all of them, just after a
@@ -437,11 +433,7 @@ mod tests {
     #[test]
     fn a_known_map_localises_from_the_first_update() {
         // Every wall point a landmark known to 10 cm; the filter starts 1 m off.
-        let cov = Sym2 {
-            a: 0.01,
-            b: 0.0,
-            d: 0.01,
-        };
+        let cov = Cov2::identity() * 0.01;
         let known: Vec<Landmark> = walls()
             .concat()
             .into_iter()
@@ -495,8 +487,9 @@ mod tests {
         assert!((m.mean[0] - 5.0).abs() < 1e-12 && m.mean[1].abs() < 1e-12);
         // Range noise along north; across the beam, bearing noise (r·σ_b) and the piece of
         // wall a lone point stands for (half of r·Δθ, the sonar's step).
-        assert!((m.cov.a - 0.09).abs() < 1e-12);
+        assert!((m.cov[(0, 0)] - 0.09).abs() < 1e-12);
         let across = (5.0 * 1.5f64.to_radians()).powi(2) + (0.5 * 5.0 * 6f64.to_radians()).powi(2);
-        assert!((m.cov.d - across).abs() < 1e-12, "{} vs {across}", m.cov.d);
+        let d = m.cov[(1, 1)];
+        assert!((d - across).abs() < 1e-12, "{d} vs {across}");
     }
 }

@@ -124,7 +124,7 @@ impl Process for SlamNode {
         let (lat, lon, _) = self.frame.to_geodetic([pose[0], pose[1], 0.0]);
         let mut nav = NavState::at(o.time, lat, lon, pose[0], pose[1]);
         nav.heading_deg = Some(pose[2].to_degrees().rem_euclid(360.0));
-        nav.position_cov_m2 = Some([cov.a, cov.b, cov.b, cov.d]);
+        nav.position_cov_m2 = Some([cov[(0, 0)], cov[(0, 1)], cov[(1, 0)], cov[(1, 1)]]);
         out.send(&POSE, o.time, nav).await;
         if self.send_particles {
             let cloud = ParticleCloud {
@@ -156,7 +156,7 @@ impl Process for SlamNode {
                 .map(|l| MapPoint {
                     north_m: l.mean[0],
                     east_m: l.mean[1],
-                    cov_m2: [l.cov.a, l.cov.b, l.cov.d],
+                    cov_m2: [l.cov[(0, 0)], l.cov[(0, 1)], l.cov[(1, 1)]],
                     hits: l.hits,
                 })
                 .collect(),

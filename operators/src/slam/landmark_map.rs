@@ -1,28 +1,18 @@
 //! A particle's landmark map for FastSLAM (see [`super::fastslam`]): point landmarks with
 //! their EKF, in square tiles shared copy-on-write.
 
+use nalgebra::Matrix2;
 use std::collections::HashMap;
 use std::sync::Arc;
 
-/// A 2×2 symmetric matrix [[a, b], [b, d]].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sym2 {
-    pub a: f64,
-    pub b: f64,
-    pub d: f64,
-}
-
-impl Sym2 {
-    pub fn det(&self) -> f64 {
-        self.a * self.d - self.b * self.b
-    }
-}
+/// A 2×2 covariance (north, east), kept exactly symmetric.
+pub type Cov2 = Matrix2<f64>;
 
 /// A landmark's EKF: mean (north, east) and covariance; how often it was observed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Landmark {
     pub mean: [f64; 2],
-    pub cov: Sym2,
+    pub cov: Cov2,
     pub hits: u32,
 }
 
@@ -190,11 +180,7 @@ mod tests {
         for _ in 0..500 {
             map.add(Landmark {
                 mean: [rng.range(-20.0, 20.0), rng.range(-20.0, 20.0)],
-                cov: Sym2 {
-                    a: 1.0,
-                    b: 0.0,
-                    d: 1.0,
-                },
+                cov: Cov2::identity(),
                 hits: 1,
             });
         }

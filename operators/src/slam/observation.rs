@@ -2,7 +2,8 @@
 //! range and bearing, and one landmark's EKF update by a point (eq. 4).
 
 use super::config::FastSlamConfig;
-use super::landmark_map::{Landmark, Sym2};
+use super::landmark_map::{Cov2, Landmark};
+use nalgebra::{Matrix2, Vector2};
 use std::f64::consts::PI;
 
 /// A range-bearing point, relative to the vehicle (bearing clockwise from the heading).
@@ -27,21 +28,16 @@ pub fn wrap(a: f64) -> f64 {
 /// point that starts a landmark.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PointNoise {
-    pub cov: Sym2,
+    pub cov: Cov2,
     pub new_log_lik: f64,
 }
 
-/// G A Gᵀ for a 2×2 G and symmetric A.
-pub fn congruence(g: [[f64; 2]; 2], a: Sym2) -> Sym2 {
-    let ga = [
-        [g[0][0] * a.a + g[0][1] * a.b, g[0][0] * a.b + g[0][1] * a.d],
-        [g[1][0] * a.a + g[1][1] * a.b, g[1][0] * a.b + g[1][1] * a.d],
-    ];
-    Sym2 {
-        a: ga[0][0] * g[0][0] + ga[0][1] * g[0][1],
-        b: ga[0][0] * g[1][0] + ga[0][1] * g[1][1],
-        d: ga[1][0] * g[1][0] + ga[1][1] * g[1][1],
-    }
+/// G A Gᵀ for a 2×2 G and symmetric A, exactly symmetric (the upper triangle, as computed,
+/// mirrored).
+pub fn congruence(g: Matrix2<f64>, a: Cov2) -> Cov2 {
+    let mut c = g * a * g.transpose();
+    c.fill_lower_triangle_with_upper_triangle();
+    c
 }
 
 /// The observation noise R of each point of a group (eq. 4's δ).
@@ -91,15 +87,12 @@ pub fn observation_noise(points: &[PointObs], c: &FastSlamConfig) -> Vec<PointNo
                 [0.0, 0.0]
             };
             let s2 = sigma_t * sigma_t;
-            let cov = Sym2 {
-                a: sr2 + s2 * jt[0] * jt[0],
-                b: s2 * jt[0] * jt[1],
-                d: sb2 + s2 * jt[1] * jt[1],
-            };
+            let b = s2 * jt[0] * jt[1];
+            let cov = Cov2::new(sr2 + s2 * jt[0] * jt[0], b, b, sb2 + s2 * jt[1] * jt[1]);
             // The likelihood of an innovation on the gate's edge (Mahalanobis² = gate_chi2)
             // for a landmark as uncertain as the point itself: new landmarks are neither
             // free nor forbidden.
-            let det2 = 4.0 * cov.det().max(1e-300);
+            let det2 = 4.0 * cov.determinant().max(1e-300);
             let new_log_lik = -0.5 * c.gate_chi2 - 0.5 * (4.0 * PI * PI * det2).ln();
             PointNoise { cov, new_log_lik }
         })
@@ -110,7 +103,7 @@ pub fn observation_noise(points: &[PointObs], c: &FastSlamConfig) -> Vec<PointNo
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EkfUpdate {
     pub mean: [f64; 2],
-    pub cov: Sym2,
+    pub cov: Cov2,
     pub log_lik: f64,
 }
 
@@ -130,66 +123,29 @@ pub fn ekf_update(
     // eq. (4): predicted range and bearing, and the Jacobian H of
     // h(θ) = (√q, atan2(de, dn) − ψ) with respect to the landmark.
     let zb = wrap(de.atan2(dn) - psi);
-    let h = [[dn / rr, de / rr], [-de / q, dn / q]];
-    let pc = lm.cov;
-    let hp = [
-        [
-            h[0][0] * pc.a + h[0][1] * pc.b,
-            h[0][0] * pc.b + h[0][1] * pc.d,
-        ],
-        [
-            h[1][0] * pc.a + h[1][1] * pc.b,
-            h[1][0] * pc.b + h[1][1] * pc.d,
-        ],
-    ];
-    // S = H P Hᵀ + R.
-    let s = Sym2 {
-        a: hp[0][0] * h[0][0] + hp[0][1] * h[0][1] + r.cov.a,
-        b: hp[0][0] * h[1][0] + hp[0][1] * h[1][1] + r.cov.b,
-        d: hp[1][0] * h[1][0] + hp[1][1] * h[1][1] + r.cov.d,
-    };
-    let det = s.det().max(1e-300);
-    let si = Sym2 {
-        a: s.d / det,
-        b: -s.b / det,
-        d: s.a / det,
-    };
-    let nu = [z.range_m - rr, wrap(z.bearing_rad - zb)];
-    let maha = nu[0] * (si.a * nu[0] + si.b * nu[1]) + nu[1] * (si.b * nu[0] + si.d * nu[1]);
+    let h = Matrix2::new(dn / rr, de / rr, -de / q, dn / q);
+    let hp = h * lm.cov;
+    // S = H P Hᵀ + R, its upper triangle mirrored (exactly symmetric).
+    let mut s = hp * h.transpose() + r.cov;
+    s.fill_lower_triangle_with_upper_triangle();
+    let det = s.determinant().max(1e-300);
+    // S⁻¹ by the adjugate, with the determinant kept off zero (where `try_inverse` fails).
+    let si = Matrix2::new(s[(1, 1)], -s[(0, 1)], -s[(1, 0)], s[(0, 0)]) / det;
+    let nu = Vector2::new(z.range_m - rr, wrap(z.bearing_rad - zb));
+    let maha = nu.dot(&(si * nu));
     if maha > gate_chi2 {
         return None;
     }
     // K = P Hᵀ S⁻¹ = (HP)ᵀ S⁻¹.
-    let k = [
-        [
-            hp[0][0] * si.a + hp[1][0] * si.b,
-            hp[0][0] * si.b + hp[1][0] * si.d,
-        ],
-        [
-            hp[0][1] * si.a + hp[1][1] * si.b,
-            hp[0][1] * si.b + hp[1][1] * si.d,
-        ],
-    ];
+    let k = hp.transpose() * si;
+    // x ← x + K ν, each row's terms added to the mean in turn.
     let mean = [
-        lm.mean[0] + k[0][0] * nu[0] + k[0][1] * nu[1],
-        lm.mean[1] + k[1][0] * nu[0] + k[1][1] * nu[1],
+        lm.mean[0] + k[(0, 0)] * nu[0] + k[(0, 1)] * nu[1],
+        lm.mean[1] + k[(1, 0)] * nu[0] + k[(1, 1)] * nu[1],
     ];
-    // P ← P − K H P (kept symmetric).
-    let khp = [
-        [
-            k[0][0] * hp[0][0] + k[0][1] * hp[1][0],
-            k[0][0] * hp[0][1] + k[0][1] * hp[1][1],
-        ],
-        [
-            k[1][0] * hp[0][0] + k[1][1] * hp[1][0],
-            k[1][0] * hp[0][1] + k[1][1] * hp[1][1],
-        ],
-    ];
-    let cov = Sym2 {
-        a: pc.a - khp[0][0],
-        b: pc.b - 0.5 * (khp[0][1] + khp[1][0]),
-        d: pc.d - khp[1][1],
-    };
+    // P ← P − K H P, kept exactly symmetric.
+    let khp = k * hp;
+    let cov = lm.cov - (khp + khp.transpose()) * 0.5;
     // The importance weight: the innovation's Gaussian likelihood.
     let log_lik = -0.5 * maha - 0.5 * (4.0 * PI * PI * det).ln();
     Some(EkfUpdate { mean, cov, log_lik })

@@ -3,55 +3,14 @@
 //! side's acoustic axis, and Φ(azimuth / σ).
 //!
 //! [`CornerMath::corner`] computes one corner; [`CornerMath::run`] computes a run of
-//! consecutive corners along a grid row or column, eight at a time with AVX-512 or four with
-//! AVX2, as the CPU allows (checked at run time, see [`Lanes`]). All of them perform the same
-//! floating-point operations in the same order (no fused multiply-add), so they give the same
-//! bits; tests hold each width to it.
+//! consecutive corners along a grid row or column. The runs, eq. (5)'s interpolation and
+//! eq. (3)'s cells each have a scalar loop (the reference) and a branch-free one that
+//! [`crate::simd`] compiles for the widest instruction set the CPU has. Both perform the same
+//! floating-point operations in the same order, so they give the same bits; tests hold every
+//! instruction set to it.
 
-use super::fastmath::{
-    exact_phi, Azimuth, NormalCdf, ATAN_COARSE, ATAN_SERIES, NEAR_AXIS, PHI_RANGE,
-    PHI_STEPS_PER_UNIT,
-};
-
-/// How many corners or cells the vector code takes at a time: the widest the CPU runs
-/// ([`Lanes::widest`]), or a narrower width to test one against another. A run takes what it
-/// can at its width and hands the rest down, so every width gives the same bits.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) enum Lanes {
-    /// Scalar code only.
-    One,
-    /// AVX2.
-    Four,
-    /// AVX-512 (Foundation and Vector Length instructions, with BMI2), then AVX2 for what
-    /// is left.
-    Eight,
-}
-
-impl Lanes {
-    /// The widest this CPU runs.
-    pub fn widest() -> Lanes {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-                && std::arch::is_x86_feature_detected!("bmi2")
-            {
-                return Lanes::Eight;
-            }
-            return Lanes::Four;
-        }
-        Lanes::One
-    }
-
-    /// Every width this CPU runs, narrowest first.
-    #[cfg(test)]
-    pub fn all() -> Vec<Lanes> {
-        [Lanes::One, Lanes::Four, Lanes::Eight]
-            .into_iter()
-            .filter(|&l| l <= Lanes::widest())
-            .collect()
-    }
-}
+use super::fastmath::{exact_phi, Azimuth, NormalCdf, PhiTable, PHI_RANGE};
+use crate::simd::{vectorized, Isa};
 
 /// Not yet interpolated (a real intensity is finite or NaN).
 pub(crate) const PENDING: f64 = f64::INFINITY;
@@ -107,12 +66,35 @@ impl Bins<'_> {
         if r_s < self.r_fbr || idx.is_nan() || idx < 0.0 {
             return f64::NAN;
         }
-        let lo = idx as usize; // idx ≥ 0: truncation is floor
-        if lo + 1 >= self.bins.len() {
+        let lo = idx as usize; // idx ≥ 0: truncation is floor (saturating)
+        if lo.saturating_add(1) >= self.bins.len() {
             return f64::NAN;
         }
         let w1 = idx - lo as f64;
         w1 * self.bins[lo + 1] as f64 + (1.0 - w1) * self.bins[lo] as f64
+    }
+
+    /// [`Self::at`] without branches, for vectorised loops: the same bits. There must be at
+    /// least two bins and fewer than 2³¹.
+    #[inline(always)]
+    fn at_lane(&self, g2: f64) -> f64 {
+        let r_s = (g2 + self.alt2).sqrt();
+        let idx = r_s * (1.0 / self.bin_m) - 0.5;
+        let n = self.bins.len();
+        let lo = idx.trunc(); // `at`'s ⌊idx⌋ where it interpolates
+        let ok = (r_s >= self.r_fbr) & (idx >= 0.0) & (lo + 1.0 < n as f64);
+        let lo = if ok { lo } else { 0.0 };
+        // SAFETY: 0 ≤ lo ≤ n − 2 < 2³¹ (ok: lo + 1 < n; else lo = 0), an integer.
+        let i = unsafe { lo.to_int_unchecked::<i32>() } as usize;
+        // SAFETY: i ≤ n − 2 and n ≥ 2, so both bins exist.
+        let (b0, b1) = unsafe { (*self.bins.get_unchecked(i), *self.bins.get_unchecked(i + 1)) };
+        let w1 = idx - lo;
+        let v = w1 * b1 as f64 + (1.0 - w1) * b0 as f64;
+        if ok {
+            v
+        } else {
+            f64::NAN
+        }
     }
 }
 
@@ -148,54 +130,134 @@ pub(crate) fn cell_probability(corners: [(f64, f64, f64); 4], swept: Swept) -> f
     }
 }
 
-/// Fills in the intensities (eq. 5) of the corners of `c` that have none yet, `lanes` at a
-/// time.
-pub(crate) fn interpolate_all(c: &mut CornerRuns, bins: Bins<'_>, lanes: Lanes) {
-    let mut k = c.intensity.len();
-    #[cfg(target_arch = "x86_64")]
-    if bins.bins.len() >= 2 {
-        // SAFETY: `lanes` is at most `Lanes::widest()`, so the CPU has the instructions.
-        if lanes >= Lanes::Eight {
-            k = unsafe { avx512::interpolate(c, bins, k) };
-        }
-        if lanes >= Lanes::Four {
-            k = unsafe { avx2::interpolate(c, bins, k) };
-        }
+/// Fills in the intensities (eq. 5) of the corners of `c` that have none yet, with `isa`.
+pub(crate) fn interpolate_all(c: &mut CornerRuns, bins: Bins<'_>, isa: Isa) {
+    let from = c.intensity.len();
+    let n = c.g2.len();
+    let mut k = from;
+    if isa > Isa::Scalar && (2..=i32::MAX as usize).contains(&bins.bins.len()) {
+        c.intensity.resize(n, 0.0);
+        let (g2, out) = (&c.g2[from..], &mut c.intensity[from..]);
+        interpolate_lanes(isa, g2, out, bins);
+        k = n;
     }
-    for i in k..c.g2.len() {
+    for i in k..n {
         c.intensity.push(bins.at(c.g2[i]));
     }
 }
 
 /// Appends to `out` eq. (3) for `n` consecutive cells of a pair of corner lines, as
-/// [`cell_probability`], `lanes` at a time: the cells' corners on the first line start at
-/// `top`, on the second at `bottom`, in `c`.
+/// [`cell_probability`], with `isa`: the cells' corners on the first line start at `top`,
+/// on the second at `bottom`, in `c`.
 pub(crate) fn probabilities(
     c: &CornerRuns,
     [top, bottom]: [usize; 2],
     n: usize,
     swept: Swept,
-    lanes: Lanes,
+    isa: Isa,
     out: &mut Vec<f64>,
 ) {
-    let mut k = 0;
-    #[cfg(target_arch = "x86_64")]
-    {
-        // SAFETY: `lanes` is at most `Lanes::widest()`, so the CPU has the instructions.
-        if lanes >= Lanes::Eight {
-            k = unsafe { avx512::probabilities(c, [top, bottom], n, swept, out) };
-        }
-        if lanes >= Lanes::Four {
-            k += unsafe { avx2::probabilities(c, [top + k, bottom + k], n - k, swept, out) };
-        }
-    }
     let at = |i: usize| (c.g2[i], c.rel[i], c.phi[i]);
+    let mut k = 0;
+    if isa > Isa::Scalar {
+        let first = out.len();
+        out.resize(first + n, 0.0);
+        let cells = &mut out[first..];
+        probability_lanes(isa, c, [top, bottom], swept, cells);
+        k = n;
+    }
     for j in k..n {
         let (t, b) = (top + j, bottom + j);
         out.push(cell_probability(
             [at(t), at(t + 1), at(b), at(b + 1)],
             swept,
         ));
+    }
+}
+
+vectorized! {
+    /// [`Bins::at`] of each of `g2` into `out`.
+    fn interpolate_lanes(g2: &[f64], out: &mut [f64], bins: Bins<'_>) {
+        for (out, &g2) in out.iter_mut().zip(g2) {
+            *out = bins.at_lane(g2);
+        }
+    }
+}
+
+vectorized! {
+    /// [`cell_probability`] of `cells.len()` consecutive cells from corners `ends` (on the
+    /// cells' top and bottom lines).
+    fn probability_lanes(c: &CornerRuns, ends: [usize; 2], swept: Swept, cells: &mut [f64]) {
+        probabilities_of(c, ends, swept, cells)
+    }
+}
+
+vectorized! {
+    /// [`CornerMath::corner`] of corners `first..` of corner row or column `line`, into
+    /// `out`'s g², azimuths and Φ, where the azimuth's coarse polynomial serves. Three
+    /// passes: g² and the azimuth's series near the axis (most corners of a strip); the
+    /// others' azimuths one by one, as `corner` computes them; Φ. Everything the loops read
+    /// is a local (the frame by value, the tables by reference), so that no store can be
+    /// taken to change it.
+    fn corner_lanes(
+        m: &CornerMath,
+        phi: &PhiTable,
+        f: Frame,
+        at: [i32; 3],
+        out: [&mut [f64]; 3],
+    ) {
+        let [rows, line, first] = at;
+        let [g2, rel, azimuth_phi] = out;
+        let n = g2.len();
+        let (rel, azimuth_phi) = (&mut rel[..n], &mut azimuth_phi[..n]);
+        // Small integers: exact, as `corner`'s conversions are.
+        let at = |k: usize| {
+            let pos = (first + k as i32) as f64;
+            let (r, c) = if rows != 0 {
+                (line as f64, pos)
+            } else {
+                (pos, line as f64)
+            };
+            offsets(&f, r, c)
+        };
+        for k in 0..n {
+            let (g, y, x) = at(k);
+            g2[k] = g;
+            rel[k] = Azimuth::near_axis_lane(y, x); // NaN off the axis
+        }
+        for (k, rel) in rel.iter_mut().enumerate() {
+            if rel.is_nan() {
+                let (_, y, x) = at(k);
+                *rel = m.azimuth.eval(y, x);
+            }
+        }
+        let inv_sigma = m.inv_sigma;
+        for k in 0..n {
+            azimuth_phi[k] = NormalCdf::eval_lane(phi, rel[k] * inv_sigma);
+        }
+    }
+}
+
+#[inline(always)]
+fn probabilities_of(c: &CornerRuns, [top, bottom]: [usize; 2], swept: Swept, cells: &mut [f64]) {
+    let n = cells.len();
+    // Each of length n, so that the loop's indexing needs no checks.
+    fn line(v: &[f64], from: usize, n: usize) -> [&[f64]; 2] {
+        [&v[from..from + n], &v[from + 1..from + 1 + n]]
+    }
+    let ([g0, g1], [g2, g3]) = (line(&c.g2, top, n), line(&c.g2, bottom, n));
+    let ([r0, r1], [r2, r3]) = (line(&c.rel, top, n), line(&c.rel, bottom, n));
+    let ([p0, p1], [p2, p3]) = (line(&c.phi, top, n), line(&c.phi, bottom, n));
+    for j in 0..n {
+        cells[j] = cell_probability(
+            [
+                (g0[j], r0[j], p0[j]),
+                (g1[j], r1[j], p1[j]),
+                (g2[j], r2[j], p2[j]),
+                (g3[j], r3[j], p3[j]),
+            ],
+            swept,
+        );
     }
 }
 
@@ -223,8 +285,8 @@ pub(crate) struct CornerMath {
     /// Half the angle of the wedge around the axis that accepted cells reach into, with a
     /// margin: (z + 0.05) σ for Φ(z) = 1 − ε (see the mapper's strip).
     pub wedge: f64,
-    /// The vector width of [`Self::run`] and of the mapper's runs of intensities and cells.
-    pub lanes: Lanes,
+    /// The instruction set of [`Self::run`] and of the mapper's runs of intensities and cells.
+    pub isa: Isa,
 }
 
 impl CornerMath {
@@ -248,24 +310,17 @@ impl CornerMath {
             phi: NormalCdf::get(),
             azimuth: Azimuth::new(sigma),
             wedge: (hi + 0.05) * sigma,
-            lanes: Lanes::widest(),
+            isa: Isa::selected(),
         }
     }
 
-    /// Corner (r, c): [g², azimuth, Φ(azimuth/σ), intensity pending]. In the swath frame
-    /// (ahead along the heading, across to starboard) the starboard axis is +across and the
-    /// port axis −across, so the azimuth relative to the side's axis is atan2(∓along, ±across):
-    /// no angle wrapping.
+    /// Corner (r, c): [g², azimuth, Φ(azimuth/σ), intensity pending].
     #[inline]
     pub fn corner(&self, f: &Frame, r: usize, c: usize) -> [f64; 4] {
-        let cn = f.origin_n - r as f64 * f.res;
-        let ce = f.origin_e + c as f64 * f.res;
-        let (dn, de) = (cn - f.n, ce - f.e);
-        let along = dn * f.cos_h + de * f.sin_h;
-        let across = de * f.cos_h - dn * f.sin_h;
-        let rel = self.azimuth.eval(-f.sign * along, f.sign * across);
+        let (g2, y, x) = offsets(f, r as f64, c as f64);
+        let rel = self.azimuth.eval(y, x);
         [
-            dn * dn + de * de,
+            g2,
             rel,
             self.phi.eval(rel * self.inv_sigma), // eq. (3)'s Φ, p(θ) of eq. (2)
             PENDING,
@@ -284,15 +339,17 @@ impl CornerMath {
         out: &mut CornerRuns,
     ) {
         let mut done = 0;
-        #[cfg(target_arch = "x86_64")]
-        if self.azimuth.coarse_outside() {
-            // SAFETY: `lanes` is at most `Lanes::widest()`, so the CPU has the instructions.
-            if self.lanes >= Lanes::Eight {
-                done = unsafe { avx512::run(self, f, rows, line, first, len, out) };
+        // Positions as i32 convert to f64 in vector instructions everywhere.
+        let small = first + len <= i32::MAX as usize && line <= i32::MAX as usize;
+        if self.isa > Isa::Scalar && small {
+            let at = out.len();
+            for v in [&mut out.g2, &mut out.rel, &mut out.phi] {
+                v.resize(at + len, 0.0);
             }
-            if self.lanes >= Lanes::Four {
-                done += unsafe { avx2::run(self, f, rows, line, first + done, len - done, out) };
-            }
+            let out = [&mut out.g2[at..], &mut out.rel[at..], &mut out.phi[at..]];
+            let at = [i32::from(rows), line as i32, first as i32];
+            corner_lanes(self.isa, self, self.phi.table(), *f, at, out);
+            done = len;
         }
         for pos in first + done..first + len {
             let (r, c) = if rows { (line, pos) } else { (pos, line) };
@@ -301,10 +358,19 @@ impl CornerMath {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-mod avx2;
-#[cfg(target_arch = "x86_64")]
-mod avx512;
+/// Corner (r, c) relative to the transducer: squared ground range, and the (y, x) whose
+/// arctangent is its azimuth relative to the side's acoustic axis. In the swath frame (ahead
+/// along the heading, across to starboard) the starboard axis is +across and the port axis
+/// −across, so the azimuth is atan2(∓along, ±across): no angle wrapping.
+#[inline(always)]
+fn offsets(f: &Frame, r: f64, c: f64) -> (f64, f64, f64) {
+    let cn = f.origin_n - r * f.res;
+    let ce = f.origin_e + c * f.res;
+    let (dn, de) = (cn - f.n, ce - f.e);
+    let along = dn * f.cos_h + de * f.sin_h;
+    let across = de * f.cos_h - dn * f.sin_h;
+    (dn * dn + de * de, -f.sign * along, f.sign * across)
+}
 
 #[cfg(test)]
 mod tests {
@@ -315,12 +381,18 @@ mod tests {
     /// leave each width a remainder: the run gives exactly the single corners' bits.
     #[test]
     fn runs_match_single_corners_bit_for_bit() {
-        let mut math = CornerMath::new(0.5f64.to_radians(), 0.1);
-        assert_eq!(math.lanes, Lanes::widest());
+        // A narrow beam (the coarse arctangent off the axis) and a wide one (the exact one).
+        let narrow = CornerMath::new(0.5f64.to_radians(), 0.1);
+        let wide = CornerMath::new(5f64.to_radians(), 0.1);
+        assert_eq!(narrow.isa, Isa::selected());
         let mut out = CornerRuns::default();
         let mut checked = 0;
-        for (h, lanes) in (0..73).zip(Lanes::all().into_iter().cycle()) {
-            math.lanes = lanes;
+        let mut math = narrow;
+        for (h, isa) in (0..73).zip(Isa::available().into_iter().cycle()) {
+            if h == 60 {
+                math = CornerMath { ..wide };
+            }
+            math.isa = isa;
             let len = [797, 13, 3, 8][h % 4];
             let heading = (h as f64 * 5.0 + 0.3).to_radians();
             for sign in [-1.0, 1.0] {
@@ -344,7 +416,7 @@ mod tests {
                             let want = math.corner(&f, r, c);
                             let got = [out.g2[k], out.rel[k], out.phi[k], PENDING];
                             let (got, want) = (got.map(f64::to_bits), want.map(f64::to_bits));
-                            assert_eq!(got, want, "{r} {c} {lanes:?}");
+                            assert_eq!(got, want, "{r} {c} {isa}");
                             checked += 1;
                         }
                     }
@@ -376,9 +448,9 @@ mod tests {
             (&data[..1], 1.0),
             (&data[..0], 1.0),
         ];
-        for ((bins, alt), lanes) in sides
+        for ((bins, alt), isa) in sides
             .into_iter()
-            .flat_map(|s| Lanes::all().into_iter().map(move |l| (s, l)))
+            .flat_map(|s| Isa::available().into_iter().map(move |l| (s, l)))
         {
             let b = Bins {
                 bins,
@@ -388,16 +460,12 @@ mod tests {
             };
             let mut c = some_corners();
             c.intensity.push(b.at(c.g2[0])); // the first one already done
-            interpolate_all(&mut c, b, lanes);
+            interpolate_all(&mut c, b, isa);
             assert_eq!(c.intensity.len(), c.g2.len());
             let (mut valid, mut nan) = (0, 0);
             for (k, &g2) in c.g2.iter().enumerate() {
                 let want = b.at(g2);
-                assert_eq!(
-                    c.intensity[k].to_bits(),
-                    want.to_bits(),
-                    "corner {k} {lanes:?}"
-                );
+                assert_eq!(c.intensity[k].to_bits(), want.to_bits(), "corner {k} {isa}");
                 if want.is_nan() {
                     nan += 1;
                 } else {
@@ -417,17 +485,17 @@ mod tests {
             g2_max: 30.0,
         };
         let at = |i: usize| (c.g2[i], c.rel[i], c.phi[i]);
-        for lanes in Lanes::all() {
+        for isa in Isa::available() {
             for n in [1998, 15, 4, 1] {
                 // Cells after one already there.
                 let mut out = vec![0.5];
-                probabilities(&c, [3, 5], n, swept, lanes, &mut out);
+                probabilities(&c, [3, 5], n, swept, isa, &mut out);
                 assert_eq!(out.len(), n + 1);
                 let mut inside = 0;
                 for (j, p) in out[1..].iter().enumerate() {
                     let (t, b) = (3 + j, 5 + j);
                     let want = cell_probability([at(t), at(t + 1), at(b), at(b + 1)], swept);
-                    assert_eq!(p.to_bits(), want.to_bits(), "cell {j} of {n}, {lanes:?}");
+                    assert_eq!(p.to_bits(), want.to_bits(), "cell {j} of {n}, {isa}");
                     inside += usize::from(want >= 0.0);
                 }
                 assert!(n < 1998 || (inside > 100 && inside < 1998), "{inside}");

@@ -15,11 +15,21 @@ use std::sync::OnceLock;
 
 /// Where the table ends: Φ(±9) is 1 or 0 to within 1.2e-19.
 pub(crate) const PHI_RANGE: f64 = 9.0;
-pub(crate) const PHI_STEPS_PER_UNIT: f64 = 128.0;
+const PHI_STEPS_PER_UNIT: f64 = 128.0;
+
+/// Entries of the table: −9, −9 + h, …, 9.
+const TABLE_LEN: usize = (2.0 * PHI_RANGE * PHI_STEPS_PER_UNIT) as usize + 1;
+
+/// The last entry an interpolation starts from.
+const LAST: usize = TABLE_LEN - 2;
+
+/// The (Φ, h·φ) pairs at −9, −9 + h, …, 9; of fixed length, so that the clamped indices of
+/// [`NormalCdf::eval_lane`] need no check.
+pub(crate) type PhiTable = [[f64; 2]; TABLE_LEN];
 
 /// Φ by cubic Hermite interpolation of a table of (Φ, h·φ) pairs.
 pub struct NormalCdf {
-    table: Vec<[f64; 2]>,
+    table: Box<PhiTable>,
 }
 
 impl NormalCdf {
@@ -28,21 +38,14 @@ impl NormalCdf {
         static TABLE: OnceLock<NormalCdf> = OnceLock::new();
         TABLE.get_or_init(|| {
             let h = 1.0 / PHI_STEPS_PER_UNIT;
-            let n = (2.0 * PHI_RANGE * PHI_STEPS_PER_UNIT) as usize + 1;
-            let table = (0..n)
-                .map(|i| {
-                    let x = -PHI_RANGE + i as f64 * h;
-                    let density = (-0.5 * x * x).exp() / (2.0 * PI).sqrt();
-                    [exact_phi(x), h * density]
-                })
-                .collect();
+            let mut table = Box::new([[0.0; 2]; TABLE_LEN]);
+            for (i, entry) in table.iter_mut().enumerate() {
+                let x = -PHI_RANGE + i as f64 * h;
+                let density = (-0.5 * x * x).exp() / (2.0 * PI).sqrt();
+                *entry = [exact_phi(x), h * density];
+            }
             NormalCdf { table }
         })
-    }
-
-    /// The (Φ, h·φ) pairs at −9, −9 + h, …, 9.
-    pub(crate) fn table(&self) -> &[[f64; 2]] {
-        &self.table
     }
 
     /// Φ(x).
@@ -56,17 +59,43 @@ impl NormalCdf {
             return 1.0;
         }
         let u = (x + PHI_RANGE) * PHI_STEPS_PER_UNIT;
-        let i = (u as usize).min(self.table.len() - 2);
-        let t = u - i as f64;
-        let ([p0, m0], [p1, m1]) = (self.table[i], self.table[i + 1]);
-        // Cubic Hermite basis on [0, 1] with the tangents already scaled by h.
-        let t2 = t * t;
-        let t3 = t2 * t;
-        (2.0 * t3 - 3.0 * t2 + 1.0) * p0
-            + (t3 - 2.0 * t2 + t) * m0
-            + (-2.0 * t3 + 3.0 * t2) * p1
-            + (t3 - t2) * m1
+        hermite(&self.table, u, (u as usize).min(LAST))
     }
+
+    pub(crate) fn table(&self) -> &PhiTable {
+        &self.table
+    }
+
+    /// [`Self::eval`] without branches, for vectorised loops, on [`Self::table`]: the same
+    /// bits.
+    #[inline(always)]
+    pub(crate) fn eval_lane(table: &PhiTable, x: f64) -> f64 {
+        let u = (x + PHI_RANGE) * PHI_STEPS_PER_UNIT;
+        // `eval`'s index wherever `eval` interpolates (−9 < x < 9, so 0 < u < LAST + 2); the
+        // lanes outside get a valid index and are replaced below. NaN becomes 0.
+        let i = (u.max(0.0).min(LAST as f64) as i32 as usize).min(LAST);
+        let v = hermite(table, u, i);
+        let v = if x >= PHI_RANGE { 1.0 } else { v };
+        if x.is_nan() | (x <= -PHI_RANGE) {
+            0.0
+        } else {
+            v
+        }
+    }
+}
+
+/// The interpolation at u = (x + 9) / h from entry i ≤ LAST.
+#[inline(always)]
+fn hermite(table: &PhiTable, u: f64, i: usize) -> f64 {
+    let t = u - i as f64;
+    let ([p0, m0], [p1, m1]) = (table[i], table[i + 1]);
+    // Cubic Hermite basis on [0, 1] with the tangents already scaled by h.
+    let t2 = t * t;
+    let t3 = t2 * t;
+    (2.0 * t3 - 3.0 * t2 + 1.0) * p0
+        + (t3 - 2.0 * t2 + t) * m0
+        + (-2.0 * t3 + 3.0 * t2) * p1
+        + (t3 - t2) * m1
 }
 
 /// Φ(x) = erfc(−x/√2) / 2, the reference the table is built from.
@@ -75,11 +104,10 @@ pub fn exact_phi(x: f64) -> f64 {
 }
 
 /// The series' coefficients of t³, t⁵, …, t¹¹.
-pub(crate) const ATAN_SERIES: [f64; 5] =
-    [-1.0 / 3.0, 1.0 / 5.0, -1.0 / 7.0, 1.0 / 9.0, -1.0 / 11.0];
+const ATAN_SERIES: [f64; 5] = [-1.0 / 3.0, 1.0 / 5.0, -1.0 / 7.0, 1.0 / 9.0, -1.0 / 11.0];
 
 /// atan(t) for |t| ≤ 0.1 by its series to t¹¹ (truncation below 1e-13).
-#[inline]
+#[inline(always)]
 fn atan_small(t: f64) -> f64 {
     let [c3, c5, c7, c9, c11] = ATAN_SERIES;
     let t2 = t * t;
@@ -87,7 +115,7 @@ fn atan_small(t: f64) -> f64 {
 }
 
 /// The minimax polynomial's coefficients of a, a³, …, a⁹.
-pub(crate) const ATAN_COARSE: [f64; 5] = [
+const ATAN_COARSE: [f64; 5] = [
     0.999_866_0,
     -0.330_299_5,
     0.180_141_0,
@@ -128,7 +156,7 @@ pub struct Azimuth {
 }
 
 /// |y / x| up to which the azimuth is computed by the series.
-pub(crate) const NEAR_AXIS: f64 = 0.1;
+const NEAR_AXIS: f64 = 0.1;
 
 impl Azimuth {
     /// For a beam of azimuth standard deviation `sigma` (radians): the coarse polynomial is used
@@ -139,9 +167,16 @@ impl Azimuth {
         }
     }
 
-    /// Whether off the axis the coarse polynomial serves (else the exact `atan2`).
-    pub(crate) fn coarse_outside(&self) -> bool {
-        self.coarse_outside
+    /// [`Self::eval`] near the axis (its bits), without branches; NaN elsewhere.
+    #[inline(always)]
+    pub(crate) fn near_axis_lane(y: f64, x: f64) -> f64 {
+        let near = (x > 0.0) & (y.abs() < NEAR_AXIS * x);
+        let series = atan_small(y / x);
+        if near {
+            series
+        } else {
+            f64::NAN
+        }
     }
 
     #[inline]

@@ -9,10 +9,9 @@
 //! per corner and shared between neighbouring cells. Ahead of the fill, for the thin strip
 //! around the acoustic axis that holds every cell and corner the fill can reach (see
 //! [`Strip`]), the corners, their intensities and the cells' probabilities are computed in
-//! runs along grid lines, eight at a time with AVX-512 or four with AVX2 where the CPU has
-//! them ([`super::corners`]); the fill then runs over the strip span by span, and the cells it
-//! reached enter the map eight at a time where the strip runs along grid rows and the CPU has
-//! AVX-512 (`strip/avx512.rs`), with the scalar code's bits. Should a fill ever
+//! runs along grid lines, by loops vectorised for the widest instruction set the CPU has
+//! ([`super::corners`], [`crate::simd`]), with the scalar code's bits; the fill then runs over
+//! the strip span by span, and enters the cells it reached into the map. Should a fill ever
 //! leave its strip, that side is redone by the general fill, cell by cell, with corners through
 //! a small cache; both evaluate, accept and enter exactly the same cells (tested bit for bit).
 //! Per-swath stamps mark the cells already queued, so nothing is reset between swaths. Φ and the
@@ -39,6 +38,7 @@ use super::geometry::first_bottom_returns;
 pub use super::grid::Grid;
 pub use super::knn_map::map_knn;
 use crate::msg::{SidescanPing, SonarMap, SwathPose};
+use crate::simd::Isa;
 use std::f64::consts::FRAC_PI_2;
 
 /// Parameters of the mapper and of `sss.map` (Table I; Section V for the batches). The sonar's
@@ -200,6 +200,19 @@ pub struct Workspace {
     /// The last swath's stamp; it carries on from map to map.
     stamp: u32,
     queue: Vec<(u32, u32)>,
+    /// The instruction set of the vectorised loops, if not [`Isa::selected`].
+    isa: Option<Isa>,
+}
+
+impl Workspace {
+    /// A workspace whose maps run their vectorised loops with `isa` (at most the widest this
+    /// CPU has), whatever `SONARFLOW_SIMD` says: to compare instruction sets in one run.
+    pub fn with_isa(isa: Isa) -> Workspace {
+        Workspace {
+            isa: Some(isa.min(Isa::widest())),
+            ..Workspace::default()
+        }
+    }
 }
 
 /// The largest stamp: a stamp and a side share the low 32 bits of a corner key.
@@ -250,9 +263,11 @@ impl ProbabilisticMapper {
         fit(&mut ws.corner_value, CORNER_CACHE + 4, [0.0; 4]);
         ws.observed.clear();
         ws.queue.clear();
+        let mut math = CornerMath::new(horizontal_opening_rad / 2.0, params.probability_threshold);
+        math.isa = ws.isa.unwrap_or(math.isa);
         ProbabilisticMapper {
             grid,
-            math: CornerMath::new(horizontal_opening_rad / 2.0, params.probability_threshold),
+            math,
             params,
             ws,
             counts: EquationCounts::default(),

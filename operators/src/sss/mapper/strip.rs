@@ -1,11 +1,9 @@
 //! The strip of one side of one swath: the cells and corners its flood fill can reach,
 //! computed ahead of the fill, and the fill over them (see [`Strip`]).
 
-#[cfg(target_arch = "x86_64")]
-mod avx512;
-
 use super::{ProbabilisticMapper, Sums, SwathGeom};
-use crate::sss::corners::{interpolate_all, probabilities, Lanes};
+use crate::simd::vectorized;
+use crate::sss::corners::{interpolate_all, probabilities};
 
 // The fill's flags, one byte per strip cell.
 /// P ≥ ε (eq. 4).
@@ -16,19 +14,6 @@ const EXPANDED: u8 = 2;
 const REACHED: u8 = 4;
 /// Queued by the swath's other side.
 const BLOCKED: u8 = 8;
-
-/// The cells of one line pair that a fill reached, in grid row `row`: the first is grid cell
-/// `cell0`, in column `col0`, and cell `q` has the flags `flags[q]`, the probability
-/// `probs[q]` and corners `top[q]`, `top[q + 1]`, `bottom[q]`, `bottom[q + 1]`.
-pub(super) struct RowCells<'a> {
-    pub row: usize,
-    pub col0: usize,
-    pub cell0: usize,
-    pub flags: &'a [u8],
-    pub probs: &'a [f64],
-    pub top: &'a [f64],
-    pub bottom: &'a [f64],
-}
 
 /// The cells and corners one side of one swath can reach, computed ahead of its flood fill:
 /// for each corner line (a row of corners, or a column) that crosses the strip around the
@@ -169,7 +154,7 @@ impl ProbabilisticMapper {
             self.math.run(frame, strip.rows, first + i, a, len, corners);
         }
         // eq. (5) at every corner of the strip.
-        interpolate_all(corners, s.bins(side), self.math.lanes);
+        interpolate_all(corners, s.bins(side), self.math.isa);
         // The cells between consecutive lines with all four corners in the strip, and their
         // eq. (3).
         let mut at = 0;
@@ -180,8 +165,8 @@ impl ProbabilisticMapper {
             strip.cells.push((lo, count, at));
             if count > 0 {
                 let (top, bottom) = (s0 + lo - a0, s1 + lo - a1);
-                let (swept, lanes) = (s.swept(side), self.math.lanes);
-                probabilities(corners, [top, bottom], count, swept, lanes, &mut strip.prob);
+                let (swept, isa) = (s.swept(side), self.math.isa);
+                probabilities(corners, [top, bottom], count, swept, isa, &mut strip.prob);
             }
             at += count;
         }
@@ -362,7 +347,7 @@ impl ProbabilisticMapper {
             faint_cells,
         };
         let intensity = &strip_corners.intensity[..];
-        let lanes = self.math.lanes;
+        let isa = self.math.isa;
         // A cell's index moves by `step_pos` along a line, by `step_line` across lines.
         let (step_line, step_pos) = if strip.rows { (cols, 1) } else { (1, cols) };
         let (mut eq3, mut eq5) = (0u64, 0u64);
@@ -377,24 +362,37 @@ impl ProbabilisticMapper {
             let cell0 = (first_line + i) * step_line + first * step_pos;
             let flags = &state[at..at + count];
             let probs = &strip.prob[at..at + count];
-            let mut done = 0;
-            #[cfg(target_arch = "x86_64")]
-            if step_pos == 1 && lanes >= Lanes::Eight {
-                let row = RowCells {
-                    row: first_line + i,
-                    col0: first,
-                    cell0,
-                    flags,
-                    probs,
-                    top,
-                    bottom,
-                };
-                let visited = (side == 0).then_some((&mut visited[..], stamp));
-                // SAFETY: `Lanes::Eight` means the CPU has the instructions.
-                let (n, e3, e5) = unsafe { avx512::enter(&row, &mut sums, visited) };
-                (done, eq3, eq5) = (n, eq3 + e3, eq5 + e5);
-            }
-            for q in done..count {
+            let mut q = 0;
+            while q < count {
+                // Eight flags at a time: most cells of a strip are not reached, and those
+                // reached along a grid row are mostly accepted in runs.
+                if let Some(word) = flags.get(q..q + 8) {
+                    let word = u64::from_le_bytes(word.try_into().expect("eight flags"));
+                    if word & u64::from_le_bytes([REACHED; 8]) == 0 {
+                        q += 8;
+                        continue;
+                    }
+                    let all = u64::from_le_bytes([REACHED | ACCEPTED; 8]);
+                    if step_pos == 1 && word & all == all {
+                        let row = Eight {
+                            row: first_line + i,
+                            col: first + q,
+                            cell: cell0 + q,
+                            probs: probs[q..q + 8].try_into().expect("eight cells"),
+                            top: top[q..q + 9].try_into().expect("nine corners"),
+                            bottom: bottom[q..q + 9].try_into().expect("nine corners"),
+                        };
+                        let visited = (side == 0).then_some((&mut visited[..], stamp));
+                        if enter_eight(isa, &row, &mut sums, visited) {
+                            eq3 += row.probs.iter().map(|&p| u64::from(p >= 0.0)).sum::<u64>();
+                            eq5 += 8;
+                            q += 8;
+                            continue;
+                        }
+                    }
+                }
+                q += 1;
+                let q = q - 1;
                 if flags[q] & REACHED == 0 {
                     continue;
                 }
@@ -431,6 +429,85 @@ impl ProbabilisticMapper {
         self.counts.eq3 += eq3;
         self.counts.eq5 += eq5;
         self.ws.strip.state = state;
+    }
+}
+
+/// Eight consecutive cells of a grid row, all reached and accepted: the first is grid cell
+/// `cell` in column `col`; cell j has probability `probs[j]` and corners `top[j]`,
+/// `top[j + 1]`, `bottom[j]`, `bottom[j + 1]`.
+struct Eight {
+    row: usize,
+    col: usize,
+    cell: usize,
+    probs: [f64; 8],
+    top: [f64; 9],
+    bottom: [f64; 9],
+}
+
+/// Finite corners of a cell to the divisor of their mean: `accumulate` multiplies by 1/4
+/// and 1/2, which dividing by 4 and 2 does exactly.
+const DIVISOR: [f64; 5] = [1.0, 1.0, 2.0, 3.0, 4.0];
+
+vectorized! {
+    /// [`Eight::enter`], built for `isa`.
+    fn enter_eight(
+        eight: &Eight,
+        sums: &mut Sums<'_>,
+        visited: Option<(&mut [u32], u32)>,
+    ) -> bool {
+        eight.enter(sums, visited)
+    }
+}
+
+impl Eight {
+    /// [`super::accumulate`] of the eight cells in turn, the same bits, in straight-line
+    /// loops over the eight (the compiler vectorises them); with `visited`, each cell is
+    /// stamped there. False, having changed nothing, if a cell has no finite corner: the
+    /// caller then enters them one by one.
+    #[inline(always)]
+    fn enter(&self, sums: &mut Sums<'_>, visited: Option<(&mut [u32], u32)>) -> bool {
+        let (mut means, mut none) = ([0.0; 8], false);
+        for (j, mean) in means.iter_mut().enumerate() {
+            let values = [
+                self.top[j],
+                self.top[j + 1],
+                self.bottom[j],
+                self.bottom[j + 1],
+            ];
+            let (mut sum, mut valid) = (0.0, 0);
+            for value in values {
+                let finite = value.is_finite();
+                sum += if finite { value } else { 0.0 };
+                valid += usize::from(finite);
+            }
+            none |= valid == 0;
+            *mean = sum / DIVISOR[valid];
+        }
+        if none {
+            return false;
+        }
+        if let Some((stamps, stamp)) = visited {
+            stamps[self.cell..self.cell + 8].fill(stamp);
+        }
+        let vp: &mut [[f64; 2]; 8] = (&mut sums.vp[self.cell..self.cell + 8])
+            .try_into()
+            .expect("eight cells");
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for j in 0..8 {
+            let first = vp[j][1] == 0.0;
+            lo = if first { lo.min(self.col + j) } else { lo };
+            hi = if first { hi.max(self.col + j + 1) } else { hi };
+            vp[j][0] += self.probs[j] * means[j]; // eq. (6)
+            vp[j][1] += self.probs[j]; // eq. (7)
+        }
+        if lo < hi {
+            sums.touched[self.row].widen(lo, hi);
+        }
+        sums.observed.push(self.cell, 8, 1);
+        for n in &mut sums.observations[self.cell..self.cell + 8] {
+            *n += 1;
+        }
+        true
     }
 }
 
