@@ -39,7 +39,7 @@
 //! Frames: north-east, heading clockwise from north, bearings clockwise from the heading.
 
 pub use super::config::{FastSlamConfig, Motion};
-pub use super::landmark_map::{Cov2, Landmark, LandmarkRef, Map, TILE_MIN_M};
+pub use super::landmark_map::{Cov2, Landmark, LandmarkRef, Map, PackedCov, TILE_MIN_M};
 use super::observation::{congruence, wrap};
 pub use super::observation::{ekf_update, observation_noise, EkfUpdate, PointNoise, PointObs};
 use crate::rng::Rng;
@@ -210,7 +210,7 @@ impl FastSlam {
                             id,
                             Landmark {
                                 mean: u.mean,
-                                cov: u.cov,
+                                cov: u.cov.into(),
                                 hits: hits + 1,
                             },
                         );
@@ -223,7 +223,7 @@ impl FastSlam {
                         let g = nalgebra::Matrix2::new(ca, -rr * sa, sa, rr * ca);
                         map.add(Landmark {
                             mean: w,
-                            cov: congruence(g, r.cov),
+                            cov: congruence(g, r.cov).into(),
                             hits: 1,
                         });
                         log_w += r.new_log_lik;
@@ -439,7 +439,7 @@ mod tests {
             .into_iter()
             .map(|mean| Landmark {
                 mean,
-                cov,
+                cov: cov.into(),
                 hits: 50,
             })
             .collect();
@@ -487,9 +487,9 @@ mod tests {
         assert!((m.mean[0] - 5.0).abs() < 1e-12 && m.mean[1].abs() < 1e-12);
         // Range noise along north; across the beam, bearing noise (r·σ_b) and the piece of
         // wall a lone point stands for (half of r·Δθ, the sonar's step).
-        assert!((m.cov[(0, 0)] - 0.09).abs() < 1e-12);
+        let [a, _, d] = m.cov.upper();
+        assert!((a - 0.09).abs() < 1e-12);
         let across = (5.0 * 1.5f64.to_radians()).powi(2) + (0.5 * 5.0 * 6f64.to_radians()).powi(2);
-        let d = m.cov[(1, 1)];
         assert!((d - across).abs() < 1e-12, "{d} vs {across}");
     }
 }

@@ -156,7 +156,7 @@ impl Process for SlamNode {
                 .map(|l| MapPoint {
                     north_m: l.mean[0],
                     east_m: l.mean[1],
-                    cov_m2: [l.cov[(0, 0)], l.cov[(0, 1)], l.cov[(1, 1)]],
+                    cov_m2: l.cov.upper(),
                     hits: l.hits,
                 })
                 .collect(),

@@ -8,11 +8,34 @@ use std::sync::Arc;
 /// A 2×2 covariance (north, east), kept exactly symmetric.
 pub type Cov2 = Matrix2<f64>;
 
+/// A symmetric 2×2 covariance stored as its upper triangle (a, b, d): a landmark then takes
+/// 48 bytes instead of 56 in every particle's map (the filter computes on [`Cov2`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PackedCov([f64; 3]);
+
+impl PackedCov {
+    pub fn matrix(&self) -> Cov2 {
+        let [a, b, d] = self.0;
+        Cov2::new(a, b, b, d)
+    }
+
+    /// (a, b, d) of [[a, b], [b, d]].
+    pub fn upper(&self) -> [f64; 3] {
+        self.0
+    }
+}
+
+impl From<Cov2> for PackedCov {
+    fn from(m: Cov2) -> PackedCov {
+        PackedCov([m[(0, 0)], m[(0, 1)], m[(1, 1)]])
+    }
+}
+
 /// A landmark's EKF: mean (north, east) and covariance; how often it was observed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Landmark {
     pub mean: [f64; 2],
-    pub cov: Cov2,
+    pub cov: PackedCov,
     pub hits: u32,
 }
 
@@ -180,7 +203,7 @@ mod tests {
         for _ in 0..500 {
             map.add(Landmark {
                 mean: [rng.range(-20.0, 20.0), rng.range(-20.0, 20.0)],
-                cov: Cov2::identity(),
+                cov: Cov2::identity().into(),
                 hits: 1,
             });
         }

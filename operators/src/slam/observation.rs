@@ -124,7 +124,8 @@ pub fn ekf_update(
     // h(θ) = (√q, atan2(de, dn) − ψ) with respect to the landmark.
     let zb = wrap(de.atan2(dn) - psi);
     let h = Matrix2::new(dn / rr, de / rr, -de / q, dn / q);
-    let hp = h * lm.cov;
+    let pc = lm.cov.matrix();
+    let hp = h * pc;
     // S = H P Hᵀ + R, its upper triangle mirrored (exactly symmetric).
     let mut s = hp * h.transpose() + r.cov;
     s.fill_lower_triangle_with_upper_triangle();
@@ -145,7 +146,7 @@ pub fn ekf_update(
     ];
     // P ← P − K H P, kept exactly symmetric.
     let khp = k * hp;
-    let cov = lm.cov - (khp + khp.transpose()) * 0.5;
+    let cov = pc - (khp + khp.transpose()) * 0.5;
     // The importance weight: the innovation's Gaussian likelihood.
     let log_lik = -0.5 * maha - 0.5 * (4.0 * PI * PI * det).ln();
     Some(EkfUpdate { mean, cov, log_lik })
