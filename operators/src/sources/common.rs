@@ -16,38 +16,101 @@ pub struct Origin {
     pub lon_deg: Option<f64>,
 }
 
-/// Builds navigation states in one local frame.
+/// The fastest a survey platform is taken to move, m/s (about 100 knots): a fix that implies
+/// more, from the last fix accepted, is a bad one.
+pub const MAX_SPEED_M_S: f64 = 50.0;
+
+/// Fixes in a row that agree with each other but not with the track before them, after which
+/// they are taken as the track (the earlier fixes were the bad ones).
+const NEW_TRACK_FIXES: u32 = 3;
+
+/// Builds navigation states in one local frame, dropping impossible fixes: not finite,
+/// |latitude| > 90°, longitude outside [−180°, 360°], or a jump faster than
+/// [`MAX_SPEED_M_S`] from the last fix accepted (over at least a second). Dropped fixes are
+/// counted in [`NavFrame::rejected`].
 pub struct NavFrame {
     frame: Option<LocalFrame>,
+    /// The last fix accepted: time, north and east.
+    last: Option<(Timestamp, [f64; 2])>,
+    /// Fixes rejected as jumps since then, the latest and how many agree in a row.
+    jumped: Option<((Timestamp, [f64; 2]), u32)>,
+    pub rejected: u64,
+}
+
+/// Whether `b` can follow `a` at [`MAX_SPEED_M_S`] (over at least a second).
+fn reachable((ta, pa): (Timestamp, [f64; 2]), (tb, pb): (Timestamp, [f64; 2])) -> bool {
+    let dt = ((tb.0 as f64 - ta.0 as f64) * 1e-9).abs().max(1.0);
+    (pb[0] - pa[0]).hypot(pb[1] - pa[1]) <= MAX_SPEED_M_S * dt
 }
 
 impl NavFrame {
     pub fn new(origin: Origin) -> Result<Self, ConfigError> {
-        match (origin.lat_deg, origin.lon_deg) {
+        let frame = match (origin.lat_deg, origin.lon_deg) {
             (Some(lat), Some(lon)) => {
                 check::in_range("origin.lat_deg", lat, -90.0, 90.0)?;
                 check::in_range("origin.lon_deg", lon, -180.0, 360.0)?;
-                Ok(NavFrame {
-                    frame: Some(LocalFrame::new(lat, lon)),
-                })
+                Some(LocalFrame::new(lat, lon))
             }
-            (None, None) => Ok(NavFrame { frame: None }),
-            _ => Err(ConfigError::key(
-                "origin",
-                "give both `origin.lat_deg` and `origin.lon_deg`, or neither",
-            )),
-        }
+            (None, None) => None,
+            _ => {
+                return Err(ConfigError::key(
+                    "origin",
+                    "give both `origin.lat_deg` and `origin.lon_deg`, or neither",
+                ))
+            }
+        };
+        Ok(NavFrame {
+            frame,
+            last: None,
+            jumped: None,
+            rejected: 0,
+        })
     }
 
     pub fn frame(&self) -> Option<LocalFrame> {
         self.frame
     }
 
-    /// A state at `lat, lon` (the first one anchors the frame unless an origin was given).
-    pub fn state(&mut self, time: Timestamp, lat_deg: f64, lon_deg: f64) -> NavState {
+    /// A state at `lat, lon` (the first accepted one anchors the frame unless an origin was
+    /// given), or None for an impossible fix (counted).
+    pub fn state(&mut self, time: Timestamp, lat_deg: f64, lon_deg: f64) -> Option<NavState> {
+        let possible = lat_deg.is_finite()
+            && lon_deg.is_finite()
+            && lat_deg.abs() <= 90.0
+            && (-180.0..=360.0).contains(&lon_deg);
+        if !possible {
+            self.rejected += 1;
+            return None;
+        }
         let frame = *self.frame.get_or_insert(LocalFrame::new(lat_deg, lon_deg));
         let [n, e, _] = frame.to_local(lat_deg, lon_deg, 0.0);
-        NavState::at(time, lat_deg, lon_deg, n, e)
+        let fix = (time, [n, e]);
+        if let Some(last) = self.last.filter(|&last| !reachable(last, fix)) {
+            let _ = last;
+            let run = match self.jumped {
+                Some((prev, k)) if reachable(prev, fix) => k + 1,
+                _ => 1,
+            };
+            self.jumped = Some((fix, run));
+            if run < NEW_TRACK_FIXES {
+                self.rejected += 1;
+                return None;
+            }
+        }
+        self.jumped = None;
+        self.last = Some(fix);
+        Some(NavState::at(time, lat_deg, lon_deg, n, e))
+    }
+
+    /// A warning for the fixes dropped, if any.
+    pub fn warn_rejected(&self, node: &str, name: &str) {
+        if self.rejected > 0 {
+            tracing::warn!(
+                node,
+                "{name}: dropped {} impossible position fix(es) (not finite, |lat| > 90, lon outside [-180, 360], or a jump faster than {MAX_SPEED_M_S} m/s); those pings have no navigation",
+                self.rejected
+            );
+        }
     }
 }
 
@@ -103,5 +166,39 @@ mod tests {
         assert_eq!(interpolate(&s, Timestamp(21)), None);
         let h = [(Timestamp(0), 350.0), (Timestamp(10), 10.0)];
         assert!((interpolate_angle(&h, Timestamp(5)).unwrap() - 0.0).abs() < 1e-9);
+    }
+
+    /// Impossible fixes are dropped and counted: out of range, not finite, or a jump no
+    /// vehicle makes; three fixes in a row that agree start a new track.
+    #[test]
+    fn impossible_fixes_are_dropped_and_counted() {
+        let s = |k: i64| Timestamp(k * 1_000_000_000);
+        let mut f = NavFrame::new(Origin::default()).unwrap();
+        let at = |f: &mut NavFrame, k: i64, lat: f64, lon: f64| f.state(s(k), lat, lon).is_some();
+        assert!(at(&mut f, 0, 43.0, 5.0));
+        for (lat, lon) in [
+            (91.0, 5.0),
+            (43.0, 1e300),
+            (f64::NAN, 5.0),
+            (43.0, -1e6),
+            (-90.5, 0.0),
+        ] {
+            assert!(!at(&mut f, 1, lat, lon), "{lat} {lon}");
+        }
+        assert_eq!(f.rejected, 5);
+        // 1 s later, 0.0001° (11 m) north: fine; then 0.1° (11 km) in a second: a jump.
+        assert!(at(&mut f, 1, 43.0001, 5.0));
+        assert!(!at(&mut f, 2, 43.1001, 5.0));
+        assert_eq!(f.rejected, 6);
+        // The old track goes on.
+        assert!(at(&mut f, 3, 43.0002, 5.0));
+        // Three agreeing fixes far away: the third is taken as the track.
+        assert!(!at(&mut f, 4, 44.0, 5.0));
+        assert!(!at(&mut f, 5, 44.0001, 5.0));
+        assert!(at(&mut f, 6, 44.0002, 5.0));
+        assert!(at(&mut f, 7, 44.0003, 5.0));
+        assert_eq!(f.rejected, 8);
+        // A day later 40 km away is reachable.
+        assert!(at(&mut f, 86_400, 44.36, 5.0));
     }
 }

@@ -122,14 +122,20 @@ fn read_beam(rec: &Recording, beam: u32) -> Result<(Vec<SonPing>, Vec<String>), 
 }
 
 impl HumminbirdSource {
-    fn nav(&self, frame: &mut NavFrame, p: &SonPing, t: Timestamp) -> NavState {
+    /// The ping's navigation, None where it has no position fix: units write a zero northing
+    /// or easting before their first GPS fix, and [`NavFrame::state`] drops impossible ones.
+    fn nav(&self, frame: &mut NavFrame, p: &SonPing, t: Timestamp) -> Option<NavState> {
+        if p.utm_n == 0 || p.utm_e == 0 {
+            frame.rejected += 1;
+            return None;
+        }
         let (lat, lon) = p.lat_lon();
-        let mut nav = frame.state(t, lat, lon);
+        let mut nav = frame.state(t, lat, lon)?;
         nav.heading_deg = Some(p.heading_deg);
         nav.speed_m_s = Some(p.speed_m_s);
         nav.depth_m = Some(0.0);
         nav.altitude_m = Some(p.depth_m);
-        nav
+        Some(nav)
     }
 
     fn events(&self, rec: &Recording, node: &str) -> Result<Vec<Event>, OpError> {
@@ -170,7 +176,7 @@ impl HumminbirdSource {
                 sample_format: SampleFormat::U8,
                 frequency_hz: p.frequency_hz as f64,
                 sound_speed_m_s: self.cfg.sound_speed_m_s,
-                nav: Some(self.nav(&mut frame, p, t)),
+                nav: self.nav(&mut frame, p, t),
                 sensor: self.sensor.clone(),
             }));
         }
@@ -198,10 +204,11 @@ impl HumminbirdSource {
                     frequency_hz: p.frequency_hz as f64,
                     sound_speed_m_s: self.cfg.sound_speed_m_s,
                     depth_m: Some(p.depth_m),
-                    nav: Some(self.nav(&mut frame, &p, t)),
+                    nav: self.nav(&mut frame, &p, t),
                 }));
             }
         }
+        frame.warn_rejected(node, &rec.dat_path.display().to_string());
         events.sort_by_key(|e| e.time());
         Ok(events)
     }

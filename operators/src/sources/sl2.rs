@@ -80,13 +80,13 @@ impl Operator for Sl2Source {
     }
 }
 
-fn nav(frame: &mut NavFrame, f: &Sl2Frame, t: Timestamp) -> NavState {
-    let mut n = frame.state(t, f.lat_deg, f.lon_deg);
+fn nav(frame: &mut NavFrame, f: &Sl2Frame, t: Timestamp) -> Option<NavState> {
+    let mut n = frame.state(t, f.lat_deg, f.lon_deg)?;
     n.heading_deg = Some((f.heading_rad as f64).to_degrees().rem_euclid(360.0));
     n.speed_m_s = Some(f.gps_speed_knots as f64 * KNOTS_TO_M_S);
     n.depth_m = Some(0.0);
     n.altitude_m = Some(f.depth_ft as f64 * FEET_TO_M);
-    n
+    Some(n)
 }
 
 fn time(f: &Sl2Frame) -> Timestamp {
@@ -94,7 +94,13 @@ fn time(f: &Sl2Frame) -> Timestamp {
 }
 
 impl Sl2Source {
-    fn side(&self, f: &Sl2Frame, port: Vec<f32>, stbd: Vec<f32>, n: &NavState) -> SidescanPing {
+    fn side(
+        &self,
+        f: &Sl2Frame,
+        port: Vec<f32>,
+        stbd: Vec<f32>,
+        n: &Option<NavState>,
+    ) -> SidescanPing {
         let range_m = f.lower_limit_ft as f64 * FEET_TO_M;
         let bins = port.len().max(stbd.len()).max(1);
         SidescanPing {
@@ -107,7 +113,7 @@ impl Sl2Source {
             sample_format: SampleFormat::U8,
             frequency_hz: frequency_hz(f.frequency_code),
             sound_speed_m_s: self.cfg.sound_speed_m_s,
-            nav: Some(n.clone()),
+            nav: n.clone(),
             sensor: self.sensor.clone(),
         }
     }
@@ -151,7 +157,9 @@ impl Source for Sl2Source {
                 break;
             }
             let n = nav(&mut frame, &f, t);
-            ctx.out.send(&NAV, t, n.clone()).await;
+            if let Some(n) = &n {
+                ctx.out.send(&NAV, t, n.clone()).await;
+            }
             let samples: Vec<f32> = f.samples.iter().map(|&v| v as f32).collect();
             match f.channel {
                 3 => {
@@ -188,7 +196,7 @@ impl Source for Sl2Source {
                         frequency_hz: frequency_hz(f.frequency_code),
                         sound_speed_m_s: self.cfg.sound_speed_m_s,
                         depth_m: Some(f.depth_ft as f64 * FEET_TO_M),
-                        nav: Some(n),
+                        nav: n,
                     };
                     ctx.out.send(&ECHO, t, ping).await;
                 }
@@ -198,6 +206,7 @@ impl Source for Sl2Source {
         if left.is_some() {
             unpaired += 1;
         }
+        frame.warn_rejected(&ctx.node, &name);
         if unpaired > 0 || truncated > 0 {
             tracing::warn!(
                 node = %ctx.node,

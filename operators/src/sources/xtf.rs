@@ -84,6 +84,8 @@ pub struct Converted {
     pub without_time: u64,
     pub without_sides: u64,
     pub skipped_packets: u64,
+    /// Position fixes dropped as impossible (see [`NavFrame::state`]).
+    pub rejected_fixes: u64,
     pub warnings: Vec<crate::formats::ReadWarning>,
 }
 
@@ -136,6 +138,7 @@ pub fn convert(
         without_time: 0,
         without_sides: 0,
         skipped_packets: skipped,
+        rejected_fixes: 0,
         warnings: reader.warnings.clone(),
     };
     for p in pings {
@@ -171,6 +174,7 @@ pub fn convert(
             None => out.without_sides += 1,
         }
     }
+    out.rejected_fixes = frame.rejected;
     Ok(out)
 }
 
@@ -209,7 +213,7 @@ fn nav_for(
     } else {
         (interpolate(&s.lat, time)?, interpolate(&s.lon, time)?)
     };
-    let mut nav = frame.state(time, lat, lon);
+    let mut nav = frame.state(time, lat, lon)?;
     let header_attitude = p.roll_deg != 0.0 || p.pitch_deg != 0.0 || p.heading_deg != 0.0;
     if header_attitude {
         nav.roll_deg = Some(p.roll_deg);
@@ -254,7 +258,7 @@ impl Source for XtfSource {
             tracing::info!(node = %ctx.node, "{name}: {} packet(s) of types not decoded, skipped by length", conv.skipped_packets);
         }
         if conv.without_nav > 0 {
-            tracing::warn!(node = %ctx.node, "{name}: {} ping(s) have no navigation (emitted with nav = None)", conv.without_nav);
+            tracing::warn!(node = %ctx.node, "{name}: {} ping(s) have no navigation (emitted with nav = None); {} of them had an impossible position fix (not finite, |lat| > 90, lon outside [-180, 360], or a jump faster than {} m/s)", conv.without_nav, conv.rejected_fixes, super::common::MAX_SPEED_M_S);
         }
         if conv.without_time > 0 || conv.without_sides > 0 {
             tracing::warn!(node = %ctx.node, "{name}: dropped {} ping(s) with an invalid time and {} without both port and starboard channels", conv.without_time, conv.without_sides);

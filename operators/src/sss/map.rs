@@ -4,7 +4,7 @@
 //! consecutive batches (50 %), so landmarks at a batch edge are seen whole in the next one.
 //! A last, partial batch is mapped at end of stream.
 
-use super::mapper::{map_batch_in, MapParams, Method, Workspace};
+use super::mapper::{batch_grid, map_batch_on, MapParams, Method, Unmapped, Workspace};
 use crate::msg::{SidescanPing, SonarMap};
 use async_trait::async_trait;
 use sonarflow_runtime::{
@@ -26,6 +26,8 @@ pub struct MapOp {
     fresh: usize,
     batches: u64,
     without_nav: u64,
+    /// Batches not mapped because their map would exceed `max_map_cells`.
+    too_large: u64,
     /// The mapper's arrays, reused from batch to batch.
     workspace: Workspace,
 }
@@ -53,6 +55,7 @@ impl Operator for MapOp {
         check_unit_interval("overlap", c.overlap)?;
         check::count_in("knn_k", c.knn_k, 1, 64)?;
         check::positive("knn_max_distance_m", c.knn_max_distance_m)?;
+        check::count_in("max_map_cells", c.max_map_cells, 1, 1_000_000_000)?;
         let step = ((c.batch_swaths as f64 * (1.0 - c.overlap)).round() as usize).max(1);
         Ok(NodeImpl::Process(Box::new(MapOp {
             method: c.method,
@@ -63,6 +66,7 @@ impl Operator for MapOp {
             fresh: 0,
             batches: 0,
             without_nav: 0,
+            too_large: 0,
             workspace: Workspace::default(),
         })))
     }
@@ -83,8 +87,22 @@ fn check_unit_interval(key: &str, x: f64) -> Result<(), ConfigError> {
 impl MapOp {
     async fn emit(&mut self, out: &mut Outputs) {
         let pings: Vec<&SidescanPing> = self.buffer.iter().map(|p| p.as_ref()).collect();
-        let mapped = map_batch_in(
+        let grid = match batch_grid(&pings, &self.params) {
+            Ok(grid) => grid,
+            Err(Unmapped::TooLarge(why)) => {
+                self.too_large += 1;
+                tracing::warn!("{}: not mapped: {why}", Self::NAME);
+                self.fresh = 0;
+                return;
+            }
+            Err(Unmapped::NoPosition) => {
+                self.fresh = 0;
+                return;
+            }
+        };
+        let mapped = map_batch_on(
             &pings,
+            grid,
             &self.params,
             self.batches,
             self.method,
@@ -125,6 +143,14 @@ impl Process for MapOp {
     async fn on_finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
         if self.fresh > 0 && !self.buffer.is_empty() {
             self.emit(out).await;
+        }
+        if self.too_large > 0 {
+            tracing::warn!(
+                "{}: {} batch(es) not mapped: their maps would exceed max_map_cells = {}",
+                Self::NAME,
+                self.too_large,
+                self.params.max_map_cells
+            );
         }
         if self.without_nav > 0 {
             tracing::warn!(

@@ -62,6 +62,11 @@ pub struct MapParams {
     /// "proposed" (the paper's, default), "original" (every cell against every swath, its
     /// reference [11]) or "knn" (k nearest bins, its reference [20]).
     pub method: Method,
+    /// The largest map of one batch, cells, in [1, 10⁹]. Default 25 000 000 (500 m × 500 m at
+    /// 0.1 m, about 1 GB of working arrays; a batch of 100 swaths of a 50 m range takes about
+    /// 0.3 million). A batch whose swaths would need more (a position far off the others',
+    /// as a bad fix in a log gives) is not mapped: counted, with a warning naming the swath.
+    pub max_map_cells: u64,
 }
 
 impl Default for MapParams {
@@ -74,8 +79,57 @@ impl Default for MapParams {
             batch_swaths: 100,
             overlap: 0.5,
             method: Method::Proposed,
+            max_map_cells: 25_000_000,
         }
     }
+}
+
+/// Why a batch has no map.
+#[derive(Debug, PartialEq)]
+pub enum Unmapped {
+    /// No ping has a finite position.
+    NoPosition,
+    /// Its grid would exceed `max_map_cells`.
+    TooLarge(String),
+}
+
+/// The grid `map_batch_in` maps a batch on, unless it would exceed `params.max_map_cells`:
+/// then what it would need, and the swath farthest from the batch's median position (the
+/// likely bad fix), are named.
+pub fn batch_grid(pings: &[&SidescanPing], params: &MapParams) -> Result<Grid, Unmapped> {
+    let grid = Grid::around_swaths(pings, params.resolution_m, horizontal_opening_rad(pings))
+        .ok_or(Unmapped::NoPosition)?;
+    let cells = grid.rows as f64 * grid.cols as f64;
+    if cells <= params.max_map_cells as f64 {
+        return Ok(grid);
+    }
+    let median = |f: fn(&crate::msg::NavState) -> f64| {
+        let mut v: Vec<f64> = pings.iter().filter_map(|p| p.nav.as_ref()).map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    let (mn, me) = (median(|n| n.north_m), median(|n| n.east_m));
+    let far = pings
+        .iter()
+        .enumerate()
+        .filter_map(|(i, p)| p.nav.as_ref().map(|n| (i, p, n)))
+        .map(|(i, p, n)| (i, p, n, (n.north_m - mn).hypot(n.east_m - me)))
+        .max_by(|a, b| a.3.total_cmp(&b.3));
+    let swath = far.map_or(String::new(), |(i, p, n, d)| {
+        format!(
+            "; its swath {i} (time {:.3} s) lies {d:.0} m from the batch's median position, at north {:.1} m, east {:.1} m",
+            p.time.0 as f64 * 1e-9,
+            n.north_m,
+            n.east_m
+        )
+    });
+    Err(Unmapped::TooLarge(format!(
+        "a batch of {} swaths would need a {} x {} cell map ({cells:.3e} cells, max_map_cells = {}){swath}",
+        pings.len(),
+        grid.rows,
+        grid.cols,
+        params.max_map_cells
+    )))
 }
 
 /// α_h of a batch, radians: its first ping's (a batch comes from one sonar).
@@ -512,7 +566,8 @@ pub fn map_batch_with(
 }
 
 /// [`map_batch_with`] in the working arrays of earlier maps (the `sss.map` operator keeps one
-/// workspace for its stream of batches), on a grid around the swaths' footprints.
+/// workspace for its stream of batches), on a grid around the swaths' footprints ([`batch_grid`]:
+/// None where it has no position or exceeds `max_map_cells`).
 pub fn map_batch_in(
     pings: &[&SidescanPing],
     params: &MapParams,
@@ -520,7 +575,7 @@ pub fn map_batch_in(
     method: Method,
     ws: &mut Workspace,
 ) -> Option<(SonarMap, EquationCounts)> {
-    let grid = Grid::around_swaths(pings, params.resolution_m, horizontal_opening_rad(pings))?;
+    let grid = batch_grid(pings, params).ok()?;
     map_batch_on(pings, grid, params, batch, method, ws)
 }
 
@@ -812,6 +867,44 @@ mod tests {
         let (map, counts, _) = m.finish_reusing(0);
         assert_eq!(map.swaths.len(), 1);
         assert!(counts.eq5 > 0);
+    }
+
+    /// A batch with one far-off fix (as an XTF longitude of 91° or a Humminbird northing of 0
+    /// gives) is refused before anything is allocated, naming that swath; the same batch
+    /// without it maps.
+    #[test]
+    fn a_batch_whose_map_would_be_huge_is_refused_naming_the_swath() {
+        let pings = synthetic_pings(|_, _| 1.0);
+        let mut batch: Vec<SidescanPing> = pings[100..200].to_vec();
+        let good: Vec<&SidescanPing> = batch.iter().collect();
+        assert!(batch_grid(&good, &params()).is_ok());
+        assert!(map_batch_in(
+            &good,
+            &params(),
+            0,
+            Method::Proposed,
+            &mut Workspace::default()
+        )
+        .is_some());
+        for far in [1e6, 1e12, 1e300] {
+            batch[37].nav.as_mut().unwrap().east_m = far;
+            let refs: Vec<&SidescanPing> = batch.iter().collect();
+            let Err(Unmapped::TooLarge(why)) = batch_grid(&refs, &params()) else {
+                panic!("a map reaching east {far} m was not refused");
+            };
+            assert!(
+                why.contains("swath 37") && why.contains("max_map_cells"),
+                "{why}"
+            );
+            let mapped = map_batch_in(
+                &refs,
+                &params(),
+                0,
+                Method::Proposed,
+                &mut Workspace::default(),
+            );
+            assert!(mapped.is_none());
+        }
     }
 
     #[test]
