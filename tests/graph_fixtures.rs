@@ -244,3 +244,59 @@ fn a_chain_of_includes_too_deep_is_refused() {
     assert!(err.contains("include-depth"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A chain of 20 000 nodes checks (node ids were looked up one by one against every earlier
+/// node: 32 000 took more than 30 s), and a duplicate id among them is still found, named at
+/// both places.
+#[test]
+fn a_long_chain_checks_and_a_duplicate_in_it_is_found() {
+    let dir = std::env::temp_dir().join(format!("sonarflow-chain-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let n = 20_000;
+    let mut text = String::from("[nodes.n0]\noperator = \"util.tick\"\ncount = 3\n");
+    for i in 1..n {
+        text += &format!(
+            "[nodes.n{i}]\noperator = \"util.passthrough\"\ninputs.in = \"n{}.out\"\n",
+            i - 1
+        );
+    }
+    text += &format!(
+        "[nodes.end]\noperator = \"util.null\"\ninputs.in = \"n{}.out\"\n",
+        n - 1
+    );
+    std::fs::write(dir.join("chain.toml"), &text).unwrap();
+    let check = |file: &str| {
+        Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+            .arg("check")
+            .arg(dir.join(file))
+            .output()
+            .unwrap()
+    };
+    let out = check("chain.toml");
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(said.contains(&format!("{} nodes", n + 1)), "{said}");
+    // An included file that declares n12345 again.
+    std::fs::write(
+        dir.join("again.toml"),
+        "[nodes.n12345]\noperator = \"util.tick\"\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("both.toml"),
+        format!("include = [\"again.toml\"]\n{text}"),
+    )
+    .unwrap();
+    let out = check("both.toml");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("duplicate-id") && err.contains("n12345"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

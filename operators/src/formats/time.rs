@@ -13,14 +13,21 @@ pub fn days_from_civil(y: i64, m: u32, d: u32) -> i64 {
     era * 146_097 + doe - 719_468
 }
 
-/// UTC calendar fields to a timestamp; None when a field is out of range.
+/// UTC calendar fields to a timestamp; None when a field is out of range or the time does
+/// not fit nanoseconds since 1970 in 64 bits (years 1678 to 2261): a year of 65535 would
+/// otherwise wrap to 1819.
 pub fn utc(y: i64, mo: u32, d: u32, h: u32, mi: u32, s: u32, nanos: u64) -> Option<Timestamp> {
     if !(1..=12).contains(&mo) || !(1..=31).contains(&d) || h > 23 || mi > 59 || s > 60 {
         return None;
     }
+    if !(-1_000_000..=1_000_000).contains(&y) || nanos >= 1_000_000_000 {
+        return None;
+    }
     let days = days_from_civil(y, mo, d);
     let secs = days * 86_400 + h as i64 * 3600 + mi as i64 * 60 + s as i64;
-    Some(Timestamp(secs * 1_000_000_000 + nanos as i64))
+    secs.checked_mul(1_000_000_000)?
+        .checked_add(nanos as i64)
+        .map(Timestamp)
 }
 
 /// `YYYY-MM-DDTHH:MM:SS.fffZ` of a timestamp.
@@ -52,6 +59,16 @@ pub fn iso8601(t: Timestamp) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A year beyond what 64-bit nanoseconds hold is no time, not a wrapped one.
+    #[test]
+    fn years_beyond_the_range_are_refused_not_wrapped() {
+        assert_eq!(utc(65535, 4, 20, 0, 0, 0, 0), None);
+        assert_eq!(utc(2262, 6, 1, 0, 0, 0, 0), None);
+        assert_eq!(utc(i64::MAX, 1, 1, 0, 0, 0, 0), None);
+        let t = utc(2261, 1, 1, 0, 0, 0, 0).expect("2261 fits");
+        assert!(iso8601(t).starts_with("2261-01-01"));
+    }
 
     #[test]
     fn known_dates() {

@@ -114,6 +114,25 @@ impl NavFrame {
     }
 }
 
+/// How far from a log's median time a record may lie, s: a survey log covers hours or days,
+/// so a time further off (an XTF year of 2100, an SL2 time of 0xFFFFFFFF ms) is a corrupt
+/// field. Merging two outputs of the source would otherwise wait on it.
+pub const MAX_FROM_MEDIAN_S: i64 = 30 * 86_400;
+
+/// Drops the items whose time lies more than [`MAX_FROM_MEDIAN_S`] from the items' median
+/// time (the order of the others is kept); returns how many were dropped.
+pub fn drop_implausible_times<T>(items: &mut Vec<T>, time: impl Fn(&T) -> Timestamp) -> u64 {
+    let mut times: Vec<i64> = items.iter().map(|x| time(x).0).collect();
+    if times.is_empty() {
+        return 0;
+    }
+    let mid = times.len() / 2;
+    let median = *times.select_nth_unstable(mid).1;
+    let before = items.len();
+    items.retain(|x| time(x).0.abs_diff(median) <= MAX_FROM_MEDIAN_S as u64 * 1_000_000_000);
+    (before - items.len()) as u64
+}
+
 /// Linear interpolation of `(time, value)` samples sorted by time; None outside their span.
 pub fn interpolate(series: &[(Timestamp, f64)], t: Timestamp) -> Option<f64> {
     let i = series.partition_point(|(ts, _)| *ts <= t);
@@ -166,6 +185,26 @@ mod tests {
         assert_eq!(interpolate(&s, Timestamp(21)), None);
         let h = [(Timestamp(0), 350.0), (Timestamp(10), 10.0)];
         assert!((interpolate_angle(&h, Timestamp(5)).unwrap() - 0.0).abs() < 1e-9);
+    }
+
+    /// A record whose time jumps far from the log's (a corrupt year or counter) is dropped,
+    /// the others kept in order.
+    #[test]
+    fn times_far_from_the_logs_are_dropped() {
+        let day = 86_400_000_000_000i64;
+        let mut t: Vec<Timestamp> = (0..10)
+            .map(|k| Timestamp(1_700_000_000 * 1_000_000_000 + k))
+            .collect();
+        t.insert(4, Timestamp(t[0].0 + 40 * day));
+        t.insert(7, Timestamp(0));
+        t.push(Timestamp(t[0].0 + 29 * day));
+        assert_eq!(drop_implausible_times(&mut t, |x| *x), 2);
+        assert_eq!(t.len(), 11);
+        assert!(t.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(
+            drop_implausible_times(&mut Vec::<Timestamp>::new(), |x| *x),
+            0
+        );
     }
 
     /// Impossible fixes are dropped and counted: out of range, not finite, or a jump no

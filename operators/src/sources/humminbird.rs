@@ -208,7 +208,12 @@ impl HumminbirdSource {
                 }));
             }
         }
-        frame.warn_rejected(node, &rec.dat_path.display().to_string());
+        let name = rec.dat_path.display().to_string();
+        frame.warn_rejected(node, &name);
+        let off = super::common::drop_implausible_times(&mut events, |e| e.time());
+        if off > 0 {
+            tracing::warn!(node, "{name}: dropped {off} ping(s) whose time lies more than {} days from the recording's median", super::common::MAX_FROM_MEDIAN_S / 86_400);
+        }
         events.sort_by_key(|e| e.time());
         Ok(events)
     }

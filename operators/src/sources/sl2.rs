@@ -138,9 +138,13 @@ impl Source for Sl2Source {
         let name = self.path.display().to_string();
         let mut reader =
             Sl2Reader::new(&name, &self.data).map_err(|e| OpError::new(e.to_string()))?;
-        let frames: Vec<Sl2Frame> = reader.by_ref().collect();
+        let mut frames: Vec<Sl2Frame> = reader.by_ref().collect();
         for w in &reader.warnings {
             tracing::warn!(node = %ctx.node, "{w}; the frames before it are kept");
+        }
+        let off = super::common::drop_implausible_times(&mut frames, time);
+        if off > 0 {
+            tracing::warn!(node = %ctx.node, "{name}: dropped {off} frame(s) whose time lies more than {} days from the log's median", super::common::MAX_FROM_MEDIAN_S / 86_400);
         }
         let mut frame = NavFrame::new(self.cfg.origin).map_err(|e| OpError::new(e.to_string()))?;
         let mut left: Option<Sl2Frame> = None;

@@ -175,6 +175,7 @@ pub fn convert(
         }
     }
     out.rejected_fixes = frame.rejected;
+    out.without_time += super::common::drop_implausible_times(&mut out.pings, |p| p.time);
     Ok(out)
 }
 

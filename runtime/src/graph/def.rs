@@ -105,6 +105,8 @@ pub(super) struct FileDoc {
     pub(super) record: Option<RecordDef>,
     pub(super) vars: BTreeMap<String, Value>,
     pub(super) nodes: Vec<(String, Span, Value, PathBuf)>,
+    /// Each node id's index in `nodes` (duplicates are found in constant time).
+    pub(super) node_index: std::collections::HashMap<String, usize>,
     pub(super) graph: Option<Value>,
     pub(super) extra: Vec<(String, Span, Value)>,
     pub(super) hosts: Vec<(String, Span, Value)>,

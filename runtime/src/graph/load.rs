@@ -163,6 +163,7 @@ fn load_file(
         record: None,
         vars: BTreeMap::new(),
         nodes: Vec::new(),
+        node_index: Default::default(),
         graph: None,
         extra: Vec::new(),
         hosts: Vec::new(),
@@ -310,7 +311,7 @@ fn load_includes(
         };
         doc.vars.extend(sub_doc.vars);
         for n in sub_doc.nodes {
-            push_node(&mut doc.nodes, n, diags);
+            push_node(doc, n, diags);
         }
         if doc.graph.is_none() {
             doc.graph = sub_doc.graph;
@@ -422,7 +423,7 @@ fn node_tables(t: DeTable<'static>, dir: &Path, doc: &mut FileDoc, diags: &mut V
             continue;
         }
         push_node(
-            &mut doc.nodes,
+            doc,
             (
                 id.into_inner().to_string(),
                 id_span,
@@ -434,24 +435,21 @@ fn node_tables(t: DeTable<'static>, dir: &Path, doc: &mut FileDoc, diags: &mut V
     }
 }
 
-fn push_node(
-    nodes: &mut Vec<(String, Span, Value, PathBuf)>,
-    node: (String, Span, Value, PathBuf),
-    diags: &mut Vec<Diagnostic>,
-) {
-    if let Some(prev) = nodes.iter().find(|n| n.0 == node.0) {
+fn push_node(doc: &mut FileDoc, node: (String, Span, Value, PathBuf), diags: &mut Vec<Diagnostic>) {
+    if let Some(&prev) = doc.node_index.get(&node.0) {
         diags.push(
             Diagnostic::error(
                 "duplicate-id",
                 format!("node id `{}` is declared twice", node.0),
             )
             .label(node.1.clone(), "declared again here")
-            .label(prev.1.clone(), "first declared here")
+            .label(doc.nodes[prev].1.clone(), "first declared here")
             .help("node ids must be unique across a graph and everything it includes"),
         );
         return;
     }
-    nodes.push(node);
+    doc.node_index.insert(node.0.clone(), doc.nodes.len());
+    doc.nodes.push(node);
 }
 
 /// Replaces `${name}` in strings. A string that is only `${name}` takes the variable's value
