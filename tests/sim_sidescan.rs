@@ -265,3 +265,43 @@ fn impossible_simulator_parameters_are_refused_by_name() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A sink whose output cannot be written fails the run at its start: the survey is not run
+/// first (a full run of this graph simulates thousands of pings), the run exits 1 and names
+/// the path.
+#[test]
+fn a_bad_output_path_fails_the_run_before_the_survey() {
+    let dir = std::env::temp_dir().join(format!("sonarflow-badout-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, "not a folder").unwrap();
+    let metrics = dir.join("metrics.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", "graphs/sss_landmarks.toml", "--quiet", "--set"])
+        .arg(format!("vars.out={}", file.join("out").display()))
+        .arg("--metrics-json")
+        .arg(&metrics)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("cannot create") && err.contains("a-file"),
+        "{err}"
+    );
+    assert!(err.contains("sink.png"), "{err}");
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&metrics).unwrap()).unwrap();
+    let sim = m["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|n| n["node"] == "sim")
+        .unwrap();
+    let sent = sim["messages_out"].as_u64().unwrap();
+    assert!(
+        sent < 500,
+        "the simulator sent {sent} messages before the run failed"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -11,8 +11,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use sonarflow_runtime::{
-    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec,
-    Process, Received,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, NodeInfo, OpError, Operator, Outputs,
+    PortSpec, Process, Received,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -265,6 +265,14 @@ impl Operator for EvalLandmarks {
 
 #[async_trait]
 impl Process for EvalLandmarks {
+    /// A bad output path fails the run before the survey, not after it.
+    async fn on_start(&mut self, _: &NodeInfo) -> Result<(), OpError> {
+        match &self.json {
+            Some(p) => crate::sinks::check_writable(p),
+            None => Ok(()),
+        }
+    }
+
     async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
         if let Some(list) = msg.on(&TRUTH)? {
             self.truth.extend(list.landmarks.iter().cloned());

@@ -14,8 +14,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use sonarflow_runtime::{
-    BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec, Process,
-    Received,
+    BuildContext, ConfigError, In, Kind, NodeImpl, NodeInfo, OpError, Operator, Outputs, PortSpec,
+    Process, Received,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -137,6 +137,22 @@ impl Operator for EvalTrajectory {
 
 #[async_trait]
 impl Process for EvalTrajectory {
+    /// A bad output path fails the run before the survey, not after it.
+    async fn on_start(&mut self, _: &NodeInfo) -> Result<(), OpError> {
+        {
+            let files = [
+                Some(&self.json),
+                self.tum[0].as_ref(),
+                self.tum[1].as_ref(),
+                self.png.as_ref(),
+            ];
+            for p in files.into_iter().flatten() {
+                crate::sinks::check_writable(p)?;
+            }
+            Ok(())
+        }
+    }
+
     async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
         if let Some(map) = msg.on(&MAP)? {
             self.map = map.landmarks.clone();

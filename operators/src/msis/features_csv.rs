@@ -9,8 +9,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec, Process,
-    Received,
+    BuildContext, ConfigError, In, Kind, NodeImpl, NodeInfo, OpError, Operator, Outputs, PortSpec,
+    Process, Received,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -62,6 +62,11 @@ impl Operator for FeaturesCsv {
 
 #[async_trait]
 impl Process for FeaturesCsv {
+    /// A bad output path fails the run before the survey, not after it.
+    async fn on_start(&mut self, _: &NodeInfo) -> Result<(), OpError> {
+        crate::sinks::check_writable(&self.path)
+    }
+
     async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
         let c = msg.as_ref(&CANDIDATES)?;
         let (Some(f), label) = (c.features, c.truth_is_wall) else {

@@ -5,8 +5,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec, Process,
-    Received,
+    BuildContext, ConfigError, In, Kind, NodeImpl, NodeInfo, OpError, Operator, Outputs, PortSpec,
+    Process, Received,
 };
 use std::path::PathBuf;
 
@@ -92,6 +92,11 @@ impl Operator for CsvSink {
 
 #[async_trait]
 impl Process for LandmarkFile {
+    /// A bad output path fails the run before the survey, not after it.
+    async fn on_start(&mut self, _: &NodeInfo) -> Result<(), OpError> {
+        super::check_writable(&self.path)
+    }
+
     async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
         let list = msg.get(&LANDMARKS)?;
         let t = crate::formats::time::iso8601(list.time);

@@ -11,8 +11,8 @@ use image::{Rgb, RgbImage};
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec,
-    Process, Received,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, NodeInfo, OpError, Operator, Outputs,
+    PortSpec, Process, Received,
 };
 use std::path::{Path, PathBuf};
 
@@ -216,6 +216,17 @@ fn save(img: RgbImage, path: &Path) -> Result<(), OpError> {
 
 #[async_trait]
 impl Process for MapPng {
+    /// A bad output path fails the run before the survey, not after it.
+    async fn on_start(&mut self, _: &NodeInfo) -> Result<(), OpError> {
+        if let Some(pattern) = &self.path {
+            super::check_writable(&self.base.join(pattern.replace("{batch}", "000")))?;
+        }
+        if let Some(file) = &self.mosaic {
+            super::check_writable(file)?;
+        }
+        Ok(())
+    }
+
     async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
         if let Some(map) = msg.on(&MAPS)? {
             self.maps.push((*map).clone());

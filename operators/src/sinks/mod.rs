@@ -16,6 +16,23 @@ pub fn create_parent(path: &Path) -> Result<(), OpError> {
     Ok(())
 }
 
+/// Checks at the start of a run that `path` can be written (its folder made, the file created
+/// or opened for writing, and a new one removed again), so that a bad output path is reported
+/// before the survey rather than after it.
+pub fn check_writable(path: &Path) -> Result<(), OpError> {
+    create_parent(path)?;
+    let existed = path.exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path)
+        .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))?;
+    if !existed {
+        let _ = std::fs::remove_file(path);
+    }
+    Ok(())
+}
+
 /// Writes an output file, creating its folder, naming the file in any error.
 pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), OpError> {
     create_parent(path)?;

@@ -10,8 +10,8 @@ use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{
-    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Outputs, PortSpec,
-    Process, Received,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, NodeInfo, OpError, Operator, Outputs,
+    PortSpec, Process, Received,
 };
 use std::path::PathBuf;
 
@@ -181,6 +181,11 @@ impl Operator for WaterfallSink {
 
 #[async_trait]
 impl Process for WaterfallSink {
+    /// A bad output path fails the run before the survey, not after it.
+    async fn on_start(&mut self, _: &NodeInfo) -> Result<(), OpError> {
+        super::check_writable(&self.path)
+    }
+
     async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
         if self.seen.is_multiple_of(self.every) {
             self.waterfall.push(msg.as_ref(&PINGS)?);
