@@ -170,11 +170,14 @@ fn corrupted_and_spliced_copies_keep_what_precedes_the_fault() {
             *b ^= 0x5A;
         }
         let p = parse(&bad).unwrap();
-        assert_eq!(
-            p.ends,
-            full.ends[..k].to_vec(),
-            "{rel}: records before the garbled one"
-        );
+        // Humminbird SON resynchronises on the next ping marker: only the garbled ping is
+        // lost. The other readers stop at the fault.
+        let expected = if rel.ends_with(".SON") {
+            [&full.ends[..k], &full.ends[k + 1..]].concat()
+        } else {
+            full.ends[..k].to_vec()
+        };
+        assert_eq!(p.ends, expected, "{rel}: records around the garbled one");
         let w = &p.warnings[0];
         assert!(
             w.offset as usize >= start && (w.offset as usize) < full.ends[k],
@@ -373,4 +376,37 @@ proptest! {
         r.extend_from_slice(&tail);
         let _ = parse_852(&r);
     }
+}
+
+/// A Humminbird SON file whose first ping header is zeroed keeps every other ping (it was
+/// refused whole), and a stretch of garbage in the middle costs only the pings it covers.
+#[test]
+fn a_son_file_resynchronises_on_the_next_ping() {
+    let Some(path) = shared_data("humminbird/R01224/B002.SON") else {
+        return;
+    };
+    let data = std::fs::read(&path).unwrap();
+    let full = parse_son(&data).unwrap();
+    let n = full.ends.len();
+    assert!(n > 100);
+    let mut bad = data.clone();
+    bad[..12].fill(0);
+    let p = parse_son(&bad).unwrap();
+    assert_eq!(p.ends, full.ends[1..].to_vec());
+    assert_eq!(p.warnings.len(), 1, "{:?}", p.warnings);
+    assert!(
+        p.warnings[0].message.contains("skipped"),
+        "{}",
+        p.warnings[0]
+    );
+    // Garbage over pings 40..43 (from the middle of ping 40 to inside ping 43).
+    let (from, to) = (full.ends[39] + 20, full.ends[42] + 5);
+    let mut bad = data.clone();
+    for (i, b) in bad[from..to].iter_mut().enumerate() {
+        *b = (i * 7 + 3) as u8;
+    }
+    let p = parse_son(&bad).unwrap();
+    assert_eq!(p.ends[..40], full.ends[..40]);
+    assert_eq!(p.ends[40..], full.ends[44..]);
+    assert!(!p.warnings.is_empty());
 }

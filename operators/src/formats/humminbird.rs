@@ -100,6 +100,14 @@ impl SonPing {
     }
 }
 
+/// The offset of the first ping marker at or after `from`.
+fn next_marker(data: &[u8], from: usize) -> Option<usize> {
+    data.get(from..)?
+        .windows(PING_MAGIC.len())
+        .position(|w| w == PING_MAGIC)
+        .map(|k| from + k)
+}
+
 /// Iterates the pings of one SON file held in memory.
 pub struct SonReader<'a> {
     name: String,
@@ -110,20 +118,30 @@ pub struct SonReader<'a> {
 }
 
 impl<'a> SonReader<'a> {
+    /// A reader from the file's first ping marker: a garbled start (a zeroed first header,
+    /// say) is skipped with a warning; a file with no marker at all is refused.
     pub fn new(name: &str, data: &'a [u8]) -> Result<Self, FormatError> {
-        if data.len() < 4 || data[..4] != PING_MAGIC {
+        let Some(first) = next_marker(data, 0) else {
             return Err(FormatError::new(
                 name,
                 0,
-                "not a Humminbird SON file: it does not start with a ping (C0 DE AB 21)",
+                "not a Humminbird SON file: no ping (C0 DE AB 21) in it",
+            ));
+        };
+        let mut warnings = Vec::new();
+        if first > 0 {
+            warnings.push(ReadWarning::at(
+                name,
+                0,
+                format!("no ping at the start: skipped {first} bytes to the first ping marker"),
             ));
         }
         Ok(SonReader {
             name: name.to_string(),
             data,
-            offset: 0,
+            offset: first,
             done: false,
-            warnings: Vec::new(),
+            warnings,
         })
     }
 
@@ -135,7 +153,6 @@ impl<'a> SonReader<'a> {
     fn warn(&mut self, offset: usize, message: String) {
         self.warnings
             .push(ReadWarning::at(&self.name, offset, message));
-        self.done = true;
     }
 
     fn parse(&mut self, at: usize) -> Result<(SonPing, usize), (usize, String)> {
@@ -224,20 +241,30 @@ impl<'a> SonReader<'a> {
 impl Iterator for SonReader<'_> {
     type Item = SonPing;
 
+    /// The next ping. A ping that cannot be read is reported and skipped: reading goes on at
+    /// the next ping marker after it (every ping starts with one), so one corrupt ping does
+    /// not lose the rest of the file.
     fn next(&mut self) -> Option<SonPing> {
-        if self.done || self.offset >= self.data.len() {
-            return None;
-        }
-        match self.parse(self.offset) {
-            Ok((ping, len)) => {
-                self.offset += len;
-                Some(ping)
+        while !self.done && self.offset < self.data.len() {
+            match self.parse(self.offset) {
+                Ok((ping, len)) => {
+                    self.offset += len;
+                    return Some(ping);
+                }
+                Err((at, msg)) => match next_marker(self.data, self.offset + 1) {
+                    Some(next) => {
+                        let skipped = next - self.offset;
+                        self.warn(at, format!("{msg}; skipped {skipped} bytes to the next ping marker, at offset {next}"));
+                        self.offset = next;
+                    }
+                    None => {
+                        self.warn(at, format!("{msg}; no ping after it"));
+                        self.done = true;
+                    }
+                },
             }
-            Err((at, msg)) => {
-                self.warn(at, msg);
-                None
-            }
         }
+        None
     }
 }
 

@@ -121,6 +121,41 @@ fn read_beam(rec: &Recording, beam: u32) -> Result<(Vec<SonPing>, Vec<String>), 
     ))
 }
 
+/// How far apart in time a port and a starboard ping may be to form one swath, ms: the two
+/// sides are pinged together (their record numbers interleave).
+const PAIR_MS: u32 = 200;
+
+/// Port and starboard pings paired by time (both lists are in time order): each pair the
+/// nearest in time of each other, within [`PAIR_MS`]; and how many of either had no partner. A ping lost on one side (a corrupt stretch of
+/// its file) then costs its own pair only, not every pair after it.
+fn pair_by_time<'a>(
+    port: &'a [SonPing],
+    stbd: &'a [SonPing],
+) -> (Vec<(&'a SonPing, &'a SonPing)>, usize) {
+    let (mut i, mut j) = (0, 0);
+    let (mut pairs, mut unpaired) = (Vec::new(), 0);
+    let gap = |a: &SonPing, b: &SonPing| a.time_ms.abs_diff(b.time_ms);
+    while i < port.len() && j < stbd.len() {
+        let (p, s) = (&port[i], &stbd[j]);
+        let d = gap(p, s);
+        // Each pair is each other's nearest: a ping whose neighbour is nearer to the other
+        // side's ping has no partner.
+        if port.get(i + 1).is_some_and(|q| gap(q, s) < d) {
+            (i, unpaired) = (i + 1, unpaired + 1);
+        } else if stbd.get(j + 1).is_some_and(|t| gap(p, t) < d) {
+            (j, unpaired) = (j + 1, unpaired + 1);
+        } else if d <= PAIR_MS {
+            pairs.push((p, s));
+            (i, j) = (i + 1, j + 1);
+        } else if p.time_ms < s.time_ms {
+            (i, unpaired) = (i + 1, unpaired + 1);
+        } else {
+            (j, unpaired) = (j + 1, unpaired + 1);
+        }
+    }
+    (pairs, unpaired + (port.len() - i) + (stbd.len() - j))
+}
+
 impl HumminbirdSource {
     /// The ping's navigation, None where it has no position fix: units write a zero northing
     /// or easting before their first GPS fix, and [`NavFrame::state`] drops impossible ones.
@@ -146,24 +181,18 @@ impl HumminbirdSource {
         let (port, w2) = read_beam(rec, 2)?;
         let (stbd, w3) = read_beam(rec, 3)?;
         for w in w2.iter().chain(&w3) {
-            tracing::warn!(node, "{w}; the pings before it are kept");
+            tracing::warn!(node, "{w}");
         }
-        if port.len() != stbd.len() {
+        let (pairs, unpaired) = pair_by_time(&port, &stbd);
+        if unpaired > 0 {
             tracing::warn!(
                 node,
-                "B002 has {} pings and B003 {}: {} unpaired ping(s) dropped",
+                "B002 has {} pings and B003 {}: {unpaired} ping(s) without a ping of the other side within {PAIR_MS} ms dropped",
                 port.len(),
                 stbd.len(),
-                port.len().abs_diff(stbd.len())
             );
         }
-        let mut mismatched = 0;
-        for (p, s) in port.iter().zip(&stbd) {
-            // The two sides are pinged together (their record numbers interleave): pairs more
-            // than 200 ms apart are flagged.
-            if p.time_ms.abs_diff(s.time_ms) > 200 {
-                mismatched += 1;
-            }
+        for (p, s) in pairs {
             let t = p.time(dat);
             let n = p.samples.len().max(s.samples.len());
             events.push(Event::Side(SidescanPing {
@@ -180,16 +209,10 @@ impl HumminbirdSource {
                 sensor: self.sensor.clone(),
             }));
         }
-        if mismatched > 0 {
-            tracing::warn!(
-                node,
-                "{mismatched} B002/B003 pair(s) have different record numbers"
-            );
-        }
         for beam in [0, 1] {
             let (pings, warnings) = read_beam(rec, beam)?;
             for w in warnings {
-                tracing::warn!(node, "{w}; the pings before it are kept");
+                tracing::warn!(node, "{w}");
             }
             for p in pings {
                 let t = p.time(dat);
@@ -254,5 +277,44 @@ impl Source for HumminbirdSource {
             ctx.advance(1);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ping(time_ms: u32) -> SonPing {
+        SonPing {
+            offset: 0,
+            record: time_ms,
+            time_ms,
+            utm_e: 1,
+            utm_n: 1,
+            heading_deg: 0.0,
+            speed_m_s: 0.0,
+            depth_m: 0.0,
+            beam: 2,
+            frequency_hz: 0,
+            samples: Vec::new(),
+        }
+    }
+
+    /// A ping lost on one side costs its own pair only; pairing by index had shifted every
+    /// later pair.
+    #[test]
+    fn sides_pair_by_time() {
+        let port: Vec<SonPing> = [0, 100, 200, 300, 400].map(ping).into();
+        let stbd: Vec<SonPing> = [2, 102, 302, 402, 502].map(ping).into();
+        let (pairs, unpaired) = pair_by_time(&port, &stbd);
+        let times: Vec<(u32, u32)> = pairs.iter().map(|(p, s)| (p.time_ms, s.time_ms)).collect();
+        // Port 200 has no starboard ping of its own (302 is port 300's); starboard 502 none.
+        assert_eq!(times, [(0, 2), (100, 102), (300, 302), (400, 402)]);
+        assert_eq!(unpaired, 2);
+        // A gap beyond the window pairs nothing.
+        let far = [ping(900)];
+        let (pairs, unpaired) = pair_by_time(&port[..1], &far);
+        assert!(pairs.is_empty());
+        assert_eq!(unpaired, 2);
     }
 }
