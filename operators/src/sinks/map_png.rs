@@ -30,6 +30,16 @@ pub struct Config {
     /// Reflectance shown white. Default 1.4.
     #[serde(default = "high")]
     pub high: f64,
+    /// The largest mosaic, cells, in [1, 10⁹]. Default 100 000 000 (10 km² at 0.1 m, about
+    /// 700 MB with its image). A map that would widen the mosaic beyond is left out of it,
+    /// counted, with a warning (a far-off map, as a bad position fix gives, would otherwise
+    /// make the mosaic allocate for the whole area between).
+    #[serde(default = "max_mosaic_cells")]
+    pub max_mosaic_cells: u64,
+}
+
+fn max_mosaic_cells() -> u64 {
+    100_000_000
 }
 
 fn low() -> f64 {
@@ -59,50 +69,6 @@ impl Canvas {
             cols: m.cols,
             values: m.intensity.clone(),
         }
-    }
-
-    /// All maps on one grid: where they overlap, the later map's observed cells win.
-    pub fn mosaic(maps: &[SonarMap]) -> Option<Canvas> {
-        let res = maps.first()?.resolution_m;
-        let north = maps
-            .iter()
-            .map(|m| m.origin_north_m)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let west = maps
-            .iter()
-            .map(|m| m.origin_east_m)
-            .fold(f64::INFINITY, f64::min);
-        let south = maps
-            .iter()
-            .map(|m| m.origin_north_m - m.rows as f64 * res)
-            .fold(f64::INFINITY, f64::min);
-        let east = maps
-            .iter()
-            .map(|m| m.origin_east_m + m.cols as f64 * res)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let rows = ((north - south) / res).round() as usize;
-        let cols = ((east - west) / res).round() as usize;
-        let mut values = vec![f32::NAN; rows * cols];
-        for m in maps {
-            let dr = ((north - m.origin_north_m) / res).round() as usize;
-            let dc = ((m.origin_east_m - west) / res).round() as usize;
-            for r in 0..m.rows {
-                for c in 0..m.cols {
-                    let v = m.intensity[r * m.cols + c];
-                    if v.is_finite() && r + dr < rows && c + dc < cols {
-                        values[(r + dr) * cols + c + dc] = v;
-                    }
-                }
-            }
-        }
-        Some(Canvas {
-            origin_north_m: north,
-            origin_east_m: west,
-            resolution_m: res,
-            rows,
-            cols,
-            values,
-        })
     }
 
     pub fn render(&self, low: f64, high: f64, landmarks: &[&LandmarkList]) -> RgbImage {
@@ -156,13 +122,108 @@ impl Canvas {
     }
 }
 
+/// All maps on one grid, built as they arrive (memory bounded by the mosaic, not by the
+/// number of maps): where they overlap, the later map's observed cells win.
+pub struct Mosaic {
+    /// North, west, south and east edges of the maps so far, metres.
+    edges: [f64; 4],
+    canvas: Option<Canvas>,
+    max_cells: f64,
+    /// Maps left out: the mosaic would have exceeded `max_cells`.
+    pub skipped: u64,
+    pub maps: u64,
+}
+
+impl Mosaic {
+    pub fn new(max_cells: u64) -> Mosaic {
+        Mosaic {
+            edges: [
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            canvas: None,
+            max_cells: max_cells as f64,
+            skipped: 0,
+            maps: 0,
+        }
+    }
+
+    /// Paints `m` in, widening the mosaic where it reaches beyond; false (counted) if the
+    /// mosaic would then exceed its cell limit.
+    pub fn add(&mut self, m: &SonarMap) -> bool {
+        let res = self
+            .canvas
+            .as_ref()
+            .map_or(m.resolution_m, |c| c.resolution_m);
+        let [n0, w0, s0, e0] = self.edges;
+        let edges = [
+            n0.max(m.origin_north_m),
+            w0.min(m.origin_east_m),
+            s0.min(m.origin_north_m - m.rows as f64 * res),
+            e0.max(m.origin_east_m + m.cols as f64 * res),
+        ];
+        let [north, west, south, east] = edges;
+        let (rows, cols) = ((north - south) / res, (east - west) / res);
+        if !(rows * cols <= self.max_cells) {
+            self.skipped += 1;
+            return false;
+        }
+        let (rows, cols) = (rows.round() as usize, cols.round() as usize);
+        let mut canvas = match self.canvas.take() {
+            Some(c) if c.rows == rows && c.cols == cols => c,
+            old => {
+                let mut values = vec![f32::NAN; rows * cols];
+                if let Some(c) = old {
+                    let dr = ((north - c.origin_north_m) / res).round() as usize;
+                    let dc = ((c.origin_east_m - west) / res).round() as usize;
+                    for r in 0..c.rows.min(rows.saturating_sub(dr)) {
+                        let n = c.cols.min(cols.saturating_sub(dc));
+                        let to = (r + dr) * cols + dc;
+                        values[to..to + n].copy_from_slice(&c.values[r * c.cols..r * c.cols + n]);
+                    }
+                }
+                Canvas {
+                    origin_north_m: north,
+                    origin_east_m: west,
+                    resolution_m: res,
+                    rows,
+                    cols,
+                    values,
+                }
+            }
+        };
+        let dr = ((north - m.origin_north_m) / res).round() as usize;
+        let dc = ((m.origin_east_m - west) / res).round() as usize;
+        for r in 0..m.rows {
+            for c in 0..m.cols {
+                let v = m.intensity[r * m.cols + c];
+                if v.is_finite() && r + dr < rows && c + dc < cols {
+                    canvas.values[(r + dr) * cols + c + dc] = v;
+                }
+            }
+        }
+        self.edges = edges;
+        self.canvas = Some(canvas);
+        self.maps += 1;
+        true
+    }
+
+    pub fn canvas(&self) -> Option<&Canvas> {
+        self.canvas.as_ref()
+    }
+}
+
 pub struct MapPng {
     path: Option<String>,
     mosaic: Option<PathBuf>,
     base: PathBuf,
     low: f64,
     high: f64,
+    /// The maps, kept for the per-batch images (landmarks of later batches are drawn on them).
     maps: Vec<SonarMap>,
+    mosaic_canvas: Mosaic,
     landmarks: Vec<LandmarkList>,
 }
 
@@ -189,6 +250,7 @@ impl Operator for MapPng {
             ));
         }
         check::finite("low", c.low)?;
+        check::count_in("max_mosaic_cells", c.max_mosaic_cells, 1, 1_000_000_000)?;
         if !(c.high.is_finite() && c.high > c.low) {
             return Err(ConfigError::key(
                 "high",
@@ -205,6 +267,7 @@ impl Operator for MapPng {
             low: c.low,
             high: c.high,
             maps: Vec::new(),
+            mosaic_canvas: Mosaic::new(c.max_mosaic_cells),
             landmarks: Vec::new(),
         })))
     }
@@ -229,7 +292,12 @@ impl Process for MapPng {
 
     async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
         if let Some(map) = msg.on(&MAPS)? {
-            self.maps.push((*map).clone());
+            if self.mosaic.is_some() {
+                self.mosaic_canvas.add(&map);
+            }
+            if self.path.is_some() {
+                self.maps.push((*map).clone());
+            }
         } else {
             self.landmarks.push((*msg.get(&LANDMARKS)?).clone());
         }
@@ -250,10 +318,95 @@ impl Process for MapPng {
                 )?;
             }
         }
-        if let (Some(file), Some(canvas)) = (&self.mosaic, Canvas::mosaic(&self.maps)) {
+        if let (Some(file), Some(canvas)) = (&self.mosaic, self.mosaic_canvas.canvas()) {
             save(canvas.render(self.low, self.high, &lists), file)?;
-            tracing::info!("wrote mosaic {} ({} maps)", file.display(), self.maps.len());
+            let m = &self.mosaic_canvas;
+            tracing::info!("wrote mosaic {} ({} maps)", file.display(), m.maps);
+            if m.skipped > 0 {
+                tracing::warn!(
+                    "{}: {} map(s) left out of the mosaic: it would have exceeded max_mosaic_cells",
+                    file.display(),
+                    m.skipped
+                );
+            }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sonarflow_runtime::Timestamp;
+
+    /// A map of `rows` × `cols` cells whose north-west corner is cell (r0, c0) of a 0.1 m
+    /// lattice, every third cell unobserved, values tagged with `tag`.
+    fn map(r0: i64, c0: i64, rows: usize, cols: usize, tag: f32) -> SonarMap {
+        let res = 0.1;
+        SonarMap {
+            time: Timestamp(0),
+            batch: 0,
+            origin_north_m: -(r0 as f64) * res,
+            origin_east_m: c0 as f64 * res,
+            resolution_m: res,
+            rows,
+            cols,
+            intensity: (0..rows * cols)
+                .map(|k| if k % 3 == 0 { f32::NAN } else { tag + k as f32 })
+                .collect(),
+            weight: vec![1.0; rows * cols],
+            observer_offsets: vec![0; rows * cols + 1],
+            observers: Vec::new(),
+            swaths: Vec::new(),
+        }
+    }
+
+    /// The mosaic built map by map equals the one composed from all maps at the end: each
+    /// cell holds the last observed value of the maps over it.
+    #[test]
+    fn the_mosaic_built_as_maps_arrive_is_the_composition_of_all() {
+        let maps = [
+            map(10, 10, 30, 40, 1000.0),
+            map(0, 30, 25, 20, 2000.0),
+            map(35, -5, 10, 60, 3000.0),
+            map(12, 12, 5, 5, 4000.0),
+        ];
+        let mut mosaic = Mosaic::new(1_000_000);
+        for m in &maps {
+            assert!(mosaic.add(m));
+        }
+        let c = mosaic.canvas().unwrap();
+        // Rows 0..45 and columns −5..55 of the lattice.
+        assert_eq!((c.rows, c.cols), (45, 60));
+        for r in 0..c.rows as i64 {
+            for col in 0..c.cols as i64 {
+                let (gr, gc) = (r, col - 5);
+                let mut want = f32::NAN;
+                for (m, (r0, c0)) in maps.iter().zip([(10, 10), (0, 30), (35, -5), (12, 12)]) {
+                    let (mr, mc) = (gr - r0, gc - c0);
+                    if mr >= 0 && mc >= 0 && (mr as usize) < m.rows && (mc as usize) < m.cols {
+                        let v = m.intensity[mr as usize * m.cols + mc as usize];
+                        if v.is_finite() {
+                            want = v;
+                        }
+                    }
+                }
+                let got = c.values[r as usize * c.cols + col as usize];
+                assert_eq!(got.to_bits(), want.to_bits(), "cell ({r}, {col})");
+            }
+        }
+    }
+
+    /// A map far from the others is left out (counted) instead of making the mosaic allocate
+    /// the area between.
+    #[test]
+    fn a_far_off_map_is_left_out_of_the_mosaic() {
+        let mut mosaic = Mosaic::new(10_000_000);
+        assert!(mosaic.add(&map(0, 0, 100, 100, 1.0)));
+        assert!(!mosaic.add(&map(10_000_000, 0, 100, 100, 2.0)));
+        assert!(mosaic.add(&map(50, 50, 100, 100, 3.0)));
+        assert_eq!((mosaic.maps, mosaic.skipped), (2, 1));
+        let c = mosaic.canvas().unwrap();
+        assert_eq!((c.rows, c.cols), (150, 150));
     }
 }
