@@ -166,7 +166,8 @@ impl Mosaic {
         ];
         let [north, west, south, east] = edges;
         let (rows, cols) = ((north - south) / res, (east - west) / res);
-        if !(rows * cols <= self.max_cells) {
+        let cells = rows * cols;
+        if cells.is_nan() || cells > self.max_cells {
             self.skipped += 1;
             return false;
         }
