@@ -360,7 +360,7 @@ fn a_fast_stream_goes_in_batches_and_arrives_whole() {
 }
 
 #[test]
-fn a_subscriber_of_another_type_fails_naming_both_types() {
+fn a_subscriber_of_another_type_skips_and_counts_naming_both_types() {
     let dir = scratch("mismatch");
     let mut publisher = start(
         &dir,
@@ -381,5 +381,10 @@ fn a_subscriber_of_another_type_fails_naming_both_types() {
         err.contains("received `Tick`") && err.contains("carries `NavState`"),
         "{err}"
     );
+    // A sample it cannot take does not end the subscriber (a peer could send one): each is
+    // skipped and counted, and the run ends when the producer goes away.
+    assert!(err.contains("skipped a sample"), "{err}");
+    assert!(err.contains("link lost"), "{err}");
+    assert!(subscriber.node("nav", "discarded") > 0, "{err}");
     assert!(publisher.wait(Duration::from_secs(30)).success());
 }

@@ -1,7 +1,10 @@
 //! `zenoh.subscribe`: emits the messages published on a zenoh key expression.
 //!
-//! It refuses samples of another type or schema (naming both), counts gaps in the sequence
-//! numbers as lost on the link, passes the producer's watermarks on, ends with the producer's
+//! It skips, counts (as discarded) and warns about samples it cannot take: without or with a
+//! bad header, of another type or schema (naming both), or whose CBOR does not decode; a peer
+//! cannot end it with one bad sample. It counts gaps in the sequence numbers as lost on the
+//! link (a jump beyond 2²⁴ messages is not counted, only reported), passes the producer's
+//! watermarks on, ends with the producer's
 //! end-of-stream marker, and watches the producer's liveliness: when it is lost the node
 //! fails with "link lost" (`link.on_lost = "exit"`) or waits for it to come back.
 
@@ -103,7 +106,13 @@ enum Step {
 struct Stream {
     next_seq: Option<u64>,
     received: u64,
+    /// Samples skipped because they could not be taken (see [`ZenohSubscribe::reject`]).
+    rejected: u64,
 }
+
+/// A jump of the sequence numbers beyond this many messages is not counted as messages lost
+/// (a forged or corrupt number would otherwise count up to 2⁶⁴ of them).
+const MAX_GAP: u64 = 1 << 24;
 
 impl ZenohSubscribe {
     /// Passes one sample on; true at the end of the stream.
@@ -113,7 +122,14 @@ impl ZenohSubscribe {
         ctx: &mut SourceContext,
         stream: &mut Stream,
     ) -> Result<bool, OpError> {
-        match self.decode(sample)? {
+        let step = match self.decode(sample) {
+            Ok(step) => step,
+            Err(e) => {
+                self.reject(ctx, stream, &e);
+                return Ok(false);
+            }
+        };
+        match step {
             Step::Data(packet, seq) => {
                 self.deliver(packet, seq, ctx, stream).await;
                 Ok(false)
@@ -121,12 +137,19 @@ impl ZenohSubscribe {
             Step::Batch(first) => {
                 let bytes = sample.payload().to_bytes();
                 for (k, item) in batch_items(&bytes).enumerate() {
-                    let seq = first + k as u64;
-                    let (time, message) = item.map_err(|e| {
-                        OpError::new(format!("{}: batch from message {first}: {e}", self.from))
-                    })?;
-                    let packet = self.packet(message, time, seq)?;
-                    self.deliver(packet, seq, ctx, stream).await;
+                    let seq = first.saturating_add(k as u64);
+                    let (time, message) = match item {
+                        Ok(item) => item,
+                        Err(e) => {
+                            let e = format!("{}: batch from message {first}: {e}", self.from);
+                            self.reject(ctx, stream, &OpError::new(e));
+                            break;
+                        }
+                    };
+                    match self.packet(message, time, seq) {
+                        Ok(packet) => self.deliver(packet, seq, ctx, stream).await,
+                        Err(e) => self.reject(ctx, stream, &e),
+                    }
                 }
                 Ok(false)
             }
@@ -135,6 +158,18 @@ impl ZenohSubscribe {
                 Ok(false)
             }
             Step::End => Ok(true),
+        }
+    }
+
+    /// Skips a sample (or a batch's message) that cannot be taken: a peer's bad sample must
+    /// not end the stream. Counted as discarded in the metrics, with a warning on the 1st,
+    /// 10th, 100th, … one.
+    fn reject(&self, ctx: &mut SourceContext, stream: &mut Stream, e: &OpError) {
+        stream.rejected += 1;
+        ctx.out.discard(1);
+        let n = stream.rejected;
+        if n == 1 || (n as f64).log10().fract() == 0.0 {
+            tracing::warn!("skipped a sample that cannot be taken ({n} so far): {e}");
         }
     }
 
@@ -148,7 +183,12 @@ impl ZenohSubscribe {
     ) {
         match stream.next_seq {
             None if seq > 0 => tracing::info!("{}: joined at message {seq}", self.from),
-            Some(n) if seq > n => ctx.out.link_lost(seq - n),
+            Some(n) if seq > n && seq - n <= MAX_GAP => ctx.out.link_lost(seq - n),
+            Some(n) if seq > n => tracing::warn!(
+                "{}: message {seq} after {}: a jump too large to be messages lost, not counted",
+                self.from,
+                n - 1
+            ),
             Some(n) if seq < n => tracing::warn!(
                 "{}: the producer restarted (message {seq} after {})",
                 self.from,
@@ -156,7 +196,7 @@ impl ZenohSubscribe {
             ),
             _ => {}
         }
-        stream.next_seq = Some(seq + 1);
+        stream.next_seq = Some(seq.saturating_add(1));
         stream.received += 1;
         ctx.out.forward(&OUT, packet).await;
     }
@@ -312,6 +352,13 @@ impl Source for ZenohSubscribe {
                 }
                 _ = &mut stopped => break,
             }
+        }
+        if stream.rejected > 0 {
+            tracing::warn!(
+                "{}: {} sample(s) skipped that could not be taken (no or bad header, another type, bad CBOR)",
+                self.from,
+                stream.rejected
+            );
         }
         // Leaving tells the producer that everything was taken.
         drop(live_event);
