@@ -305,3 +305,22 @@ fn a_bad_output_path_fails_the_run_before_the_survey() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// An evaluation without ground truth (as a topside that joined after the simulator's
+/// once-only truth gets) says so instead of printing P 0 and NaN silently.
+#[test]
+fn an_evaluation_without_ground_truth_warns() {
+    let dir = std::env::temp_dir().join(format!("sonarflow-notruth-{}", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", "graphs/sss_landmarks.toml", "--quiet"])
+        .args(["--set", "sim.objects.count=0", "--set", "sim.duration_s=30"])
+        .arg("--set")
+        .arg(format!("vars.out={}", dir.display()))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("no ground-truth landmark arrived"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -291,6 +291,12 @@ impl Process for EvalLandmarks {
             self.cfg.merge_m,
         );
         print!("{}", e.table());
+        if self.truth.is_empty() {
+            tracing::warn!(
+                "{}: no ground-truth landmark arrived on `truth`, so every detection counts as a false positive and recall is undefined (NaN). A topside that joined after the simulator sent its once-only truth misses it: start the topside first",
+                Self::NAME
+            );
+        }
         if let Some(path) = &self.json {
             let text =
                 serde_json::to_string_pretty(&e).map_err(|er| OpError::new(er.to_string()))?;
