@@ -85,8 +85,7 @@ impl NavFrame {
         let frame = *self.frame.get_or_insert(LocalFrame::new(lat_deg, lon_deg));
         let [n, e, _] = frame.to_local(lat_deg, lon_deg, 0.0);
         let fix = (time, [n, e]);
-        if let Some(last) = self.last.filter(|&last| !reachable(last, fix)) {
-            let _ = last;
+        if self.last.is_some_and(|last| !reachable(last, fix)) {
             let run = match self.jumped {
                 Some((prev, k)) if reachable(prev, fix) => k + 1,
                 _ => 1,

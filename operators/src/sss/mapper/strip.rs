@@ -474,12 +474,7 @@ impl Eight {
                 self.bottom[j],
                 self.bottom[j + 1],
             ];
-            let (mut sum, mut valid) = (0.0, 0);
-            for value in values {
-                let finite = value.is_finite();
-                sum += if finite { value } else { 0.0 };
-                valid += usize::from(finite);
-            }
+            let (sum, valid) = super::sums::finite_sum(values);
             none |= valid == 0;
             *mean = sum / DIVISOR[valid];
         }

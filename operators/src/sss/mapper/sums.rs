@@ -130,14 +130,7 @@ pub(super) fn accumulate(
     prob: f64,
     values: [f64; 4],
 ) {
-    // NaN corners count as 0 (the same sum as leaving them out: it starts at +0).
-    let mut sum = 0.0;
-    let mut valid = 0;
-    for value in values {
-        let finite = value.is_finite();
-        sum += if finite { value } else { 0.0 };
-        valid += usize::from(finite);
-    }
+    let (sum, valid) = finite_sum(values);
     if valid > 0 {
         let vm = match valid {
             4 => sum * 0.25, // exact: the same as sum / 4.0, without the division
@@ -154,6 +147,19 @@ pub(super) fn accumulate(
         sums.observed.push(cell, 1, step);
         sums.observations[cell] += 1;
     }
+}
+
+/// The sum of a cell's finite corner intensities (eq. 5), in corner order, and how many there
+/// are: NaN corners count as 0 (the same sum as leaving them out: it starts at +0).
+#[inline(always)]
+pub(super) fn finite_sum(values: [f64; 4]) -> (f64, usize) {
+    let (mut sum, mut valid) = (0.0, 0);
+    for value in values {
+        let finite = value.is_finite();
+        sum += if finite { value } else { 0.0 };
+        valid += usize::from(finite);
+    }
+    (sum, valid)
 }
 
 #[cfg(test)]
