@@ -76,7 +76,17 @@ async fn bare_tokio_pipeline(n: u64) -> u64 {
     let src = tokio::spawn(async move {
         for seq in 0..n {
             let t = Timestamp(seq as i64 * 100_000_000);
-            if tx0.send((t, Arc::new(Tick { seq }))).await.is_err() {
+            if tx0
+                .send((
+                    t,
+                    Arc::new(Tick {
+                        seq,
+                        pad: Vec::new(),
+                    }),
+                ))
+                .await
+                .is_err()
+            {
                 break;
             }
         }

@@ -645,6 +645,60 @@ fn a_merge_of_two_paths_of_one_source_does_not_deadlock() {
     );
 }
 
+/// A path that holds back more messages than the spill can take (the overflow stops at
+/// 100 000) still deadlocks; the watchdog sees the nodes wait on each other and ends the run
+/// with a diagnostic naming the full edge, the merge and what it waits for, and the report
+/// keeps what was counted.
+#[test]
+fn a_deadlock_the_spill_cannot_absorb_ends_the_run_with_a_diagnostic() {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let report = run_text(
+            r#"
+            [nodes.src]
+            operator = "util.tick"
+            rate = "max"
+            count = 150000
+            [nodes.held]
+            operator = "test.batch"
+            n = 120000
+            inputs.in = "src.out"
+            [nodes.sink]
+            operator = "util.null"
+            inputs.in = ["src.out", "held.out"]
+            "#,
+        );
+        let _ = tx.send(report);
+    });
+    let report = rx
+        .recv_timeout(Duration::from_secs(120))
+        .expect("the deadlock was not detected");
+    assert!(!report.ok());
+    let d = report
+        .failures
+        .iter()
+        .find(|f| f.operator == "deadlock")
+        .unwrap_or_else(|| panic!("no deadlock diagnostic:\n{}", report.table()));
+    println!("{}", d.error);
+    for part in [
+        "`src` waits for room on `src.out -> sink.in` (16/16 queued and 100000 in its overflow",
+        "`sink` holds a message, and its time-ordered merge waits for `sink.in` (from `held.out`)",
+        "`held` waits for a message on any of `held.in` (from `src.out`)",
+        "a larger `capacity` on `src.out -> sink.in`",
+        "`merge = \"arrival\"` on `sink`",
+    ] {
+        assert!(d.error.contains(part), "missing {part:?} in\n{}", d.error);
+    }
+    // What was counted is reported: the spilled messages and those the held path took.
+    let direct = report.edge("sink.in").unwrap();
+    assert_eq!(direct.peak_overflow, 100_000, "{}", report.table());
+    assert!(
+        report.edges.iter().all(|e| e.sent > 0),
+        "{}",
+        report.table()
+    );
+}
+
 /// A first stop (Ctrl-C) drains; a node that cannot drain keeps the run going until the
 /// second (`abort`), which ends it at once: the report comes back with the nodes still running
 /// reported as aborted and the messages counted so far.

@@ -388,3 +388,301 @@ fn a_subscriber_of_another_type_skips_and_counts_naming_both_types() {
     assert!(subscriber.node("nav", "discarded") > 0, "{err}");
     assert!(publisher.wait(Duration::from_secs(30)).success());
 }
+
+/// One run of the two-link deployment (tests/graphs/valid/deploy_two_links.toml: two sources
+/// of 100 padded ticks per second for 15 s), the topside frozen with SIGSTOP for `freeze`
+/// from 2 s after the link is up. Returns the vehicle and the topside.
+fn two_links(dir: &Path, port: u16, freeze: Option<Duration>) -> (Run, Run) {
+    let graph = "tests/graphs/valid/deploy_two_links.toml";
+    let port = format!("vars.port={port}");
+    // A lease of 30 s: a 10 s freeze is a slow peer, not a lost one.
+    let lease = "vars.config=../../zenoh/long_lease.json5";
+    let args = ["--set", &port, "--set", lease];
+    let name = |host: &str| format!("{host}-{}", freeze.map_or(0, |d| d.as_secs()));
+    let mut topside = start(
+        dir,
+        &name("topside"),
+        graph,
+        &[&args[..], &["--host", "topside"]].concat(),
+    );
+    let mut vehicle = start(
+        dir,
+        &name("vehicle"),
+        graph,
+        &[&args[..], &["--host", "vehicle"]].concat(),
+    );
+    until(Duration::from_secs(30), "the link to come up", || {
+        topside.stderr().matches("link up").count() == 2
+    });
+    if let Some(d) = freeze {
+        std::thread::sleep(Duration::from_secs(2));
+        let pid = topside.child.id().to_string();
+        assert!(Command::new("kill")
+            .args(["-STOP", &pid])
+            .status()
+            .unwrap()
+            .success());
+        std::thread::sleep(d);
+        assert!(Command::new("kill")
+            .args(["-CONT", &pid])
+            .status()
+            .unwrap()
+            .success());
+    }
+    assert!(
+        vehicle.wait(Duration::from_secs(90)).success(),
+        "{}",
+        vehicle.stderr()
+    );
+    assert!(
+        topside.wait(Duration::from_secs(60)).success(),
+        "{}",
+        topside.stderr()
+    );
+    (vehicle, topside)
+}
+
+/// A topside frozen for 10 s under links that may drop: the vehicle goes on at its own pace
+/// (its puts run on link threads, not on the runtime's workers, and drop when the transport
+/// is full), the transport stays up, and every message is received or counted as lost by the
+/// topside.
+#[test]
+fn a_frozen_topside_does_not_stall_a_vehicle_whose_links_may_drop() {
+    let dir = scratch("freeze");
+    let (free_vehicle, _) = two_links(&dir, 17478, None);
+    let (vehicle, topside) = two_links(&dir, 17479, Some(Duration::from_secs(10)));
+    let wall = |r: &Run| r.metrics()["wall_s"].as_f64().unwrap();
+    let blocked = |r: &Run, node: &str| {
+        let m = r.metrics();
+        let n = m["nodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|n| n["node"] == node)
+            .unwrap()
+            .clone();
+        n["blocked_s"].as_f64().unwrap()
+    };
+    println!(
+        "vehicle wall {:.2} s frozen, {:.2} s free; source a blocked {:.2} s frozen, {:.2} s free",
+        wall(&vehicle),
+        wall(&free_vehicle),
+        blocked(&vehicle, "a"),
+        blocked(&free_vehicle, "a")
+    );
+    // The same pace as without the freeze: a stalled vehicle would take 10 s longer, and its
+    // sources would be held back for them.
+    assert!(
+        wall(&vehicle) < wall(&free_vehicle) + 3.0,
+        "{} s frozen against {} s free",
+        wall(&vehicle),
+        wall(&free_vehicle)
+    );
+    for source in ["a", "b"] {
+        assert!(
+            blocked(&vehicle, source) < blocked(&free_vehicle, source) + 2.0,
+            "{source}"
+        );
+        assert_eq!(vehicle.node(source, "messages_out"), 1500);
+        // Every message is received or counted lost; the freeze did cost messages (else the
+        // test did not load the link).
+        let link = format!("link>{source}.out");
+        let received = topside.node(&link, "messages_out");
+        let lost = topside.node(&link, "link_lost");
+        assert_eq!(
+            received + lost,
+            1500,
+            "{source}: {received} received, {lost} lost"
+        );
+        assert!(
+            lost > 0,
+            "{source}: nothing was lost while the topside was frozen"
+        );
+    }
+    assert!(
+        !topside.stderr().contains("link lost"),
+        "{}",
+        topside.stderr()
+    );
+}
+
+/// A peer on the subscriber's key that is not its producer: it sends, every 20 ms until
+/// dropped, a forged end marker, a tick numbered 2⁶⁴−1 and a watermark far in the future,
+/// each with a source info of its own and once more without one.
+struct Injector {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<u64>>,
+}
+
+impl Injector {
+    fn start(port: u16, config: Option<&str>) -> Injector {
+        use sonarflow_connectors::zenoh::{Header, SampleKind};
+        use zenoh::Wait;
+        let mut cfg = match config {
+            Some(p) => zenoh::Config::from_file(p).unwrap(),
+            None => zenoh::Config::default(),
+        };
+        let endpoint = format!("[\"tcp/127.0.0.1:{port}\"]");
+        cfg.insert_json5("connect/endpoints", &endpoint).unwrap();
+        cfg.insert_json5("listen/endpoints", "[]").unwrap();
+        cfg.insert_json5("scouting/multicast/enabled", "false")
+            .unwrap();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let stopped = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let session = zenoh::open(cfg).wait().unwrap();
+            let publisher = session
+                .declare_publisher("sonarflow-test/ticks")
+                .wait()
+                .unwrap();
+            let ty = sonarflow::runtime::MsgType::of::<sonarflow::runtime::ops::Tick>();
+            let header = |kind, time_ns, seq| {
+                Header {
+                    kind,
+                    type_name: ty.name.to_string(),
+                    fingerprint: ty.fingerprint(),
+                    time_ns,
+                    seq,
+                }
+                .encode()
+            };
+            let mut tick = Vec::new();
+            ciborium::into_writer(
+                &sonarflow::runtime::ops::Tick {
+                    seq: 7,
+                    pad: Vec::new(),
+                },
+                &mut tick,
+            )
+            .unwrap();
+            let forged = [
+                (Vec::new(), header(SampleKind::End, 0, 0)),
+                (tick, header(SampleKind::Data, 0, u64::MAX)),
+                (Vec::new(), header(SampleKind::Watermark, i64::MAX, 0)),
+            ];
+            let mut sent = 0;
+            let mut sn = 0;
+            while !stopped.load(std::sync::atomic::Ordering::Relaxed) {
+                for (payload, att) in &forged {
+                    let info = zenoh::sample::SourceInfo::new(publisher.id(), sn);
+                    sn += 1;
+                    let with = publisher.put(payload.clone()).attachment(att.clone());
+                    with.source_info(info).wait().unwrap();
+                    publisher
+                        .put(payload.clone())
+                        .attachment(att.clone())
+                        .wait()
+                        .unwrap();
+                    sent += 2;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            sent
+        });
+        Injector {
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    /// Stops; the number of forged samples put.
+    fn finish(mut self) -> u64 {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.thread.take().unwrap().join().unwrap()
+    }
+}
+
+/// One run of 300 ticks from a publisher to a listening subscriber with an injector beside
+/// the publisher; returns the subscriber and how many samples the injector put.
+fn with_injector(dir: &Path, port: u16, configs: [&str; 3]) -> (Run, u64) {
+    let [subscriber_cfg, publisher_cfg, injector_cfg] = configs;
+    let set_port = format!("vars.port={port}");
+    let args = |cfg: &str| {
+        vec![
+            "--set".to_string(),
+            set_port.clone(),
+            "--set".into(),
+            format!("vars.config=../../zenoh/{cfg}"),
+        ]
+    };
+    let name = format!("subscriber-{port}");
+    let sub_args = args(subscriber_cfg);
+    let sub_args: Vec<&str> = sub_args.iter().map(String::as_str).collect();
+    let mut subscriber = start(
+        dir,
+        &name,
+        "tests/graphs/valid/zenoh_subscribe_ticks_listening.toml",
+        &sub_args,
+    );
+    let pub_args = args(publisher_cfg);
+    let pub_args: Vec<&str> = pub_args.iter().map(String::as_str).collect();
+    let mut publisher = start(
+        dir,
+        &format!("publisher-{port}"),
+        "tests/graphs/valid/zenoh_publish_ticks_connecting.toml",
+        &pub_args,
+    );
+    // The stream's producer is the first source it takes samples from: the publisher's.
+    until(Duration::from_secs(30), "the link to come up", || {
+        subscriber.stderr().contains("link up")
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let injector = Injector::start(port, Some(&format!("tests/zenoh/{injector_cfg}")));
+    assert!(
+        publisher.wait(Duration::from_secs(60)).success(),
+        "{}",
+        publisher.stderr()
+    );
+    let status = subscriber.wait(Duration::from_secs(30));
+    let sent = injector.finish();
+    assert!(status.success(), "{}", subscriber.stderr());
+    (subscriber, sent)
+}
+
+/// Another peer on the key cannot end the stream, corrupt its counts or move its time: on an
+/// open network its samples are skipped and counted; with authentication it is not let in.
+#[test]
+fn a_peer_that_is_not_the_producer_cannot_end_or_corrupt_the_stream() {
+    let dir = scratch("injector");
+    let (open, sent) = with_injector(&dir, 17481, ["open.json5", "open.json5", "open.json5"]);
+    assert!(sent > 0);
+    assert_eq!(open.node("ticks", "messages_out"), 300, "{}", open.stderr());
+    assert_eq!(open.node("ticks", "link_lost"), 0);
+    let discarded = open.node("ticks", "discarded");
+    assert!(
+        discarded > 0,
+        "the forged samples were not seen:\n{}",
+        open.stderr()
+    );
+    assert!(
+        open.stderr()
+            .contains("not from the producer of this stream"),
+        "{}",
+        open.stderr()
+    );
+    assert!(
+        open.stderr().contains("without zenoh source info"),
+        "{}",
+        open.stderr()
+    );
+
+    // With user/password authentication the injector (a wrong password) is refused: nothing
+    // of it arrives at all.
+    let (auth, sent) = with_injector(
+        &dir,
+        17482,
+        [
+            "topside_auth.json5",
+            "vehicle_auth.json5",
+            "topside_wrong_password.json5",
+        ],
+    );
+    assert!(sent > 0);
+    assert_eq!(auth.node("ticks", "messages_out"), 300, "{}", auth.stderr());
+    assert_eq!(auth.node("ticks", "discarded"), 0, "{}", auth.stderr());
+    assert!(
+        !auth.stderr().contains("skipped a sample"),
+        "{}",
+        auth.stderr()
+    );
+}

@@ -12,7 +12,7 @@
 use crate::message::Packet;
 use crossbeam_queue::ArrayQueue;
 use serde::Serialize;
-use std::sync::atomic::{fence, AtomicBool, AtomicI64, AtomicU64, Ordering::*};
+use std::sync::atomic::{fence, AtomicBool, AtomicI64, AtomicU64, AtomicUsize, Ordering::*};
 use std::sync::Arc;
 use tokio::sync::Notify;
 
@@ -85,6 +85,10 @@ struct Shared {
     /// Set by the consumer while its merge waits on another input and this queue holds the
     /// message it waits to take.
     may_spill: AtomicBool,
+    /// The producing node's wait state (for [`crate::watchdog`]) and this edge's index in the
+    /// plan.
+    producer_wait: Arc<NodeWait>,
+    id: usize,
 }
 
 impl Drop for Shared {
@@ -117,6 +121,48 @@ pub enum TryRecv {
     Closed,
 }
 
+/// Bit of [`NodeWait::inputs`]: the node waits for any of its open inputs (all are empty).
+pub const ANY_INPUT: u64 = 1 << 63;
+
+/// What a node is waiting on, for the watchdog ([`crate::watchdog`]). Written only when the node is about to sleep
+/// and when it wakes.
+#[derive(Default, Debug)]
+pub struct NodeWait {
+    /// The output edge (its index in the plan, plus 1) the node waits for room on; 0: none.
+    pub sending: AtomicUsize,
+    /// The inputs (bit `k`: the node's `k`-th input queue) its merge waits on, or
+    /// [`ANY_INPUT`]; 0 while it does not wait for input.
+    pub inputs: AtomicU64,
+    /// Times the node came out of a wait: one whose count moves is not stuck.
+    pub wakes: AtomicU64,
+}
+
+impl NodeWait {
+    /// The node is about to sleep until its merge can take a message (`inputs`, see
+    /// [`NodeWait::inputs`]); the wait is over when the guard is dropped.
+    pub fn waiting_for(&self, inputs: u64) -> WaitGuard<'_> {
+        self.inputs.store(inputs, Relaxed);
+        WaitGuard(self)
+    }
+
+    /// The node is about to sleep until edge `edge` has room.
+    pub fn waiting_for_room(&self, edge: usize) -> WaitGuard<'_> {
+        self.sending.store(edge + 1, Relaxed);
+        WaitGuard(self)
+    }
+}
+
+/// A wait in progress; dropping it (the node woke, or the wait was cancelled) clears it.
+pub struct WaitGuard<'a>(&'a NodeWait);
+
+impl Drop for WaitGuard<'_> {
+    fn drop(&mut self) {
+        self.0.sending.store(0, Relaxed);
+        self.0.inputs.store(0, Relaxed);
+        self.0.wakes.fetch_add(1, Relaxed);
+    }
+}
+
 /// The waking and time-progress state an edge shares with its two nodes.
 #[derive(Clone, Default)]
 pub struct EdgeLinks {
@@ -126,6 +172,36 @@ pub struct EdgeLinks {
     pub consumer_waiting: Arc<AtomicBool>,
     /// The producing node's watermark.
     pub watermark: Arc<AtomicI64>,
+    /// The producing node's wait state, for [`crate::watchdog`].
+    pub wait: Arc<NodeWait>,
+    /// The edge's index in the plan (on a node's own links: unused).
+    pub id: usize,
+}
+
+/// The watchdog's read-only view of an edge; it does not keep the queue alive.
+pub struct EdgeProbe(std::sync::Weak<Shared>);
+
+impl EdgeProbe {
+    /// Whether either end has gone (no one waits on it any more).
+    pub fn closed(&self) -> bool {
+        self.0
+            .upgrade()
+            .is_none_or(|sh| sh.producer_done.load(Acquire) || sh.consumer_gone.load(Acquire))
+    }
+
+    /// Whether a producer waiting for room must go on waiting.
+    pub fn full(&self, capacity: usize) -> bool {
+        self.0.upgrade().is_some_and(|sh| {
+            !sh.consumer_gone.load(Acquire) && sh.queue.len() >= capacity.min(sh.queue.capacity())
+        })
+    }
+
+    /// Messages in the queue and in its overflow.
+    pub fn depth(&self) -> (usize, usize) {
+        self.0
+            .upgrade()
+            .map_or((0, 0), |sh| (sh.queue.len(), sh.overflow_len.load(Acquire)))
+    }
 }
 
 /// A new edge queue between the nodes `links` name.
@@ -154,6 +230,8 @@ pub fn edge(
         overflow: Default::default(),
         overflow_len: Default::default(),
         may_spill: AtomicBool::new(false),
+        producer_wait: links.wait,
+        id: links.id,
     });
     (
         EdgeSender {
@@ -251,8 +329,14 @@ impl EdgeSender {
                 Ok(()) => return,
                 Err(p) => packet = p,
             }
+            let _waiting = sh.producer_wait.waiting_for_room(sh.id);
             notified.await;
         }
+    }
+
+    /// The watchdog's view of this edge.
+    pub fn probe(&self) -> EdgeProbe {
+        EdgeProbe(Arc::downgrade(&self.shared))
     }
 }
 
@@ -355,7 +439,13 @@ mod tests {
     use crate::time::Timestamp;
 
     fn packet(n: u64) -> Packet {
-        Packet::new(Timestamp(n as i64), Tick { seq: n })
+        Packet::new(
+            Timestamp(n as i64),
+            Tick {
+                seq: n,
+                pad: Vec::new(),
+            },
+        )
     }
 
     #[test]

@@ -1,7 +1,9 @@
 //! Running a [`Plan`]: one tokio task per node, bounded queues between them, sensor-time merge
 //! of inputs, end-of-stream propagation, stop on error, panic or Ctrl-C, and metrics.
 
-use crate::channel::{edge, EdgeCounters, EdgeLinks, EdgeReceiver, Merge, TryRecv};
+use crate::channel::{
+    edge, EdgeCounters, EdgeLinks, EdgeReceiver, Merge, NodeWait, TryRecv, ANY_INPUT,
+};
 use crate::clock::Clock;
 use crate::error::OpError;
 use crate::graph::Plan;
@@ -11,6 +13,7 @@ use crate::metrics::{EdgeReport, NodeCounters, NodeFailure, NodeReport, RunRepor
 use crate::operator::{InputEdge, NodeImpl, NodeInfo};
 use crate::ports::Received;
 use crate::time::Timestamp;
+use crate::watchdog::{Watched, WatchedEdge};
 use futures::FutureExt;
 use std::panic::AssertUnwindSafe;
 use std::sync::atomic::{fence, AtomicBool, Ordering};
@@ -40,6 +43,8 @@ struct Inputs {
     /// The queues holding a message the merge waits to take may spill past their capacity
     /// (see [`crate::channel`]'s overflow) while the merge waits on another input.
     spilling: bool,
+    /// What the node waits on, for the watchdog.
+    wait: Arc<NodeWait>,
 }
 
 impl Inputs {
@@ -53,7 +58,34 @@ impl Inputs {
             cursor: 0,
             merging,
             spilling: false,
+            wait: link.wait.clone(),
         }
+    }
+
+    /// The inputs the merge waits on now, for the watchdog (see [`NodeWait::inputs`]): those
+    /// that keep the earliest message from going, or any input while none holds one.
+    fn waited_inputs(&self) -> u64 {
+        let earliest = (self.queues.iter().enumerate())
+            .filter_map(|(i, q)| q.head.as_ref().map(|h| (h.time.0, i)))
+            .min();
+        let Some((t, i)) = earliest.filter(|_| self.merge == Merge::Time) else {
+            return ANY_INPUT;
+        };
+        let mut mask = 0;
+        for (j, q) in self.queues.iter().enumerate() {
+            let holds_back = !q.feedback
+                && q.head.is_none()
+                && !q.closed
+                && (q.watermark < t || (q.watermark == t && j <= i));
+            if holds_back {
+                if j >= 63 {
+                    // Too many inputs to name: "any" only ever makes a node less stuck.
+                    return ANY_INPUT;
+                }
+                mask |= 1 << j;
+            }
+        }
+        mask
     }
 
     fn fill(&mut self) {
@@ -162,7 +194,11 @@ impl Inputs {
                 }
             }
             self.start_spilling();
-            self.notify.notified().await;
+            {
+                // Cleared however the wait ends (a node's timer may cancel it).
+                let _waiting = self.wait.waiting_for(self.waited_inputs());
+                self.notify.notified().await;
+            }
             self.waiting.store(false, Ordering::Relaxed);
         }
     }
@@ -230,6 +266,7 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
         infos,
         links,
         edges,
+        watched,
     } = wire(&plan);
     let mut node_counters = Vec::new();
     let mut handles = Vec::new();
@@ -267,7 +304,31 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
         let handle = spawn_node(task, id.clone(), operator.clone(), stop.clone());
         handles.push((id, operator, handle));
     }
-    let failures = join_nodes(handles, &stop).await;
+    // The watchdog ends a run whose nodes wait on each other for good (see crate::watchdog).
+    let deadlock = Arc::new(std::sync::Mutex::new(None));
+    let watchdog = {
+        let (stop, deadlock) = (stop.clone(), deadlock.clone());
+        tokio::spawn(async move {
+            let diagnostic = watched.watch().await;
+            tracing::error!("{diagnostic}");
+            *deadlock.lock().unwrap_or_else(|e| e.into_inner()) = Some(diagnostic);
+            stop.abort();
+        })
+    };
+    let mut failures = join_nodes(handles, &stop).await;
+    watchdog.abort();
+    let _ = watchdog.await;
+    if let Some(d) = deadlock.lock().unwrap_or_else(|e| e.into_inner()).take() {
+        for f in &mut failures {
+            f.error = "ended by the deadlock below, without draining".into();
+        }
+        failures.push(NodeFailure {
+            node: "(graph)".into(),
+            operator: "deadlock".into(),
+            error: d,
+            panicked: false,
+        });
+    }
     RunReport {
         graph: plan.name,
         wall_s: started.elapsed().as_secs_f64(),
@@ -382,6 +443,7 @@ struct Wiring {
     infos: Vec<NodeInfo>,
     links: Vec<EdgeLinks>,
     edges: Vec<EdgeMetrics>,
+    watched: Watched,
 }
 
 /// Makes one bounded queue per edge.
@@ -393,6 +455,13 @@ fn wire(plan: &Plan) -> Wiring {
         .collect();
     let mut receivers: Vec<Vec<InQueue>> = (0..n).map(|_| Vec::new()).collect();
     let mut edges = Vec::new();
+    let mut watched = Watched {
+        nodes: (plan.nodes.iter().zip(&links))
+            .map(|(nd, l)| (nd.id.clone(), l.wait.clone()))
+            .collect(),
+        edges: Vec::new(),
+        inputs: vec![Vec::new(); n],
+    };
     let mut infos: Vec<NodeInfo> = (plan.nodes.iter())
         .map(|nd| NodeInfo {
             id: nd.id.clone(),
@@ -410,8 +479,20 @@ fn wire(plan: &Plan) -> Wiring {
             consumer: links[e.to.0].consumer.clone(),
             consumer_waiting: links[e.to.0].consumer_waiting.clone(),
             watermark: links[e.from.0].watermark.clone(),
+            wait: links[e.from.0].wait.clone(),
+            id: edges.len(),
         };
         let (tx, rx) = edge(e.capacity, e.policy, l, counters.clone());
+        let (from, to) = plan.edge_names(e);
+        watched.edges.push(WatchedEdge {
+            from_node: e.from.0,
+            to_node: e.to.0,
+            from,
+            to,
+            capacity: e.capacity,
+            probe: tx.probe(),
+        });
+        watched.inputs[e.to.0].push(edges.len());
         senders[e.from.0][e.from.1].push(tx);
         receivers[e.to.0].push(InQueue {
             rx,
@@ -430,6 +511,7 @@ fn wire(plan: &Plan) -> Wiring {
         infos,
         links,
         edges,
+        watched,
     }
 }
 

@@ -21,6 +21,7 @@ pub mod operator;
 pub mod ops;
 pub mod ports;
 pub mod time;
+pub mod watchdog;
 
 pub use channel::{Merge, Policy};
 pub use check::ConfigError;

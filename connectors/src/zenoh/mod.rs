@@ -22,8 +22,12 @@
 //!   queued behind the message it is sending, up to 8 KB, so batching adds no wait; a lone
 //!   message, or one of 8 KB or more, goes as a data sample.
 //!
-//! A publisher also declares a liveliness token on its key; subscribers watch it to tell a
-//! lost producer from a quiet one.
+//! - source info (zenoh's): the publisher's entity id and a sample number. A subscriber takes
+//!   its stream from the source of the first sample it takes, and skips samples of others.
+//!
+//! The end marker's `seq` is the number of data messages published, so a subscriber counts
+//! the messages lost after the last it received. A publisher also declares a liveliness token
+//! on its key; subscribers watch it to tell a lost producer from a quiet one.
 
 pub mod publish;
 pub mod session;

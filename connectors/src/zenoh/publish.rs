@@ -6,10 +6,19 @@
 //! `link.wait_for_subscriber` the graph does not start until one matches. Under
 //! `congestion = "block"` the messages queued behind each other go as one batch sample
 //! (described above), sent as soon as the node's input runs empty.
+//!
+//! Zenoh's `put` is a blocking call (it waits in the transport's queue when the link is
+//! congested and the publisher may block), so no put runs on the runtime's threads: each
+//! publisher has a link thread of its own that takes samples from a send queue and puts them.
+//! Under `"drop"` the zenoh publisher drops too (congestion control `Drop`) and the node never
+//! waits: a frozen or slow receiver costs samples (seen as gaps by the subscriber, counted
+//! there) but never stalls the producing graph. Under `"block"` the node waits (asynchronously)
+//! for room in the send queue, and the transport for the receiver. The end marker always
+//! waits for the link, so a subscriber learns how many messages there were.
 
 use super::session::{self, SessionConfig};
 use super::{
-    batch_push, zerr, Congestion, Endpoint, Header, HeaderCodec, LinkConfig, Priority, Reliability,
+    batch_push, zerr, Congestion, Endpoint, HeaderCodec, LinkConfig, Priority, Reliability,
     SampleKind,
 };
 use async_trait::async_trait;
@@ -22,9 +31,10 @@ use sonarflow_runtime::{
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
-use tokio::sync::Notify;
+use tokio::sync::{oneshot, Notify};
+use zenoh::Wait;
 
 /// Parameters of `zenoh.publish`.
 #[derive(Debug, Deserialize, JsonSchema)]
@@ -51,8 +61,8 @@ pub struct ZenohPublish {
     config_path: Option<PathBuf>,
     link: LinkConfig,
     queue: Arc<SendQueue>,
-    worker: Option<tokio::task::JoinHandle<Result<(), OpError>>>,
-    direct: Option<Direct>,
+    /// What the link thread says when it has sent the end marker (or failed).
+    link_done: Option<oneshot::Receiver<Result<(), OpError>>>,
     matched: Arc<AtomicBool>,
     codec: HeaderCodec,
     last_size: usize,
@@ -66,9 +76,10 @@ pub struct ZenohPublish {
     samples: u64,
 }
 
-/// What a direct link holds between messages: nothing, one message, or a batch of several
-/// (see the module above): sent when the node's input runs empty ([`Process::on_idle`]), or
-/// when the next message would take the batch past [`BATCH_BYTES`].
+/// What a link that may wait (`congestion = "block"`) holds between messages: nothing, one
+/// message, or a batch of several (see the module above): sent when the node's input runs
+/// empty ([`Process::on_idle`]), or when the next message would take the batch past
+/// [`BATCH_BYTES`].
 #[derive(Default)]
 enum Held {
     #[default]
@@ -87,26 +98,31 @@ enum Held {
 /// The most a batch holds.
 const BATCH_BYTES: usize = 8 << 10;
 
-/// The link of a publisher that may wait (`congestion = "block"`): puts go out from the node.
-struct Direct {
-    publisher: Arc<::zenoh::pubsub::Publisher<'static>>,
-    _token: ::zenoh::liveliness::LivelinessToken,
-    _session: Arc<::zenoh::Session>,
+/// The queued samples, and whether the node has gone (then the link thread ends once they
+/// are out).
+#[derive(Default)]
+struct Items {
+    samples: VecDeque<Outgoing>,
+    closed: bool,
 }
 
 /// One sample on its way out.
 struct Outgoing {
     payload: Vec<u8>,
     header: Vec<u8>,
+    /// The end-of-stream marker: the link thread's last sample.
+    end: bool,
 }
 
-/// The samples between the node and the link. Under `congestion = "drop"` the node never
-/// waits: a full queue loses its oldest sample (counted here, and seen as a gap in the
+/// The samples between the node and its link thread. Under `congestion = "drop"` the node
+/// never waits: a full queue loses its oldest sample (counted here, and seen as a gap in the
 /// sequence numbers by the subscriber). Under `"block"` the node waits for room.
 struct SendQueue {
-    items: Mutex<VecDeque<Outgoing>>,
+    items: Mutex<Items>,
     capacity: usize,
-    ready: Notify,
+    /// The link thread waits on it for a sample.
+    ready: Condvar,
+    /// The node waits on it for room.
     space: Notify,
 }
 
@@ -117,7 +133,8 @@ impl SendQueue {
         loop {
             let space = self.space.notified();
             {
-                let mut q = self.items.lock().unwrap_or_else(|e| e.into_inner());
+                let mut items = self.items.lock().unwrap_or_else(|e| e.into_inner());
+                let q = &mut items.samples;
                 let mut evicted = 0;
                 if q.len() >= self.capacity && !block {
                     while q.len() >= self.capacity {
@@ -131,7 +148,7 @@ impl SendQueue {
                     if let Some(it) = item.take() {
                         q.push_back(it);
                     }
-                    drop(q);
+                    drop(items);
                     self.ready.notify_one();
                     return evicted;
                 }
@@ -140,19 +157,35 @@ impl SendQueue {
         }
     }
 
-    async fn pop(&self) -> Outgoing {
+    /// Takes the oldest sample, waiting for one; None once the node has gone and nothing is
+    /// left. Called on the link thread only.
+    fn pop_blocking(&self) -> Option<Outgoing> {
+        let mut items = self.items.lock().unwrap_or_else(|e| e.into_inner());
         loop {
-            let ready = self.ready.notified();
-            if let Some(it) = self
-                .items
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .pop_front()
-            {
+            if let Some(it) = items.samples.pop_front() {
+                drop(items);
                 self.space.notify_one();
-                return it;
+                return Some(it);
             }
-            ready.await;
+            if items.closed {
+                return None;
+            }
+            items = self.ready.wait(items).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+
+    /// The node has gone: the link thread ends when the queue is empty.
+    fn close(&self) {
+        self.items.lock().unwrap_or_else(|e| e.into_inner()).closed = true;
+        self.ready.notify_one();
+    }
+
+    fn new(capacity: usize) -> Self {
+        SendQueue {
+            items: Mutex::new(Items::default()),
+            capacity,
+            ready: Condvar::new(),
+            space: Notify::new(),
         }
     }
 }
@@ -179,15 +212,9 @@ impl Operator for ZenohPublish {
             ty,
             config_path: e.config_path,
             session_cfg: e.session,
-            queue: Arc::new(SendQueue {
-                items: Mutex::new(VecDeque::new()),
-                capacity: e.link.queue,
-                ready: Notify::new(),
-                space: Notify::new(),
-            }),
+            queue: Arc::new(SendQueue::new(e.link.queue)),
             link: e.link,
-            worker: None,
-            direct: None,
+            link_done: None,
             matched: Arc::new(AtomicBool::new(false)),
             codec: HeaderCodec::new(&ty),
             last_size: 0,
@@ -206,28 +233,21 @@ impl ZenohPublish {
         self.codec.write(kind, time, self.seq)
     }
 
-    /// Sends a sample, or queues it for the link and counts what the queue had to drop.
-    async fn send(
-        &self,
-        payload: Vec<u8>,
-        header: Vec<u8>,
-        out: &mut Outputs,
-    ) -> Result<(), OpError> {
-        if let Some(d) = &self.direct {
-            return d
-                .publisher
-                .put(payload)
-                .attachment(header)
-                .await
-                .map_err(zerr(&self.key));
-        }
-        let evicted = self.queue.push(Outgoing { payload, header }, false).await;
+    /// Queues a sample for the link thread: under `"drop"` at once, counting what the queue
+    /// had to drop; under `"block"` when there is room.
+    async fn send(&self, payload: Vec<u8>, header: Vec<u8>, out: &mut Outputs) {
+        let block = self.link.congestion == Congestion::Block;
+        let item = Outgoing {
+            payload,
+            header,
+            end: false,
+        };
+        let evicted = self.queue.push(item, block).await;
         out.link_lost(evicted);
-        Ok(())
     }
 
-    /// A direct link holds the message while more are queued behind it (`express` links
-    /// send each at once).
+    /// A link that may wait holds the message while more are queued behind it (`express`
+    /// links send each at once).
     async fn gather(
         &mut self,
         payload: Vec<u8>,
@@ -282,7 +302,7 @@ impl ZenohPublish {
             Held::Nothing => {}
             Held::One { payload, time } => {
                 let header = self.header(SampleKind::Data, time);
-                self.send(payload, header, out).await?;
+                self.send(payload, header, out).await;
                 self.seq += 1;
                 self.samples += 1;
             }
@@ -292,7 +312,7 @@ impl ZenohPublish {
                 count,
             } => {
                 let header = self.header(SampleKind::Batch, first_time);
-                self.send(payload, header, out).await?;
+                self.send(payload, header, out).await;
                 self.seq += count;
                 self.samples += 1;
             }
@@ -325,12 +345,16 @@ impl Process for ZenohPublish {
             Reliability::Reliable => ::zenoh::qos::Reliability::Reliable,
             Reliability::BestEffort => ::zenoh::qos::Reliability::BestEffort,
         };
-        // The transport waits rather than dropping unseen: losses happen in the queue above,
-        // where they are counted.
+        // Under "drop" the transport drops too when the receiver does not keep up (the
+        // subscriber counts the gaps); it never holds the link thread for long.
+        let congestion = match self.link.congestion {
+            Congestion::Drop => ::zenoh::qos::CongestionControl::Drop,
+            Congestion::Block => ::zenoh::qos::CongestionControl::Block,
+        };
         let publisher = s
             .declare_publisher(self.key.clone())
             .encoding(::zenoh::bytes::Encoding::APPLICATION_CBOR.with_schema(self.ty.name))
-            .congestion_control(::zenoh::qos::CongestionControl::Block)
+            .congestion_control(congestion)
             .reliability(reliability)
             .priority(priority(self.link.priority))
             .express(self.link.express)
@@ -358,19 +382,16 @@ impl Process for ZenohPublish {
             .declare_token(self.key.clone())
             .await
             .map_err(zerr(&self.key))?;
-        let queue = self.queue.clone();
-        let key = self.key.clone();
-        let linger = Duration::from_secs_f64(self.link.linger_s);
-        if self.link.congestion == Congestion::Block {
-            // Waiting is allowed: put straight from the node, one hand-over fewer.
-            self.direct = Some(Direct {
-                publisher,
-                _token: token,
-                _session: s,
-            });
-        } else {
-            self.worker = Some(spawn_worker(queue, publisher, token, s, key, linger));
-        }
+        let link = LinkThread {
+            queue: self.queue.clone(),
+            publisher,
+            _token: token,
+            session: s,
+            key: self.key.clone(),
+            priority: priority(self.link.priority),
+            linger: Duration::from_secs_f64(self.link.linger_s),
+        };
+        self.link_done = Some(link.spawn()?);
         if self.link.wait_for_subscriber {
             tracing::info!(key = %self.key, "waiting for a subscriber");
             while !self.matched.load(Ordering::Acquire) && !stop.is_stopped() {
@@ -414,13 +435,13 @@ impl Process for ZenohPublish {
             // Nobody listens: zenoh sends nothing, and nothing will be received.
             out.link_lost(1);
         }
-        if self.direct.is_some() {
+        if self.link.congestion == Congestion::Block {
             self.gather(payload, p.time.0, out).await?;
         } else {
             // Under "drop" every message stays a sample of its own, so the queue drops and
             // counts single messages.
             let header = self.header(SampleKind::Data, p.time.0);
-            self.send(payload, header, out).await?;
+            self.send(payload, header, out).await;
             self.seq += 1;
             self.samples += 1;
         }
@@ -429,7 +450,7 @@ impl Process for ZenohPublish {
     }
 
     fn wants_idle(&self) -> bool {
-        self.direct.is_some()
+        self.link.congestion == Congestion::Block
     }
 
     async fn on_idle(&mut self, out: &mut Outputs) -> Result<(), OpError> {
@@ -445,7 +466,7 @@ impl Process for ZenohPublish {
         if time.0 > self.last_mark {
             self.last_mark = time.0;
             let header = self.header(SampleKind::Watermark, time.0);
-            self.send(Vec::new(), header, out).await?;
+            self.send(Vec::new(), header, out).await;
         }
         Ok(())
     }
@@ -459,95 +480,114 @@ impl Process for ZenohPublish {
             self.samples
         );
         let header = self.header(SampleKind::End, self.last_mark.max(0));
-        if let Some(d) = self.direct.take() {
-            d.publisher
-                .put(Vec::new())
-                .attachment(header)
-                .await
-                .map_err(zerr(&self.key))?;
-            let linger = Duration::from_secs_f64(self.link.linger_s);
-            linger_for_subscribers(&d.publisher, &self.key, linger).await;
-            return Ok(());
-        }
         // The end marker is never evicted: wait for room.
-        let evicted = self
-            .queue
-            .push(
-                Outgoing {
-                    payload: Vec::new(),
-                    header,
-                },
-                true,
-            )
-            .await;
+        let end = Outgoing {
+            payload: Vec::new(),
+            header,
+            end: true,
+        };
+        let evicted = self.queue.push(end, true).await;
         out.link_lost(evicted);
-        if let Some(w) = self.worker.take() {
-            w.await
-                .map_err(|e| OpError::new(format!("{}: {e}", self.key)))??;
+        if let Some(done) = self.link_done.take() {
+            done.await.map_err(|_| {
+                OpError::new(format!("{}: the link thread ended unexpectedly", self.key))
+            })??;
         }
         Ok(())
     }
 }
 
-/// The task that takes samples from the queue to the link (`congestion = "drop"`).
-fn spawn_worker(
+impl Drop for ZenohPublish {
+    fn drop(&mut self) {
+        self.queue.close();
+    }
+}
+
+/// What a publisher's link thread owns: the zenoh side of the link.
+struct LinkThread {
     queue: Arc<SendQueue>,
     publisher: Arc<::zenoh::pubsub::Publisher<'static>>,
-    token: ::zenoh::liveliness::LivelinessToken,
-    s: Arc<::zenoh::Session>,
+    _token: ::zenoh::liveliness::LivelinessToken,
+    session: Arc<::zenoh::Session>,
     key: String,
+    priority: ::zenoh::qos::Priority,
     linger: Duration,
-) -> tokio::task::JoinHandle<Result<(), OpError>> {
-    tokio::spawn(async move {
-        let result = loop {
-            let item = queue.pop().await;
-            let end = item.payload.is_empty() && is_end(&item.header);
-            if let Err(e) = publisher.put(item.payload).attachment(item.header).await {
-                break Err(OpError::new(format!("{key}: {e}")));
-            }
-            if end {
-                linger_for_subscribers(&publisher, &key, linger).await;
-                break Ok(());
-            }
-        };
-        drop(publisher);
-        drop(token);
-        drop(s);
-        result
-    })
 }
 
-/// Subscribers leave when they have taken the end marker; until then what is queued towards
-/// them must not die with this process.
-async fn linger_for_subscribers(
-    publisher: &::zenoh::pubsub::Publisher<'static>,
-    key: &str,
-    linger: Duration,
-) {
-    let deadline = Instant::now() + linger;
-    let mut attached = true;
-    while Instant::now() < deadline {
-        attached = publisher
-            .matching_status()
-            .await
-            .map(|m| m.matching())
-            .unwrap_or(false);
-        if !attached {
-            break;
+impl LinkThread {
+    /// Starts the thread; the receiver gets its result once the end marker is out (or a put
+    /// failed).
+    fn spawn(self) -> Result<oneshot::Receiver<Result<(), OpError>>, OpError> {
+        let (tx, rx) = oneshot::channel();
+        let key = self.key.clone();
+        std::thread::Builder::new()
+            .name(format!("zenoh-link {key}"))
+            .spawn(move || {
+                let _ = tx.send(self.run());
+            })
+            .map_err(|e| OpError::new(format!("{key}: cannot start its link thread: {e}")))?;
+        Ok(rx)
+    }
+
+    /// Puts every sample queued until the end marker. Each carries zenoh's source info (this
+    /// publisher's id and a sample number), by which a subscriber tells its producer's end
+    /// marker from another peer's.
+    fn run(self) -> Result<(), OpError> {
+        let id = self.publisher.id();
+        let mut sn: u32 = 0;
+        // None: the node went without an end marker (the run was aborted).
+        while let Some(item) = self.queue.pop_blocking() {
+            let info = ::zenoh::sample::SourceInfo::new(id, sn);
+            sn = sn.wrapping_add(1);
+            if item.end {
+                // Sent with the publisher's priority (so after its samples), but waiting
+                // for the link whatever the publisher's congestion control.
+                self.session
+                    .put(self.key.clone(), item.payload)
+                    .attachment(item.header)
+                    .source_info(info)
+                    .priority(self.priority)
+                    .congestion_control(::zenoh::qos::CongestionControl::Block)
+                    .wait()
+                    .map_err(zerr(&self.key))?;
+                self.linger_for_subscribers();
+                return Ok(());
+            }
+            self.publisher
+                .put(item.payload)
+                .attachment(item.header)
+                .source_info(info)
+                .wait()
+                .map_err(zerr(&self.key))?;
         }
-        tokio::time::sleep(Duration::from_millis(10)).await;
+        Ok(())
     }
-    if attached {
-        tracing::warn!(
-            key = %key,
-            "a subscriber was still attached {} s after the end of the stream",
-            linger.as_secs_f64()
-        );
-    }
-}
 
-fn is_end(header: &[u8]) -> bool {
-    Header::decode(header).is_ok_and(|h| h.kind == SampleKind::End)
+    /// Subscribers leave when they have taken the end marker; until then what is queued
+    /// towards them must not die with this process.
+    fn linger_for_subscribers(&self) {
+        let deadline = Instant::now() + self.linger;
+        let mut attached = true;
+        while Instant::now() < deadline {
+            attached = self
+                .publisher
+                .matching_status()
+                .wait()
+                .map(|m| m.matching())
+                .unwrap_or(false);
+            if !attached {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        if attached {
+            tracing::warn!(
+                key = %self.key,
+                "a subscriber was still attached {} s after the end of the stream",
+                self.linger.as_secs_f64()
+            );
+        }
+    }
 }
 
 fn priority(p: Priority) -> ::zenoh::qos::Priority {
@@ -568,18 +608,14 @@ mod tests {
     use super::*;
 
     fn queue(capacity: usize) -> SendQueue {
-        SendQueue {
-            items: Mutex::new(VecDeque::new()),
-            capacity,
-            ready: Notify::new(),
-            space: Notify::new(),
-        }
+        SendQueue::new(capacity)
     }
 
     fn item(n: u8) -> Outgoing {
         Outgoing {
             payload: vec![n],
             header: Vec::new(),
+            end: false,
         }
     }
 
@@ -593,12 +629,13 @@ mod tests {
         let mark = Outgoing {
             payload: Vec::new(),
             header: Vec::new(),
+            end: false,
         };
         assert_eq!(q.push(mark, false).await, 1); // evicts 2
         assert_eq!(q.push(item(4), false).await, 1); // evicts 3
         assert_eq!(q.push(item(5), false).await, 0); // evicts the watermark
-        assert_eq!(q.pop().await.payload, vec![4]);
-        assert_eq!(q.pop().await.payload, vec![5]);
+        assert_eq!(q.pop_blocking().unwrap().payload, vec![4]);
+        assert_eq!(q.pop_blocking().unwrap().payload, vec![5]);
     }
 
     #[tokio::test]
@@ -611,8 +648,8 @@ mod tests {
         };
         tokio::time::sleep(Duration::from_millis(20)).await;
         assert!(!producer.is_finished(), "the second push waits");
-        assert_eq!(q.pop().await.payload, vec![1]);
+        assert_eq!(q.pop_blocking().unwrap().payload, vec![1]);
         assert_eq!(producer.await.unwrap(), 0);
-        assert_eq!(q.pop().await.payload, vec![2]);
+        assert_eq!(q.pop_blocking().unwrap().payload, vec![2]);
     }
 }

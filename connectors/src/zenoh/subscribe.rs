@@ -7,6 +7,14 @@
 //! watermarks on, ends with the producer's
 //! end-of-stream marker, and watches the producer's liveliness: when it is lost the node
 //! fails with "link lost" (`link.on_lost = "exit"`) or waits for it to come back.
+//!
+//! A stream has one producer: the publisher whose zenoh source info (its entity id) came
+//! with the first sample taken. Samples of any other source, and samples without source
+//! info, are skipped and counted like bad ones, so another peer on the key can neither end
+//! the stream with a forged end marker nor corrupt its counts; once the producer's liveliness
+//! is lost, the next producer's samples are taken. (The source info is what the peer says it
+//! is: on an open network a peer that reads the traffic can claim the producer's id. Only
+//! authentication, `transport.auth` in the zenoh configuration, keeps other peers out.)
 
 use super::session::{self, SessionConfig};
 use super::{batch_items, zerr, Endpoint, Header, HeaderCodec, LinkConfig, OnLost, SampleKind};
@@ -98,7 +106,8 @@ enum Step {
     /// Several messages, the first numbered `seq` (see the module above).
     Batch(u64),
     Watermark(Timestamp),
-    End,
+    /// The end; `seq` is the number of messages published.
+    End(u64),
 }
 
 /// Where a stream is: the sequence number expected next, messages received.
@@ -108,6 +117,8 @@ struct Stream {
     received: u64,
     /// Samples skipped because they could not be taken (see [`ZenohSubscribe::reject`]).
     rejected: u64,
+    /// The producer: the source of the first sample taken since the link came up.
+    producer: Option<::zenoh::session::EntityGlobalId>,
 }
 
 /// A jump of the sequence numbers beyond this many messages is not counted as messages lost
@@ -122,13 +133,19 @@ impl ZenohSubscribe {
         ctx: &mut SourceContext,
         stream: &mut Stream,
     ) -> Result<bool, OpError> {
-        let step = match self.decode(sample) {
+        let step = match self
+            .source(sample, stream)
+            .and_then(|_| self.decode(sample))
+        {
             Ok(step) => step,
             Err(e) => {
                 self.reject(ctx, stream, &e);
                 return Ok(false);
             }
         };
+        if stream.producer.is_none() {
+            stream.producer = sample.source_info().map(|s| *s.source_id());
+        }
         match step {
             Step::Data(packet, seq) => {
                 self.deliver(packet, seq, ctx, stream).await;
@@ -157,7 +174,34 @@ impl ZenohSubscribe {
                 ctx.out.advance_to(t);
                 Ok(false)
             }
-            Step::End => Ok(true),
+            Step::End(published) => {
+                // Messages lost after the last one received.
+                if let Some(n) = stream.next_seq {
+                    if published > n && published - n <= MAX_GAP {
+                        ctx.out.link_lost(published - n);
+                    }
+                }
+                Ok(true)
+            }
+        }
+    }
+
+    /// Checks that a sample comes from the stream's producer (see the module above).
+    fn source(&self, sample: &Sample, stream: &Stream) -> Result<(), OpError> {
+        let Some(info) = sample.source_info() else {
+            return Err(OpError::new(format!(
+                "{}: a sample without zenoh source info (not from a sonarflow publisher)",
+                self.from
+            )));
+        };
+        match stream.producer {
+            Some(p) if p != *info.source_id() => Err(OpError::new(format!(
+                "{}: a sample from {}, not from the producer of this stream ({})",
+                self.from,
+                entity(info.source_id()),
+                entity(&p)
+            ))),
+            _ => Ok(()),
         }
     }
 
@@ -228,7 +272,7 @@ impl ZenohSubscribe {
             SampleKind::Data => return self.data(sample, h.time_ns, h.seq),
             SampleKind::Batch => Step::Batch(h.seq),
             SampleKind::Watermark => Step::Watermark(Timestamp(h.time_ns)),
-            SampleKind::End => Step::End,
+            SampleKind::End => Step::End(h.seq),
         })
     }
 
@@ -251,6 +295,11 @@ impl ZenohSubscribe {
             type_name: self.ty.name,
         })
     }
+}
+
+/// A zenoh entity as `session/entity`.
+fn entity(id: &::zenoh::session::EntityGlobalId) -> String {
+    format!("{}/{}", id.zid(), id.eid())
 }
 
 #[async_trait]
@@ -335,6 +384,8 @@ impl Source for ZenohSubscribe {
                         }
                         ::zenoh::sample::SampleKind::Delete => {
                             alive = false;
+                            // A producer that comes back is a new publisher.
+                            stream.producer = None;
                             match self.link.on_lost {
                                 OnLost::Exit => {
                                     return Err(OpError::new(format!(

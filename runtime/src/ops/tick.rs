@@ -18,6 +18,11 @@ use serde::{Deserialize, Serialize};
 pub struct Tick {
     /// 0 for the first tick.
     pub seq: u64,
+    /// Padding of `payload_bytes` zero bytes, to load a link in tests and link trials; absent
+    /// (and not serialised) by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty", with = "serde_bytes")]
+    #[schemars(with = "Option<Vec<u8>>")]
+    pub pad: Vec<u8>,
 }
 
 impl Message for Tick {
@@ -34,6 +39,9 @@ pub struct Config {
     pub count: Option<u64>,
     /// Sensor time of the first tick in replay mode, seconds. Default 0.
     pub start_s: f64,
+    /// Zero bytes carried by each tick (`Tick::pad`), 0 to 16 MiB: a load for link trials.
+    /// Default 0.
+    pub payload_bytes: u64,
 }
 
 impl Default for Config {
@@ -42,6 +50,7 @@ impl Default for Config {
             period_s: 0.1,
             count: None,
             start_s: 0.0,
+            payload_bytes: 0,
         }
     }
 }
@@ -49,6 +58,9 @@ impl Default for Config {
 pub struct TickSource {
     config: Config,
 }
+
+/// The most padding a tick carries (`payload_bytes`).
+const MAX_PAD: u64 = 16 << 20;
 
 const OUT: Out<Tick> = Out::new("out", "one Tick per period");
 
@@ -64,6 +76,12 @@ impl Operator for TickSource {
 
     fn build(config: Config, _ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         check::positive("period_s", config.period_s)?;
+        check::in_range(
+            "payload_bytes",
+            config.payload_bytes as f64,
+            0.0,
+            MAX_PAD as f64,
+        )?;
         Ok(NodeImpl::Source(Box::new(TickSource { config })))
     }
 }
@@ -87,7 +105,8 @@ impl Source for TickSource {
             if !ctx.pace(t).await {
                 break;
             }
-            ctx.out.send(&OUT, t, Tick { seq }).await;
+            let pad = vec![0; self.config.payload_bytes as usize];
+            ctx.out.send(&OUT, t, Tick { seq, pad }).await;
             ctx.advance(1);
             seq += 1;
         }
