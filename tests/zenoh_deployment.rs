@@ -686,3 +686,56 @@ fn a_peer_that_is_not_the_producer_cannot_end_or_corrupt_the_stream() {
         auth.stderr()
     );
 }
+
+/// A topside that joins late still gets a message sent before it came, from the publisher's
+/// latch (`link.latch`), in order with the rest of that stream; without the latch it misses
+/// it.
+#[test]
+fn a_late_topside_gets_the_latched_message_sent_before_it_joined() {
+    let dir = scratch("latch");
+    let graph = "tests/graphs/valid/deploy_latch.toml";
+    for (latch, port) in [(1, 17483), (0, 17484)] {
+        let args = [
+            "--set".to_string(),
+            format!("vars.port={port}"),
+            "--set".into(),
+            format!("vars.latch={latch}"),
+        ];
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let mut vehicle = start(
+            &dir,
+            &format!("vehicle-{latch}"),
+            graph,
+            &[&args[..], &["--host", "vehicle"]].concat(),
+        );
+        // The vehicle has sent its single message and part of the stream.
+        std::thread::sleep(Duration::from_millis(1500));
+        let mut topside = start(
+            &dir,
+            &format!("topside-{latch}"),
+            graph,
+            &[&args[..], &["--host", "topside"]].concat(),
+        );
+        let vehicle_ok = vehicle.wait(Duration::from_secs(60)).success();
+        assert!(vehicle_ok, "{}", vehicle.stderr());
+        let status = topside.wait(Duration::from_secs(60));
+        assert!(status.success(), "{}", topside.stderr());
+        let log = topside.stderr();
+        let once = topside.node("link>once.out", "messages_out");
+        if latch == 1 {
+            // The first from the latch, the second live, in order.
+            assert_eq!(once, 2, "{log}");
+            assert!(
+                log.contains("1 message(s) from the publisher's latch"),
+                "{log}"
+            );
+            assert_eq!(topside.node("link>once.out", "out_of_order"), 0, "{log}");
+        } else {
+            assert_eq!(once, 1, "{log}");
+            assert!(log.contains("joined at message 1"), "{log}");
+        }
+        // The ticks stream is not latched: the topside joined it part way.
+        let ticks = topside.node("link>stream.out", "messages_out");
+        assert!(ticks > 0 && ticks < 400, "{ticks}");
+    }
+}

@@ -375,6 +375,12 @@ pub struct LinkConfig {
     /// queue. Default 256.
     #[serde(default = "default_queue")]
     pub queue: usize,
+    /// Keep the last `latch` messages (and the end marker) for subscribers that join later:
+    /// they ask for them (a zenoh query on the key) before they take the stream. For
+    /// messages sent once or seldom, such as ground truth or a configuration. 0 to 1000,
+    /// default 0 (none kept).
+    #[serde(default)]
+    pub latch: usize,
     /// The message type, where the graph cannot tell it (read by the graph loader).
     #[serde(default, rename = "type")]
     pub type_name: Option<String>,
@@ -393,6 +399,7 @@ impl Default for LinkConfig {
             linger_s: default_linger(),
             on_lost: OnLost::default(),
             queue: default_queue(),
+            latch: 0,
             type_name: None,
         }
     }
@@ -417,7 +424,8 @@ impl LinkConfig {
             check::positive("link.max_rate_hz", r)?;
         }
         check::non_negative("link.linger_s", self.linger_s)?;
-        check::count_in("link.queue", self.queue, 1, 1 << 20)
+        check::count_in("link.queue", self.queue, 1, 1 << 20)?;
+        check::count_in("link.latch", self.latch, 0, 1000)
     }
 }
 

@@ -74,6 +74,81 @@ pub struct ZenohPublish {
     held: Held,
     /// Data and batch samples sent.
     samples: u64,
+    /// What is kept for late subscribers (`link.latch`).
+    latch: Option<Arc<Latch>>,
+}
+
+/// The last messages of a stream and its end marker, kept for subscribers that join later
+/// (`link.latch`): a queryable on the key replies with them, oldest first. It outlives the
+/// node (until the process ends), so a stream that is over can still be fetched.
+struct Latch {
+    capacity: usize,
+    kept: Mutex<Kept>,
+}
+
+#[derive(Default)]
+struct Kept {
+    /// (payload, header) of each message.
+    messages: VecDeque<(Vec<u8>, Vec<u8>)>,
+    /// The end marker's header, once sent.
+    end: Option<Vec<u8>>,
+}
+
+impl Latch {
+    fn keep(&self, payload: &[u8], header: Vec<u8>) {
+        let mut k = self.kept.lock().unwrap_or_else(|e| e.into_inner());
+        if k.messages.len() == self.capacity {
+            k.messages.pop_front();
+        }
+        k.messages.push_back((payload.to_vec(), header));
+    }
+
+    fn end(&self, header: Vec<u8>) {
+        self.kept.lock().unwrap_or_else(|e| e.into_inner()).end = Some(header);
+    }
+
+    /// Serves queries on `key` until the session closes, on a thread of its own.
+    fn serve(
+        self: Arc<Self>,
+        session: Arc<::zenoh::Session>,
+        key: String,
+        id: ::zenoh::session::EntityGlobalId,
+    ) -> Result<(), OpError> {
+        let queryable = session
+            .declare_queryable(key.clone())
+            .with(::zenoh::handlers::FifoChannel::new(16))
+            .wait()
+            .map_err(zerr(&key))?;
+        let name = format!("zenoh-latch {key}");
+        std::thread::Builder::new()
+            .name(name)
+            .spawn(move || {
+                // The session stays open while late subscribers may ask.
+                let _session = session;
+                while let Ok(query) = queryable.recv() {
+                    let replies = {
+                        let k = self.kept.lock().unwrap_or_else(|e| e.into_inner());
+                        let mut r: Vec<_> = k.messages.iter().cloned().collect();
+                        r.extend(k.end.iter().map(|h| (Vec::new(), h.clone())));
+                        r
+                    };
+                    for (sn, (payload, header)) in replies.into_iter().enumerate() {
+                        let info = ::zenoh::sample::SourceInfo::new(id, sn as u32);
+                        let sent = query
+                            .reply(key.clone(), payload)
+                            .attachment(header)
+                            .source_info(info)
+                            .wait();
+                        if let Err(e) = sent {
+                            tracing::warn!(key = %key, "a late subscriber's query: {e}");
+                            break;
+                        }
+                    }
+                }
+            })
+            .map_err(|e| OpError::new(format!("cannot start a latch thread: {e}")))?;
+        Ok(())
+    }
 }
 
 /// What a link that may wait (`congestion = "block"`) holds between messages: nothing, one
@@ -207,6 +282,12 @@ impl Operator for ZenohPublish {
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let e = Endpoint::new(c.key, &c.type_name, c.session, c.link, ctx)?;
         let ty = e.ty;
+        let latch = (e.link.latch > 0).then(|| {
+            Arc::new(Latch {
+                capacity: e.link.latch,
+                kept: Mutex::default(),
+            })
+        });
         Ok(NodeImpl::Process(Box::new(ZenohPublish {
             key: e.key,
             ty,
@@ -224,6 +305,7 @@ impl Operator for ZenohPublish {
             last_mark: i64::MIN,
             held: Held::Nothing,
             samples: 0,
+            latch,
         })))
     }
 }
@@ -382,6 +464,11 @@ impl Process for ZenohPublish {
             .declare_token(self.key.clone())
             .await
             .map_err(zerr(&self.key))?;
+        if let Some(latch) = &self.latch {
+            latch
+                .clone()
+                .serve(s.clone(), self.key.clone(), publisher.id())?;
+        }
         let link = LinkThread {
             queue: self.queue.clone(),
             publisher,
@@ -431,6 +518,18 @@ impl Process for ZenohPublish {
             .to_cbor(&p.data, &mut payload)
             .map_err(OpError::new)?;
         self.last_size = payload.len();
+        if let Some(latch) = &self.latch {
+            // The number this message gets: after those held for a batch.
+            let held = match &self.held {
+                Held::Nothing => 0,
+                Held::One { .. } => 1,
+                Held::Batch { count, .. } => *count,
+            };
+            let header = self
+                .codec
+                .write(SampleKind::Data, p.time.0, self.seq + held);
+            latch.keep(&payload, header);
+        }
         if !self.matched.load(Ordering::Acquire) {
             // Nobody listens: zenoh sends nothing, and nothing will be received.
             out.link_lost(1);
@@ -480,6 +579,9 @@ impl Process for ZenohPublish {
             self.samples
         );
         let header = self.header(SampleKind::End, self.last_mark.max(0));
+        if let Some(latch) = &self.latch {
+            latch.end(header.clone());
+        }
         // The end marker is never evicted: wait for room.
         let end = Outgoing {
             payload: Vec::new(),

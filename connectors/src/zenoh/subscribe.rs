@@ -119,6 +119,12 @@ struct Stream {
     rejected: u64,
     /// The producer: the source of the first sample taken since the link came up.
     producer: Option<::zenoh::session::EntityGlobalId>,
+    /// Messages fetched from the publisher's latch (`link.latch`), by number, not yet passed
+    /// on; and its end marker's count, if it had ended.
+    latched: Vec<(u64, Packet)>,
+    latched_end: Option<u64>,
+    /// The last message passed on from the latch: the stream's copies up to it are skipped.
+    latched_upto: Option<u64>,
 }
 
 /// A jump of the sequence numbers beyond this many messages is not counted as messages lost
@@ -171,10 +177,14 @@ impl ZenohSubscribe {
                 Ok(false)
             }
             Step::Watermark(t) => {
-                ctx.out.advance_to(t);
+                // Not while latched messages (earlier ones) wait to go.
+                if stream.latched.is_empty() {
+                    ctx.out.advance_to(t);
+                }
                 Ok(false)
             }
             Step::End(published) => {
+                self.pass_latched(Some(published), ctx, stream).await;
                 // Messages lost after the last one received.
                 if let Some(n) = stream.next_seq {
                     if published > n && published - n <= MAX_GAP {
@@ -183,6 +193,82 @@ impl ZenohSubscribe {
                 }
                 Ok(true)
             }
+        }
+    }
+
+    /// Asks the publisher's latch (`link.latch`) for what it kept: a subscriber that joins late
+    /// still gets the messages sent once. They are passed on before the stream's first message
+    /// numbered after them, or after [`LATCH_WAIT`] if none comes.
+    async fn fetch_latched(
+        &self,
+        session: &::zenoh::Session,
+        ctx: &mut SourceContext,
+        stream: &mut Stream,
+    ) -> Result<(), OpError> {
+        let replies = session
+            .get(self.key.clone())
+            // Every reply is on the same key: zenoh's default would keep only the latest.
+            .consolidation(::zenoh::query::ConsolidationMode::None)
+            .timeout(std::time::Duration::from_secs(2))
+            .with(FifoChannel::new(1024))
+            .await
+            .map_err(zerr(&self.key))?;
+        while let Ok(reply) = replies.recv_async().await {
+            let Ok(sample) = reply.result() else {
+                continue;
+            };
+            match self
+                .source(sample, stream)
+                .and_then(|_| self.decode(sample))
+            {
+                Ok(Step::Data(packet, seq)) => stream.latched.push((seq, packet)),
+                Ok(Step::End(published)) => stream.latched_end = Some(published),
+                // A latch keeps single messages.
+                Ok(Step::Batch(_) | Step::Watermark(_)) => {}
+                Err(e) => {
+                    self.reject(ctx, stream, &e);
+                    continue;
+                }
+            }
+            if stream.producer.is_none() {
+                stream.producer = sample.source_info().map(|s| *s.source_id());
+            }
+        }
+        stream.latched.sort_by_key(|(seq, _)| *seq);
+        if !stream.latched.is_empty() || stream.latched_end.is_some() {
+            tracing::info!(
+                "{}: {} message(s) from the publisher's latch{}",
+                self.from,
+                stream.latched.len(),
+                if stream.latched_end.is_some() {
+                    " (the stream had ended)"
+                } else {
+                    ""
+                }
+            );
+        }
+        Ok(())
+    }
+
+    /// Passes on the latched messages numbered before `before` (all of them for None).
+    async fn pass_latched(
+        &self,
+        before: Option<u64>,
+        ctx: &mut SourceContext,
+        stream: &mut Stream,
+    ) {
+        let split = match before {
+            Some(b) => stream.latched.partition_point(|(seq, _)| *seq < b),
+            None => stream.latched.len(),
+        };
+        let rest = stream.latched.split_off(split);
+        for (seq, packet) in std::mem::replace(&mut stream.latched, rest) {
+            if stream.latched_upto.is_some_and(|upto| seq <= upto) {
+                continue;
+            }
+            stream.latched_upto = Some(seq);
+            stream.received += 1;
+            ctx.out.forward(&OUT, packet).await;
         }
     }
 
@@ -225,6 +311,15 @@ impl ZenohSubscribe {
         ctx: &mut SourceContext,
         stream: &mut Stream,
     ) {
+        if !stream.latched.is_empty() {
+            // The stream is live from here: the latched messages after this one come with it.
+            self.pass_latched(Some(seq), ctx, stream).await;
+            stream.latched.clear();
+        }
+        if stream.latched_upto.is_some_and(|upto| seq <= upto) {
+            // Already passed on from the latch.
+            return;
+        }
         match stream.next_seq {
             None if seq > 0 => tracing::info!("{}: joined at message {seq}", self.from),
             Some(n) if seq > n && seq - n <= MAX_GAP => ctx.out.link_lost(seq - n),
@@ -297,6 +392,13 @@ impl ZenohSubscribe {
     }
 }
 
+/// How long a subscriber that fetched a publisher's latch waits for the stream itself before
+/// passing the latched messages on.
+const LATCH_WAIT: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// After how long a subscriber says that it has seen no producer.
+const UNSEEN_AFTER: std::time::Duration = std::time::Duration::from_secs(5);
+
 /// A zenoh entity as `session/entity`.
 fn entity(id: &::zenoh::session::EntityGlobalId) -> String {
     format!("{}/{}", id.zid(), id.eid())
@@ -341,9 +443,61 @@ impl Source for ZenohSubscribe {
         tokio::pin!(stopped);
         let mut live_event = Box::pin(live.recv_async());
         let mut live_open = true;
+        // The latch is asked until it answers or the stream itself comes (the session may
+        // not reach the publisher yet, and a stream that has ended has no liveliness to wait
+        // for).
+        let mut ask_latch = self.link.latch > 0;
+        let mut latch_ask = tokio::time::interval(LATCH_WAIT);
+        let latch_wait = tokio::time::sleep(LATCH_WAIT);
+        tokio::pin!(latch_wait);
+        let mut latch_pending = false;
+        // Nothing waits without saying why: a producer never seen is reported once.
+        let unseen = tokio::time::sleep(UNSEEN_AFTER);
+        tokio::pin!(unseen);
+        let mut unseen_reported = false;
         loop {
             tokio::select! {
                 biased;
+                _ = &mut unseen, if !unseen_reported => {
+                    unseen_reported = true;
+                    if !alive && stream.received == 0 && stream.next_seq.is_none() {
+                        tracing::warn!(
+                            "{}: no producer seen in {} s; still waiting (is the producing host \
+                             running and reachable? a stream that ended before this subscriber \
+                             joined is gone unless its link has `latch`)",
+                            self.from,
+                            UNSEEN_AFTER.as_secs()
+                        );
+                    }
+                }
+                _ = latch_ask.tick(), if ask_latch => {
+                    if stream.next_seq.is_some() {
+                        ask_latch = false;
+                        continue;
+                    }
+                    if let Some(s) = self.session.clone() {
+                        self.fetch_latched(&s, ctx, &mut stream).await?;
+                    }
+                    if !stream.latched.is_empty() || stream.latched_end.is_some() {
+                        ask_latch = false;
+                        latch_pending = true;
+                        latch_wait.as_mut().reset(tokio::time::Instant::now() + LATCH_WAIT);
+                    }
+                }
+                // Nothing newer came: what the latch gave goes on (and a stream that had
+                // ended is over).
+                _ = &mut latch_wait, if latch_pending => {
+                    latch_pending = false;
+                    self.pass_latched(None, ctx, &mut stream).await;
+                    if stream.latched_end.is_some() && stream.next_seq.is_none() {
+                        tracing::info!(
+                            "{}: end of stream (from the latch) after {} message(s)",
+                            self.from,
+                            stream.received
+                        );
+                        break;
+                    }
+                }
                 // Data first: what the producer sent before it went away is still taken.
                 sample = sub.recv_async() => {
                     let Ok(mut sample) = sample else {
