@@ -234,3 +234,95 @@ fn an_unreadable_log_is_a_run_error_naming_the_file_and_nothing_is_written() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// An XTF file of `pings` valid pings (two channels of 2000 16-bit samples, 0.1 s apart),
+/// 8 KiB each, then nothing but zeros up to `len` bytes (sparse: no disk is used for them).
+fn big_xtf(path: &std::path::Path, pings: usize, len: u64) {
+    use std::io::Write;
+    let mut h = vec![0u8; 1024];
+    h[0] = 0x7B;
+    h[166] = 2; // two sonar channels: port, then starboard
+    for (i, kind) in [1u8, 2].into_iter().enumerate() {
+        h[256 + i * 128] = kind;
+        h[256 + i * 128 + 6] = 2; // bytes per sample
+    }
+    let n = 2000usize;
+    let len_packet = 256 + 2 * (64 + 2 * n);
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    f.write_all(&h).unwrap();
+    let mut p = vec![0u8; len_packet];
+    p[0] = 0xCE;
+    p[1] = 0xFA;
+    p[4] = 2; // channels that follow
+    p[10..14].copy_from_slice(&(len_packet as u32).to_le_bytes());
+    for c in 0..2 {
+        let at = 256 + c * (64 + 2 * n);
+        p[at..at + 2].copy_from_slice(&(c as u16).to_le_bytes());
+        p[at + 4..at + 8].copy_from_slice(&50f32.to_le_bytes()); // slant range
+        p[at + 42..at + 46].copy_from_slice(&(n as u32).to_le_bytes());
+        for k in 0..n {
+            let v = (100 + (k % 200)) as u16;
+            p[at + 64 + 2 * k..at + 66 + 2 * k].copy_from_slice(&v.to_le_bytes());
+        }
+    }
+    for i in 0..pings {
+        // 2024-05-01 00:00:00 plus i tenths of a second.
+        let tenths = i as u64;
+        let secs = tenths / 10;
+        p[14..16].copy_from_slice(&2024u16.to_le_bytes());
+        p[16] = 5;
+        p[17] = 1 + (secs / 86_400) as u8;
+        p[18] = (secs / 3600 % 24) as u8;
+        p[19] = (secs / 60 % 60) as u8;
+        p[20] = (secs % 60) as u8;
+        p[21] = (tenths % 10 * 10) as u8;
+        p[28..32].copy_from_slice(&(i as u32).to_le_bytes());
+        f.write_all(&p).unwrap();
+    }
+    let f = f.into_inner().unwrap();
+    f.set_len(len).unwrap();
+}
+
+/// A 4 GiB XTF log (200 MB of pings, then a sparse stretch of zeros) replays with memory far
+/// below its size: the file is mapped, the reader's passes give the pages back behind them,
+/// and the pings go on one at a time. Before, the whole file was read first (4 GiB), and the
+/// pings converted all at once.
+#[test]
+fn a_huge_log_replays_in_flat_memory() {
+    let dir = std::env::temp_dir().join(format!("sonarflow-big-xtf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let xtf = dir.join("big.xtf");
+    let pings = 24_000;
+    big_xtf(&xtf, pings, 4 << 30);
+    let graph = dir.join("replay.toml");
+    std::fs::write(
+        &graph,
+        format!(
+            "[nodes.log]\noperator = \"source.xtf\"\npath = \"{}\"\nrate = \"max\"\n\
+             [nodes.sink]\noperator = \"util.null\"\ninputs.in = \"log.pings\"\n",
+            xtf.display()
+        ),
+    )
+    .unwrap();
+    let metrics = dir.join("metrics.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .arg("run")
+        .arg(&graph)
+        .arg("--metrics-json")
+        .arg(&metrics)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let _ = std::fs::remove_file(&xtf);
+    assert!(out.status.success(), "{stderr}");
+    // The zeros after the pings are a fault of the file, reported with its offset.
+    assert!(stderr.contains("byte 201"), "{stderr}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
+    assert_eq!(common::node_metric(&m, "sink", "messages_in"), pings as u64);
+    let rss = m["peak_rss_mib"]
+        .as_f64()
+        .expect("peak_rss_mib in the metrics");
+    println!("peak resident memory {rss:.0} MiB for a 4096 MiB file with 201 MB of pings");
+    assert!(rss < 160.0, "peak resident memory {rss:.0} MiB");
+}

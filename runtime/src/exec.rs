@@ -252,6 +252,7 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
         return RunReport {
             graph: plan.name,
             wall_s: started.elapsed().as_secs_f64(),
+            peak_rss_mib: crate::metrics::peak_rss_mib(),
             stopped: false,
             nodes: Vec::new(),
             edges: Vec::new(),
@@ -332,6 +333,7 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
     RunReport {
         graph: plan.name,
         wall_s: started.elapsed().as_secs_f64(),
+        peak_rss_mib: crate::metrics::peak_rss_mib(),
         stopped: stop.is_stopped() && failures.is_empty(),
         nodes: node_counters
             .into_iter()

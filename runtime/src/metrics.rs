@@ -121,6 +121,9 @@ impl EdgeReport {
 pub struct RunReport {
     pub graph: String,
     pub wall_s: f64,
+    /// The process's peak resident memory at the end of the run, MiB (Linux's VmHWM: mapped
+    /// file pages included); None where the system does not tell.
+    pub peak_rss_mib: Option<f64>,
     /// Stopped on request (Ctrl-C) rather than at end of stream.
     pub stopped: bool,
     pub nodes: Vec<NodeReport>,
@@ -149,7 +152,13 @@ impl RunReport {
     /// The metrics tables printed at the end of `sonarflow run`.
     pub fn table(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "graph `{}` ran {:.3} s", self.graph, self.wall_s);
+        let _ = write!(s, "graph `{}` ran {:.3} s", self.graph, self.wall_s);
+        match self.peak_rss_mib {
+            Some(m) => {
+                let _ = writeln!(s, ", peak resident memory {m:.0} MiB");
+            }
+            None => s.push('\n'),
+        }
         let w = self
             .nodes
             .iter()
@@ -266,4 +275,13 @@ pub struct NodeFailure {
     pub operator: String,
     pub error: String,
     pub panicked: bool,
+}
+
+/// The process's peak resident memory so far, MiB (`VmHWM` of `/proc/self/status`); None
+/// where there is no such file.
+pub fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
 }

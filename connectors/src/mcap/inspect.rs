@@ -30,11 +30,23 @@ pub struct McapReport {
     pub warnings: Vec<String>,
 }
 
+/// Whether the file ends with MCAP's closing magic (read from the end, not the whole file).
+fn ends_with_magic(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+    let mut tail = [0u8; 8];
+    std::fs::File::open(path)
+        .and_then(|mut f| {
+            f.seek(SeekFrom::End(-8))?;
+            f.read_exact(&mut tail)
+        })
+        .is_ok_and(|_| &tail == MAGIC)
+}
+
 pub fn inspect(path: &Path) -> Result<McapReport, String> {
-    let data = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let s =
-        scan(&data).map_err(|e| format!("{}: not a readable MCAP file: {e}", path.display()))?;
-    let complete = data.ends_with(b"\x89MCAP0\r\n") && s.fault.is_none();
+    let data = super::source::open(path)?;
+    let s = scan(data).map_err(|e| format!("{}: not a readable MCAP file: {e}", path.display()))?;
+    let complete = ends_with_magic(path) && s.fault.is_none();
     let channels: Vec<ChannelReport> = s
         .channels
         .iter()
@@ -56,7 +68,7 @@ pub fn inspect(path: &Path) -> Result<McapReport, String> {
     Ok(McapReport {
         file: path.display().to_string(),
         format: "mcap",
-        size_bytes: data.len() as u64,
+        size_bytes: std::fs::metadata(path).map_or(0, |m| m.len()),
         messages: channels.iter().map(|c| c.messages).sum(),
         channels,
         first_time_ns: s.first_time,

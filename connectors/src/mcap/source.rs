@@ -68,22 +68,34 @@ pub struct Scan {
     pub fault: Option<String>,
 }
 
-/// Iterates the messages of a recording, tolerating a cut-short end; every chunk's CRC is
-/// checked, so a corrupt chunk ends the stream with an error instead of replaying bad bytes.
-pub fn messages(
-    data: &[u8],
-) -> Result<
-    impl Iterator<Item = Result<mcap::Message<'static>, mcap::McapError>> + '_,
-    mcap::McapError,
-> {
-    mcap::MessageStream::new_with_options(
-        data,
-        mcap::read::Options::IgnoreEndMagic | mcap::read::Options::ValidateChunkCrcs,
-    )
+/// The longest record a recording may hold (a chunk, typically a few MB): a corrupt or hostile
+/// length beyond it is an error, not an allocation.
+const MAX_RECORD: usize = 1 << 30;
+
+/// Iterates the messages of a recording as it reads it (memory stays flat in the file's
+/// size), tolerating a cut-short end; every chunk's CRC is checked, so a corrupt chunk ends
+/// the stream with an error instead of replaying bad bytes. A file that is not MCAP gives an
+/// error first.
+pub fn messages<R: std::io::Read>(
+    source: R,
+) -> Result<impl Iterator<Item = Result<mcap::Message<'static>, mcap::McapError>>, mcap::McapError>
+{
+    let options = mcap::sans_io::LinearReaderOptions::default()
+        .with_skip_end_magic(true)
+        .with_validate_chunk_crcs(true)
+        .with_record_length_limit(MAX_RECORD);
+    Ok(mcap::io::MessageReader::new_with_options(source, options))
 }
 
-/// Reads the channels and counts of a recording (to its last complete chunk).
-pub fn scan(data: &[u8]) -> Result<Scan, mcap::McapError> {
+/// Opens a recording for [`messages`], buffered.
+pub fn open(path: &Path) -> Result<std::io::BufReader<std::fs::File>, String> {
+    let file =
+        std::fs::File::open(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    Ok(std::io::BufReader::with_capacity(1 << 20, file))
+}
+
+/// Reads the channels and counts of a recording (to its last complete chunk), streaming.
+pub fn scan<R: std::io::Read>(source: R) -> Result<Scan, mcap::McapError> {
     let mut s = Scan {
         channels: Vec::new(),
         counts: BTreeMap::new(),
@@ -91,7 +103,7 @@ pub fn scan(data: &[u8]) -> Result<Scan, mcap::McapError> {
         last_time: None,
         fault: None,
     };
-    for m in messages(data)? {
+    for m in messages(source)? {
         match m {
             Ok(m) => {
                 let c = &m.channel;
@@ -112,6 +124,8 @@ pub fn scan(data: &[u8]) -> Result<Scan, mcap::McapError> {
                 s.first_time = Some(s.first_time.map_or(m.log_time, |t| t.min(m.log_time)));
                 s.last_time = Some(s.last_time.map_or(m.log_time, |t| t.max(m.log_time)));
             }
+            // Nothing readable at all: not a recording.
+            Err(e) if s.channels.is_empty() => return Err(e),
             Err(e) => {
                 s.fault = Some(e.to_string());
                 break;
@@ -130,10 +144,6 @@ struct Replayed {
 pub struct McapSource {
     path: PathBuf,
     replayed: Vec<Replayed>,
-}
-
-fn read(path: &Path) -> Result<Vec<u8>, String> {
-    std::fs::read(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))
 }
 
 /// Checks that a recorded channel can be replayed as `ty`.
@@ -195,8 +205,8 @@ fn recorded(
     wanted: Option<&Vec<ChannelDecl>>,
     ctx: &BuildContext,
 ) -> Result<Vec<Replayed>, ConfigError> {
-    let data = read(path).map_err(|e| ConfigError::key("path", e))?;
-    let scan = scan(&data).map_err(|e| {
+    let data = open(path).map_err(|e| ConfigError::key("path", e))?;
+    let scan = scan(data).map_err(|e| {
         ConfigError::key(
             "path",
             format!("`{}` is not a readable MCAP file: {e}", path.display()),
@@ -278,8 +288,7 @@ impl Source for McapSource {
 
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let name = self.path.display().to_string();
-        let data = read(&self.path).map_err(OpError::new)?;
-        let found = scan(&data)
+        let found = scan(open(&self.path).map_err(OpError::new)?)
             .map_err(|e| OpError::new(format!("`{name}` is not a readable MCAP file: {e}")))?;
         // The channels as the graph declared them, verified against the file.
         let mut by_channel: BTreeMap<u16, (PortId, MsgType)> = BTreeMap::new();
@@ -299,7 +308,8 @@ impl Source for McapSource {
                 .ok_or_else(|| OpError::new(format!("source.mcap has no output `{}`", r.topic)))?;
             by_channel.insert(ch.id, (port, r.ty));
         }
-        let stream = messages(&data).map_err(|e| OpError::new(format!("{name}: {e}")))?;
+        let data = open(&self.path).map_err(OpError::new)?;
+        let stream = messages(data).map_err(|e| OpError::new(format!("{name}: {e}")))?;
         let mut replayed = 0u64;
         for m in stream {
             let m = match m {

@@ -121,15 +121,40 @@ pub const MAX_FROM_MEDIAN_S: i64 = 30 * 86_400;
 /// Drops the items whose time lies more than [`MAX_FROM_MEDIAN_S`] from the items' median
 /// time (the order of the others is kept); returns how many were dropped.
 pub fn drop_implausible_times<T>(items: &mut Vec<T>, time: impl Fn(&T) -> Timestamp) -> u64 {
-    let mut times: Vec<i64> = items.iter().map(|x| time(x).0).collect();
-    if times.is_empty() {
+    let Some(span) = PlausibleTimes::of(items.iter().map(&time).collect()) else {
         return 0;
-    }
-    let mid = times.len() / 2;
-    let median = *times.select_nth_unstable(mid).1;
+    };
     let before = items.len();
-    items.retain(|x| time(x).0.abs_diff(median) <= MAX_FROM_MEDIAN_S as u64 * 1_000_000_000);
+    items.retain(|x| span.holds(time(x)));
     (before - items.len()) as u64
+}
+
+/// The times a log's records may have: within [`MAX_FROM_MEDIAN_S`] of the median of all of
+/// them (for sources that read a file twice: the times first, then the records).
+#[derive(Clone, Copy, Debug)]
+pub struct PlausibleTimes {
+    median: i64,
+}
+
+impl PlausibleTimes {
+    /// The span of these times; None for none.
+    pub fn of(mut times: Vec<Timestamp>) -> Option<Self> {
+        if times.is_empty() {
+            return None;
+        }
+        let mid = times.len() / 2;
+        let median = times.select_nth_unstable(mid).1 .0;
+        Some(PlausibleTimes { median })
+    }
+
+    pub fn holds(&self, t: Timestamp) -> bool {
+        t.0.abs_diff(self.median) <= MAX_FROM_MEDIAN_S as u64 * 1_000_000_000
+    }
+
+    /// How many of `times` lie outside.
+    pub fn outside(&self, times: &[Timestamp]) -> u64 {
+        times.iter().filter(|&&t| !self.holds(t)).count() as u64
+    }
 }
 
 /// Linear interpolation of `(time, value)` samples sorted by time; None outside their span.

@@ -5,7 +5,7 @@
 //! number is reported.
 
 use crate::formats::imagenex852::{Reader852, Shot};
-use crate::formats::read_file;
+use crate::formats::{read_file, Mapped};
 use crate::msg::{EchoPing, SampleFormat};
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -40,7 +40,8 @@ fn default_frequency() -> f64 {
 
 pub struct Source852 {
     path: PathBuf,
-    data: Vec<u8>,
+    /// The file and its number of shots, when the graph starts.
+    data: Option<(Mapped, u64)>,
     cfg: Config,
 }
 
@@ -60,7 +61,7 @@ impl Operator for Source852 {
         check::positive("ping_interval_s", c.ping_interval_s)?;
         Ok(NodeImpl::Source(Box::new(Source852 {
             path: ctx.resolve_path(&c.path),
-            data: Vec::new(),
+            data: None,
             cfg: c,
         })))
     }
@@ -91,28 +92,39 @@ impl Source for Source852 {
     /// a run error naming it, and no node has run (nothing is written).
     async fn prepare(&mut self, _: &StopSignal) -> Result<(), OpError> {
         let name = self.path.display().to_string();
-        self.data = read_file(&self.path).map_err(|e| OpError::new(e.to_string()))?;
-        let mut reader =
-            Reader852::new(&name, &self.data).map_err(|e| OpError::new(e.to_string()))?;
-        if reader.next().is_none() {
+        let data = read_file(&self.path).map_err(|e| OpError::new(e.to_string()))?;
+        // A first pass counts the shots; they are read again, one at a time, when the graph
+        // runs.
+        let mut reader = Reader852::new(&name, &data).map_err(|e| OpError::new(e.to_string()))?;
+        let mut shots = 0u64;
+        while reader.next().is_some() {
+            data.release_before(reader.offset());
+            shots += 1;
+        }
+        if shots == 0 {
             return Err(OpError::new(format!("{name}: no readable shot")));
         }
+        self.data = Some((data, shots));
         Ok(())
     }
 
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let name = self.path.display().to_string();
-        let mut reader =
-            Reader852::new(&name, &self.data).map_err(|e| OpError::new(e.to_string()))?;
-        let shots: Vec<Shot> = reader.by_ref().collect();
-        for w in &reader.warnings {
-            tracing::warn!(node = %ctx.node, "{w}; the shots before it are kept");
-        }
+        let Some((data, shots)) = self.data.take() else {
+            return Err(OpError::new(
+                "source.imagenex852 run before it was prepared",
+            ));
+        };
+        let mut reader = Reader852::new(&name, &data).map_err(|e| OpError::new(e.to_string()))?;
         let step = (self.cfg.ping_interval_s * 1e9) as i64;
         let mut last: Option<Timestamp> = None;
         let mut restamped = 0u64;
-        ctx.set_length(shots.len() as u64);
-        for (i, shot) in shots.iter().enumerate() {
+        ctx.set_length(shots);
+        data.rewind();
+        let mut i = 0;
+        while let Some(shot) = reader.next() {
+            data.release_before(reader.offset());
+            let shot = &shot;
             let t = match shot.time {
                 Some(t) => t,
                 None => {
@@ -125,13 +137,13 @@ impl Source for Source852 {
                 break;
             }
             ctx.out
-                .send(
-                    &ECHO,
-                    t,
-                    echo_ping(shot, i as u64, t, self.cfg.frequency_hz),
-                )
+                .send(&ECHO, t, echo_ping(shot, i, t, self.cfg.frequency_hz))
                 .await;
             ctx.advance(1);
+            i += 1;
+        }
+        for w in &reader.warnings {
+            tracing::warn!(node = %ctx.node, "{w}; the shots before it are kept");
         }
         if restamped > 0 {
             tracing::warn!(

@@ -6,9 +6,9 @@
 //! echo pings. SL2 times count milliseconds from the start of the log, so pings carry that
 //! relative time. A truncated last frame is not emitted (the reader warns with its offset).
 
-use super::common::{NavFrame, Origin, FEET_TO_M, KNOTS_TO_M_S};
-use crate::formats::read_file;
+use super::common::{NavFrame, Origin, PlausibleTimes, FEET_TO_M, KNOTS_TO_M_S};
 use crate::formats::sl2::{channel_name, frequency_hz, Sl2Frame, Sl2Reader};
+use crate::formats::{read_file, Mapped};
 use crate::msg::{EchoPing, NavState, SampleFormat, SidescanGeometry, SidescanPing};
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -45,7 +45,8 @@ fn default_sound_speed() -> f64 {
 
 pub struct Sl2Source {
     path: PathBuf,
-    data: Vec<u8>,
+    /// The file and what a first pass over it found, when the graph starts.
+    data: Option<(Mapped, Pass)>,
     cfg: Config,
     sensor: Arc<SidescanGeometry>,
 }
@@ -67,7 +68,7 @@ impl Operator for Sl2Source {
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         let path = ctx.resolve_path(&c.path);
-        let data = Vec::new();
+        let data = None;
         NavFrame::new(c.origin)?;
         c.geometry.check("geometry")?;
         let sensor = Arc::new(c.geometry.clone());
@@ -119,30 +120,48 @@ impl Sl2Source {
     }
 }
 
+/// What the first pass over a log found.
+struct Pass {
+    span: PlausibleTimes,
+    frames: u64,
+    /// Frames whose time is outside the span.
+    off: u64,
+}
+
 #[async_trait]
 impl Source for Sl2Source {
     /// Reads the file before the graph starts: one that cannot be read, or holds no record, is
     /// a run error naming it, and no node has run (nothing is written).
     async fn prepare(&mut self, _: &StopSignal) -> Result<(), OpError> {
         let name = self.path.display().to_string();
-        self.data = read_file(&self.path).map_err(|e| OpError::new(e.to_string()))?;
-        let mut reader =
-            Sl2Reader::new(&name, &self.data).map_err(|e| OpError::new(e.to_string()))?;
-        if reader.next().is_none() {
-            return Err(OpError::new(format!("{name}: no readable frame")));
+        let data = read_file(&self.path).map_err(|e| OpError::new(e.to_string()))?;
+        let reader = Sl2Reader::new(&name, &data).map_err(|e| OpError::new(e.to_string()))?;
+        // The first pass keeps the times only: the frames are read again, one at a time.
+        let mut reader = reader;
+        let mut times = Vec::new();
+        while let Some(f) = reader.next() {
+            data.release_before(reader.offset());
+            times.push(time(&f));
         }
+        let Some(span) = PlausibleTimes::of(times.clone()) else {
+            return Err(OpError::new(format!("{name}: no readable frame")));
+        };
+        let pass = Pass {
+            span,
+            frames: times.len() as u64,
+            off: span.outside(&times),
+        };
+        self.data = Some((data, pass));
         Ok(())
     }
 
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let name = self.path.display().to_string();
-        let mut reader =
-            Sl2Reader::new(&name, &self.data).map_err(|e| OpError::new(e.to_string()))?;
-        let mut frames: Vec<Sl2Frame> = reader.by_ref().collect();
-        for w in &reader.warnings {
-            tracing::warn!(node = %ctx.node, "{w}; the frames before it are kept");
-        }
-        let off = super::common::drop_implausible_times(&mut frames, time);
+        let Some((data, pass)) = self.data.take() else {
+            return Err(OpError::new("source.sl2 run before it was prepared"));
+        };
+        let mut reader = Sl2Reader::new(&name, &data).map_err(|e| OpError::new(e.to_string()))?;
+        let off = pass.off;
         if off > 0 {
             tracing::warn!(node = %ctx.node, "{name}: dropped {off} frame(s) whose time lies more than {} days from the log's median", super::common::MAX_FROM_MEDIAN_S / 86_400);
         }
@@ -150,8 +169,13 @@ impl Source for Sl2Source {
         let mut left: Option<Sl2Frame> = None;
         let mut unpaired = 0u64;
         let mut truncated = 0u64;
-        ctx.set_length(frames.len() as u64);
-        for f in frames {
+        ctx.set_length(pass.frames - off);
+        data.rewind();
+        while let Some(f) = reader.next() {
+            data.release_before(reader.offset());
+            if !pass.span.holds(time(&f)) {
+                continue;
+            }
             if f.truncated {
                 truncated += 1;
                 continue;
@@ -209,6 +233,9 @@ impl Source for Sl2Source {
         }
         if left.is_some() {
             unpaired += 1;
+        }
+        for w in &reader.warnings {
+            tracing::warn!(node = %ctx.node, "{w}; the frames before it are kept");
         }
         frame.warn_rejected(&ctx.node, &name);
         if unpaired > 0 || truncated > 0 {

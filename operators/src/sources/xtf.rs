@@ -6,7 +6,7 @@
 
 use super::common::{interpolate, interpolate_angle, NavFrame, Origin, KNOTS_TO_M_S};
 use crate::formats::xtf::{ChannelRole, XtfPing, XtfReader, XtfRecord};
-use crate::formats::{read_file, FormatError};
+use crate::formats::{read_file, FormatError, Mapped};
 use crate::msg::{NavState, SampleFormat, SidescanGeometry, SidescanPing};
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -38,8 +38,8 @@ pub struct XtfSource {
     path: PathBuf,
     origin: Origin,
     sensor: Arc<SidescanGeometry>,
-    /// The file's pings, read when the graph starts.
-    conv: Option<Converted>,
+    /// The file and its index, read when the graph starts.
+    file: Option<(Mapped, Index)>,
 }
 
 const PINGS: Out<SidescanPing> = Out::new("pings", "side-scan pings (port and starboard channels)");
@@ -62,7 +62,7 @@ impl Operator for XtfSource {
             path: ctx.resolve_path(&c.path),
             origin: c.origin,
             sensor: Arc::new(c.geometry),
-            conv: None,
+            file: None,
         })))
     }
 }
@@ -89,23 +89,38 @@ pub struct Converted {
     pub warnings: Vec<crate::formats::ReadWarning>,
 }
 
-/// Reads every ping of an XTF file held in memory into [`SidescanPing`]s of the side-scan
-/// geometry `sensor`.
-pub fn convert(
-    name: &str,
-    data: &[u8],
-    origin: Origin,
-    sensor: Arc<SidescanGeometry>,
-) -> Result<Converted, FormatError> {
-    let reader = XtfReader::new(name, data)?;
+/// What a first pass over an XTF file finds: the navigation and attitude series (from their
+/// own packets) and the span of plausible ping times. The pings themselves are read in a
+/// second pass ([`Pings`]), one at a time.
+pub struct Index {
+    latlon: bool,
+    series: Series,
+    span: Option<super::common::PlausibleTimes>,
+    /// Pings with a time, and those of them outside the plausible span.
+    timed: u64,
+    off: u64,
+    pub skipped_packets: u64,
+}
+
+impl Index {
+    /// The pings that will be emitted, at most (those with a plausible time).
+    pub fn pings(&self) -> u64 {
+        self.timed - self.off
+    }
+}
+
+/// The first pass: see [`Index`]. `release` is told the offset reached after each record
+/// (see [`Mapped::release_before`]).
+pub fn index(name: &str, data: &[u8], release: &dyn Fn(usize)) -> Result<Index, FormatError> {
+    let mut reader = XtfReader::new(name, data)?;
     let latlon = reader.header.nav_units == 3;
     let mut series = Series::default();
-    let mut pings = Vec::new();
+    let mut times = Vec::new();
     let mut skipped = 0;
-    let mut reader = reader;
-    for rec in reader.by_ref() {
+    while let Some(rec) = reader.next() {
+        release(reader.offset());
         match rec {
-            XtfRecord::Sonar(p) => pings.push(p),
+            XtfRecord::Sonar(p) => times.extend(p.time),
             XtfRecord::Position(p) => {
                 if let (Some(t), true) = (p.time, latlon && (p.x != 0.0 || p.y != 0.0)) {
                     series.lat.push((t, p.y));
@@ -131,52 +146,136 @@ pub fn convert(
     ] {
         s.sort_by_key(|(t, _)| *t);
     }
-    let mut frame = NavFrame::new(origin).map_err(|e| FormatError::new(name, 0, e.to_string()))?;
-    let mut out = Converted {
-        pings: Vec::with_capacity(pings.len()),
-        without_nav: 0,
-        without_time: 0,
-        without_sides: 0,
+    let span = super::common::PlausibleTimes::of(times.clone());
+    Ok(Index {
+        latlon,
+        series,
+        off: span.map_or(0, |s| s.outside(&times)),
+        timed: times.len() as u64,
+        span,
         skipped_packets: skipped,
-        rejected_fixes: 0,
-        warnings: reader.warnings.clone(),
-    };
-    for p in pings {
-        let Some(time) = p.time else {
-            out.without_time += 1;
-            continue;
-        };
-        let nav = nav_for(&p, time, latlon, &series, &mut frame);
-        if nav.is_none() {
-            out.without_nav += 1;
-        }
-        match sides(&p) {
-            Some((port, stbd, bytes, range, freq)) => {
-                let n = port.len().max(stbd.len()).max(1);
-                out.pings.push(SidescanPing {
-                    time,
-                    ping_number: p.ping_number as u64,
-                    port,
-                    starboard: stbd,
-                    bin_size_m: range / n as f64,
-                    range_m: range,
-                    sample_format: if bytes == 1 {
-                        SampleFormat::U8
-                    } else {
-                        SampleFormat::U16
-                    },
-                    frequency_hz: freq,
-                    sound_speed_m_s: 2.0 * p.sound_velocity_half_m_s,
-                    nav,
-                    sensor: sensor.clone(),
-                })
+    })
+}
+
+/// The second pass: the pings of an XTF file as [`SidescanPing`]s of the geometry `sensor`,
+/// one at a time, counting those that cannot be placed.
+pub struct Pings<'a> {
+    reader: XtfReader<'a>,
+    index: &'a Index,
+    frame: NavFrame,
+    sensor: Arc<SidescanGeometry>,
+    pub without_nav: u64,
+    /// Pings without a time, or with one outside the log's plausible span.
+    pub without_time: u64,
+    pub without_sides: u64,
+}
+
+impl<'a> Pings<'a> {
+    pub fn new(
+        name: &str,
+        data: &'a [u8],
+        index: &'a Index,
+        origin: Origin,
+        sensor: Arc<SidescanGeometry>,
+    ) -> Result<Self, FormatError> {
+        Ok(Pings {
+            reader: XtfReader::new(name, data)?,
+            index,
+            frame: NavFrame::new(origin).map_err(|e| FormatError::new(name, 0, e.to_string()))?,
+            sensor,
+            without_nav: 0,
+            without_time: 0,
+            without_sides: 0,
+        })
+    }
+
+    /// The byte offset reached in the file.
+    pub fn offset(&self) -> usize {
+        self.reader.offset()
+    }
+
+    /// Faults met in the file (the pings before each are kept).
+    pub fn warnings(&self) -> &[crate::formats::ReadWarning] {
+        &self.reader.warnings
+    }
+
+    /// Position fixes dropped as impossible (see [`NavFrame::state`]).
+    pub fn rejected_fixes(&self) -> u64 {
+        self.frame.rejected
+    }
+}
+
+impl Iterator for Pings<'_> {
+    type Item = SidescanPing;
+
+    fn next(&mut self) -> Option<SidescanPing> {
+        loop {
+            let XtfRecord::Sonar(p) = self.reader.next()? else {
+                continue;
+            };
+            let time = match (p.time, self.index.span) {
+                (Some(t), Some(span)) if span.holds(t) => t,
+                _ => {
+                    self.without_time += 1;
+                    continue;
+                }
+            };
+            let nav = nav_for(
+                &p,
+                time,
+                self.index.latlon,
+                &self.index.series,
+                &mut self.frame,
+            );
+            if nav.is_none() {
+                self.without_nav += 1;
             }
-            None => out.without_sides += 1,
+            let Some((port, stbd, bytes, range, freq)) = sides(&p) else {
+                self.without_sides += 1;
+                continue;
+            };
+            let n = port.len().max(stbd.len()).max(1);
+            return Some(SidescanPing {
+                time,
+                ping_number: p.ping_number as u64,
+                port,
+                starboard: stbd,
+                bin_size_m: range / n as f64,
+                range_m: range,
+                sample_format: if bytes == 1 {
+                    SampleFormat::U8
+                } else {
+                    SampleFormat::U16
+                },
+                frequency_hz: freq,
+                sound_speed_m_s: 2.0 * p.sound_velocity_half_m_s,
+                nav,
+                sensor: self.sensor.clone(),
+            });
         }
     }
-    out.rejected_fixes = frame.rejected;
-    out.without_time += super::common::drop_implausible_times(&mut out.pings, |p| p.time);
-    Ok(out)
+}
+
+/// Reads every ping of an XTF file held in memory into [`SidescanPing`]s of the side-scan
+/// geometry `sensor` (both passes, the pings collected: for tests and small files).
+pub fn convert(
+    name: &str,
+    data: &[u8],
+    origin: Origin,
+    sensor: Arc<SidescanGeometry>,
+) -> Result<Converted, FormatError> {
+    let index = index(name, data, &|_| {})?;
+    let mut pings = Pings::new(name, data, &index, origin, sensor)?;
+    let collected: Vec<SidescanPing> = pings.by_ref().collect();
+    Ok(Converted {
+        pings: collected,
+        without_nav: pings.without_nav,
+        without_time: pings.without_time,
+        without_sides: pings.without_sides,
+        skipped_packets: index.skipped_packets,
+        rejected_fixes: pings.rejected_fixes(),
+        warnings: pings.warnings().to_vec(),
+    })
 }
 
 type Sides = (Vec<f32>, Vec<f32>, u16, f64, f64);
@@ -233,39 +332,34 @@ fn nav_for(
 
 #[async_trait]
 impl Source for XtfSource {
-    /// Reads the file before the graph starts: one that cannot be read, or holds no ping, is a
-    /// run error naming it, and no node has run (nothing is written).
+    /// Reads the file's index before the graph starts: one that cannot be read, or holds no
+    /// ping, is a run error naming it, and no node has run (nothing is written).
     async fn prepare(&mut self, _: &StopSignal) -> Result<(), OpError> {
         let name = self.path.display().to_string();
         let data = read_file(&self.path).map_err(|e| OpError::new(e.to_string()))?;
-        let conv = convert(&name, &data, self.origin, self.sensor.clone())
+        let index = index(&name, &data, &|offset| data.release_before(offset))
             .map_err(|e| OpError::new(e.to_string()))?;
-        if conv.pings.is_empty() {
+        if index.pings() == 0 {
             return Err(OpError::new(format!("{name}: no readable side-scan ping")));
         }
-        self.conv = Some(conv);
+        self.file = Some((data, index));
         Ok(())
     }
 
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let name = self.path.display().to_string();
-        let Some(conv) = self.conv.take() else {
+        let Some((data, index)) = self.file.take() else {
             return Err(OpError::new("source.xtf run before it was prepared"));
         };
-        for w in &conv.warnings {
-            tracing::warn!(node = %ctx.node, "{w}; the pings before it are kept");
+        if index.skipped_packets > 0 {
+            tracing::info!(node = %ctx.node, "{name}: {} packet(s) of types not decoded, skipped by length", index.skipped_packets);
         }
-        if conv.skipped_packets > 0 {
-            tracing::info!(node = %ctx.node, "{name}: {} packet(s) of types not decoded, skipped by length", conv.skipped_packets);
-        }
-        if conv.without_nav > 0 {
-            tracing::warn!(node = %ctx.node, "{name}: {} ping(s) have no navigation (emitted with nav = None); {} of them had an impossible position fix (not finite, |lat| > 90, lon outside [-180, 360], or a jump faster than {} m/s)", conv.without_nav, conv.rejected_fixes, super::common::MAX_SPEED_M_S);
-        }
-        if conv.without_time > 0 || conv.without_sides > 0 {
-            tracing::warn!(node = %ctx.node, "{name}: dropped {} ping(s) with an invalid time and {} without both port and starboard channels", conv.without_time, conv.without_sides);
-        }
-        ctx.set_length(conv.pings.len() as u64);
-        for ping in conv.pings {
+        let mut pings = Pings::new(&name, &data, &index, self.origin, self.sensor.clone())
+            .map_err(|e| OpError::new(e.to_string()))?;
+        ctx.set_length(index.pings());
+        data.rewind();
+        while let Some(ping) = pings.next() {
+            data.release_before(pings.offset());
             if !ctx.pace(ping.time).await {
                 break;
             }
@@ -274,6 +368,15 @@ impl Source for XtfSource {
             }
             ctx.out.send(&PINGS, ping.time, ping).await;
             ctx.advance(1);
+        }
+        for w in pings.warnings() {
+            tracing::warn!(node = %ctx.node, "{w}; the pings before it are kept");
+        }
+        if pings.without_nav > 0 {
+            tracing::warn!(node = %ctx.node, "{name}: {} ping(s) have no navigation (emitted with nav = None); {} of them had an impossible position fix (not finite, |lat| > 90, lon outside [-180, 360], or a jump faster than {} m/s)", pings.without_nav, pings.rejected_fixes(), super::common::MAX_SPEED_M_S);
+        }
+        if pings.without_time > 0 || pings.without_sides > 0 {
+            tracing::warn!(node = %ctx.node, "{name}: dropped {} ping(s) with an invalid time and {} without both port and starboard channels", pings.without_time, pings.without_sides);
         }
         Ok(())
     }
