@@ -106,15 +106,16 @@ pub fn load_plan_on(
 }
 
 /// Validates a graph and, when it declares hosts, every host's part of it with its bridges.
-/// Returns a one-line summary.
+/// Returns a one-line summary and the warnings of the whole graph.
 pub fn check_deployment(
     path: &Path,
     overrides: &[String],
     registry: &Registry,
     sources: &mut SourceMap,
-) -> Result<String, Vec<Diagnostic>> {
+) -> Result<(String, Vec<Diagnostic>), Vec<Diagnostic>> {
     let plan = load_plan(path, overrides, None, registry, sources)?;
     let mut summary = format!("{} nodes, {} edges", plan.nodes.len(), plan.edges.len());
+    let warnings = plan.warnings.clone();
     drop(plan);
     let hosts: Vec<String> = graph::load_graph(path, overrides, sources)?
         .hosts
@@ -136,5 +137,5 @@ pub fn check_deployment(
             part.nodes.len()
         );
     }
-    Ok(summary)
+    Ok((summary, warnings))
 }

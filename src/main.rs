@@ -227,10 +227,16 @@ fn load(
     host: Option<&str>,
 ) -> Result<rt::Plan, ExitCode> {
     let mut sources = SourceMap::new();
-    sonarflow::load_plan_on(path, set, record, host, registry, &mut sources).map_err(|diags| {
-        print_diagnostics(&diags, &sources);
-        ExitCode::from(2)
-    })
+    let plan = sonarflow::load_plan_on(path, set, record, host, registry, &mut sources).map_err(
+        |diags| {
+            print_diagnostics(&diags, &sources);
+            ExitCode::from(2)
+        },
+    )?;
+    for w in &plan.warnings {
+        eprintln!("{}", w.render(&sources));
+    }
+    Ok(plan)
 }
 
 fn run(
@@ -322,7 +328,12 @@ fn check(registry: &Registry, graphs: &[PathBuf], set: &[String]) -> ExitCode {
     for path in graphs {
         let mut sources = SourceMap::new();
         match sonarflow::check_deployment(path, set, registry, &mut sources) {
-            Ok(summary) => println!("ok: {} ({summary})", path.display()),
+            Ok((summary, warnings)) => {
+                for w in &warnings {
+                    eprintln!("{}", w.render(&sources));
+                }
+                println!("ok: {} ({summary})", path.display());
+            }
             Err(diags) => {
                 bad += 1;
                 print_diagnostics(&diags, &sources);

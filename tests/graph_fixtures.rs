@@ -30,7 +30,7 @@ fn render(path: &Path) -> Result<usize, String> {
     let registry = sonarflow::registry();
     let mut sources = SourceMap::new();
     match sonarflow::check_deployment(path, &[], &registry, &mut sources) {
-        Ok(summary) => Ok(summary.len()),
+        Ok((summary, _)) => Ok(summary.len()),
         Err(diags) => Err(diags
             .iter()
             .map(|d| d.render(&sources))
@@ -299,4 +299,33 @@ fn a_long_chain_checks_and_a_duplicate_in_it_is_found() {
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A time-ordered merge of two paths from one source, one through a node that holds
+/// messages back, is valid but warned about, at the merging node's line and column; the same
+/// graph with `merge = "arrival"` on that node is not.
+#[test]
+fn a_merge_waiting_for_a_held_back_path_is_warned_about() {
+    let path = Path::new("tests/graphs/valid/held_back_merge.toml");
+    let registry = sonarflow::registry();
+    let mut sources = SourceMap::new();
+    let (_, warnings) = sonarflow::check_deployment(path, &[], &registry, &mut sources).unwrap();
+    assert_eq!(warnings.len(), 1);
+    let text = warnings[0].render(&sources);
+    assert!(
+        text.starts_with(
+            "warning[held-back-merge]: `both` merges in time order `map.maps` and `sim.nav`"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("held_back_merge.toml:13:8"), "{text}");
+    assert!(
+        text.contains("`map` (sss.map) holds back a batch of swaths"),
+        "{text}"
+    );
+    let arrival = ["both.merge=\"arrival\"".to_string()];
+    let mut sources = SourceMap::new();
+    let (_, warnings) =
+        sonarflow::check_deployment(path, &arrival, &registry, &mut sources).unwrap();
+    assert!(warnings.is_empty(), "{}", warnings[0].render(&sources));
 }

@@ -328,6 +328,7 @@ impl Operator for Batch {
     const NAME: &'static str = "test.batch";
     const SUMMARY: &'static str = "holds n messages, then sends them";
     const KIND: Kind = Kind::Transform;
+    const HOLDS_BACK: Option<&'static str> = Some("`n` messages");
     type Config = BatchConfig;
     fn inputs() -> Vec<PortSpec> {
         vec![TICKS_IN.spec()]

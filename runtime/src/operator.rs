@@ -208,6 +208,12 @@ pub trait Operator: Sized {
         Vec::new()
     }
 
+    /// What the operator holds back before it sends (a batch, a window), for `check`: a node
+    /// that merges in time order two paths from one source, one through such a node, waits for
+    /// it while the other path queues up (see `graph::validate`'s hold-back warning). None: it
+    /// sends as it receives.
+    const HOLDS_BACK: Option<&'static str> = None;
+
     /// Checks the configuration and builds the node. Errors here stop the graph before it runs
     /// and point at the key they name ([`crate::check`] has the common checks).
     fn build(config: Self::Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError>;
@@ -237,6 +243,8 @@ pub struct OperatorSpec {
     pub kind: Kind,
     pub inputs: Vec<PortSpec>,
     pub outputs: Vec<PortSpec>,
+    /// See [`Operator::HOLDS_BACK`].
+    pub holds_back: Option<&'static str>,
     pub schema: fn() -> schemars::Schema,
     pub build: BuildFn,
 }
@@ -418,6 +426,7 @@ impl Registry {
             kind: O::KIND,
             inputs: O::inputs(),
             outputs: O::outputs(),
+            holds_back: O::HOLDS_BACK,
             schema: || schemars::schema_for!(O::Config),
             build: build_erased::<O>,
         };

@@ -40,6 +40,7 @@ impl Operator for MapOp {
     const SUMMARY: &'static str =
         "Probabilistic seabed maps (eq. 2-8, Algorithm 1) of overlapping batches of swaths";
     const KIND: Kind = Kind::Transform;
+    const HOLDS_BACK: Option<&'static str> = Some("a batch of swaths (`batch_size`)");
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {

@@ -103,6 +103,7 @@ impl Operator for NavSmooth {
     const SUMMARY: &'static str =
         "Smooths the pings' coarse navigation (straight-line fit over a time window)";
     const KIND: Kind = Kind::Transform;
+    const HOLDS_BACK: Option<&'static str> = Some("the pings of half a window (`window_s`)");
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {

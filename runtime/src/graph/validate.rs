@@ -45,6 +45,8 @@ pub struct Plan {
     pub clock: ClockMode,
     pub nodes: Vec<PlannedNode>,
     pub edges: Vec<PlannedEdge>,
+    /// What `check` should say although the graph is valid.
+    pub warnings: Vec<Diagnostic>,
 }
 
 impl Plan {
@@ -83,7 +85,8 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
     if !diags.is_empty() {
         return Err(diags);
     }
-    let nodes = def
+    let id_spans: Vec<_> = def.nodes.iter().map(|n| n.id_span.clone()).collect();
+    let nodes: Vec<PlannedNode> = def
         .nodes
         .into_iter()
         .zip(specs)
@@ -104,13 +107,90 @@ pub fn plan(def: GraphDef, registry: &Registry) -> Result<Plan, Vec<Diagnostic>>
             })
         })
         .collect();
+    let warnings = held_back_merges(&id_spans, &nodes, &wiring.edges);
     Ok(Plan {
         name: def.name,
         description: def.description,
         clock: def.clock,
         nodes,
         edges: wiring.edges,
+        warnings,
     })
+}
+
+/// Warns where a node merges in time order two paths from one source, and one of them passes
+/// a node that holds messages back ([`crate::Operator::HOLDS_BACK`]): while the merge waits for
+/// the held-back path, the other path's messages queue up. The engine lets them spill past the
+/// queue's capacity (up to [`crate::channel::MAX_OVERFLOW`] per edge, counted), so this runs;
+/// a hold-back longer than that ends the run as a deadlock. Graphs of more than 10 000 edges
+/// are not searched (the search is quadratic at worst).
+fn held_back_merges(
+    id_spans: &[super::diagnostic::Span],
+    nodes: &[PlannedNode],
+    edges: &[PlannedEdge],
+) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    if edges.len() > 10_000 || !nodes.iter().any(|n| n.spec.holds_back.is_some()) {
+        return out;
+    }
+    let mut into: Vec<Vec<&PlannedEdge>> = vec![Vec::new(); nodes.len()];
+    for e in edges.iter().filter(|e| !e.feedback) {
+        into[e.to.0].push(e);
+    }
+    // The nodes a node's messages come from, itself included.
+    let upstream = |start: usize| {
+        let mut seen = vec![false; nodes.len()];
+        let mut stack = vec![start];
+        seen[start] = true;
+        while let Some(n) = stack.pop() {
+            for e in &into[n] {
+                if !std::mem::replace(&mut seen[e.from.0], true) {
+                    stack.push(e.from.0);
+                }
+            }
+        }
+        seen
+    };
+    for (m, node) in nodes.iter().enumerate() {
+        if node.merge != Merge::Time || into[m].len() < 2 {
+            continue;
+        }
+        let ups: Vec<Vec<bool>> = into[m].iter().map(|e| upstream(e.from.0)).collect();
+        let found = (0..ups.len())
+            .flat_map(|i| (0..ups.len()).map(move |j| (i, j)))
+            .find_map(|(i, j)| {
+                let (a, b) = (&ups[i], &ups[j]);
+                let source = (0..nodes.len()).find(|&n| a[n] && b[n])?;
+                let holder = (0..nodes.len())
+                    .find(|&n| a[n] && !b[n] && nodes[n].spec.holds_back.is_some())?;
+                Some((i, j, source, holder))
+            });
+        let Some((i, j, source, holder)) = found else {
+            continue;
+        };
+        let name = |e: &PlannedEdge| {
+            let f = &nodes[e.from.0];
+            format!("{}.{}", f.id, f.outputs[e.from.1].name)
+        };
+        let (held, other) = (into[m][i], into[m][j]);
+        let what = nodes[holder].spec.holds_back.unwrap_or("messages");
+        out.push(
+            Diagnostic::warning(
+                "held-back-merge",
+                format!(
+                    "`{}` merges in time order `{}` and `{}`, two paths from `{}`; `{}` ({}) holds back {what} on the first",
+                    node.id, name(held), name(other), nodes[source].id, nodes[holder].id, nodes[holder].spec.name
+                ),
+            )
+            .label(id_spans[m].clone(), "this node waits for the held-back path")
+            .help(format!(
+                "while it waits, `{}`'s messages queue up past the edge's capacity (up to {} per edge, counted as `spilled`); a longer hold-back ends the run as a deadlock. If time order is not needed here, `merge = \"arrival\"`",
+                name(other),
+                crate::channel::MAX_OVERFLOW
+            )),
+        );
+    }
+    out
 }
 
 type Specs = Vec<Option<Arc<OperatorSpec>>>;
