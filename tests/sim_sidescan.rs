@@ -324,3 +324,40 @@ fn an_evaluation_without_ground_truth_warns() {
     assert!(err.contains("no ground-truth landmark arrived"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The landmark files are written as results arrive: a run killed part way (SIGKILL, as a
+/// crash or a pulled power lead would end it) leaves a CSV with the rows found so far and a
+/// GeoJSON that is a whole FeatureCollection. Before, both were written at the end only.
+#[test]
+fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
+    use std::os::unix::process::ExitStatusExt;
+    let out = std::env::temp_dir().join(format!("sonarflow-killed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(["run", "graphs/sss_landmarks.toml", "--quiet", "--set"])
+        .arg(format!("vars.out=\"{}\"", out.display()))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let csv = out.join("landmarks.csv");
+    let t0 = std::time::Instant::now();
+    // Two landmark rows (and the header) are enough; the survey has about 24 landmarks.
+    while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < 3 {
+        assert!(t0.elapsed().as_secs() < 120, "no landmark rows in {}", csv.display());
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the run ended ({status}) before its landmarks were seen");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.signal(), Some(9), "the run was not killed part way: {status}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("id,time_utc,class,"), "{text}");
+    // The GeoJSON is rewritten whole (a temporary file renamed over it): it always parses.
+    let geojson = std::fs::read_to_string(out.join("landmarks.geojson")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&geojson).unwrap();
+    assert_eq!(v["type"], "FeatureCollection");
+    assert!(v["features"].as_array().is_some());
+}

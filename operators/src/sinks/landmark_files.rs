@@ -45,18 +45,72 @@ pub fn geojson(landmarks: &[(String, Landmark)]) -> serde_json::Value {
     serde_json::json!({"type": "FeatureCollection", "features": features})
 }
 
+/// Writes as results arrive, so a run that ends early (a crash, a lost vehicle) leaves what
+/// was found: the CSV gets each list's rows when it comes (flushed), and the GeoJSON, which
+/// is only valid whole, is rewritten (to a temporary file, then renamed over the old one) at
+/// most once a second and at the end.
 pub struct LandmarkFile {
     path: PathBuf,
     csv: bool,
     all: Vec<(String, Landmark)>,
+    /// The CSV, open from the start.
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    /// When the GeoJSON was last written, and whether landmarks came since.
+    written: Option<std::time::Instant>,
+    dirty: bool,
 }
+
+const CSV_HEADER: &str = "id,time_utc,class,lat_deg,lon_deg,north_m,east_m,height_m,extent_m,area_m2,observing_swaths\n";
+
+/// At most one GeoJSON rewrite per this long.
+const GEOJSON_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
 
 fn build(c: Config, ctx: &BuildContext, csv: bool) -> Result<NodeImpl, ConfigError> {
     Ok(NodeImpl::Process(Box::new(LandmarkFile {
         path: ctx.resolve_path(&c.path),
         csv,
         all: Vec::new(),
+        out: None,
+        written: None,
+        dirty: false,
     })))
+}
+
+fn csv_row(t: &str, l: &Landmark) -> String {
+    format!(
+        "{},{},{},{:.8},{:.8},{:.3},{:.3},{:.3},{:.3},{:.3},{}\n",
+        l.id,
+        t,
+        class(l.class),
+        l.lat_deg,
+        l.lon_deg,
+        l.north_m,
+        l.east_m,
+        l.height_m,
+        l.extent_m,
+        l.area_m2,
+        l.observing_swaths
+    )
+}
+
+impl LandmarkFile {
+    fn write_geojson(&mut self) -> Result<(), OpError> {
+        let text = serde_json::to_string_pretty(&geojson(&self.all))
+            .map_err(|e| OpError::new(e.to_string()))?;
+        let mut tmp = self.path.clone().into_os_string();
+        tmp.push(".part");
+        let tmp = PathBuf::from(tmp);
+        super::write_file(&tmp, text)?;
+        std::fs::rename(&tmp, &self.path)
+            .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", self.path.display())))?;
+        self.written = Some(std::time::Instant::now());
+        self.dirty = false;
+        Ok(())
+    }
+
+    fn csv_err(&self, e: std::io::Error) -> OpError {
+        OpError::new(format!("cannot write `{}`: {e}", self.path.display()))
+    }
 }
 
 pub struct GeoJsonSink;
@@ -94,41 +148,47 @@ impl Operator for CsvSink {
 impl Process for LandmarkFile {
     /// A bad output path fails the run before the survey, not after it.
     async fn on_start(&mut self, _: &NodeInfo) -> Result<(), OpError> {
-        super::check_writable(&self.path)
+        super::check_writable(&self.path)?;
+        if self.csv {
+            use std::io::Write;
+            let file = std::fs::File::create(&self.path).map_err(|e| self.csv_err(e))?;
+            let mut out = std::io::BufWriter::new(file);
+            out.write_all(CSV_HEADER.as_bytes())
+                .and_then(|_| out.flush())
+                .map_err(|e| self.csv_err(e))?;
+            self.out = Some(out);
+        } else {
+            self.write_geojson()?;
+        }
+        Ok(())
     }
 
     async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
         let list = msg.get(&LANDMARKS)?;
         let t = crate::formats::time::iso8601(list.time);
+        if let Some(out) = &mut self.out {
+            use std::io::Write;
+            let rows: String = list.landmarks.iter().map(|l| csv_row(&t, l)).collect();
+            let written = out.write_all(rows.as_bytes()).and_then(|_| out.flush());
+            return written.map_err(|e| self.csv_err(e));
+        }
         self.all
             .extend(list.landmarks.iter().map(|l| (t.clone(), l.clone())));
+        self.dirty = true;
+        if self.written.is_none_or(|w| w.elapsed() >= GEOJSON_EVERY) {
+            self.write_geojson()?;
+        }
         Ok(())
     }
 
     async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
-        let text = if self.csv {
-            let mut s = String::from("id,time_utc,class,lat_deg,lon_deg,north_m,east_m,height_m,extent_m,area_m2,observing_swaths\n");
-            for (t, l) in &self.all {
-                s.push_str(&format!(
-                    "{},{},{},{:.8},{:.8},{:.3},{:.3},{:.3},{:.3},{:.3},{}\n",
-                    l.id,
-                    t,
-                    class(l.class),
-                    l.lat_deg,
-                    l.lon_deg,
-                    l.north_m,
-                    l.east_m,
-                    l.height_m,
-                    l.extent_m,
-                    l.area_m2,
-                    l.observing_swaths
-                ));
-            }
-            s
-        } else {
-            serde_json::to_string_pretty(&geojson(&self.all))
-                .map_err(|e| OpError::new(e.to_string()))?
-        };
-        super::write_file(&self.path, text)
+        if let Some(mut out) = self.out.take() {
+            use std::io::Write;
+            return out.flush().map_err(|e| self.csv_err(e));
+        }
+        if self.dirty {
+            self.write_geojson()?;
+        }
+        Ok(())
     }
 }
