@@ -150,6 +150,21 @@ impl<'a> SonReader<'a> {
         self.offset
     }
 
+    /// The ping at `offset` (one this reader returned before, by its [`SonPing::offset`]).
+    pub fn ping_at(&self, offset: usize) -> Option<SonPing> {
+        if offset >= self.data.len() {
+            return None;
+        }
+        let mut again = SonReader {
+            name: self.name.clone(),
+            data: self.data,
+            offset,
+            done: false,
+            warnings: Vec::new(),
+        };
+        again.parse(offset).ok().map(|(p, _)| p)
+    }
+
     fn warn(&mut self, offset: usize, message: String) {
         self.warnings
             .push(ReadWarning::at(&self.name, offset, message));

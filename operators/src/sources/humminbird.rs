@@ -10,7 +10,7 @@
 
 use super::common::{NavFrame, Origin};
 use crate::formats::humminbird::{Recording, SonPing, SonReader};
-use crate::formats::read_file;
+use crate::formats::{read_file, Mapped};
 use crate::msg::{EchoPing, NavState, SampleFormat, SidescanGeometry, SidescanPing};
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -56,8 +56,10 @@ pub struct HumminbirdSource {
     node: String,
     cfg: Config,
     sensor: Arc<SidescanGeometry>,
-    /// The recording's pings in time order, read when the graph starts.
+    /// The recording's pings in time order, without their samples, and its SON files, read
+    /// when the graph starts (see [`HumminbirdSource::events`]).
     events: Vec<Event>,
+    files: Vec<(u32, Mapped)>,
 }
 
 const SIDESCAN: Out<SidescanPing> = Out::new("sidescan", "B002 port + B003 starboard");
@@ -89,36 +91,51 @@ impl Operator for HumminbirdSource {
             cfg: c,
             sensor,
             events: Vec::new(),
+            files: Vec::new(),
         })))
     }
 }
 
+/// A ping to emit, its samples left in the file: a side-scan ping with the offsets of its
+/// port (B002) and starboard (B003) pings, or an echo ping with its beam and offset.
 enum Event {
-    Side(SidescanPing),
-    Echo(EchoPing),
+    Side(SidescanPing, [u64; 2]),
+    Echo(EchoPing, u32, u64),
 }
 
 impl Event {
     fn time(&self) -> Timestamp {
         match self {
-            Event::Side(p) => p.time,
-            Event::Echo(p) => p.time,
+            Event::Side(p, _) => p.time,
+            Event::Echo(p, ..) => p.time,
         }
     }
 }
 
-fn read_beam(rec: &Recording, beam: u32) -> Result<(Vec<SonPing>, Vec<String>), OpError> {
+/// The pings of one beam without their samples (read again when the graph runs), each with
+/// its number of samples; the beam's file joins `files`; and the faults found in it.
+fn read_beam(
+    rec: &Recording,
+    beam: u32,
+    files: &mut Vec<(u32, Mapped)>,
+) -> Result<(Vec<(SonPing, usize)>, Vec<String>), OpError> {
     let Some(path) = rec.beam_path(beam) else {
         return Ok((Vec::new(), Vec::new()));
     };
     let data = read_file(path).map_err(|e| OpError::new(e.to_string()))?;
     let name = path.display().to_string();
     let mut reader = SonReader::new(&name, &data).map_err(|e| OpError::new(e.to_string()))?;
-    let pings: Vec<SonPing> = reader.by_ref().collect();
-    Ok((
-        pings,
-        reader.warnings.iter().map(|w| w.to_string()).collect(),
-    ))
+    let mut pings = Vec::new();
+    while let Some(mut p) = reader.next() {
+        data.release_before(reader.offset());
+        let n = std::mem::take(&mut p.samples).len();
+        pings.push((p, n));
+    }
+    let warnings = reader.warnings.iter().map(|w| w.to_string()).collect();
+    drop(reader);
+    data.rewind();
+    files.push((beam, data));
+    Ok((pings, warnings))
 }
 
 /// How far apart in time a port and a starboard ping may be to form one swath, ms: the two
@@ -128,10 +145,8 @@ const PAIR_MS: u32 = 200;
 /// Port and starboard pings paired by time (both lists are in time order): each pair the
 /// nearest in time of each other, within [`PAIR_MS`]; and how many of either had no partner. A ping lost on one side (a corrupt stretch of
 /// its file) then costs its own pair only, not every pair after it.
-fn pair_by_time<'a>(
-    port: &'a [SonPing],
-    stbd: &'a [SonPing],
-) -> (Vec<(&'a SonPing, &'a SonPing)>, usize) {
+/// The pairs are given as indices into the two lists.
+fn pair_by_time(port: &[SonPing], stbd: &[SonPing]) -> (Vec<(usize, usize)>, usize) {
     let (mut i, mut j) = (0, 0);
     let (mut pairs, mut unpaired) = (Vec::new(), 0);
     let gap = |a: &SonPing, b: &SonPing| a.time_ms.abs_diff(b.time_ms);
@@ -145,7 +160,7 @@ fn pair_by_time<'a>(
         } else if stbd.get(j + 1).is_some_and(|t| gap(p, t) < d) {
             (j, unpaired) = (j + 1, unpaired + 1);
         } else if d <= PAIR_MS {
-            pairs.push((p, s));
+            pairs.push((i, j));
             (i, j) = (i + 1, j + 1);
         } else if p.time_ms < s.time_ms {
             (i, unpaired) = (i + 1, unpaired + 1);
@@ -173,13 +188,22 @@ impl HumminbirdSource {
         Some(nav)
     }
 
-    fn events(&self, rec: &Recording, node: &str) -> Result<Vec<Event>, OpError> {
+    /// The first pass: every ping's header (its samples are read when the graph runs), the
+    /// side-scan pings paired by time, navigation, plausible times, in time order.
+    fn events(
+        &self,
+        rec: &Recording,
+        node: &str,
+        files: &mut Vec<(u32, Mapped)>,
+    ) -> Result<Vec<Event>, OpError> {
         let dat = &rec.dat;
         let res = self.cfg.sample_resolution_m;
         let mut frame = NavFrame::new(self.cfg.origin).map_err(|e| OpError::new(e.to_string()))?;
         let mut events = Vec::new();
-        let (port, w2) = read_beam(rec, 2)?;
-        let (stbd, w3) = read_beam(rec, 3)?;
+        let (port, w2) = read_beam(rec, 2, files)?;
+        let (stbd, w3) = read_beam(rec, 3, files)?;
+        let (port, port_n): (Vec<SonPing>, Vec<usize>) = port.into_iter().unzip();
+        let (stbd, stbd_n): (Vec<SonPing>, Vec<usize>) = stbd.into_iter().unzip();
         for w in w2.iter().chain(&w3) {
             tracing::warn!(node, "{w}");
         }
@@ -192,14 +216,15 @@ impl HumminbirdSource {
                 stbd.len(),
             );
         }
-        for (p, s) in pairs {
+        for (i, j) in pairs {
+            let (p, s) = (&port[i], &stbd[j]);
             let t = p.time(dat);
-            let n = p.samples.len().max(s.samples.len());
-            events.push(Event::Side(SidescanPing {
+            let n = port_n[i].max(stbd_n[j]);
+            let ping = SidescanPing {
                 time: t,
                 ping_number: p.record as u64,
-                port: p.samples.iter().map(|&v| v as f32).collect(),
-                starboard: s.samples.iter().map(|&v| v as f32).collect(),
+                port: Vec::new(),
+                starboard: Vec::new(),
                 bin_size_m: res,
                 range_m: res * n as f64,
                 sample_format: SampleFormat::U8,
@@ -207,28 +232,30 @@ impl HumminbirdSource {
                 sound_speed_m_s: self.cfg.sound_speed_m_s,
                 nav: self.nav(&mut frame, p, t),
                 sensor: self.sensor.clone(),
-            }));
+            };
+            events.push(Event::Side(ping, [p.offset, s.offset]));
         }
         for beam in [0, 1] {
-            let (pings, warnings) = read_beam(rec, beam)?;
+            let (pings, warnings) = read_beam(rec, beam, files)?;
             for w in warnings {
                 tracing::warn!(node, "{w}");
             }
-            for p in pings {
+            for (p, n) in pings {
                 let t = p.time(dat);
-                events.push(Event::Echo(EchoPing {
+                let ping = EchoPing {
                     time: t,
                     ping_number: p.record as u64,
                     channel: format!("B{beam:03}"),
-                    range_m: res * p.samples.len() as f64,
-                    samples: p.samples.iter().map(|&v| v as f32).collect(),
+                    range_m: res * n as f64,
+                    samples: Vec::new(),
                     bin_size_m: res,
                     sample_format: SampleFormat::U8,
                     frequency_hz: p.frequency_hz as f64,
                     sound_speed_m_s: self.cfg.sound_speed_m_s,
                     depth_m: Some(p.depth_m),
                     nav: self.nav(&mut frame, &p, t),
-                }));
+                };
+                events.push(Event::Echo(ping, beam, p.offset));
             }
         }
         let name = rec.dat_path.display().to_string();
@@ -248,8 +275,10 @@ impl Source for HumminbirdSource {
     /// a run error naming it, and no node has run (nothing is written).
     async fn prepare(&mut self, _: &StopSignal) -> Result<(), OpError> {
         let rec = Recording::open(&self.path).map_err(|e| OpError::new(e.to_string()))?;
-        self.events = self.events(&rec, &self.node)?;
-        if !self.events.iter().any(|e| matches!(e, Event::Side(_))) {
+        let mut files = Vec::new();
+        self.events = self.events(&rec, &self.node, &mut files)?;
+        self.files = files;
+        if !self.events.iter().any(|e| matches!(e, Event::Side(..))) {
             return Err(OpError::new(format!(
                 "{}: no readable side-scan ping",
                 self.path.display()
@@ -258,21 +287,42 @@ impl Source for HumminbirdSource {
         Ok(())
     }
 
+    /// The second pass: each ping's samples read from its file as it goes out.
     async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
         let events = std::mem::take(&mut self.events);
+        let files = std::mem::take(&mut self.files);
+        let mut readers = Vec::new();
+        for (beam, data) in &files {
+            let reader = SonReader::new("", data).map_err(|e| OpError::new(e.to_string()))?;
+            readers.push((*beam, data, reader));
+        }
+        // A ping's samples, as f32, from beam `beam` at `offset` (read before, so readable).
+        let samples = |beam: u32, offset: u64| -> Vec<f32> {
+            let Some((_, data, reader)) = readers.iter().find(|(b, ..)| *b == beam) else {
+                return Vec::new();
+            };
+            let ping = reader.ping_at(offset as usize);
+            data.release_before(offset as usize);
+            ping.map_or_else(Vec::new, |p| p.samples.iter().map(|&v| v as f32).collect())
+        };
         ctx.set_length(events.len() as u64);
         for e in events {
             if !ctx.pace(e.time()).await {
                 break;
             }
             match e {
-                Event::Side(p) => {
+                Event::Side(mut p, [port, stbd]) => {
+                    p.port = samples(2, port);
+                    p.starboard = samples(3, stbd);
                     if let Some(nav) = &p.nav {
                         ctx.out.send(&NAV, p.time, nav.clone()).await;
                     }
                     ctx.out.send(&SIDESCAN, p.time, p).await;
                 }
-                Event::Echo(p) => ctx.out.send(&ECHO, p.time, p).await,
+                Event::Echo(mut p, beam, offset) => {
+                    p.samples = samples(beam, offset);
+                    ctx.out.send(&ECHO, p.time, p).await;
+                }
             }
             ctx.advance(1);
         }
@@ -307,7 +357,9 @@ mod tests {
         let port: Vec<SonPing> = [0, 100, 200, 300, 400].map(ping).into();
         let stbd: Vec<SonPing> = [2, 102, 302, 402, 502].map(ping).into();
         let (pairs, unpaired) = pair_by_time(&port, &stbd);
-        let times: Vec<(u32, u32)> = pairs.iter().map(|(p, s)| (p.time_ms, s.time_ms)).collect();
+        let times: Vec<(u32, u32)> = (pairs.iter())
+            .map(|&(p, s)| (port[p].time_ms, stbd[s].time_ms))
+            .collect();
         // Port 200 has no starboard ping of its own (302 is port 300's); starboard 502 none.
         assert_eq!(times, [(0, 2), (100, 102), (300, 302), (400, 402)]);
         assert_eq!(unpaired, 2);
