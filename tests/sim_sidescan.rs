@@ -325,9 +325,10 @@ fn an_evaluation_without_ground_truth_warns() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The landmark files are written as results arrive: a run killed part way (SIGKILL, as a
-/// crash or a pulled power lead would end it) leaves a CSV with the rows found so far and a
-/// GeoJSON that is a whole FeatureCollection. Before, both were written at the end only.
+/// The landmark files and the per-batch map images are written as results arrive: a run
+/// killed part way (SIGKILL, as a crash or a pulled power lead would end it) leaves a CSV with
+/// the rows found so far, a GeoJSON that is a whole FeatureCollection and the first batches'
+/// images. Before, all were written at the end only.
 #[test]
 fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
     use std::os::unix::process::ExitStatusExt;
@@ -360,4 +361,7 @@ fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
     let v: serde_json::Value = serde_json::from_str(&geojson).unwrap();
     assert_eq!(v["type"], "FeatureCollection");
     assert!(v["features"].as_array().is_some());
+    // The first batch's map image was written when its map came, not at the end.
+    let first = image::open(out.join("map_000.png")).expect("map_000.png written part way");
+    assert!(first.width() > 100 && first.height() > 100);
 }

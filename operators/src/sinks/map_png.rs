@@ -1,4 +1,4 @@
-//! `sink.png`: map images, one per batch and a mosaic of all at the end.
+//! `sink.png`: map images, one per batch (written as each map comes) and a mosaic of all at the end.
 //!
 //! Grey levels span `low`..`high` of the normalised reflectance (0.6..1.4 by default: 1 is the
 //! seabed's mean); unobserved cells are dark blue. Landmarks, when connected, are drawn as
@@ -72,6 +72,20 @@ impl Canvas {
     }
 
     pub fn render(&self, low: f64, high: f64, landmarks: &[&LandmarkList]) -> RgbImage {
+        let mut img = self.render_map(low, high);
+        self.geometry().draw(&mut img, landmarks);
+        img
+    }
+
+    fn geometry(&self) -> Placed {
+        Placed {
+            origin_north_m: self.origin_north_m,
+            origin_east_m: self.origin_east_m,
+            resolution_m: self.resolution_m,
+        }
+    }
+
+    fn render_map(&self, low: f64, high: f64) -> RgbImage {
         let mut img = RgbImage::new(self.cols.max(1) as u32, self.rows.max(1) as u32);
         for r in 0..self.rows {
             for c in 0..self.cols {
@@ -85,6 +99,21 @@ impl Canvas {
                 img.put_pixel(c as u32, r as u32, px);
             }
         }
+        img
+    }
+}
+
+/// Where an image lies: the north-west corner of its first cell and its cell size.
+#[derive(Clone, Copy, Debug)]
+struct Placed {
+    origin_north_m: f64,
+    origin_east_m: f64,
+    resolution_m: f64,
+}
+
+impl Placed {
+    /// Draws the landmarks (circles of their extent) and then the scale bar over an image.
+    fn draw(&self, img: &mut RgbImage, landmarks: &[&LandmarkList]) {
         for list in landmarks {
             for l in &list.landmarks {
                 let color = match l.class {
@@ -118,8 +147,27 @@ impl Canvas {
                 img.put_pixel(x, y, Rgb([255, 255, 255]));
             }
         }
-        img
     }
+
+    /// Whether any of these landmarks' circles reaches into an image of `rows` × `cols`.
+    fn touches(&self, rows: usize, cols: usize, landmarks: &[LandmarkList]) -> bool {
+        landmarks.iter().flat_map(|l| &l.landmarks).any(|l| {
+            let cr = (self.origin_north_m - l.north_m) / self.resolution_m;
+            let cc = (l.east_m - self.origin_east_m) / self.resolution_m;
+            let rad = (l.extent_m / 2.0 / self.resolution_m).max(4.0) + 5.0;
+            cr + rad >= 0.0 && cc + rad >= 0.0 && cr - rad < rows as f64 && cc - rad < cols as f64
+        })
+    }
+}
+
+/// A per-batch image written when its map came: where it is, and how many landmark lists
+/// were drawn on it then.
+struct Written {
+    file: PathBuf,
+    placed: Placed,
+    rows: usize,
+    cols: usize,
+    lists: usize,
 }
 
 /// All maps on one grid, built as they arrive (memory bounded by the mosaic, not by the
@@ -222,8 +270,9 @@ pub struct MapPng {
     base: PathBuf,
     low: f64,
     high: f64,
-    /// The maps, kept for the per-batch images (landmarks of later batches are drawn on them).
-    maps: Vec<SonarMap>,
+    /// The per-batch images written so far (landmarks that come later are drawn on them at
+    /// the end).
+    written: Vec<Written>,
     mosaic_canvas: Mosaic,
     landmarks: Vec<LandmarkList>,
 }
@@ -267,7 +316,7 @@ impl Operator for MapPng {
             base: ctx.base_dir.clone(),
             low: c.low,
             high: c.high,
-            maps: Vec::new(),
+            written: Vec::new(),
             mosaic_canvas: Mosaic::new(c.max_mosaic_cells),
             landmarks: Vec::new(),
         })))
@@ -296,8 +345,21 @@ impl Process for MapPng {
             if self.mosaic.is_some() {
                 self.mosaic_canvas.add(&map);
             }
-            if self.path.is_some() {
-                self.maps.push((*map).clone());
+            if let Some(pattern) = &self.path {
+                // Written now, with the landmarks so far; those of later batches that fall on
+                // it are drawn over it at the end.
+                let file = (self.base)
+                    .join(pattern.replace("{batch}", &format!("{:03}", map.batch)));
+                let lists: Vec<&LandmarkList> = self.landmarks.iter().collect();
+                let canvas = Canvas::from_map(&map);
+                save(canvas.render(self.low, self.high, &lists), &file)?;
+                self.written.push(Written {
+                    file,
+                    placed: canvas.geometry(),
+                    rows: map.rows,
+                    cols: map.cols,
+                    lists: lists.len(),
+                });
             }
         } else {
             self.landmarks.push((*msg.get(&LANDMARKS)?).clone());
@@ -308,16 +370,18 @@ impl Process for MapPng {
     async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
         // Landmarks are drawn on every image they fall in (they arrive after their map).
         let lists: Vec<&LandmarkList> = self.landmarks.iter().collect();
-        if let Some(pattern) = &self.path {
-            for m in &self.maps {
-                let file = self
-                    .base
-                    .join(pattern.replace("{batch}", &format!("{:03}", m.batch)));
-                save(
-                    Canvas::from_map(m).render(self.low, self.high, &lists),
-                    &file,
-                )?;
+        for w in &self.written {
+            let later = &self.landmarks[w.lists..];
+            if !w.placed.touches(w.rows, w.cols, later) {
+                continue;
             }
+            // The image as written, with the later landmarks (and the scale bar) drawn over
+            // it: the same pixels as drawing them all at once.
+            let mut img = image::open(&w.file)
+                .map_err(|e| OpError::new(format!("cannot read back `{}`: {e}", w.file.display())))?
+                .into_rgb8();
+            w.placed.draw(&mut img, &lists[w.lists..]);
+            save(img, &w.file)?;
         }
         if let (Some(file), Some(canvas)) = (&self.mosaic, self.mosaic_canvas.canvas()) {
             save(canvas.render(self.low, self.high, &lists), file)?;
