@@ -112,13 +112,16 @@ impl Event {
     }
 }
 
+/// A ping without its samples, and how many it has.
+type Header = (SonPing, usize);
+
 /// The pings of one beam without their samples (read again when the graph runs), each with
 /// its number of samples; the beam's file joins `files`; and the faults found in it.
 fn read_beam(
     rec: &Recording,
     beam: u32,
     files: &mut Vec<(u32, Mapped)>,
-) -> Result<(Vec<(SonPing, usize)>, Vec<String>), OpError> {
+) -> Result<(Vec<Header>, Vec<String>), OpError> {
     let Some(path) = rec.beam_path(beam) else {
         return Ok((Vec::new(), Vec::new()));
     };
