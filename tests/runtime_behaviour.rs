@@ -1009,3 +1009,31 @@ fn on_idle_comes_before_every_wait_and_before_the_end() {
     let most = s.items.iter().map(|i| i.0).max().unwrap_or(0);
     assert!(most > 1, "never more than one message between waits");
 }
+
+/// A time-ordered merge of a stream 11.6 days ahead (a clock jump) with a live, paced one
+/// holds the stream ahead back until the live one catches up. That is not a deadlock (the
+/// live input moves), and the run completes; but it does not wait without saying why: after
+/// 5 s the watchdog names the waiting producer, the merge and the input it waits for.
+#[test]
+fn a_merge_held_back_by_a_clock_jump_says_why_it_waits() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args([
+            "run",
+            "tests/graphs/valid/clock_jump_merge.toml",
+            "--metrics-json",
+        ])
+        .arg(std::env::temp_dir().join(format!("sonarflow-jump-{}.json", std::process::id())))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("`ahead` has waited 5 s for room on `ahead.out -> both.in`"),
+        "{err}"
+    );
+    assert!(
+        err.contains("waits for `both.in` (from `live.out`)"),
+        "{err}"
+    );
+    assert!(!err.contains("deadlock"), "{err}");
+}

@@ -345,7 +345,11 @@ fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
     let t0 = std::time::Instant::now();
     // Two landmark rows (and the header) are enough; the survey has about 24 landmarks.
     while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < 3 {
-        assert!(t0.elapsed().as_secs() < 120, "no landmark rows in {}", csv.display());
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no landmark rows in {}",
+            csv.display()
+        );
         if let Some(status) = child.try_wait().unwrap() {
             panic!("the run ended ({status}) before its landmarks were seen");
         }
@@ -353,7 +357,11 @@ fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
     }
     child.kill().unwrap();
     let status = child.wait().unwrap();
-    assert_eq!(status.signal(), Some(9), "the run was not killed part way: {status}");
+    assert_eq!(
+        status.signal(),
+        Some(9),
+        "the run was not killed part way: {status}"
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.starts_with("id,time_utc,class,"), "{text}");
     // The GeoJSON is rewritten whole (a temporary file renamed over it): it always parses.

@@ -196,6 +196,7 @@ impl Watched {
     pub async fn watch(self) -> String {
         let mut last: Option<(Vec<bool>, Vec<Wait>, Vec<u64>)> = None;
         let mut since = tokio::time::Instant::now();
+        let mut long = LongWaits::default();
         loop {
             tokio::time::sleep(EVERY).await;
             let waits = self.waits();
@@ -204,6 +205,7 @@ impl Watched {
                 .iter()
                 .map(|(_, w)| w.wakes.load(Relaxed))
                 .collect();
+            long.look(&self, &waits);
             let stuck = self.stuck(&waits);
             if !stuck.iter().any(|&s| s) {
                 last = None;
@@ -224,6 +226,69 @@ impl Watched {
             if since.elapsed() >= STALL_AFTER {
                 return self.describe(&waits, &stuck);
             }
+        }
+    }
+}
+
+/// How long a producer may wait for room on an edge into a time-ordered merge that waits on
+/// another input, before the watchdog says so (once per edge).
+pub const LONG_WAIT: Duration = Duration::from_secs(5);
+
+/// Producers held back for long by a merge that waits on another input: not a deadlock (the
+/// other input moves), but a stream stopped for as long as that input takes to catch up with
+/// a time far ahead, such as a clock jump in a log.
+#[derive(Default)]
+struct LongWaits {
+    /// Per node: the edge it waits on, since when, and the edge's depth then (a queue the
+    /// consumer takes from changes it).
+    waiting: std::collections::HashMap<usize, (usize, tokio::time::Instant, (usize, usize))>,
+    told: std::collections::HashSet<usize>,
+}
+
+impl LongWaits {
+    fn look(&mut self, w: &Watched, waits: &[Wait]) {
+        for (n, wait) in waits.iter().enumerate() {
+            // Waiting for room on an edge into a merge that waits on another input.
+            let held = match *wait {
+                Wait::Room(e) => match waits[w.edges[e].to_node] {
+                    Wait::Inputs(mask) if mask & ANY_INPUT == 0 => Some((e, mask)),
+                    _ => None,
+                },
+                _ => None,
+            };
+            let Some((e, mask)) = held else {
+                self.waiting.remove(&n);
+                continue;
+            };
+            let edge = &w.edges[e];
+            let depth = edge.probe.depth();
+            let entry = self
+                .waiting
+                .entry(n)
+                .or_insert((e, tokio::time::Instant::now(), depth));
+            if entry.0 != e || entry.2 != depth {
+                *entry = (e, tokio::time::Instant::now(), depth);
+                continue;
+            }
+            if entry.1.elapsed() < LONG_WAIT || self.told.contains(&e) {
+                continue;
+            }
+            self.told.insert(e);
+            let waited: Vec<String> = (w.waited_edges(edge.to_node, mask).iter())
+                .map(|&x| format!("`{}` (from `{}`)", w.edges[x].to, w.edges[x].from))
+                .collect();
+            let (queued, spilled) = edge.probe.depth();
+            tracing::warn!(
+                "`{}` has waited {:.0} s for room on `{} -> {}` ({queued} queued, {spilled} spilled): `{}`'s time-ordered merge holds its message and waits for {} to reach its time. A time far ahead on `{}` (a clock jump in a log) holds it back until the other input catches up; `merge = \"arrival\"` on `{}` takes messages as they come",
+                w.nodes[n].0,
+                entry.1.elapsed().as_secs_f64(),
+                edge.from,
+                edge.to,
+                w.nodes[edge.to_node].0,
+                waited.join(", "),
+                edge.from,
+                w.nodes[edge.to_node].0
+            );
         }
     }
 }

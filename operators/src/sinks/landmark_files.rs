@@ -60,7 +60,8 @@ pub struct LandmarkFile {
     dirty: bool,
 }
 
-const CSV_HEADER: &str = "id,time_utc,class,lat_deg,lon_deg,north_m,east_m,height_m,extent_m,area_m2,observing_swaths\n";
+const CSV_HEADER: &str =
+    "id,time_utc,class,lat_deg,lon_deg,north_m,east_m,height_m,extent_m,area_m2,observing_swaths\n";
 
 /// At most one GeoJSON rewrite per this long.
 const GEOJSON_EVERY: std::time::Duration = std::time::Duration::from_secs(1);

@@ -348,8 +348,8 @@ impl Process for MapPng {
             if let Some(pattern) = &self.path {
                 // Written now, with the landmarks so far; those of later batches that fall on
                 // it are drawn over it at the end.
-                let file = (self.base)
-                    .join(pattern.replace("{batch}", &format!("{:03}", map.batch)));
+                let file =
+                    (self.base).join(pattern.replace("{batch}", &format!("{:03}", map.batch)));
                 let lists: Vec<&LandmarkList> = self.landmarks.iter().collect();
                 let canvas = Canvas::from_map(&map);
                 save(canvas.render(self.low, self.high, &lists), &file)?;
