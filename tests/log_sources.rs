@@ -317,6 +317,8 @@ fn a_huge_log_replays_in_flat_memory() {
     assert!(out.status.success(), "{stderr}");
     // The zeros after the pings are a fault of the file, reported with its offset.
     assert!(stderr.contains("byte 201"), "{stderr}");
+    // Logs to a pipe are plain text: no colour codes.
+    assert!(!stderr.contains('\u{1b}'), "{stderr}");
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
     assert_eq!(common::node_metric(&m, "sink", "messages_in"), pings as u64);
