@@ -602,28 +602,8 @@ fn a_panicking_operator_stops_the_graph_and_is_named() {
 /// still by time, and the metrics say how far it spilled.
 #[test]
 fn a_merge_of_two_paths_of_one_source_does_not_deadlock() {
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let report = run_text(
-            r#"
-            [nodes.src]
-            operator = "util.tick"
-            rate = "max"
-            count = 5000
-            [nodes.held]
-            operator = "test.batch"
-            n = 50
-            inputs.in = "src.out"
-            [nodes.sink]
-            operator = "test.record"
-            key = "two-paths"
-            inputs.in = ["src.out", "held.out"]
-            "#,
-        );
-        let _ = tx.send(report);
-    });
-    let report = rx
-        .recv_timeout(Duration::from_secs(60))
+    let sink = "operator = \"test.record\"\nkey = \"two-paths\"";
+    let report = two_paths(5000, 50, sink, Duration::from_secs(60))
         .expect("the merge of two paths of one source deadlocked");
     assert!(report.ok(), "{}", report.table());
     let s = seen("two-paths");
@@ -652,27 +632,8 @@ fn a_merge_of_two_paths_of_one_source_does_not_deadlock() {
 /// keeps what was counted.
 #[test]
 fn a_deadlock_the_spill_cannot_absorb_ends_the_run_with_a_diagnostic() {
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let report = run_text(
-            r#"
-            [nodes.src]
-            operator = "util.tick"
-            rate = "max"
-            count = 150000
-            [nodes.held]
-            operator = "test.batch"
-            n = 120000
-            inputs.in = "src.out"
-            [nodes.sink]
-            operator = "util.null"
-            inputs.in = ["src.out", "held.out"]
-            "#,
-        );
-        let _ = tx.send(report);
-    });
-    let report = rx
-        .recv_timeout(Duration::from_secs(120))
+    let sink = "operator = \"util.null\"";
+    let report = two_paths(150_000, 120_000, sink, Duration::from_secs(120))
         .expect("the deadlock was not detected");
     assert!(!report.ok());
     let d = report
@@ -693,11 +654,24 @@ fn a_deadlock_the_spill_cannot_absorb_ends_the_run_with_a_diagnostic() {
     // What was counted is reported: the spilled messages and those the held path took.
     let direct = report.edge("sink.in").unwrap();
     assert_eq!(direct.peak_overflow, 100_000, "{}", report.table());
-    assert!(
-        report.edges.iter().all(|e| e.sent > 0),
-        "{}",
-        report.table()
+    // The held path took more than the overflow holds, and (short of its 120 000) sent none.
+    let held = report.edge("held.in").unwrap();
+    assert!(held.sent > 100_000, "{}", report.table());
+}
+
+/// Runs `count` ticks into `sink` (its operator lines), directly and through a `test.batch`
+/// of `held` messages, on a thread of its own; None if the run has not ended within `limit`.
+fn two_paths(count: u64, held: u64, sink: &str, limit: Duration) -> Option<RunReport> {
+    let text = format!(
+        "[nodes.src]\noperator = \"util.tick\"\nrate = \"max\"\ncount = {count}\n\
+         [nodes.held]\noperator = \"test.batch\"\nn = {held}\ninputs.in = \"src.out\"\n\
+         [nodes.sink]\n{sink}\ninputs.in = [\"src.out\", \"held.out\"]\n"
     );
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(run_text(&text));
+    });
+    rx.recv_timeout(limit).ok()
 }
 
 /// A first stop (Ctrl-C) drains; a node that cannot drain keeps the run going until the

@@ -392,6 +392,54 @@ impl ZenohSubscribe {
     }
 }
 
+impl ZenohSubscribe {
+    /// A change of the producer's liveliness: whether it is alive now. Its loss fails the node
+    /// (`on_lost = "exit"`) or is waited out.
+    fn liveliness(
+        &self,
+        event: &Sample,
+        alive: bool,
+        stream: &mut Stream,
+    ) -> Result<bool, OpError> {
+        match event.kind() {
+            ::zenoh::sample::SampleKind::Put => {
+                if !alive {
+                    tracing::info!("{}: link up", self.from);
+                }
+                Ok(true)
+            }
+            ::zenoh::sample::SampleKind::Delete => {
+                // A producer that comes back is a new publisher.
+                stream.producer = None;
+                match self.link.on_lost {
+                    OnLost::Exit => Err(OpError::new(format!(
+                        "link lost: the producer of {} went away after {} message(s)",
+                        self.from, stream.received
+                    ))),
+                    OnLost::Wait => {
+                        tracing::warn!(
+                            "{}: link lost after {} message(s); waiting for it to come back",
+                            self.from,
+                            stream.received
+                        );
+                        Ok(false)
+                    }
+                }
+            }
+        }
+    }
+
+    fn warn_unseen(&self) {
+        tracing::warn!(
+            "{}: no producer seen in {} s; still waiting (is the producing host running and \
+             reachable? a stream that ended before this subscriber joined is gone unless its \
+             link has `latch`)",
+            self.from,
+            UNSEEN_AFTER.as_secs()
+        );
+    }
+}
+
 /// How long a subscriber that fetched a publisher's latch waits for the stream itself before
 /// passing the latched messages on.
 const LATCH_WAIT: std::time::Duration = std::time::Duration::from_millis(500);
@@ -461,13 +509,7 @@ impl Source for ZenohSubscribe {
                 _ = &mut unseen, if !unseen_reported => {
                     unseen_reported = true;
                     if !alive && stream.received == 0 && stream.next_seq.is_none() {
-                        tracing::warn!(
-                            "{}: no producer seen in {} s; still waiting (is the producing host \
-                             running and reachable? a stream that ended before this subscriber \
-                             joined is gone unless its link has `latch`)",
-                            self.from,
-                            UNSEEN_AFTER.as_secs()
-                        );
+                        self.warn_unseen();
                     }
                 }
                 _ = latch_ask.tick(), if ask_latch => {
@@ -529,31 +571,7 @@ impl Source for ZenohSubscribe {
                         live_open = false;
                         continue;
                     };
-                    match event.kind() {
-                        ::zenoh::sample::SampleKind::Put => {
-                            if !alive {
-                                tracing::info!("{}: link up", self.from);
-                            }
-                            alive = true;
-                        }
-                        ::zenoh::sample::SampleKind::Delete => {
-                            alive = false;
-                            // A producer that comes back is a new publisher.
-                            stream.producer = None;
-                            match self.link.on_lost {
-                                OnLost::Exit => {
-                                    return Err(OpError::new(format!(
-                                        "link lost: the producer of {} went away after {} message(s)",
-                                        self.from, stream.received
-                                    )));
-                                }
-                                OnLost::Wait => tracing::warn!(
-                                    "{}: link lost after {} message(s); waiting for it to come back",
-                                    self.from, stream.received
-                                ),
-                            }
-                        }
-                    }
+                    alive = self.liveliness(&event, alive, &mut stream)?;
                 }
                 _ = &mut stopped => break,
             }

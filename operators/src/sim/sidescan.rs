@@ -174,7 +174,7 @@ impl Default for ObjectsConfig {
 #[derive(Clone, Debug, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
-    /// Random seed: the same seed gives the same pings, bit for bit. Default 1.
+    /// Random seed: the same seed gives the same pings, bit for bit. Default 0.
     pub seed: u64,
     /// Sensor time of the first ping, seconds since the Unix epoch. Default 1717243200
     /// (2024-06-01T12:00:00Z).
