@@ -155,14 +155,7 @@ impl<'a> SonReader<'a> {
         if offset >= self.data.len() {
             return None;
         }
-        let mut again = SonReader {
-            name: self.name.clone(),
-            data: self.data,
-            offset,
-            done: false,
-            warnings: Vec::new(),
-        };
-        again.parse(offset).ok().map(|(p, _)| p)
+        self.parse(offset).ok().map(|(p, _)| p)
     }
 
     fn warn(&mut self, offset: usize, message: String) {
@@ -170,7 +163,7 @@ impl<'a> SonReader<'a> {
             .push(ReadWarning::at(&self.name, offset, message));
     }
 
-    fn parse(&mut self, at: usize) -> Result<(SonPing, usize), (usize, String)> {
+    fn parse(&self, at: usize) -> Result<(SonPing, usize), (usize, String)> {
         let b = Bytes::new(&self.data[at..]);
         if b.slice(0, 4) != Some(&PING_MAGIC[..]) {
             return Err((
