@@ -617,8 +617,10 @@ fn a_merge_of_two_paths_of_one_source_does_not_deadlock() {
     let spilled: u64 = report.edges.iter().map(|e| e.spilled).sum();
     assert!(spilled > 0, "{}", report.table());
     // Bounded by the held-back path (50) and the queues, whatever the stream's length (5000):
-    // the source cannot run further ahead of the batching node than its input queue allows.
-    // 65 to 147 measured, depending on scheduling.
+    // the source cannot run further ahead of the batching node than its input queue allows,
+    // and spilling ends as soon as the message the merge waits for arrives, not when the merge
+    // is next scheduled (before that, a loaded machine measured over 300). 63 to 65 measured,
+    // also with both cores busy.
     assert!(
         report.edges.iter().all(|e| e.peak_overflow <= 300),
         "{}",

@@ -82,9 +82,12 @@ struct Shared {
     /// holds anything, new messages go behind them, so the edge stays first in, first out.
     overflow: std::sync::Mutex<std::collections::VecDeque<Packet>>,
     overflow_len: std::sync::atomic::AtomicUsize,
-    /// Set by the consumer while its merge waits on another input and this queue holds the
-    /// message it waits to take.
-    may_spill: AtomicBool,
+    /// Set by the consumer while its merge waits on another input (shared by all its input
+    /// edges); cleared by the consumer when it takes a message, and by any producer whose
+    /// message lands in an empty queue (that message may be what the merge waits for: it is
+    /// runnable now, so spilling on while it waits to be scheduled would only grow the
+    /// overflows).
+    may_spill: Arc<AtomicBool>,
     /// The producing node's wait state (for [`crate::watchdog`]) and this edge's index in the
     /// plan.
     producer_wait: Arc<NodeWait>,
@@ -174,6 +177,8 @@ pub struct EdgeLinks {
     pub watermark: Arc<AtomicI64>,
     /// The producing node's wait state, for [`crate::watchdog`].
     pub wait: Arc<NodeWait>,
+    /// The consuming node's permission to spill (see `Shared::may_spill`).
+    pub may_spill: Arc<AtomicBool>,
     /// The edge's index in the plan (on a node's own links: unused).
     pub id: usize,
 }
@@ -229,7 +234,7 @@ pub fn edge(
         counters,
         overflow: Default::default(),
         overflow_len: Default::default(),
-        may_spill: AtomicBool::new(false),
+        may_spill: links.may_spill,
         producer_wait: links.wait,
         id: links.id,
     });
@@ -258,9 +263,14 @@ impl EdgeSender {
             self.undelivered += 1;
             return Ok(());
         }
+        // Whether this message lands at the head of an empty edge (then the consumer may be
+        // able to go on with it).
+        let mut at_head = false;
         match sh.policy {
             Policy::Block if sh.overflow_len.load(Acquire) == 0 => {
+                at_head = sh.queue.is_empty();
                 if let Err(packet) = sh.queue.push(packet) {
+                    at_head = false;
                     Self::spill(sh, packet)?;
                 }
             }
@@ -274,6 +284,9 @@ impl EdgeSender {
         self.sent += 1;
         let depth = sh.queue.len();
         self.peak = self.peak.max(depth);
+        if at_head && sh.may_spill.load(Relaxed) {
+            sh.may_spill.store(false, Release);
+        }
         // Wake the consumer on the first message of an empty queue, or whenever it is waiting
         // (it may wait on this producer's watermark). `Notify` keeps a permit if it is not
         // waiting yet.
@@ -372,11 +385,17 @@ impl EdgeReceiver {
     /// Lets the producer spill past a full queue while this consumer's merge waits on another
     /// input (`true`), or ends that (`false`).
     pub fn allow_spill(&self, allow: bool) {
+        // The flag is the consumer's, shared by its inputs: set once, each producer woken.
         self.shared.may_spill.store(allow, Release);
         if allow {
             // A producer already waiting for room may now spill.
             self.shared.space.notify_one();
         }
+    }
+
+    /// Whether the consumer's producers may spill now (a producer may have ended it).
+    pub fn spill_allowed(&self) -> bool {
+        self.shared.may_spill.load(Acquire)
     }
 
     fn pop(&self) -> Option<Packet> {

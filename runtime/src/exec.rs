@@ -107,6 +107,12 @@ impl Inputs {
         }
     }
 
+    /// Whether the messages come out in time order (one input, or a time-ordered merge): then a
+    /// message's time is itself progress.
+    fn in_time_order(&self) -> bool {
+        self.merge == Merge::Time || self.queues.len() == 1
+    }
+
     /// The time up to which every input is known to be complete while all are empty: the
     /// least watermark of the open ones (None while a message waits or nothing is open).
     fn idle_watermark(&mut self) -> Option<i64> {
@@ -206,7 +212,9 @@ impl Inputs {
     /// The merge waits on an input while others hold messages: the producers may go on past
     /// their queues' capacity, so none of them waits for this node while it waits for another.
     fn start_spilling(&mut self) {
-        if self.merge != Merge::Time || self.spilling {
+        // Still spilling unless a producer ended it (a message into an empty queue).
+        let still = self.spilling && self.queues.first().is_some_and(|q| q.rx.spill_allowed());
+        if self.merge != Merge::Time || still {
             return;
         }
         // Every queue may spill: one that is empty now may fill while the merge waits, and
@@ -482,6 +490,7 @@ fn wire(plan: &Plan) -> Wiring {
             consumer_waiting: links[e.to.0].consumer_waiting.clone(),
             watermark: links[e.from.0].watermark.clone(),
             wait: links[e.from.0].wait.clone(),
+            may_spill: links[e.to.0].may_spill.clone(),
             id: edges.len(),
         };
         let (tx, rx) = edge(e.capacity, e.policy, l, counters.clone());
@@ -567,6 +576,9 @@ fn process_task(
             let Some((edge, port, packet)) = next else {
                 break;
             };
+            if inputs.in_time_order() {
+                waiter.delivered(packet.time.0);
+            }
             received += 1;
             let msg = Received::new(packet, input_names[port], edge);
             result = p.on_message(msg, &mut out).await;
@@ -626,6 +638,12 @@ impl Waiter {
             idle,
             forwarded: i64::MIN,
         }
+    }
+
+    /// A message at `time` was delivered in time order: a watermark not past it says nothing
+    /// new and is not passed on.
+    fn delivered(&mut self, time: i64) {
+        self.forwarded = self.forwarded.max(time);
     }
 
     /// Waits for the next message (None at end of stream), passing watermarks on meanwhile.
