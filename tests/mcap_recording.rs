@@ -51,7 +51,6 @@ fn same_seed_same_bytes_other_seed_other_bytes() {
 fn messages(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
     let data = std::fs::read(path).unwrap();
     sonarflow_connectors::mcap::source::messages(&data[..])
-        .unwrap()
         .map(|m| m.unwrap())
         .map(|m| (m.channel.topic.clone(), m.log_time, m.data.into_owned()))
         .collect()
@@ -174,7 +173,7 @@ fn a_recording_cut_by_sigkill_is_readable_to_its_last_chunk() {
     );
     let mut good = 0;
     let mut last_time = 0;
-    for m in sonarflow_connectors::mcap::source::messages(&data[..]).unwrap() {
+    for m in sonarflow_connectors::mcap::source::messages(&data[..]) {
         match m {
             Ok(m) => {
                 good += 1;
@@ -327,7 +326,7 @@ fn a_flipped_bit_in_a_chunk_stops_the_replay_at_that_chunk() {
     std::fs::write(&bad, &data).unwrap();
     let mut read = 0;
     let mut fault = None;
-    for m in sonarflow_connectors::mcap::source::messages(&data[..]).unwrap() {
+    for m in sonarflow_connectors::mcap::source::messages(&data[..]) {
         match m {
             Ok(_) => read += 1,
             Err(e) => {

@@ -8,6 +8,7 @@
 //! message's sensor time in nanoseconds. Chunks are written uncompressed, each at most
 //! `chunk_size_bytes`, so a recording cut short (a killed process) keeps every complete chunk.
 
+pub mod guarded;
 pub mod inspect;
 pub mod sink;
 pub mod source;

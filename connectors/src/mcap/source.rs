@@ -76,15 +76,12 @@ const MAX_RECORD: usize = 1 << 30;
 /// size), tolerating a cut-short end; every chunk's CRC is checked, so a corrupt chunk ends
 /// the stream with an error instead of replaying bad bytes. A file that is not MCAP gives an
 /// error first.
-pub fn messages<R: std::io::Read>(
-    source: R,
-) -> Result<impl Iterator<Item = Result<mcap::Message<'static>, mcap::McapError>>, mcap::McapError>
-{
+pub fn messages<R: std::io::Read>(source: R) -> super::guarded::Messages<R> {
     let options = mcap::sans_io::LinearReaderOptions::default()
         .with_skip_end_magic(true)
         .with_validate_chunk_crcs(true)
         .with_record_length_limit(MAX_RECORD);
-    Ok(mcap::io::MessageReader::new_with_options(source, options))
+    super::guarded::Messages::new(source, options)
 }
 
 /// Opens a recording for [`messages`], buffered.
@@ -95,7 +92,7 @@ pub fn open(path: &Path) -> Result<std::io::BufReader<std::fs::File>, String> {
 }
 
 /// Reads the channels and counts of a recording (to its last complete chunk), streaming.
-pub fn scan<R: std::io::Read>(source: R) -> Result<Scan, mcap::McapError> {
+pub fn scan<R: std::io::Read>(source: R) -> Result<Scan, super::guarded::ReadError> {
     let mut s = Scan {
         channels: Vec::new(),
         counts: BTreeMap::new(),
@@ -103,7 +100,7 @@ pub fn scan<R: std::io::Read>(source: R) -> Result<Scan, mcap::McapError> {
         last_time: None,
         fault: None,
     };
-    for m in messages(source)? {
+    for m in messages(source) {
         match m {
             Ok(m) => {
                 let c = &m.channel;
@@ -309,7 +306,7 @@ impl Source for McapSource {
             by_channel.insert(ch.id, (port, r.ty));
         }
         let data = open(&self.path).map_err(OpError::new)?;
-        let stream = messages(data).map_err(|e| OpError::new(format!("{name}: {e}")))?;
+        let stream = messages(data);
         let mut replayed = 0u64;
         for m in stream {
             let m = match m {
