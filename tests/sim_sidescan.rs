@@ -373,3 +373,87 @@ fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
     let first = image::open(out.join("map_000.png")).expect("map_000.png written part way");
     assert!(first.width() > 100 && first.height() > 100);
 }
+
+/// A waterfall holds at most `max_samples` samples: a 100 s survey (1 200 pings of 2 × 1 000
+/// bins, 2.4 M samples) into a 500 000-sample waterfall keeps every fourth or eighth ping, and
+/// its image still spans the whole survey (before, every ping was held to the end).
+#[test]
+fn a_waterfall_of_a_long_log_is_bounded_and_spans_the_run() {
+    let dir = std::env::temp_dir().join(format!("sonarflow-wf-{}", std::process::id()));
+    let png = dir.join("waterfall.png");
+    let report = common::run_graph_text(&format!(
+        r#"
+        [nodes.sim]
+        operator = "source.sim.sidescan"
+        duration_s = 100.0
+        rate = "max"
+        [nodes.w]
+        operator = "sink.waterfall"
+        path = "{}"
+        max_samples = 500000
+        save_every_s = 0
+        inputs.pings = "sim.pings"
+        [nodes.rest]
+        operator = "util.null"
+        inputs.in = ["sim.nav", "sim.nav_dr", "sim.truth"]
+        "#,
+        png.display()
+    ));
+    assert!(report.ok(), "{}", report.table());
+    let pings = report.edge("w.pings").unwrap().delivered;
+    assert!(pings >= 1190, "{pings} pings");
+    let img = image::open(&png).unwrap();
+    assert_eq!(img.width(), 2000);
+    let rows = img.height() as u64;
+    assert!(rows * 2000 <= 500_000, "{rows} rows held");
+    // One row per `every` pings, every a power of two: the rows cover all pings.
+    let every = pings.div_ceil(rows);
+    assert!(every.is_power_of_two() && every >= 4, "one ping in {every}");
+    assert!(rows * every >= pings && (rows - 1) * every < pings);
+    assert!(!dir.join("waterfall.png.part").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The waterfall is rewritten while pings arrive: a run killed part way leaves a whole PNG
+/// (written to a temporary file and renamed), not nothing.
+#[test]
+fn a_waterfall_survives_a_killed_run() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = std::env::temp_dir().join(format!("sonarflow-wf-kill-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("waterfall.png");
+    let graph = dir.join("g.toml");
+    std::fs::write(
+        &graph,
+        "[nodes.sim]\noperator = \"source.sim.sidescan\"\nduration_s = 36000.0\nrate = \"max\"\n\
+         [nodes.w]\noperator = \"sink.waterfall\"\npath = \"waterfall.png\"\nsave_every_s = 0.2\n\
+         inputs.pings = \"sim.pings\"\n\
+         [nodes.rest]\noperator = \"util.null\"\ninputs.in = [\"sim.nav\", \"sim.nav_dr\", \"sim.truth\"]\n",
+    )
+    .unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(["run", "--quiet"])
+        .arg(&graph)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !png.exists() {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no waterfall written part way"
+        );
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the run ended ({status}) before its waterfall was seen");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.signal(), Some(9), "not killed part way: {status}");
+    let img = image::open(&png).expect("a whole PNG");
+    assert_eq!(img.width(), 2000);
+    assert!(img.height() > 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}

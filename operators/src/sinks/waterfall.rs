@@ -4,6 +4,12 @@
 //! on the right, nadir in the middle. Contrast: values are optionally log-compressed, then
 //! stretched between two percentiles of all samples and gamma-corrected. Invalid (NaN) bins are
 //! drawn black.
+//!
+//! Memory is bounded, not proportional to the log: past `max_samples` held samples the
+//! waterfall keeps every other row (and from then on every other ping), so a long log gives an
+//! image of the whole run at a coarser along-track step, stated in the log line. The image is
+//! rewritten (to a temporary file, then renamed) at most every `save_every_s` seconds while
+//! pings arrive, so a run that dies late leaves the waterfall up to then.
 
 use crate::msg::SidescanPing;
 use async_trait::async_trait;
@@ -36,6 +42,21 @@ pub struct Config {
     /// Keep one ping in `every` (rows). Default 1.
     #[serde(default = "default_every")]
     pub every: usize,
+    /// Most samples (bins of both sides, all rows) held for the image; past it, rows are
+    /// halved (every other one kept). At least 1000. Default 16 000 000 (64 MiB).
+    #[serde(default = "default_max_samples")]
+    pub max_samples: usize,
+    /// Seconds (wall time) between rewrites of the image while pings arrive; 0 writes only at
+    /// the end. Default 10.
+    #[serde(default = "default_save_every")]
+    pub save_every_s: f64,
+}
+
+fn default_max_samples() -> usize {
+    16_000_000
+}
+fn default_save_every() -> f64 {
+    10.0
 }
 
 fn default_low() -> f64 {
@@ -58,6 +79,8 @@ pub struct Waterfall {
     pub log: bool,
     pub gamma: f64,
     rows: Vec<(Vec<f32>, Vec<f32>)>,
+    /// Samples held in `rows`.
+    samples: usize,
 }
 
 impl Waterfall {
@@ -68,11 +91,28 @@ impl Waterfall {
             log,
             gamma,
             rows: Vec::new(),
+            samples: 0,
         }
     }
 
     pub fn push(&mut self, ping: &SidescanPing) {
+        self.samples += ping.port.len() + ping.starboard.len();
         self.rows.push((ping.port.clone(), ping.starboard.clone()));
+    }
+
+    /// Samples held.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// Keeps every other row (the first, third, ...).
+    pub fn halve(&mut self) {
+        let mut i = 0;
+        self.rows.retain(|_| {
+            i += 1;
+            i % 2 == 1
+        });
+        self.samples = self.rows.iter().map(|(p, s)| p.len() + s.len()).sum();
     }
 
     pub fn len(&self) -> usize {
@@ -110,10 +150,12 @@ impl Waterfall {
         let (lo, hi) = if values.is_empty() {
             (0.0, 1.0)
         } else {
-            values.sort_by(|a, b| a.total_cmp(b));
-            let at = |p: f64| {
-                let i = ((p / 100.0) * (values.len() - 1) as f64).round() as usize;
-                values[i.min(values.len() - 1)]
+            // The values at the percentiles' ranks, by selection (linear time; the same
+            // values a full sort would give at those ranks).
+            let n = values.len();
+            let mut at = |p: f64| {
+                let i = (((p / 100.0) * (n - 1) as f64).round() as usize).min(n - 1);
+                *values.select_nth_unstable_by(i, |a, b| a.total_cmp(b)).1
             };
             let (lo, hi) = (at(self.low_percentile), at(self.high_percentile));
             (lo, if hi > lo { hi } else { lo + 1.0 })
@@ -144,6 +186,11 @@ pub struct WaterfallSink {
     path: PathBuf,
     every: usize,
     seen: usize,
+    max_samples: usize,
+    save_every: Option<std::time::Duration>,
+    last_save: std::time::Instant,
+    /// Whether rows came since the image was last written.
+    unsaved: bool,
     waterfall: Waterfall,
 }
 
@@ -170,10 +217,17 @@ impl Operator for WaterfallSink {
         }
         check::positive("gamma", c.gamma)?;
         check::at_least("every", c.every, 1)?;
+        check::at_least("max_samples", c.max_samples, 1000)?;
+        check::in_range("save_every_s", c.save_every_s, 0.0, 86_400.0)?;
         Ok(NodeImpl::Process(Box::new(WaterfallSink {
             path: ctx.resolve_path(&c.path),
             every: c.every,
             seen: 0,
+            max_samples: c.max_samples,
+            save_every: (c.save_every_s > 0.0)
+                .then(|| std::time::Duration::from_secs_f64(c.save_every_s)),
+            last_save: std::time::Instant::now(),
+            unsaved: false,
             waterfall: Waterfall::new(c.low_percentile, c.high_percentile, c.log, c.gamma),
         })))
     }
@@ -189,23 +243,58 @@ impl Process for WaterfallSink {
     async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
         if self.seen.is_multiple_of(self.every) {
             self.waterfall.push(msg.as_ref(&PINGS)?);
+            self.unsaved = true;
+            if self.waterfall.samples() > self.max_samples {
+                self.waterfall.halve();
+                self.every *= 2;
+                // The rows kept are the pings whose number is a multiple of the new step, and
+                // so are the ones kept from now on.
+                tracing::info!(
+                    "{}: more than {} samples held; keeping one ping in {} from now on",
+                    self.path.display(),
+                    self.max_samples,
+                    self.every
+                );
+            }
         } else {
             out.discard(1);
         }
         self.seen += 1;
+        if self.unsaved
+            && self
+                .save_every
+                .is_some_and(|d| self.last_save.elapsed() >= d)
+        {
+            self.save()?;
+        }
         Ok(())
     }
 
     async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
-        super::save_png(
-            image::DynamicImage::ImageLuma8(self.waterfall.image()),
-            &self.path,
-        )?;
+        self.save()?;
         tracing::info!(
-            "wrote {} ({} pings)",
+            "wrote {} ({} rows, one ping in {})",
             self.path.display(),
-            self.waterfall.len()
+            self.waterfall.len(),
+            self.every
         );
+        Ok(())
+    }
+}
+
+impl WaterfallSink {
+    /// Writes the image so far: to a temporary file, then renamed over the last one (a reader
+    /// never sees half a PNG).
+    fn save(&mut self) -> Result<(), OpError> {
+        let mut tmp = self.path.clone().into_os_string();
+        tmp.push(".part");
+        let tmp = PathBuf::from(tmp);
+        let img = image::DynamicImage::ImageLuma8(self.waterfall.image());
+        super::save_png(img, &tmp)?;
+        std::fs::rename(&tmp, &self.path)
+            .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", self.path.display())))?;
+        self.last_save = std::time::Instant::now();
+        self.unsaved = false;
         Ok(())
     }
 }
