@@ -80,3 +80,25 @@ fn a_channel_topic_claiming_more_than_its_record_ends_the_stream() {
         "{e}"
     );
 }
+
+/// The fuzzer's second find, rebuilt: an attachment record too short for its CRC made the
+/// crate slice past its end (a panic, which ended `inspect`); now it is an error.
+#[test]
+fn an_attachment_without_room_for_its_crc_is_an_error_not_a_panic() {
+    let mut body = vec![0u8; 16];
+    body.extend_from_slice(&[0; 8]); // empty name and media type
+    body.extend_from_slice(&0u64.to_le_bytes()); // data length, then nothing
+    let mut f = file(0x01, &[0; 8]);
+    f.push(0x09);
+    f.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    f.extend_from_slice(&body);
+    let r = std::panic::catch_unwind(|| {
+        sonarflow_connectors::mcap::source::messages(&f[..]).collect::<Vec<_>>()
+    });
+    let items = r.expect("the reader panicked");
+    let e = items[0].as_ref().expect_err("accepted").to_string();
+    assert!(
+        e.contains("attachment record: `data_len and crc` claims 12 bytes, 8 left"),
+        "{e}"
+    );
+}

@@ -60,9 +60,11 @@ enum Field {
     StrMap(&'static str),
     /// `u32` byte length, then fixed-size entries (parsed without reserving: only skipped).
     IntMap,
+    /// At least this many bytes must follow (the crate slices them without checking).
+    Need(&'static str, usize),
 }
 
-use Field::{Fixed, IntMap, Str, StrMap};
+use Field::{Fixed, IntMap, Need, Str, StrMap};
 
 /// The fields up to a record's last length-prefixed one (the MCAP specification's layouts);
 /// records without strings are not checked (their parse reserves nothing from a length).
@@ -83,7 +85,17 @@ fn layout(opcode: u8) -> Option<(&'static str, &'static [Field])> {
             "chunk index",
             &[Fixed(32), IntMap, Fixed(8), Str("compression")],
         ),
-        op::ATTACHMENT => ("attachment", &[Fixed(16), Str("name"), Str("media_type")]),
+        // The crate slices the data between the data length and the 4-byte CRC at the end
+        // before it checks that both are there: a short body panicked it (fuzzing).
+        op::ATTACHMENT => (
+            "attachment",
+            &[
+                Fixed(16),
+                Str("name"),
+                Str("media_type"),
+                Need("data_len and crc", 12),
+            ],
+        ),
         op::ATTACHMENT_INDEX => (
             "attachment index",
             &[Fixed(40), Str("name"), Str("media_type")],
@@ -94,8 +106,9 @@ fn layout(opcode: u8) -> Option<(&'static str, &'static [Field])> {
     })
 }
 
-/// Checks the length fields of one record's body. A body too short for its fixed fields is
-/// left to the parser, which reports it without allocating.
+/// Checks the length fields of one record's body. A body too short for its fixed fields or
+/// strings is left to the parser, which reports it without allocating, except where the parser
+/// would slice past the end (`Need`).
 pub fn check_lengths(opcode: u8, body: &[u8]) -> Result<(), ReadError> {
     let Some((record, fields)) = layout(opcode) else {
         return Ok(());
@@ -143,8 +156,20 @@ pub fn check_lengths(opcode: u8, body: &[u8]) -> Result<(), ReadError> {
                 let Some(n) = len_at(at) else { return Ok(()) };
                 at = at.saturating_add(4).saturating_add(n as usize);
             }
+            Need(field, n) => {
+                let left = body.len().saturating_sub(at);
+                if left < n {
+                    return Err(ReadError::BadLength {
+                        record,
+                        field,
+                        claimed: n as u64,
+                        available: left,
+                    });
+                }
+            }
         }
         if at > body.len() {
+            // The parser fails on the short read before it could slice.
             return Ok(());
         }
     }
@@ -257,6 +282,25 @@ mod tests {
         let mut ok = string(b"ros1");
         ok.extend(string(b"sonarflow"));
         assert!(check_lengths(op::HEADER, &ok).is_ok());
+    }
+
+    #[test]
+    fn an_attachment_too_short_for_its_crc_is_refused() {
+        // The fuzzer's find: name and media type empty, the data length, no CRC.
+        let mut body = vec![0u8; 16];
+        body.extend(string(b""));
+        body.extend(string(b""));
+        body.extend_from_slice(&0u64.to_le_bytes());
+        let e = check_lengths(op::ATTACHMENT, &body)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`data_len and crc` claims 12 bytes, 8 left"),
+            "{e}"
+        );
+        body.extend_from_slice(&0u32.to_le_bytes());
+        assert!(check_lengths(op::ATTACHMENT, &body).is_ok());
+        assert!(mcap::parse_record(op::ATTACHMENT, &body).is_ok());
     }
 
     #[test]
