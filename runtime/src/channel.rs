@@ -53,7 +53,7 @@ pub struct EdgeCounters {
 }
 
 /// The most messages an edge's overflow holds; past it the producer waits again (and the
-/// graph is told why, see the README's deadlock section).
+/// graph is told why, see docs/graph-format.md, fan-in, and docs/reliability.md).
 pub const MAX_OVERFLOW: usize = 100_000;
 
 struct Shared {

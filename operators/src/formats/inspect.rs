@@ -1,6 +1,6 @@
 //! `sonarflow inspect`: what a user checks first about a log, as text or one JSON object.
 //!
-//! Field names are stable snake_case (documented in the README).
+//! Field names are stable snake_case (documented in docs/formats.md).
 
 use super::detect::{detect_path, Format};
 use super::time::iso8601;

@@ -16,7 +16,7 @@
 //!   ([`super::landmark_map`]); a seeded generator, so a run is reproducible.
 //!
 //! Where this departs from the textbook filter, and why (each measured on the simulator's
-//! harbour, 2000 particles, SVM-classified walls; the README has the figures):
+//! harbour, 2000 particles, SVM-classified walls; docs/pipelines/msis-fastslam.md has the figures):
 //!
 //! 1. **Motion.** eq. (3)'s pose random walk ([`Motion::RandomWalk`]) has zero mean, so the
 //!    filter can follow a vehicle moving steadily at 0.3 m/s only by selecting, at every

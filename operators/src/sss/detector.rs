@@ -13,7 +13,7 @@
 //!    so on the simulator most candidates that passed them were seabed a few per cent darker
 //!    than average (sediment patches, speckle): their darkest tenth lay at 0.73-0.90, true
 //!    shadows' at 0.03-0.11 (seed 1; one shallow hole at 0.78). Precision went from 0.22 to
-//!    the figure in the README.
+//!    the figure in docs/pipelines/sss-landmarks.md.
 //! 3. Class by the vote of the middle half of the swaths that observed it (first and last
 //!    quarters by time dropped; one more middle swath when the count is even): along each
 //!    swath's across-track line through the landmark, the profile (here sampled from the map
