@@ -29,6 +29,7 @@ pub fn bridge() -> graph::Bridge<'static> {
         publish: zenoh::PUBLISH,
         subscribe: zenoh::SUBSCRIBE,
         session_users: &[zenoh::PUBLISH, zenoh::SUBSCRIBE],
+        subscriber_link_keys: zenoh::SubscribeLinkConfig::KEYS,
     }
 }
 

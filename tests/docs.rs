@@ -357,3 +357,29 @@ fn shell_words_split_like_a_shell() {
     );
     assert_eq!(words(r"a\ b c"), ["a b", "c"]);
 }
+
+/// Every parameter of every operator has a description, and no description shows Rust's
+/// names (`super::x`, `Type::field`, doc links) to a user reading `sonarflow operators`.
+#[test]
+fn every_parameter_is_described_in_words() {
+    let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(["operators", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let ops: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut bad = Vec::new();
+    let mut n = 0;
+    for op in ops.as_array().unwrap() {
+        for p in op["parameters"].as_array().unwrap() {
+            n += 1;
+            let doc = p["doc"].as_str().unwrap_or("");
+            let rusty = doc.contains("::") || doc.contains("[`");
+            if doc.trim().is_empty() || rusty {
+                bad.push(format!("{} {}: {doc:?}", op["name"], p["name"]));
+            }
+        }
+    }
+    assert!(n > 150, "{n} parameters: the listing was not read");
+    assert!(bad.is_empty(), "\n{}", bad.join("\n"));
+}

@@ -386,6 +386,61 @@ pub struct LinkConfig {
     pub type_name: Option<String>,
 }
 
+/// The link options a subscriber takes (`link = { ... }` of `zenoh.subscribe`; on an edge
+/// between hosts, the subscribing host's share of the edge's `link` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SubscribeLinkConfig {
+    /// When the producer goes away: "exit" (default) or "wait".
+    #[serde(default)]
+    pub on_lost: OnLost,
+    /// Samples held in the receive queue. Default 256.
+    #[serde(default = "default_queue")]
+    pub queue: usize,
+    /// Ask the publisher for the messages it latched (its `latch`) before taking the stream:
+    /// any value above 0 asks. Default 0 (does not ask).
+    #[serde(default)]
+    pub latch: usize,
+    /// The message type, where the graph cannot tell it (read by the graph loader).
+    #[serde(default, rename = "type")]
+    pub type_name: Option<String>,
+}
+
+impl SubscribeLinkConfig {
+    /// Its keys, for the graph loader (which gives a subscriber only these of an edge's
+    /// link table).
+    pub const KEYS: &'static [&'static str] = &["on_lost", "queue", "latch", "type"];
+
+    /// The full link options with the publisher's at their defaults (what the endpoint checks).
+    pub fn to_link(&self) -> LinkConfig {
+        LinkConfig {
+            on_lost: self.on_lost,
+            queue: self.queue,
+            latch: self.latch,
+            type_name: self.type_name.clone(),
+            ..LinkConfig::default()
+        }
+    }
+}
+
+impl Default for SubscribeLinkConfig {
+    fn default() -> Self {
+        LinkConfig::default().subscriber()
+    }
+}
+
+impl LinkConfig {
+    /// The subscriber's share.
+    pub fn subscriber(&self) -> SubscribeLinkConfig {
+        SubscribeLinkConfig {
+            on_lost: self.on_lost,
+            queue: self.queue,
+            latch: self.latch,
+            type_name: self.type_name.clone(),
+        }
+    }
+}
+
 impl Default for LinkConfig {
     fn default() -> Self {
         LinkConfig {

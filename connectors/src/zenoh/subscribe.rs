@@ -17,7 +17,10 @@
 //! authentication, `transport.auth` in the zenoh configuration, keeps other peers out.)
 
 use super::session::{self, SessionConfig};
-use super::{batch_items, zerr, Endpoint, Header, HeaderCodec, LinkConfig, OnLost, SampleKind};
+use super::{
+    batch_items, zerr, Endpoint, Header, HeaderCodec, LinkConfig, OnLost, SampleKind,
+    SubscribeLinkConfig,
+};
 use ::zenoh::handlers::{FifoChannel, FifoChannelHandler};
 use ::zenoh::sample::Sample;
 use async_trait::async_trait;
@@ -42,9 +45,9 @@ pub struct Config {
     /// Zenoh session (on a host of a deployment: that host's table).
     #[serde(default)]
     pub session: SessionConfig,
-    /// Link options (`on_lost`, `queue`).
+    /// Link options of the receiving end.
     #[serde(default)]
-    pub link: LinkConfig,
+    pub link: SubscribeLinkConfig,
     /// The host that publishes, for messages. Default: none.
     #[serde(default)]
     pub from_host: Option<String>,
@@ -83,7 +86,7 @@ impl Operator for ZenohSubscribe {
             Some(h) => format!("`{}` from host `{h}`", c.key),
             None => format!("`{}`", c.key),
         };
-        let e = Endpoint::new(c.key, &c.type_name, c.session, c.link, ctx)?;
+        let e = Endpoint::new(c.key, &c.type_name, c.session, c.link.to_link(), ctx)?;
         Ok(NodeImpl::Source(Box::new(ZenohSubscribe {
             fingerprint: e.ty.fingerprint(),
             codec: HeaderCodec::new(&e.ty),

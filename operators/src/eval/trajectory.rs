@@ -26,12 +26,15 @@ use std::path::PathBuf;
 pub struct Config {
     /// The error summary (JSON), relative to the graph file. Required.
     pub json_path: String,
-    /// The estimate and the truth in TUM format; none when absent.
+    /// The estimate in TUM format (`time x y z qx qy qz qw`), relative to the graph file;
+    /// none when absent.
     #[serde(default)]
     pub tum_estimate_path: Option<String>,
+    /// The truth in TUM format (`time x y z qx qy qz qw`), relative to the graph file; none
+    /// when absent.
     #[serde(default)]
     pub tum_truth_path: Option<String>,
-    /// The paper's Fig. 5 as PNG (see [`super::trajectory_plot`]): both paths with the
+    /// The paper's Fig. 5 as PNG: both paths with the
     /// landmark map from the `map` input, and the error over time; none when absent.
     #[serde(default)]
     pub png_path: Option<String>,

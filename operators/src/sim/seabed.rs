@@ -52,8 +52,9 @@ pub struct Ripples {
 pub struct SeabedConfig {
     /// Depth of the seabed at the origin, metres. Default 30.
     pub depth_m: f64,
-    /// Slope: depth increase per metre north and per metre east. Default 0 and 0.01.
+    /// Depth increase per metre north (a gradient, m/m). Default 0.
     pub slope_north: f64,
+    /// Depth increase per metre east (a gradient, m/m). Default 0.01.
     pub slope_east: f64,
     /// Size of sediment patches, metres. Default 12.
     pub patch_size_m: f64,

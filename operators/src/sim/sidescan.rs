@@ -91,14 +91,17 @@ pub struct VehicleConfig {
     pub speed_m_s: f64,
     /// Altitude above the (object-free) seabed, metres. Default 10.
     pub altitude_m: f64,
-    /// Roll amplitude, degrees, and period, seconds. Default 2° over 7 s.
+    /// Roll amplitude, degrees. Default 2.
     pub roll_amplitude_deg: f64,
+    /// Roll period, seconds. Default 7.
     pub roll_period_s: f64,
-    /// Pitch amplitude, degrees, and period, seconds. Default 1° over 11 s.
+    /// Pitch amplitude, degrees. Default 1.
     pub pitch_amplitude_deg: f64,
+    /// Pitch period, seconds. Default 11.
     pub pitch_period_s: f64,
-    /// Yaw amplitude, degrees, and period, seconds. Default 1.5° over 13 s.
+    /// Yaw amplitude, degrees. Default 1.5.
     pub yaw_amplitude_deg: f64,
+    /// Yaw period, seconds. Default 13.
     pub yaw_period_s: f64,
     /// White attitude noise, degrees (1σ). Default 0.05.
     pub attitude_noise_deg: f64,
@@ -181,12 +184,15 @@ pub struct SimConfig {
     pub start_time_s: Option<f64>,
     /// Stop after this much sensor time, seconds. Default: the whole path.
     pub duration_s: Option<f64>,
-    /// Geographic anchor of the local frame. Default 63.44 N, 10.40 E.
+    /// Latitude of the local frame's origin, degrees north. Default 63.44.
     pub origin_lat_deg: Option<f64>,
+    /// Longitude of the local frame's origin, degrees east. Default 10.40.
     pub origin_lon_deg: Option<f64>,
     pub sonar: SonarConfig,
     pub vehicle: VehicleConfig,
     pub seabed: SeabedConfig,
+    /// The vehicle's path: `{ kind = "lawnmower", lines, line_length_m, line_spacing_m }` or
+    /// `{ kind = "waypoints", points = [[north_m, east_m], ...] }`. Default a lawnmower.
     pub path: PathConfig,
     pub objects: ObjectsConfig,
     pub dead_reckoning: DeadReckoningConfig,

@@ -61,8 +61,8 @@ pub struct FastSlamConfig {
     /// Acceptance of the candidate: the innovation's squared Mahalanobis distance at most
     /// this (9: 3σ). A point with no accepted landmark starts one. Default 9.
     pub gate_chi2: f64,
-    /// Along-wall spread of a point, as a fraction of the spacing to its neighbours (see
-    /// [`super::observation::observation_noise`]). Default 0.5.
+    /// Along-wall spread of a point, as a fraction of the spacing to its neighbours (a
+    /// variance along the wall's local tangent). Default 0.5.
     pub footprint_fraction: f64,
     /// The sonar's step between beams, degrees (a lone point's piece of wall). Default 6.
     pub step_deg: f64,

@@ -33,6 +33,9 @@ pub struct Bridge<'a> {
     /// Operators that talk to the transport themselves and get the host's session table as
     /// their `session` parameter unless they set one.
     pub session_users: &'a [&'a str],
+    /// The keys of an edge's `link` table that its subscriber takes (the rest are the
+    /// publisher's, and are checked there).
+    pub subscriber_link_keys: &'a [&'a str],
 }
 
 /// The name of a graph as a key-expression chunk (other characters become `_`).
@@ -176,8 +179,19 @@ impl GraphDef {
                 Spanned::new(local.name_span.clone(), "session".into()),
                 local.params.clone(),
             );
+            let subscribing = c.host != host;
             if let Some(link) = &c.link {
-                params.insert(Spanned::new(link.span(), "link".into()), link.clone());
+                let mut link = link.clone();
+                if let (true, DeValue::Table(t)) = (subscribing, link.get_mut()) {
+                    let mut kept = DeTable::new();
+                    for (k, v) in std::mem::take(t) {
+                        if bridge.subscriber_link_keys.contains(&k.get_ref().as_ref()) {
+                            kept.insert(k, v);
+                        }
+                    }
+                    *t = kept;
+                }
+                params.insert(Spanned::new(link.span(), "link".into()), link);
             }
             let node = |id, operator: &str, params, inputs| NodeDef {
                 id,
@@ -464,6 +478,7 @@ mod tests {
         publish: "test.publish",
         subscribe: "test.subscribe",
         session_users: &[],
+        subscriber_link_keys: &["queue"],
     };
 
     const GRAPH: &str = r#"

@@ -39,7 +39,7 @@ pub struct Config {
     pub count: Option<u64>,
     /// Sensor time of the first tick in replay mode, seconds. Default 0.
     pub start_s: f64,
-    /// Zero bytes carried by each tick (`Tick::pad`), 0 to 16 MiB: a load for link trials.
+    /// Zero bytes carried by each tick, 0 to 16 MiB: a load for link trials.
     /// Default 0.
     pub payload_bytes: u64,
 }
