@@ -457,3 +457,50 @@ fn a_waterfall_survives_a_killed_run() {
     assert!(img.height() > 1);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `sink.geojson` writes each landmark once, however many overlapping batches saw it: the
+/// sightings merged as `eval.landmarks` merges them (within 1.5 m), each listed in the
+/// feature's `sightings`, while the CSV keeps a row per sighting. Before, the GeoJSON had a
+/// feature per sighting (10 features for 5 landmarks on the Iver2 log).
+#[test]
+fn the_geojson_has_one_feature_per_landmark_with_its_sightings() {
+    let out = std::env::temp_dir().join(format!("sonarflow-geojson-{}", std::process::id()));
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(["run", "graphs/sss_landmarks.toml", "--quiet", "--set"])
+        .arg(format!("vars.out=\"{}\"", out.display()))
+        .args(["--set", "sim.duration_s=80"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let csv = std::fs::read_to_string(out.join("landmarks.csv")).unwrap();
+    let rows = csv.lines().count() - 1;
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("landmarks.geojson")).unwrap())
+            .unwrap();
+    let features = v["features"].as_array().unwrap();
+    let at = |f: &serde_json::Value| {
+        let p = &f["properties"];
+        (
+            p["north_m"].as_f64().unwrap(),
+            p["east_m"].as_f64().unwrap(),
+        )
+    };
+    let sightings: usize = (features.iter())
+        .map(|f| f["properties"]["sightings"].as_array().unwrap().len())
+        .sum();
+    assert_eq!(sightings, rows, "every CSV row is one feature's sighting");
+    assert!(
+        features.len() < rows,
+        "{} features for {rows} sightings",
+        features.len()
+    );
+    for (i, a) in features.iter().enumerate() {
+        for b in &features[i + 1..] {
+            let ((n1, e1), (n2, e2)) = (at(a), at(b));
+            assert!((n1 - n2).hypot(e1 - e2) >= 1.5, "two features within 1.5 m");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -84,6 +84,16 @@ fn dist(a: &Landmark, b: &Landmark) -> f64 {
     ((a.north_m - b.north_m).powi(2) + (a.east_m - b.east_m).powi(2)).sqrt()
 }
 
+/// The landmark already in `merged` that detection `d` repeats: the first within `merge_m`
+/// (how the evaluation and `sink.geojson` merge the sightings of overlapping batches).
+pub fn repeated<'a>(
+    merged: impl IntoIterator<Item = &'a Landmark>,
+    d: &Landmark,
+    merge_m: f64,
+) -> Option<usize> {
+    merged.into_iter().position(|m| dist(m, d) < merge_m)
+}
+
 /// Merges repeated detections, then matches them to the truth.
 pub fn evaluate(
     truth: &[Landmark],
@@ -93,7 +103,7 @@ pub fn evaluate(
 ) -> LandmarkEvaluation {
     let mut merged: Vec<Landmark> = Vec::new();
     for d in detections {
-        match merged.iter_mut().find(|m| dist(m, d) < merge_m) {
+        match repeated(&merged, d, merge_m).map(|i| &mut merged[i]) {
             Some(m) => {
                 if d.observing_swaths > m.observing_swaths {
                     *m = d.clone();

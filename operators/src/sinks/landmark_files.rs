@@ -10,12 +10,36 @@ use sonarflow_runtime::{
 };
 use std::path::PathBuf;
 
-/// Parameters of `sink.geojson` and `sink.csv`.
+/// Parameters of `sink.csv`.
 #[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
     /// Output file, relative to the graph file. Required.
     pub path: String,
+}
+
+/// Parameters of `sink.geojson`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GeoJsonConfig {
+    /// Output file, relative to the graph file. Required.
+    pub path: String,
+    /// Sightings closer than this are one landmark (one feature), metres; 0 writes every
+    /// sighting. Default 1.5, as `eval.landmarks` merges.
+    #[serde(default = "default_merge")]
+    pub merge_m: f64,
+}
+
+fn default_merge() -> f64 {
+    1.5
+}
+
+/// One landmark of the GeoJSON: the sighting seen by most swaths stands for it, and every
+/// sighting (one per overlapping batch) is listed.
+struct Merged {
+    time: String,
+    best: Landmark,
+    sightings: Vec<(String, Landmark)>,
 }
 
 fn class(c: LandmarkClass) -> &'static str {
@@ -25,11 +49,22 @@ fn class(c: LandmarkClass) -> &'static str {
     }
 }
 
-/// The landmarks as a GeoJSON FeatureCollection (WGS84 points, properties in metres).
-pub fn geojson(landmarks: &[(String, Landmark)]) -> serde_json::Value {
+/// The landmarks as a GeoJSON FeatureCollection (WGS84 points, properties in metres), one
+/// feature per landmark with its sightings.
+fn geojson(landmarks: &[Merged]) -> serde_json::Value {
     let features: Vec<serde_json::Value> = landmarks
         .iter()
-        .map(|(time, l)| {
+        .map(|m| {
+            let l = &m.best;
+            let sightings: Vec<serde_json::Value> = (m.sightings.iter())
+                .map(|(t, s)| {
+                    serde_json::json!({
+                        "id": s.id, "time_utc": t, "class": class(s.class),
+                        "north_m": s.north_m, "east_m": s.east_m,
+                        "observing_swaths": s.observing_swaths,
+                    })
+                })
+                .collect();
             serde_json::json!({
                 "type": "Feature",
                 "geometry": {"type": "Point", "coordinates": [l.lon_deg, l.lat_deg]},
@@ -37,7 +72,8 @@ pub fn geojson(landmarks: &[(String, Landmark)]) -> serde_json::Value {
                     "id": l.id, "class": class(l.class), "height_m": l.height_m,
                     "extent_m": l.extent_m, "area_m2": l.area_m2,
                     "observing_swaths": l.observing_swaths,
-                    "north_m": l.north_m, "east_m": l.east_m, "time_utc": time,
+                    "north_m": l.north_m, "east_m": l.east_m, "time_utc": m.time,
+                    "sightings": sightings,
                 }
             })
         })
@@ -52,7 +88,8 @@ pub fn geojson(landmarks: &[(String, Landmark)]) -> serde_json::Value {
 pub struct LandmarkFile {
     path: PathBuf,
     csv: bool,
-    all: Vec<(String, Landmark)>,
+    merge_m: f64,
+    all: Vec<Merged>,
     /// The CSV, open from the start.
     out: Option<std::io::BufWriter<std::fs::File>>,
     /// When the GeoJSON was last written, and whether landmarks came since.
@@ -66,10 +103,11 @@ const CSV_HEADER: &str =
 /// At most one GeoJSON rewrite per this long.
 const GEOJSON_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
 
-fn build(c: Config, ctx: &BuildContext, csv: bool) -> Result<NodeImpl, ConfigError> {
+fn build(path: &str, merge_m: f64, ctx: &BuildContext, csv: bool) -> Result<NodeImpl, ConfigError> {
     Ok(NodeImpl::Process(Box::new(LandmarkFile {
-        path: ctx.resolve_path(&c.path),
+        path: ctx.resolve_path(path),
         csv,
+        merge_m,
         all: Vec::new(),
         out: None,
         written: None,
@@ -123,12 +161,13 @@ impl Operator for GeoJsonSink {
     const NAME: &'static str = "sink.geojson";
     const SUMMARY: &'static str = "Writes landmarks as GeoJSON points (opens in QGIS)";
     const KIND: Kind = Kind::Sink;
-    type Config = Config;
+    type Config = GeoJsonConfig;
     fn inputs() -> Vec<PortSpec> {
         vec![LANDMARKS.spec()]
     }
-    fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
-        build(c, ctx, false)
+    fn build(c: GeoJsonConfig, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        sonarflow_runtime::check::non_negative("merge_m", c.merge_m)?;
+        build(&c.path, c.merge_m, ctx, false)
     }
 }
 
@@ -141,7 +180,7 @@ impl Operator for CsvSink {
         vec![LANDMARKS.spec()]
     }
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
-        build(c, ctx, true)
+        build(&c.path, 0.0, ctx, true)
     }
 }
 
@@ -173,8 +212,24 @@ impl Process for LandmarkFile {
             let written = out.write_all(rows.as_bytes()).and_then(|_| out.flush());
             return written.map_err(|e| self.csv_err(e));
         }
-        self.all
-            .extend(list.landmarks.iter().map(|l| (t.clone(), l.clone())));
+        for l in &list.landmarks {
+            let same =
+                crate::eval::landmarks::repeated(self.all.iter().map(|m| &m.best), l, self.merge_m);
+            match same.map(|i| &mut self.all[i]) {
+                Some(m) => {
+                    if l.observing_swaths > m.best.observing_swaths {
+                        m.best = l.clone();
+                        m.time = t.clone();
+                    }
+                    m.sightings.push((t.clone(), l.clone()));
+                }
+                None => self.all.push(Merged {
+                    time: t.clone(),
+                    best: l.clone(),
+                    sightings: vec![(t.clone(), l.clone())],
+                }),
+            }
+        }
         self.dirty = true;
         if self.written.is_none_or(|w| w.elapsed() >= GEOJSON_EVERY) {
             self.write_geojson()?;
