@@ -504,3 +504,87 @@ fn the_geojson_has_one_feature_per_landmark_with_its_sightings() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The mosaic opens in GIS where the survey was: GDAL (through rasterio, as QGIS reads it)
+/// finds the projection (the local tangent plane: orthographic, centred on the simulator's
+/// origin, 63.44 N 10.40 E), the pixel size, and bounds that hold every landmark; each
+/// landmark's WGS84 position from the GeoJSON, which GDAL projects, lands within one cell of
+/// its north/east and on the pixel it is drawn around.
+#[test]
+fn the_mosaic_is_placed_on_the_earth_for_gdal() {
+    let Ok(python) = std::env::var("SONARFLOW_PYTHON") else {
+        println!("skipping: SONARFLOW_PYTHON is not set (.ci/run sets it to a venv with rasterio)");
+        return;
+    };
+    let out = std::env::temp_dir().join(format!("sonarflow-georef-{}", std::process::id()));
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(["run", "graphs/sss_landmarks.toml", "--quiet", "--set"])
+        .arg(format!("vars.out=\"{}\"", out.display()))
+        .args(["--set", "sim.duration_s=80"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    for ext in ["pgw", "prj", "png.aux.xml"] {
+        assert!(
+            out.join(format!("mosaic.{ext}")).exists(),
+            "no mosaic.{ext}"
+        );
+    }
+    let py = std::process::Command::new(python)
+        .arg("tests/python/read_georef.py")
+        .arg(out.join("mosaic.png"))
+        .arg(out.join("landmarks.geojson"))
+        .output()
+        .unwrap();
+    assert!(
+        py.status.success(),
+        "{}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let g: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
+    assert_eq!(g["proj"], "ortho");
+    assert!(
+        (g["lat_0"].as_f64().unwrap() - 63.44).abs() < 1e-7,
+        "{}",
+        g["lat_0"]
+    );
+    assert!(
+        (g["lon_0"].as_f64().unwrap() - 10.40).abs() < 1e-7,
+        "{}",
+        g["lon_0"]
+    );
+    let res = g["res"][0].as_f64().unwrap();
+    assert!((res - 0.1).abs() < 1e-9 && (g["res"][1].as_f64().unwrap() - 0.1).abs() < 1e-9);
+    let b: Vec<f64> = (0..4).map(|i| g["bounds"][i].as_f64().unwrap()).collect();
+    let (w, h) = (g["width"].as_f64().unwrap(), g["height"].as_f64().unwrap());
+    assert!(((b[2] - b[0]) - w * res).abs() < 1e-6 && ((b[3] - b[1]) - h * res).abs() < 1e-6);
+    let landmarks = g["landmarks"].as_array().unwrap();
+    assert!(landmarks.len() >= 3, "{} landmarks", landmarks.len());
+    let image = image::open(out.join("mosaic.png")).unwrap().into_rgb8();
+    for l in landmarks {
+        let f = |k: &str| l[k].as_f64().unwrap();
+        let err = (f("x") - f("east_m")).hypot(f("y") - f("north_m"));
+        assert!(
+            err < res,
+            "GDAL puts a landmark {err} m from its position: {l}"
+        );
+        assert!(b[0] <= f("x") && f("x") <= b[2] && b[1] <= f("y") && f("y") <= b[3]);
+        // Its circle (red or cyan) is drawn around the pixel GDAL finds for it.
+        let (r, c) = (f("row") as i64, f("col") as i64);
+        let ringed = (-40..=40).any(|dr: i64| {
+            (-40..=40).any(|dc: i64| {
+                let (y, x) = (r + dr, c + dc);
+                let ok =
+                    y >= 0 && x >= 0 && (y as u32) < image.height() && (x as u32) < image.width();
+                ok && {
+                    let p = image.get_pixel(x as u32, y as u32).0;
+                    p == [230, 40, 40] || p == [40, 210, 230]
+                }
+            })
+        });
+        assert!(ringed, "no landmark circle near row {r}, col {c}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

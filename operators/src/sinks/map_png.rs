@@ -36,6 +36,15 @@ pub struct Config {
     /// make the mosaic allocate for the whole area between).
     #[serde(default = "max_mosaic_cells")]
     pub max_mosaic_cells: u64,
+    /// Beside every image, where it lies for GIS: a world file (`.pgw`), a projection
+    /// (`.prj`) and GDAL's sidecar (`.png.aux.xml`), so QGIS places the map where the survey
+    /// was. Default true.
+    #[serde(default = "yes")]
+    pub world_files: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn max_mosaic_cells() -> u64 {
@@ -275,6 +284,9 @@ pub struct MapPng {
     written: Vec<Written>,
     mosaic_canvas: Mosaic,
     landmarks: Vec<LandmarkList>,
+    world_files: bool,
+    /// The local frame's origin, from the first map's swaths (None until then).
+    origin: Option<(f64, f64)>,
 }
 
 const MAPS: In<SonarMap> = In::new("maps", "maps to draw");
@@ -319,12 +331,26 @@ impl Operator for MapPng {
             written: Vec::new(),
             mosaic_canvas: Mosaic::new(c.max_mosaic_cells),
             landmarks: Vec::new(),
+            world_files: c.world_files,
+            origin: None,
         })))
     }
 }
 
 fn save(img: RgbImage, path: &Path) -> Result<(), OpError> {
     super::save_png(image::DynamicImage::ImageRgb8(img), path)
+}
+
+impl MapPng {
+    /// The GIS sidecars of an image placed at `p` (when asked for and the origin is known).
+    fn georef(&self, file: &Path, p: &Placed) -> Result<(), OpError> {
+        match (self.world_files, self.origin) {
+            (true, Some(o)) => {
+                super::georef::write(file, p.origin_north_m, p.origin_east_m, p.resolution_m, o)
+            }
+            _ => Ok(()),
+        }
+    }
 }
 
 #[async_trait]
@@ -342,6 +368,9 @@ impl Process for MapPng {
 
     async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
         if let Some(map) = msg.on(&MAPS)? {
+            if self.origin.is_none() {
+                self.origin = map.swaths.iter().find_map(super::georef::frame_origin);
+            }
             if self.mosaic.is_some() {
                 self.mosaic_canvas.add(&map);
             }
@@ -353,6 +382,7 @@ impl Process for MapPng {
                 let lists: Vec<&LandmarkList> = self.landmarks.iter().collect();
                 let canvas = Canvas::from_map(&map);
                 save(canvas.render(self.low, self.high, &lists), &file)?;
+                self.georef(&file, &canvas.geometry())?;
                 self.written.push(Written {
                     file,
                     placed: canvas.geometry(),
@@ -385,6 +415,7 @@ impl Process for MapPng {
         }
         if let (Some(file), Some(canvas)) = (&self.mosaic, self.mosaic_canvas.canvas()) {
             save(canvas.render(self.low, self.high, &lists), file)?;
+            self.georef(file, &canvas.geometry())?;
             let m = &self.mosaic_canvas;
             tracing::info!("wrote mosaic {} ({} maps)", file.display(), m.maps);
             if m.skipped > 0 {

@@ -1,5 +1,6 @@
 //! Sink operators: files and images.
 
+pub mod georef;
 pub mod landmark_files;
 pub mod map_png;
 pub mod waterfall;
