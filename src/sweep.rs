@@ -130,7 +130,13 @@ pub fn sweep(registry: &Registry, s: &Sweep) -> Result<(), String> {
                 s.collect
             ));
         }
-        let img = sonarflow_operators::eval::trajectory_plot::render_errors(&series);
+        let title = format!(
+            "{}: position error over time, {} runs over {}",
+            s.graph.display(),
+            series.len(),
+            s.var
+        );
+        let img = sonarflow_operators::eval::trajectory_plot::render_errors(&series, &title);
         sonarflow_operators::sinks::save_png(img.into(), path).map_err(|e| e.to_string())?;
     }
     Ok(())

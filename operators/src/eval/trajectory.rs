@@ -38,6 +38,9 @@ pub struct Config {
     /// landmark map from the `map` input, and the error over time; none when absent.
     #[serde(default)]
     pub png_path: Option<String>,
+    /// The figure's title: what ran (the graph, the seed). Default: the node's id.
+    #[serde(default)]
+    pub title: Option<String>,
 }
 
 /// The error summary.
@@ -96,6 +99,7 @@ pub struct EvalTrajectory {
     json: PathBuf,
     tum: [Option<PathBuf>; 2],
     png: Option<PathBuf>,
+    title: String,
     /// (north, east) of the estimates and of the truth at each.
     paths: [Vec<[f64; 2]>; 2],
     map: Vec<MapPoint>,
@@ -128,6 +132,7 @@ impl Operator for EvalTrajectory {
                 c.tum_truth_path.map(|p| ctx.resolve_path(&p)),
             ],
             png: c.png_path.map(|p| ctx.resolve_path(&p)),
+            title: c.title.unwrap_or_else(|| ctx.node.clone()),
             paths: [Vec::new(), Vec::new()],
             map: Vec::new(),
             truth: None,
@@ -183,6 +188,7 @@ impl Process for EvalTrajectory {
     async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
         if let Some(path) = &self.png {
             let img = render(&Plot {
+                title: &self.title,
                 truth: &self.paths[1],
                 estimate: &self.paths[0],
                 map: &self.map,

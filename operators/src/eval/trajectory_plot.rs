@@ -1,16 +1,18 @@
-//! The picture of the FastSLAM-on-walls paper's Fig. 5: (a) the estimated path (black) against
-//! the true one (grey) with the landmark map, each landmark a circle that grows with how
-//! often it was observed (the paper's "confidence"); (b) below it, the position error over
-//! time, one curve per run (several seeds in one plot), the first in black.
-//!
-//! No text is drawn (no font): panel (a) has a 10 m scale bar; panel (b) has grid lines every
-//! minute of time and every metre of error (every k metres, 10 lines at most).
+//! The picture of the FastSLAM-on-walls paper's Fig. 5, with axes: (a) the estimated path
+//! (black) against the true one (grey) with the landmark map, each landmark a circle that grows
+//! with how often it was observed (the paper's "confidence"), east and north in metres at one
+//! scale; (b) below it, the position error over time, one curve per run (several seeds in one
+//! plot), the first in black. Drawn with `plotters` and a bundled font (DejaVu Sans, its
+//! licence beside it in `assets/fonts/`), so no system font is needed.
 
 use crate::msg::MapPoint;
-use image::{Rgb, RgbImage};
+use image::RgbImage;
+use plotters::prelude::*;
 
 /// What to draw.
 pub struct Plot<'a> {
+    /// Names the figure (the graph, the run).
+    pub title: &'a str,
     /// (north, east) of the true and the estimated path.
     pub truth: &'a [[f64; 2]],
     pub estimate: &'a [[f64; 2]],
@@ -19,145 +21,191 @@ pub struct Plot<'a> {
     pub errors: &'a [Vec<[f64; 2]>],
 }
 
-const PX_PER_M: f64 = 8.0;
-const MARGIN: f64 = 5.0;
-const ERROR_PANEL: u32 = 200;
+/// The figure's width, pixels.
+pub const WIDTH: u32 = 900;
+/// The error panel's height, pixels.
+pub const ERROR_PANEL: u32 = 300;
+const PATH_GREY: RGBColor = RGBColor(150, 150, 150);
+const LANDMARK_BLUE: RGBColor = RGBColor(60, 110, 200);
+const OTHER_RUNS: RGBColor = RGBColor(200, 120, 60);
 
-fn put(img: &mut RgbImage, x: f64, y: f64, c: Rgb<u8>) {
-    if x >= 0.0 && y >= 0.0 && (x as u32) < img.width() && (y as u32) < img.height() {
-        img.put_pixel(x as u32, y as u32, c);
-    }
+/// Registers the bundled font once (plotters draws text only with a registered font).
+pub fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let font = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+        // The bundled file is a valid font; a failure would only lose the text.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, font);
+    });
 }
 
-fn line(img: &mut RgbImage, a: [f64; 2], b: [f64; 2], c: Rgb<u8>, width: i32) {
-    let steps = ((b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil() as usize).max(1);
-    for s in 0..=steps {
-        let t = s as f64 / steps as f64;
-        let (x, y) = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
-        for dx in 0..width {
-            for dy in 0..width {
-                put(img, x + dx as f64, y + dy as f64, c);
-            }
-        }
+/// The range of the finite values, padded by `pad`, never empty.
+fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    if lo > hi {
+        return (0.0, 1.0);
     }
+    (lo - pad, hi + pad)
 }
 
-fn circle(img: &mut RgbImage, centre: [f64; 2], radius: f64, c: Rgb<u8>) {
-    let steps = (radius * 8.0) as usize + 12;
-    for s in 0..steps {
-        let a = s as f64 / steps as f64 * std::f64::consts::TAU;
-        put(
-            img,
-            centre[0] + radius * a.cos(),
-            centre[1] + radius * a.sin(),
-            c,
-        );
-    }
-}
-
-/// Renders both panels. North is up, east to the right.
+/// Renders both panels. North is up, east to the right, one metre the same length both ways.
 pub fn render(p: &Plot) -> RgbImage {
-    let all = p
-        .truth
-        .iter()
-        .chain(p.estimate)
-        .copied()
-        .chain(p.map.iter().map(|m| [m.north_m, m.east_m]));
-    let (mut n0, mut n1, mut e0, mut e1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for [n, e] in all {
-        if n.is_finite() && e.is_finite() {
-            (n0, n1, e0, e1) = (n0.min(n), n1.max(n), e0.min(e), e1.max(e));
-        }
-    }
-    if n0 > n1 {
-        (n0, n1, e0, e1) = (0.0, 1.0, 0.0, 1.0);
-    }
-    // Bounded, so a diverged estimate cannot ask for a huge image.
-    let span = |lo: f64, hi: f64| (hi - lo + 2.0 * MARGIN).min(2000.0);
-    let width = (span(e0, e1) * PX_PER_M).ceil() as u32;
-    let map_h = (span(n0, n1) * PX_PER_M).ceil() as u32;
-    let mut img = RgbImage::from_pixel(width.max(200), map_h + ERROR_PANEL, Rgb([255; 3]));
-    let xy = |q: [f64; 2]| {
-        [
-            (q[1] - e0 + MARGIN) * PX_PER_M,
-            (n1 - q[0] + MARGIN) * PX_PER_M,
-        ]
+    register_font();
+    let points = || {
+        (p.truth.iter().chain(p.estimate).copied())
+            .chain(p.map.iter().map(|m| [m.north_m, m.east_m]))
     };
-    for m in p.map {
-        let r = 1.5 + (m.hits as f64).log2().max(0.0);
-        circle(&mut img, xy([m.north_m, m.east_m]), r, Rgb([60, 110, 200]));
+    let (mut n0, mut n1) = range(points().map(|q| q[0]), 5.0);
+    let (mut e0, mut e1) = range(points().map(|q| q[1]), 5.0);
+    // Bounded, so a diverged estimate cannot ask for a huge image.
+    (n1, e1) = (n1.min(n0 + 2000.0), e1.min(e0 + 2000.0));
+    // The plot area is about 780 px wide; its height follows at one scale, within bounds, and
+    // the shorter axis is widened where the bounds cut it.
+    let plot_w = 780.0;
+    let scale = plot_w / (e1 - e0);
+    let plot_h = ((n1 - n0) * scale).clamp(250.0, 1400.0);
+    let (want_n, want_e) = (plot_h / scale, plot_w / (plot_h / (n1 - n0)).min(scale));
+    if want_n > n1 - n0 {
+        let c = (n0 + n1) / 2.0;
+        (n0, n1) = (c - want_n / 2.0, c + want_n / 2.0);
+    } else if want_e > e1 - e0 {
+        let c = (e0 + e1) / 2.0;
+        (e0, e1) = (c - want_e / 2.0, c + want_e / 2.0);
     }
-    for (path, colour, w) in [
-        (p.truth, Rgb([150, 150, 150]), 2),
-        (p.estimate, Rgb([0, 0, 0]), 1),
-    ] {
-        for s in path.windows(2) {
-            line(&mut img, xy(s[0]), xy(s[1]), colour, w);
-        }
+    let map_h = plot_h as u32 + 110;
+    let (w, h) = (WIDTH, map_h + ERROR_PANEL);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let (upper, lower) = root.split_vertically(map_h);
+        let _ = draw_map(&upper, p, (e0, e1), (n0, n1));
+        let _ = draw_errors(&lower, p.errors, "position error over time");
+        let _ = root.present();
     }
-    let y_bar = map_h as f64 - 10.0;
-    line(
-        &mut img,
-        [10.0, y_bar],
-        [10.0 + 10.0 * PX_PER_M, y_bar],
-        Rgb([0, 0, 0]),
-        3,
-    );
-    draw_errors(&mut img, map_h, p.errors);
-    img
+    RgbImage::from_raw(w, h, buf).expect("the buffer is w × h × 3")
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+type Drawn = Result<(), Box<dyn std::error::Error>>;
+
+fn draw_map(area: &Area, p: &Plot, e: (f64, f64), n: (f64, f64)) -> Drawn {
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            format!("{}: estimated and true path, landmark map", p.title),
+            ("sans-serif", 20),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(e.0..e.1, n.0..n.1)?;
+    chart
+        .configure_mesh()
+        .x_desc("east (m)")
+        .y_desc("north (m)")
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
+    let pts = |path: &[[f64; 2]]| path.iter().map(|q| (q[1], q[0])).collect::<Vec<_>>();
+    chart
+        .draw_series(p.map.iter().map(|m| {
+            let r = 1.5 + (m.hits as f64).log2().max(0.0);
+            Circle::new((m.east_m, m.north_m), r, LANDMARK_BLUE.stroke_width(1))
+        }))?
+        .label("landmarks (size: times seen)")
+        .legend(|(x, y)| Circle::new((x + 10, y), 4, LANDMARK_BLUE.stroke_width(1)));
+    chart
+        .draw_series(LineSeries::new(pts(p.truth), PATH_GREY.stroke_width(3)))?
+        .label("true path")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PATH_GREY.stroke_width(3)));
+    chart
+        .draw_series(LineSeries::new(pts(p.estimate), BLACK.stroke_width(1)))?
+        .label("estimate")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    Ok(())
 }
 
 /// Panel (b) alone: the error over time of several runs (seeds), the first in black.
-pub fn render_errors(errors: &[Vec<[f64; 2]>]) -> RgbImage {
-    let mut img = RgbImage::from_pixel(800, ERROR_PANEL + 100, Rgb([255; 3]));
-    draw_errors(&mut img, 0, errors);
-    img
+pub fn render_errors(errors: &[Vec<[f64; 2]>], title: &str) -> RgbImage {
+    register_font();
+    let (w, h) = (WIDTH, ERROR_PANEL + 100);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let _ = draw_errors(&root, errors, title);
+        let _ = root.present();
+    }
+    RgbImage::from_raw(w, h, buf).expect("the buffer is w × h × 3")
 }
 
-/// Draws the error curves over the image's full width, below row `top`.
-fn draw_errors(img: &mut RgbImage, top: u32, errors: &[Vec<[f64; 2]>]) {
-    let top = top as f64;
-    let h = img.height() as f64 - top - 20.0;
+fn draw_errors(area: &Area, errors: &[Vec<[f64; 2]>], title: &str) -> Drawn {
     let t_max = errors.iter().flatten().map(|e| e[0]).fold(1.0, f64::max);
-    let e_max = errors
-        .iter()
-        .flatten()
-        .map(|e| e[1])
+    let e_max = (errors.iter().flatten().map(|e| e[1]))
         .filter(|e| e.is_finite())
         .fold(1.0, f64::max)
         .ceil();
-    let w = img.width() as f64 - 20.0;
-    let to_px = |e: [f64; 2]| [10.0 + e[0] / t_max * w, top + 10.0 + h - e[1] / e_max * h];
-    let grid = Rgb([225, 225, 225]);
-    let step_m = (e_max / 10.0).ceil().max(1.0);
-    let mut m = 0.0;
-    while m <= e_max {
-        line(img, to_px([0.0, m]), to_px([t_max, m]), grid, 1);
-        m += step_m;
-    }
-    let mut t = 0.0;
-    while t <= t_max {
-        line(img, to_px([t, 0.0]), to_px([t, e_max]), grid, 1);
-        t += 60.0;
-    }
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_max, 0.0..e_max)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("position error (m)")
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
     for (k, run) in errors.iter().enumerate().rev() {
-        let c = if k == 0 {
-            Rgb([0, 0, 0])
-        } else {
-            Rgb([200, 120, 60])
-        };
-        for s in run.windows(2) {
-            line(img, to_px(s[0]), to_px(s[1]), c, 1);
+        let c = if k == 0 { BLACK } else { OTHER_RUNS };
+        let s = chart.draw_series(LineSeries::new(run.iter().map(|e| (e[0], e[1])), c))?;
+        // One legend entry for the first run and one for the rest.
+        if k == 0 {
+            s.label(if errors.len() > 1 {
+                "first run"
+            } else {
+                "error"
+            })
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+        } else if k == 1 {
+            s.label(format!("the other {} runs", errors.len() - 1))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], OTHER_RUNS));
         }
     }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn dark(p: &image::Rgb<u8>) -> bool {
+        p.0.iter().all(|&v| v < 100)
+    }
+
+    /// Dark pixels (text, ticks) in a band of rows and columns.
+    fn ink(img: &RgbImage, rows: std::ops::Range<u32>, cols: std::ops::Range<u32>) -> usize {
+        rows.flat_map(|y| cols.clone().map(move |x| (x, y)))
+            .filter(|&(x, y)| dark(img.get_pixel(x, y)))
+            .count()
+    }
+
     #[test]
-    fn paths_landmarks_and_errors_land_where_they_belong() {
+    fn both_panels_have_axes_with_text_a_legend_and_the_data() {
         let truth = [[0.0, 0.0], [20.0, 0.0]];
         let estimate = [[0.0, 0.0], [20.0, 10.0]];
         let map = [MapPoint {
@@ -166,24 +214,54 @@ mod tests {
             cov_m2: [0.1, 0.0, 0.1],
             hits: 16,
         }];
-        let errors = vec![vec![[0.0, 0.0], [100.0, 4.0]]];
+        let errors = vec![
+            vec![[0.0, 0.0], [100.0, 4.0]],
+            vec![[0.0, 0.0], [100.0, 2.0]],
+        ];
         let img = render(&Plot {
+            title: "test graph, seed 1",
             truth: &truth,
             estimate: &estimate,
             map: &map,
             errors: &errors,
         });
-        // 10 m east by 20 m north plus margins, 8 px per metre, and the error panel.
-        assert_eq!(img.width(), 200);
-        assert_eq!(img.height(), (30.0 * PX_PER_M) as u32 + ERROR_PANEL);
-        // The true path runs down the left margin (grey); the landmark's circle is blue.
-        let px = |n: f64, e: f64| {
-            let [x, y] = [(e + MARGIN) * PX_PER_M, (20.0 - n + MARGIN) * PX_PER_M];
-            *img.get_pixel(x as u32, y as u32)
-        };
-        assert_eq!(px(10.0, 0.0), Rgb([150, 150, 150]));
-        let r = 1.5 + 4.0;
-        assert_eq!(px(10.0, 10.0 + r / PX_PER_M), Rgb([60, 110, 200]));
-        assert_eq!(px(5.0, 5.0), Rgb([255; 3]));
+        assert_eq!(img.width(), WIDTH);
+        let map_h = img.height() - ERROR_PANEL;
+        assert!(map_h > 300, "{map_h}");
+        // Text: the caption across the top, tick labels and the axis title left of the plot,
+        // tick labels and the axis title under it, in both panels.
+        assert!(ink(&img, 0..30, 200..700) > 100, "no caption");
+        assert!(ink(&img, 40..map_h - 60, 0..60) > 100, "no north axis text");
+        assert!(
+            ink(&img, map_h - 50..map_h, 100..800) > 100,
+            "no east axis text"
+        );
+        assert!(
+            ink(&img, map_h + 40..img.height() - 60, 0..60) > 100,
+            "no error axis text"
+        );
+        assert!(
+            ink(&img, img.height() - 40..img.height(), 100..800) > 100,
+            "no time text"
+        );
+        // The data: grey true path, blue landmark circle.
+        let has = |c: [u8; 3]| img.pixels().any(|p| p.0 == c);
+        assert!(has([150, 150, 150]) && has([60, 110, 200]) && has([200, 120, 60]));
+    }
+
+    #[test]
+    fn the_error_panel_alone_has_axes_and_text() {
+        let errors = vec![vec![[0.0, 1.0], [600.0, 3.0]]];
+        let img = render_errors(&errors, "seeds 1-10");
+        assert_eq!((img.width(), img.height()), (WIDTH, ERROR_PANEL + 100));
+        assert!(ink(&img, 0..30, 300..600) > 50, "no title");
+        assert!(
+            ink(&img, 40..img.height() - 60, 0..60) > 100,
+            "no error axis text"
+        );
+        assert!(
+            ink(&img, img.height() - 40..img.height(), 100..800) > 100,
+            "no time text"
+        );
     }
 }
