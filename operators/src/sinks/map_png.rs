@@ -81,8 +81,12 @@ impl Canvas {
     }
 
     pub fn render(&self, low: f64, high: f64, landmarks: &[&LandmarkList]) -> RgbImage {
+        self.render_at(&self.geometry(), low, high, landmarks)
+    }
+
+    fn render_at(&self, at: &Placed, low: f64, high: f64, l: &[&LandmarkList]) -> RgbImage {
         let mut img = self.render_map(low, high);
-        self.geometry().draw(&mut img, landmarks);
+        at.draw(&mut img, l);
         img
     }
 
@@ -91,6 +95,7 @@ impl Canvas {
             origin_north_m: self.origin_north_m,
             origin_east_m: self.origin_east_m,
             resolution_m: self.resolution_m,
+            frame: None,
         }
     }
 
@@ -118,9 +123,17 @@ struct Placed {
     origin_north_m: f64,
     origin_east_m: f64,
     resolution_m: f64,
+    /// The local frame's geographic origin, when known (for the corner's latitude and
+    /// longitude).
+    frame: Option<(f64, f64)>,
 }
 
 impl Placed {
+    fn in_frame(mut self, frame: Option<(f64, f64)>) -> Placed {
+        self.frame = frame;
+        self
+    }
+
     /// Draws the landmarks (circles of their extent) and then the scale bar over an image.
     fn draw(&self, img: &mut RgbImage, landmarks: &[&LandmarkList]) {
         for list in landmarks {
@@ -156,6 +169,84 @@ impl Placed {
                 img.put_pixel(x, y, Rgb([255, 255, 255]));
             }
         }
+        self.annotate(img);
+    }
+
+    /// The map's legend, in opaque boxes (so drawing it again over itself, as the per-batch
+    /// images are at the end, gives the same pixels): the scale bar's length, a north arrow,
+    /// the north-west corner's position (local north/east and, where the frame is known,
+    /// latitude and longitude) and the landmark colours. Left out on images too small for
+    /// text.
+    fn annotate(&self, img: &mut RgbImage) {
+        use plotters::prelude::*;
+        let (w, h) = img.dimensions();
+        if w < 260 || h < 120 {
+            return;
+        }
+        crate::eval::trajectory_plot::register_font();
+        let corner = match self.frame {
+            Some((lat0, lon0)) => {
+                let f = crate::geo::LocalFrame::new(lat0, lon0);
+                let (lat, lon, _) = f.to_geodetic([self.origin_north_m, self.origin_east_m, 0.0]);
+                let ns = if lat >= 0.0 { 'N' } else { 'S' };
+                let ew = if lon >= 0.0 { 'E' } else { 'W' };
+                format!("{:.6}°{ns} {:.6}°{ew}", lat.abs(), lon.abs())
+            }
+            None => String::new(),
+        };
+        let nw = format!(
+            "NW corner: north {:.1} m, east {:.1} m",
+            self.origin_north_m, self.origin_east_m
+        );
+        let backend = BitMapBackend::with_buffer(img, (w, h));
+        let root = backend.into_drawing_area();
+        let bg = RGBColor(16, 24, 48);
+        let font = ("sans-serif", 13).into_font().color(&WHITE);
+        let boxed = |x: i32, y: i32, bw: i32, bh: i32| {
+            root.draw(&Rectangle::new([(x, y), (x + bw, y + bh)], bg.filled()))
+        };
+        let mut lines = vec![nw];
+        if !corner.is_empty() {
+            lines.push(corner);
+        }
+        let tw = (lines.iter())
+            .map(|l| {
+                root.estimate_text_size(l, &font)
+                    .map_or(200, |s| s.0 as i32)
+            })
+            .max()
+            .unwrap_or(200);
+        let _ = boxed(4, 4, tw + 10, 18 * lines.len() as i32 + 4);
+        for (i, l) in lines.iter().enumerate() {
+            let _ = root.draw(&Text::new(l.as_str(), (9, 7 + 18 * i as i32), font.clone()));
+        }
+        // The scale bar's length, above it.
+        let (bx, by) = (10, h as i32 - 34);
+        let _ = boxed(bx - 2, by - 2, 44, 18);
+        let _ = root.draw(&Text::new("10 m", (bx + 2, by), font.clone()));
+        // North arrow, top right.
+        let (ax, ay) = (w as i32 - 26, 8);
+        let _ = boxed(ax - 12, ay - 2, 26, 46);
+        let _ = root.draw(&Polygon::new(
+            vec![(ax, ay + 2), (ax - 8, ay + 22), (ax + 8, ay + 22)],
+            WHITE.filled(),
+        ));
+        let _ = root.draw(&Text::new("N", (ax - 5, ay + 25), font.clone()));
+        // Landmark colours, bottom right.
+        let (kx, ky) = (w as i32 - 100, h as i32 - 44);
+        let _ = boxed(kx, ky, 96, 40);
+        for (i, (c, name)) in [
+            (RGBColor(230, 40, 40), "elevated"),
+            (RGBColor(40, 210, 230), "lowered"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let y = ky + 11 + 18 * i as i32;
+            let _ = root.draw(&Circle::new((kx + 12, y), 6, c.stroke_width(2)));
+            let _ = root.draw(&Text::new(name, (kx + 24, y - 8), font.clone()));
+        }
+        let _ = root.present();
     }
 
     /// Whether any of these landmarks' circles reaches into an image of `rows` × `cols`.
@@ -381,11 +472,15 @@ impl Process for MapPng {
                     (self.base).join(pattern.replace("{batch}", &format!("{:03}", map.batch)));
                 let lists: Vec<&LandmarkList> = self.landmarks.iter().collect();
                 let canvas = Canvas::from_map(&map);
-                save(canvas.render(self.low, self.high, &lists), &file)?;
-                self.georef(&file, &canvas.geometry())?;
+                let placed = canvas.geometry().in_frame(self.origin);
+                save(
+                    canvas.render_at(&placed, self.low, self.high, &lists),
+                    &file,
+                )?;
+                self.georef(&file, &placed)?;
                 self.written.push(Written {
                     file,
-                    placed: canvas.geometry(),
+                    placed,
                     rows: map.rows,
                     cols: map.cols,
                     lists: lists.len(),
@@ -414,8 +509,9 @@ impl Process for MapPng {
             save(img, &w.file)?;
         }
         if let (Some(file), Some(canvas)) = (&self.mosaic, self.mosaic_canvas.canvas()) {
-            save(canvas.render(self.low, self.high, &lists), file)?;
-            self.georef(file, &canvas.geometry())?;
+            let placed = canvas.geometry().in_frame(self.origin);
+            save(canvas.render_at(&placed, self.low, self.high, &lists), file)?;
+            self.georef(file, &placed)?;
             let m = &self.mosaic_canvas;
             tracing::info!("wrote mosaic {} ({} maps)", file.display(), m.maps);
             if m.skipped > 0 {
@@ -504,5 +600,29 @@ mod tests {
         assert_eq!((mosaic.maps, mosaic.skipped), (2, 1));
         let c = mosaic.canvas().unwrap();
         assert_eq!((c.rows, c.cols), (150, 150));
+    }
+
+    /// A map image large enough for text carries its legend: the corner's position (two
+    /// lines when the frame is known), the scale bar's length, the north arrow and the
+    /// landmark colours, as light text in dark boxes.
+    #[test]
+    fn a_map_image_has_its_position_scale_north_and_colour_key_written_on_it() {
+        let canvas = Canvas::from_map(&map(0, 0, 200, 400, 1.0));
+        let placed = canvas.geometry().in_frame(Some((63.44, 10.40)));
+        let img = canvas.render_at(&placed, 0.6, 1.4, &[]);
+        assert_eq!(img.dimensions(), (400, 200));
+        let light = |x0: u32, x1: u32, y0: u32, y1: u32| {
+            (y0..y1)
+                .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+                .filter(|&(x, y)| img.get_pixel(x, y).0.iter().all(|&v| v > 180))
+                .count()
+        };
+        assert!(light(8, 200, 6, 22) > 40, "no corner position text");
+        assert!(light(8, 200, 24, 40) > 40, "no latitude and longitude line");
+        assert!(light(10, 50, 166, 182) > 15, "no scale bar length");
+        assert!(light(370, 396, 8, 54) > 40, "no north arrow");
+        assert!(light(324, 396, 156, 196) > 40, "no colour key text");
+        let red = img.pixels().filter(|p| p.0 == [230, 40, 40]).count();
+        assert!(red > 10, "no red ring in the key");
     }
 }
