@@ -5,7 +5,7 @@
 //! circles (red: elevated, cyan: lowered) of their extent; a 10 m scale bar sits bottom left.
 //! North is up.
 
-use crate::msg::{LandmarkClass, LandmarkList, SonarMap};
+use crate::msg::{Landmark, LandmarkClass, LandmarkList, SonarMap};
 use async_trait::async_trait;
 use image::{Rgb, RgbImage};
 use schemars::JsonSchema;
@@ -81,12 +81,19 @@ impl Canvas {
     }
 
     pub fn render(&self, low: f64, high: f64, landmarks: &[&LandmarkList]) -> RgbImage {
-        self.render_at(&self.geometry(), low, high, landmarks)
+        self.render_at(&self.geometry(), low, high, landmarks, &[])
     }
 
-    fn render_at(&self, at: &Placed, low: f64, high: f64, l: &[&LandmarkList]) -> RgbImage {
+    fn render_at(
+        &self,
+        at: &Placed,
+        low: f64,
+        high: f64,
+        l: &[&LandmarkList],
+        truth: &[Landmark],
+    ) -> RgbImage {
         let mut img = self.render_map(low, high);
-        at.draw(&mut img, l);
+        at.draw(&mut img, l, truth);
         img
     }
 
@@ -135,7 +142,23 @@ impl Placed {
     }
 
     /// Draws the landmarks (circles of their extent) and then the scale bar over an image.
-    fn draw(&self, img: &mut RgbImage, landmarks: &[&LandmarkList]) {
+    fn draw(&self, img: &mut RgbImage, landmarks: &[&LandmarkList], truth: &[Landmark]) {
+        // The true landmarks first, as yellow crosses, so the detections' rings stay on top.
+        for t in truth {
+            let cr = (self.origin_north_m - t.north_m) / self.resolution_m;
+            let cc = (t.east_m - self.origin_east_m) / self.resolution_m;
+            for d in -6..=6 {
+                for w in [0.0, 1.0] {
+                    let (d, x0, y0) = (d as f64, cc + w, cr + w);
+                    for (x, y) in [(x0 + d, cr), (cc, y0 + d)] {
+                        let inside = x >= 0.0 && y >= 0.0;
+                        if inside && (y as u32) < img.height() && (x as u32) < img.width() {
+                            img.put_pixel(x as u32, y as u32, TRUE_COLOUR);
+                        }
+                    }
+                }
+            }
+        }
         for list in landmarks {
             for l in &list.landmarks {
                 let color = match l.class {
@@ -169,7 +192,7 @@ impl Placed {
                 img.put_pixel(x, y, Rgb([255, 255, 255]));
             }
         }
-        self.annotate(img);
+        self.annotate(img, !truth.is_empty());
     }
 
     /// The map's legend, in opaque boxes (so drawing it again over itself, as the per-batch
@@ -177,7 +200,7 @@ impl Placed {
     /// the north-west corner's position (local north/east and, where the frame is known,
     /// latitude and longitude) and the landmark colours. Left out on images too small for
     /// text.
-    fn annotate(&self, img: &mut RgbImage) {
+    fn annotate(&self, img: &mut RgbImage, truth: bool) {
         use plotters::prelude::*;
         let (w, h) = img.dimensions();
         if w < 260 || h < 120 {
@@ -233,11 +256,25 @@ impl Placed {
         ));
         let _ = root.draw(&Text::new("N", (ax - 5, ay + 25), font.clone()));
         // Landmark colours, bottom right.
-        let (kx, ky) = (w as i32 - 100, h as i32 - 44);
-        let _ = boxed(kx, ky, 96, 40);
+        let rows = if truth { 3 } else { 2 };
+        let (kx, ky) = (w as i32 - 112, h as i32 - 8 - 18 * rows);
+        let _ = boxed(kx, ky, 108, 18 * rows + 4);
+        if truth {
+            let (x, y) = (kx + 12, ky + 11 + 36);
+            let c = RGBColor(TRUE_COLOUR.0[0], TRUE_COLOUR.0[1], TRUE_COLOUR.0[2]);
+            let _ = root.draw(&PathElement::new(
+                vec![(x - 6, y), (x + 6, y)],
+                c.stroke_width(2),
+            ));
+            let _ = root.draw(&PathElement::new(
+                vec![(x, y - 6), (x, y + 6)],
+                c.stroke_width(2),
+            ));
+            let _ = root.draw(&Text::new("true", (kx + 24, y - 8), font.clone()));
+        }
         for (i, (c, name)) in [
-            (RGBColor(230, 40, 40), "elevated"),
-            (RGBColor(40, 210, 230), "lowered"),
+            (RGBColor(230, 40, 40), "detected elevated"),
+            (RGBColor(40, 210, 230), "detected lowered"),
         ]
         .into_iter()
         .enumerate()
@@ -378,12 +415,19 @@ pub struct MapPng {
     world_files: bool,
     /// The local frame's origin, from the first map's swaths (None until then).
     origin: Option<(f64, f64)>,
+    /// True landmarks, where a truth input is connected (drawn as crosses).
+    truth: Vec<Landmark>,
 }
+
+/// The colour of the true landmarks' crosses.
+const TRUE_COLOUR: Rgb<u8> = Rgb([255, 210, 0]);
 
 const MAPS: In<SonarMap> = In::new("maps", "maps to draw");
 const LANDMARKS: In<LandmarkList> = In::new("landmarks", "landmarks to draw on them")
     .optional()
     .many();
+const TRUTH: In<LandmarkList> =
+    In::new("truth", "true landmarks (a simulator's), drawn as crosses").optional();
 
 impl Operator for MapPng {
     const NAME: &'static str = "sink.png";
@@ -393,7 +437,7 @@ impl Operator for MapPng {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![MAPS.spec(), LANDMARKS.spec()]
+        vec![MAPS.spec(), LANDMARKS.spec(), TRUTH.spec()]
     }
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
@@ -424,6 +468,7 @@ impl Operator for MapPng {
             landmarks: Vec::new(),
             world_files: c.world_files,
             origin: None,
+            truth: Vec::new(),
         })))
     }
 }
@@ -474,7 +519,7 @@ impl Process for MapPng {
                 let canvas = Canvas::from_map(&map);
                 let placed = canvas.geometry().in_frame(self.origin);
                 save(
-                    canvas.render_at(&placed, self.low, self.high, &lists),
+                    canvas.render_at(&placed, self.low, self.high, &lists, &self.truth),
                     &file,
                 )?;
                 self.georef(&file, &placed)?;
@@ -486,6 +531,8 @@ impl Process for MapPng {
                     lists: lists.len(),
                 });
             }
+        } else if let Some(truth) = msg.on(&TRUTH)? {
+            self.truth.extend(truth.landmarks.iter().cloned());
         } else {
             self.landmarks.push((*msg.get(&LANDMARKS)?).clone());
         }
@@ -505,12 +552,16 @@ impl Process for MapPng {
             let mut img = image::open(&w.file)
                 .map_err(|e| OpError::new(format!("cannot read back `{}`: {e}", w.file.display())))?
                 .into_rgb8();
-            w.placed.draw(&mut img, &lists[w.lists..]);
+            w.placed.draw(&mut img, &lists[w.lists..], &self.truth);
             save(img, &w.file)?;
         }
         if let (Some(file), Some(canvas)) = (&self.mosaic, self.mosaic_canvas.canvas()) {
             let placed = canvas.geometry().in_frame(self.origin);
-            save(canvas.render_at(&placed, self.low, self.high, &lists), file)?;
+            let truth = &self.truth;
+            save(
+                canvas.render_at(&placed, self.low, self.high, &lists, truth),
+                file,
+            )?;
             self.georef(file, &placed)?;
             let m = &self.mosaic_canvas;
             tracing::info!("wrote mosaic {} ({} maps)", file.display(), m.maps);
@@ -609,7 +660,19 @@ mod tests {
     fn a_map_image_has_its_position_scale_north_and_colour_key_written_on_it() {
         let canvas = Canvas::from_map(&map(0, 0, 200, 400, 1.0));
         let placed = canvas.geometry().in_frame(Some((63.44, 10.40)));
-        let img = canvas.render_at(&placed, 0.6, 1.4, &[]);
+        let truth = [Landmark {
+            id: 1,
+            north_m: -10.0,
+            east_m: 10.0,
+            lat_deg: 0.0,
+            lon_deg: 0.0,
+            class: LandmarkClass::Elevated,
+            height_m: 0.5,
+            extent_m: 1.0,
+            area_m2: 1.0,
+            observing_swaths: 0,
+        }];
+        let img = canvas.render_at(&placed, 0.6, 1.4, &[], &truth);
         assert_eq!(img.dimensions(), (400, 200));
         let light = |x0: u32, x1: u32, y0: u32, y1: u32| {
             (y0..y1)
@@ -624,5 +687,13 @@ mod tests {
         assert!(light(324, 396, 156, 196) > 40, "no colour key text");
         let red = img.pixels().filter(|p| p.0 == [230, 40, 40]).count();
         assert!(red > 10, "no red ring in the key");
+        // The true landmark's yellow cross at (north -10, east 10): pixel (100, 100), and the
+        // key's third row for it.
+        assert_eq!(img.get_pixel(100, 100).0, TRUE_COLOUR.0);
+        assert_eq!(img.get_pixel(105, 100).0, TRUE_COLOUR.0);
+        let yellow_in_key = (300..400)
+            .flat_map(|x| (130..200).map(move |y| (x, y)))
+            .any(|(x, y)| img.get_pixel(x, y).0 == TRUE_COLOUR.0);
+        assert!(yellow_in_key, "no true-landmark entry in the key");
     }
 }
