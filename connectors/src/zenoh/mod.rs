@@ -388,6 +388,8 @@ pub struct LinkConfig {
 
 /// The link options a subscriber takes (`link = { ... }` of `zenoh.subscribe`; on an edge
 /// between hosts, the subscribing host's share of the edge's `link` table).
+/// Its fields repeat those of [`LinkConfig`] rather than being flattened into it: serde's
+/// `deny_unknown_fields`, which makes a misspelt option an error, does not work with `flatten`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SubscribeLinkConfig {
