@@ -24,6 +24,9 @@ fn the_python_topside_client_prints_the_vehicles_landmarks_and_poses() {
         // Every pose, on a link that may wait: the poses that queue up go in batches.
         .args(["--set", "poses.link.decimate=1"])
         .args(["--set", "poses.link.congestion=\"block\""])
+        // The other links wait too, so the count below is exact: under "drop" (the graph's
+        // default) a slow client on a loaded machine may lose a sample, counted, not seen.
+        .args(["--set", "vars.congestion=\"block\""])
         .stdout(Stdio::null())
         .stderr(std::fs::File::create(&log).unwrap())
         .spawn()
