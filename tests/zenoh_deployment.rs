@@ -131,6 +131,9 @@ fn two_hosts_reproduce_the_single_process_outputs() {
 
     let mut args = set(&two);
     args.extend(["--set".into(), "vars.port=17471".into()]);
+    // Lossless links, so the outputs can be equal: under the graph's default "drop" a loaded
+    // machine may drop a map on the link (counted as `link_lost`, and then not drawn).
+    args.extend(["--set".into(), "vars.congestion=\"block\"".into()]);
     let mut v: Vec<&str> = args.iter().map(String::as_str).collect();
     v.extend(["--host", "vehicle"]);
     let mut vehicle = start(&dir, "vehicle", graph, &v);
