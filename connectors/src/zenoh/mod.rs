@@ -1,33 +1,9 @@
 //! Zenoh connectors: `zenoh.publish` and `zenoh.subscribe`, which also carry the edges of a
 //! graph that spans several hosts (see `sonarflow_runtime::graph::deploy`).
 //!
-//! # On the wire
-//!
-//! Every output gets its own key expression, `sonarflow/{deployment}/{node}/{port}` for the
-//! edges between hosts (the explicit operators take any `key`). A sample is
-//!
-//! - payload: the message as CBOR (RFC 8949) of its serde form, the same bytes an MCAP
-//!   recording holds; encoding `application/cbor` with the sonarflow type name as its schema;
-//! - attachment: the CBOR array `[kind, type, fingerprint, time_ns, seq]` (about 30 bytes):
-//!   `kind` is 0 for data, 1 for a watermark (no payload: the producer will send nothing
-//!   earlier than `time_ns`), 2 for the end (no payload: the stream is over) or 3 for a batch
-//!   (below); `type` (text) and `fingerprint` (an unsigned 64-bit integer, FNV-1a of the
-//!   type's name and JSON Schema, printed as 16 hex digits in messages) let a subscriber
-//!   refuse a message it would decode into garbage; `time_ns` is the sensor time; `seq` counts
-//!   data messages from 0, so a subscriber can count what it missed.
-//! - a batch (kind 3) carries several messages that were queued together at a publisher with
-//!   `congestion = "block"`: its payload is a CBOR sequence (RFC 8742) of each message's
-//!   `time_ns` (an integer) followed by the message, and its header has the first message's
-//!   time and `seq` (the others follow on, one each). A publisher gathers only what is already
-//!   queued behind the message it is sending, up to 8 KB, so batching adds no wait; a lone
-//!   message, or one of 8 KB or more, goes as a data sample.
-//!
-//! - source info (zenoh's): the publisher's entity id and a sample number. A subscriber takes
-//!   its stream from the source of the first sample it takes, and skips samples of others.
-//!
-//! The end marker's `seq` is the number of data messages published, so a subscriber counts
-//! the messages lost after the last it received. A publisher also declares a liveliness token
-//! on its key; subscribers watch it to tell a lost producer from a quiet one.
+//! The wire format (key expressions, payload, the attachment header, batches, source info,
+//! end markers and liveliness) is written once, in `docs/deployment.md` ("On the wire" and
+//! "Batches"); `Header` and `batch_push` / `batch_items` below are its code.
 
 pub mod publish;
 pub mod session;
