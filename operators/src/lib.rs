@@ -3,6 +3,7 @@
 
 pub mod classify;
 pub mod eval;
+pub mod font;
 pub mod formats;
 pub mod geo;
 pub mod msg;

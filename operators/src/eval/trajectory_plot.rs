@@ -2,8 +2,7 @@
 //! (black) against the true one (grey) with the landmark map, each landmark a circle that grows
 //! with how often it was observed (the paper's "confidence"), east and north in metres at one
 //! scale; (b) below it, the position error over time, one curve per run (several seeds in one
-//! plot), the first in black. Drawn with `plotters` and a bundled font (DejaVu Sans, its
-//! licence beside it in `assets/fonts/`), so no system font is needed.
+//! plot), the first in black. Drawn with `plotters` in the bundled font (`crate::font`).
 
 use crate::msg::MapPoint;
 use image::RgbImage;
@@ -29,16 +28,6 @@ const PATH_GREY: RGBColor = RGBColor(150, 150, 150);
 const LANDMARK_BLUE: RGBColor = RGBColor(60, 110, 200);
 const OTHER_RUNS: RGBColor = RGBColor(200, 120, 60);
 
-/// Registers the bundled font once (plotters draws text only with a registered font).
-pub fn register_font() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        let font = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
-        // The bundled file is a valid font; a failure would only lose the text.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, font);
-    });
-}
-
 /// The range of the finite values, padded by `pad`, never empty.
 fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
     let (lo, hi) = values
@@ -52,7 +41,7 @@ fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
 
 /// Renders both panels. North is up, east to the right, one metre the same length both ways.
 pub fn render(p: &Plot) -> RgbImage {
-    register_font();
+    crate::font::register();
     let points = || {
         (p.truth.iter().chain(p.estimate).copied())
             .chain(p.map.iter().map(|m| [m.north_m, m.east_m]))
@@ -134,7 +123,7 @@ fn draw_map(area: &Area, p: &Plot, e: (f64, f64), n: (f64, f64)) -> Drawn {
 
 /// Panel (b) alone: the error over time of several runs (seeds), the first in black.
 pub fn render_errors(errors: &[Vec<[f64; 2]>], title: &str) -> RgbImage {
-    register_font();
+    crate::font::register();
     let (w, h) = (WIDTH, ERROR_PANEL + 100);
     let mut buf = vec![255u8; (w * h * 3) as usize];
     {

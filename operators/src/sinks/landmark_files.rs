@@ -136,12 +136,7 @@ impl LandmarkFile {
     fn write_geojson(&mut self) -> Result<(), OpError> {
         let text = serde_json::to_string_pretty(&geojson(&self.all))
             .map_err(|e| OpError::new(e.to_string()))?;
-        let mut tmp = self.path.clone().into_os_string();
-        tmp.push(".part");
-        let tmp = PathBuf::from(tmp);
-        super::write_file(&tmp, text)?;
-        std::fs::rename(&tmp, &self.path)
-            .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", self.path.display())))?;
+        super::replace_whole(&self.path, |tmp| super::write_file(tmp, text))?;
         self.written = Some(std::time::Instant::now());
         self.dirty = false;
         Ok(())

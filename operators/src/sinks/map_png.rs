@@ -206,7 +206,7 @@ impl Placed {
         if w < 260 || h < 120 {
             return;
         }
-        crate::eval::trajectory_plot::register_font();
+        crate::font::register();
         let corner = match self.frame {
             Some((lat0, lon0)) => {
                 let f = crate::geo::LocalFrame::new(lat0, lon0);

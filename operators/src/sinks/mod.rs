@@ -41,6 +41,20 @@ pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), OpError
         .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
 }
 
+/// Writes a file that is only valid whole (GeoJSON, PNG) so a reader never sees half of it:
+/// `write` fills `PATH.part`, which is then renamed over `path`.
+pub fn replace_whole(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), OpError>,
+) -> Result<(), OpError> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".part");
+    let tmp = std::path::PathBuf::from(tmp);
+    write(&tmp)?;
+    std::fs::rename(&tmp, path)
+        .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
+}
+
 /// Writes an image as PNG, creating its folder.
 pub fn save_png(img: image::DynamicImage, path: &Path) -> Result<(), OpError> {
     create_parent(path)?;

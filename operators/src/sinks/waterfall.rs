@@ -286,13 +286,8 @@ impl WaterfallSink {
     /// Writes the image so far: to a temporary file, then renamed over the last one (a reader
     /// never sees half a PNG).
     fn save(&mut self) -> Result<(), OpError> {
-        let mut tmp = self.path.clone().into_os_string();
-        tmp.push(".part");
-        let tmp = PathBuf::from(tmp);
         let img = image::DynamicImage::ImageLuma8(self.waterfall.image());
-        super::save_png(img, &tmp)?;
-        std::fs::rename(&tmp, &self.path)
-            .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", self.path.display())))?;
+        super::replace_whole(&self.path, |tmp| super::save_png(img, tmp))?;
         self.last_save = std::time::Instant::now();
         self.unsaved = false;
         Ok(())
