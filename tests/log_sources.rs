@@ -122,18 +122,21 @@ fn xtf_waterfall_graph_writes_the_image() {
         return;
     }
     let dir = std::env::temp_dir().join(format!("sonarflow-wf-{}", std::process::id()));
-    let png = dir.join("wf.png");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
-        .args(["run", "graphs/xtf_waterfall.toml", "--quiet", "--set"])
-        .arg(format!("waterfall.path={}", png.display()))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let img = image::open(&png).unwrap().to_luma8();
+    let run = |png: &std::path::Path, extra: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+            .args(["run", "graphs/xtf_waterfall.toml", "--quiet", "--set"])
+            .arg(format!("waterfall.path={}", png.display()))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        image::open(png).unwrap()
+    };
+    let img = run(&dir.join("raw.png"), &["--set", "waterfall.figure=false"]).to_luma8();
     assert_eq!(
         img.dimensions(),
         (2048, 461),
@@ -162,6 +165,22 @@ fn xtf_waterfall_graph_writes_the_image() {
         water_stbd < 0.5 * seabed_stbd,
         "{water_stbd} vs {seabed_stbd}"
     );
+    // The figure: 2 × 30 m of slant range in 1 600 pixels across, and the 55 m the navigation
+    // travelled down at the same scale (aspect 1:1), so the image is taller than the raw
+    // one's 461 rows by about 55 / 0.0375 = 1 470 rows, plus its axes.
+    let fig = run(&dir.join("figure.png"), &[]).to_rgb8();
+    let (w, h) = fig.dimensions();
+    assert!((1600..1900).contains(&w), "{w}");
+    assert!((1400..1800).contains(&h), "{h}");
+    let ink = |rows: std::ops::Range<u32>, cols: std::ops::Range<u32>| {
+        rows.flat_map(|y| cols.clone().map(move |x| (x, y)))
+            .filter(|&(x, y)| fig.get_pixel(x, y).0.iter().all(|&v| v < 100))
+            .count()
+    };
+    assert!(ink(0..35, w / 2 - 200..w / 2 + 200) > 100, "no title");
+    assert!(ink(100..h - 100, 0..70) > 100, "no along-track axis text");
+    assert!(ink(100..h - 100, w - 70..w) > 100, "no time axis text");
+    assert!(ink(h - 70..h, 200..w - 200) > 100, "no range axis text");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

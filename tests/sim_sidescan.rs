@@ -392,6 +392,7 @@ fn a_waterfall_of_a_long_log_is_bounded_and_spans_the_run() {
         path = "{}"
         max_samples = 500000
         save_every_s = 0
+        figure = false
         inputs.pings = "sim.pings"
         [nodes.rest]
         operator = "util.null"
@@ -453,8 +454,9 @@ fn a_waterfall_survives_a_killed_run() {
     let status = child.wait().unwrap();
     assert_eq!(status.signal(), Some(9), "not killed part way: {status}");
     let img = image::open(&png).expect("a whole PNG");
-    assert_eq!(img.width(), 2000);
-    assert!(img.height() > 1);
+    // The figure: a 1 600-pixel raster (both sides) and its axes.
+    assert!(img.width() > 1600, "{}", img.width());
+    assert!(img.height() > 100);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -4,6 +4,7 @@ pub mod georef;
 pub mod landmark_files;
 pub mod map_png;
 pub mod waterfall;
+pub mod waterfall_figure;
 
 use sonarflow_runtime::{OpError, Registry};
 use std::path::Path;

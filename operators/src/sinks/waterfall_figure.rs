@@ -1,0 +1,177 @@
+//! The waterfall as a figure: the metric raster of `super::waterfall::Waterfall` with axes
+//! (slant range in metres across, port left and starboard right; distance along the track in
+//! metres down, or the ping count without navigation; time since the first ping on the right),
+//! a title, a line that states the scale and aspect ratio, and a grey key. Drawn with
+//! `plotters` in the bundled font (`crate::font`); the raster is copied in pixel for pixel.
+
+use super::waterfall::{AlongTrack, Raster, Waterfall};
+use image::RgbImage;
+use plotters::prelude::*;
+
+/// How a waterfall is drawn (the sink's parameters).
+#[derive(Clone, Debug)]
+pub struct Figure {
+    pub title: String,
+    pub aspect: f64,
+    pub max_width: usize,
+    pub max_height: usize,
+}
+
+type Drawn = Result<(), Box<dyn std::error::Error>>;
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// Pixels the axes, title and key take around the raster: measured once by laying the chart
+/// out on a probe area, so the raster then fills the plot area exactly.
+fn overhead() -> (u32, u32) {
+    static OVERHEAD: std::sync::OnceLock<(u32, u32)> = std::sync::OnceLock::new();
+    *OVERHEAD.get_or_init(|| {
+        crate::font::register();
+        let (w, h) = (1000u32, 1000u32);
+        let mut buf = vec![255u8; (w * h * 3) as usize];
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let Ok(chart) = layout(&root, "probe", (-1.0, 1.0), (-1.0, 0.0)) else {
+            return (180, 150);
+        };
+        let (x, y) = chart.plotting_area().get_pixel_range();
+        (w - (x.end - x.start) as u32, h - (y.end - y.start) as u32)
+    })
+}
+
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+fn layout<'a, 'b>(
+    root: &'a Area<'b>,
+    title: &str,
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Result<Chart<'a, 'b>, Box<dyn std::error::Error>> {
+    Ok(ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(70)
+        .y_label_area_size(70)
+        .right_y_label_area_size(70)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)?)
+}
+
+impl Figure {
+    /// The figure of everything held so far; `every` is the sink's ping step (one in `every`).
+    pub fn render(&self, w: &Waterfall, every: usize) -> RgbImage {
+        let raster = w.raster(self.max_width, self.max_height, self.aspect);
+        let grey = w.raster_grey(&raster);
+        let (ow, oh) = overhead();
+        let (fw, fh) = (raster.width as u32 + ow, raster.height as u32 + oh);
+        let mut buf = vec![255u8; (fw * fh * 3) as usize];
+        let mut at = (0i32, 0i32);
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (fw, fh)).into_drawing_area();
+            // A failure to draw text loses the text, not the raster.
+            if let Ok(origin) = self.draw(&root, w, &raster, every) {
+                at = origin;
+            }
+            let _ = root.present();
+        }
+        let mut img = RgbImage::from_raw(fw, fh, buf).expect("the buffer is w × h × 3");
+        for y in 0..raster.height {
+            for x in 0..raster.width {
+                let (px, py) = (at.0 + x as i32, at.1 + y as i32);
+                if px >= 0 && py >= 0 && (px as u32) < fw && (py as u32) < fh {
+                    let g = grey[y * raster.width + x];
+                    img.put_pixel(px as u32, py as u32, image::Rgb([g, g, g]));
+                }
+            }
+        }
+        img
+    }
+
+    /// Draws the axes, title, scale line and key; returns the raster's top-left pixel.
+    fn draw(
+        &self,
+        root: &Area,
+        w: &Waterfall,
+        r: &Raster,
+        every: usize,
+    ) -> Result<(i32, i32), Box<dyn std::error::Error>> {
+        let (rows_m, y_desc, scale) = match r.along {
+            AlongTrack::Distance { m_per_row, .. } => (
+                r.height as f64 * m_per_row,
+                "distance along the track (m)".to_string(),
+                format!(
+                    "1 px = {:.3} m across, {:.3} m along the track (aspect {:.2}:1, from the navigation)",
+                    r.across_m_per_px,
+                    m_per_row,
+                    m_per_row / r.across_m_per_px
+                ),
+            ),
+            AlongTrack::Pings => (
+                r.height as f64,
+                if every > 1 {
+                    format!("ping (one row per {every})")
+                } else {
+                    "ping".to_string()
+                },
+                format!(
+                    "1 px = {:.3} m across; one row per ping (no navigation: along-track scale unknown)",
+                    r.across_m_per_px
+                ),
+            ),
+        };
+        let title = format!(
+            "{}: {} pings over {:.1} s",
+            self.title,
+            w.len() * every.max(1),
+            w.duration_s()
+        );
+        let mut chart = layout(root, &title, (-r.side_m, r.side_m), (-rows_m, 0.0))?
+            .set_secondary_coord(-r.side_m..r.side_m, -rows_m..0.0);
+        let along = r.along;
+        let time = |v: f64| match along {
+            AlongTrack::Distance { .. } => w.time_at_along(-v),
+            AlongTrack::Pings => w.time_at_row((-v).max(0.0) as usize),
+        };
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(format!("port  <  slant range (m)  >  starboard;  {scale}"))
+            .y_desc(y_desc)
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 16))
+            .x_label_formatter(&|v| format!("{}", v.abs().round()))
+            .y_label_formatter(&|v| match along {
+                AlongTrack::Distance { .. } => format!("{}", (-v).round().abs()),
+                AlongTrack::Pings => format!("{}", ((-v).round() as usize) * every.max(1)),
+            })
+            .draw()?;
+        chart
+            .configure_secondary_axes()
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 16))
+            .y_desc("time since the first ping (s)")
+            .y_label_formatter(&|v| format!("{:.1}", time(*v)))
+            .draw()?;
+        let (x, y) = chart.plotting_area().get_pixel_range();
+        key(root, x.end - 190, 8)?;
+        Ok((x.start, y.start))
+    }
+}
+
+/// The grey key: a ramp from no echo to the strongest, black marked as no data.
+fn key(root: &Area, x: i32, y: i32) -> Drawn {
+    let font = ("sans-serif", 12).into_font();
+    for i in 0..100 {
+        let g = (i as f64 * 255.0 / 99.0).round() as u8;
+        root.draw(&Rectangle::new(
+            [(x + i, y), (x + i + 1, y + 10)],
+            RGBColor(g, g, g).filled(),
+        ))?;
+    }
+    root.draw(&Rectangle::new([(x, y), (x + 100, y + 10)], BLACK))?;
+    root.draw(&Text::new("weak", (x - 34, y - 1), font.clone()))?;
+    root.draw(&Text::new("strong echo", (x + 104, y - 1), font.clone()))?;
+    root.draw(&Text::new("(black: no data)", (x, y + 13), font))?;
+    Ok(())
+}
