@@ -10,7 +10,7 @@ set -uo pipefail
 cd "$(dirname "$0")"
 secs=${1:-1800}
 shift || true
-targets=${*:-xtf sl2 humminbird imagenex852 cbor zenoh_sample mcap}
+targets=${*:-xtf sl2 humminbird imagenex852 oculus cbor zenoh_sample mcap}
 data=../../shared/data
 mkdir -p campaign
 cargo +nightly fuzz build -O 2>&1 | tail -1
@@ -26,6 +26,7 @@ seed xtf "$data/xtf"
 seed sl2 "$data/sl2"
 seed humminbird "$data/humminbird"
 seed imagenex852 "$data/imagenex852"
+seed oculus "$data/oculus"
 seed mcap ../tests/golden 2>/dev/null
 for t in $targets; do
     mkdir -p "corpus/$t"

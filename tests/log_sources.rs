@@ -201,6 +201,7 @@ fn an_unreadable_log_is_a_run_error_naming_the_file_and_nothing_is_written() {
         ("source.sl2", "sidescan", vec!["nav", "echo"]),
         ("source.humminbird", "sidescan", vec!["nav", "echo"]),
         ("source.imagenex852", "", vec!["echo"]),
+        ("source.oculus", "", vec!["images"]),
     ];
     for (op, side, rest) in sources {
         for file in [&zeros, &missing] {
@@ -346,4 +347,80 @@ fn a_huge_log_replays_in_flat_memory() {
         .expect("peak_rss_mib in the metrics");
     println!("peak resident memory {rss:.0} MiB for a 4096 MiB file with 201 MB of pings");
     assert!(rss < 160.0, "peak resident memory {rss:.0} MiB");
+}
+
+/// `graphs/oculus_fan.toml` draws each ping of the M1200d capture as a fan: one PNG per ping,
+/// the fan's plot area 800 pixels wide and, at one scale, 2 m forward over the 2 × 2 sin 30.1°
+/// across (about 800 × 800).
+#[test]
+fn oculus_fan_graph_writes_one_fan_per_ping() {
+    if shared_data("oculus/three_pings_8bit.raw").is_none() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("sonarflow-fan-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(["run", "graphs/oculus_fan.toml", "--quiet", "--set"])
+        .arg(format!("fan.path=\"{}/fan_{{n}}.png\"", dir.display()))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for n in 0..3 {
+        let img = image::open(dir.join(format!("fan_{n:04}.png"))).unwrap();
+        let (w, h) = (img.width(), img.height());
+        assert!(
+            (850..1000).contains(&w) && (850..1000).contains(&h),
+            "{w} × {h}"
+        );
+    }
+    assert!(!dir.join("fan_0003.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Garbage in the middle of a capture costs the ping it covers: the source skips to the next
+/// message header, the graph goes on, and the warning says where and how much was skipped.
+#[test]
+fn a_garbled_oculus_ping_is_skipped_counted_and_located() {
+    let Some(raw) = shared_data("oculus/three_pings_8bit.raw") else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("sonarflow-oculus-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut data = std::fs::read(&raw).unwrap();
+    data[182_016 + 200..182_016 + 300].fill(0xAA);
+    data[182_016..182_018].fill(0);
+    let bad = dir.join("bad.raw");
+    std::fs::write(&bad, &data).unwrap();
+    let graph = dir.join("g.toml");
+    std::fs::write(
+        &graph,
+        format!(
+            "[nodes.s]\noperator = \"source.oculus\"\npath = \"{}\"\nrate = \"max\"\n\
+             [nodes.n]\noperator = \"util.null\"\ninputs.in = \"s.images\"\n",
+            bad.display()
+        ),
+    )
+    .unwrap();
+    let metrics = dir.join("metrics.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .arg("run")
+        .arg(&graph)
+        .arg("--metrics-json")
+        .arg(&metrics)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("byte 182016") && err.contains("skipped 182016 bytes"),
+        "{err}"
+    );
+    assert!(err.contains("182016 byte(s) between messages"), "{err}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
+    assert_eq!(common::node_metric(&m, "n", "messages_in"), 2);
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -8,6 +8,7 @@ use common::shared_data;
 use proptest::prelude::*;
 use sonarflow_operators::formats::humminbird::{DatFile, SonReader};
 use sonarflow_operators::formats::imagenex852::Reader852;
+use sonarflow_operators::formats::oculus;
 use sonarflow_operators::formats::sl2::Sl2Reader;
 use sonarflow_operators::formats::xtf::XtfReader;
 use sonarflow_operators::formats::{FormatError, ReadWarning};
@@ -70,6 +71,18 @@ fn parse_852(d: &[u8]) -> Result<Parsed, FormatError> {
     })
 }
 
+fn parse_oculus(d: &[u8]) -> Result<Parsed, FormatError> {
+    let mut r = oculus::Reader::new("t.raw", d);
+    let mut ends = Vec::new();
+    while r.next().is_some() {
+        ends.push(r.offset());
+    }
+    Ok(Parsed {
+        ends,
+        warnings: r.warnings,
+    })
+}
+
 /// (shared data file, parser, header length below which the file is unreadable)
 const FILES: &[(&str, ParseFn, usize)] = &[
     ("xtf/scotsman-iver2.xtf", parse_xtf, 1024),
@@ -81,6 +94,8 @@ const FILES: &[(&str, ParseFn, usize)] = &[
     ("sl2/SonarLogApi_input.sl2", parse_sl2, 8),
     ("imagenex852/19_26_51-2016_11_18-sonar.852", parse_852, 3),
     ("imagenex852/hydroball.852", parse_852, 3),
+    ("oculus/one_ping_8bit.raw", parse_oculus, 0),
+    ("oculus/three_pings_8bit.raw", parse_oculus, 0),
 ];
 
 fn cut_points(len: usize, first_end: usize, ends: &[usize]) -> Vec<usize> {
@@ -357,7 +372,7 @@ proptest! {
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..3000)) {
-        for parse in [parse_xtf as ParseFn, parse_son, parse_sl2, parse_852] {
+        for parse in [parse_xtf as ParseFn, parse_son, parse_sl2, parse_852, parse_oculus] {
             let _ = parse(&bytes);
         }
         let _ = DatFile::parse("x", &bytes);
@@ -375,7 +390,40 @@ proptest! {
         let mut r = b"852\x03\x02\x80".to_vec();
         r.extend_from_slice(&tail);
         let _ = parse_852(&r);
+        // An Oculus SimplePingResult header (version 1 and 2) followed by anything.
+        for version in [0u8, 2] {
+            let mut m = vec![0x53, 0x4F, 0, 0, 0, 0, 35, 0, version, 0];
+            m.extend_from_slice(&(tail.len() as u32).to_le_bytes());
+            m.extend_from_slice(&[0, 0]);
+            m.extend_from_slice(&tail);
+            let _ = parse_oculus(&m);
+        }
     }
+}
+
+/// An Oculus capture with its middle ping's header garbled keeps the pings either side: the
+/// reader skips to the next message header, and says how many bytes it skipped.
+#[test]
+fn an_oculus_capture_resynchronises_on_the_next_message() {
+    let Some(path) = shared_data("oculus/three_pings_8bit.raw") else {
+        return;
+    };
+    let data = std::fs::read(&path).unwrap();
+    let full = parse_oculus(&data).unwrap();
+    assert_eq!(full.ends, vec![182_016, 364_032, 546_048]);
+    let mut bad = data.clone();
+    bad[182_016..182_019].fill(0);
+    let mut r = oculus::Reader::new("t.raw", &bad);
+    let pings: Vec<usize> = r.by_ref().map(|(at, _)| at).collect();
+    assert_eq!(pings, vec![0, 364_032]);
+    assert_eq!(r.skipped.garbage_bytes, 182_016);
+    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+    assert_eq!(r.warnings[0].offset, 182_016);
+    assert!(
+        r.warnings[0].message.contains("skipped 182016 bytes"),
+        "{}",
+        r.warnings[0]
+    );
 }
 
 /// A Humminbird SON file whose first ping header is zeroed keeps every other ping (it was

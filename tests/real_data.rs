@@ -1,5 +1,5 @@
-//! Every reference fact of `../shared/data/README.md` for the XTF, Humminbird, SL2 and Imagenex
-//! 852 files, reproduced by our readers (and by `sonarflow inspect --json`). Each test skips
+//! Every reference fact of `../shared/data/README.md` for the XTF, Humminbird, SL2, Imagenex
+//! 852 and Oculus files, reproduced by our readers (and by `sonarflow inspect --json`). Each test skips
 //! with a printed reason when the data is absent.
 
 mod common;
@@ -8,6 +8,7 @@ use common::{close, shared_data};
 use sonarflow_operators::formats::humminbird::{Recording, SonReader};
 use sonarflow_operators::formats::imagenex852::Reader852;
 use sonarflow_operators::formats::inspect::{inspect, Stats};
+use sonarflow_operators::formats::oculus;
 use sonarflow_operators::formats::sl2::Sl2Reader;
 use sonarflow_operators::formats::time::iso8601;
 use sonarflow_operators::formats::xtf::{ChannelRole, XtfReader, XtfRecord};
@@ -415,6 +416,47 @@ fn imagenex852_reference_facts() {
 }
 
 #[test]
+fn oculus_reference_facts() {
+    let Some(path) = shared_data("oculus/three_pings_8bit.raw") else {
+        return;
+    };
+    let data = std::fs::read(&path).unwrap();
+    let mut r = oculus::Reader::new("three", &data);
+    let pings: Vec<_> = r.by_ref().collect();
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    assert_eq!(r.skipped, oculus::Skipped::default());
+    let offsets: Vec<usize> = pings.iter().map(|(at, _)| *at).collect();
+    assert_eq!(offsets, vec![0, 182_016, 364_032]);
+    let means = [55.857286, 56.129495, 55.612159];
+    for (k, (_, p)) in pings.iter().enumerate() {
+        assert_eq!(p.header.msg_id, 35);
+        assert_eq!(p.header.msg_version, 0);
+        assert_eq!(p.header.payload_size, 182_000);
+        assert_eq!(p.version, 1);
+        assert_eq!(p.ping_id, 415_323 + k as u32);
+        assert_eq!((p.n_ranges, p.n_beams, p.sample_bytes), (703, 256, 1));
+        assert_eq!(p.range_resolution_m, 0.0028421889710794315);
+        assert!(p.range_in_metres() && p.range_demand == 2.0 && p.gain_percent == 50.0);
+        assert!(close(p.speed_of_sound_m_s, 1490.658551, 1e-6));
+        assert!(close(p.frequency_hz, 2_098_880.597, 1e-3));
+        assert_eq!((p.bearings_deg[0], p.bearings_deg[255]), (-30.0, 30.0));
+        assert!(p.gains.is_none());
+        let s = Stats::of(p.image.iter().map(|&v| v as f64)).unwrap();
+        assert_eq!((s.min, s.max), (0.0, 254.0));
+        assert!(close(s.mean, means[k], 1e-6), "ping {k}: mean {}", s.mean);
+        // Quirk: the temperature and pressure fields hold garbage; passed on as sent.
+        assert!(p.temperature_c.abs() < 1e-70 && p.pressure_bar < -1e190);
+    }
+    let Some(path) = shared_data("oculus/one_ping_8bit.raw") else {
+        return;
+    };
+    let data = std::fs::read(&path).unwrap();
+    let one: Vec<_> = oculus::Reader::new("one", &data).collect();
+    assert_eq!(one.len(), 1);
+    assert_eq!(data.len(), 182_016);
+}
+
+#[test]
 fn inspect_json_reports_the_facts() {
     let bin = env!("CARGO_BIN_EXE_sonarflow");
     let run = |rel: &str| -> Option<serde_json::Value> {
@@ -471,6 +513,27 @@ fn inspect_json_reports_the_facts() {
     assert_eq!(v["records"]["frames_ch0"], 112);
     assert_eq!(v["details"]["truncated_frames"], 1);
     assert_eq!(v["warnings"][0]["offset"], 458216);
+
+    let v = run("oculus/three_pings_8bit.raw").unwrap();
+    assert_eq!(v["format"], "oculus");
+    assert_eq!(v["records"]["simple_ping_result"], 3);
+    assert_eq!(
+        v["channels"][0]["samples_per_ping"],
+        serde_json::json!([703 * 256])
+    );
+    assert_eq!(
+        v["details"]["images"],
+        serde_json::json!(["703 x 256 x 8 bit"])
+    );
+    assert_eq!(
+        v["details"]["ping_id_range"],
+        serde_json::json!([415323, 415325])
+    );
+    assert_eq!(
+        v["details"]["bearing_range_deg"],
+        serde_json::json!([-30.0, 30.0])
+    );
+    assert!(v["time"].is_null(), "version 1 pings have no usable time");
 
     let v = run("imagenex852/hydroball.852").unwrap();
     assert_eq!(v["details"]["echo_byte_total"], 1188108);

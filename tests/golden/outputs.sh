@@ -36,6 +36,7 @@ if [ -d "$data" ]; then
   run sss_xtf graphs/sss_xtf.toml --set vars.out="$out/sss_xtf"
   run sss_humminbird graphs/sss_humminbird.toml --set vars.out="$out/sss_humminbird"
   run xtf_waterfall graphs/xtf_waterfall.toml --set waterfall.path="$out/xtf_waterfall/xtf_waterfall.png"
+  run oculus_fan graphs/oculus_fan.toml --set fan.path="\"$out/oculus_fan/fan_{n}.png\""
 else
   echo "skipping the real-log graphs: $data is absent" >&2
 fi
@@ -45,7 +46,7 @@ if [ "${1:-}" = "--check" ]; then
   if [ -d "$data" ]; then
     expected=$(grep -v '^#' tests/golden/outputs.sha256)
   else
-    expected=$(grep -v '^#' tests/golden/outputs.sha256 | grep -v -E ' (sss_xtf|sss_humminbird|xtf_waterfall)/')
+    expected=$(grep -v '^#' tests/golden/outputs.sha256 | grep -v -E ' (sss_xtf|sss_humminbird|xtf_waterfall|oculus_fan)/')
   fi
   if diff <(echo "$expected") <(echo "$list"); then
     echo "golden outputs: $(echo "$list" | wc -l) files identical"

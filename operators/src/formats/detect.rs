@@ -13,7 +13,7 @@ pub enum Format {
     Mcap,
     /// Recognised, not read yet.
     Gsf,
-    /// Recognised, not read yet.
+    /// Oculus M-series network messages (a capture).
     Oculus,
 }
 

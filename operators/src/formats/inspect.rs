@@ -4,7 +4,7 @@
 
 use super::detect::{detect_path, Format};
 use super::time::iso8601;
-use super::{humminbird, imagenex852, read_file, sl2, xtf, FormatError, ReadWarning};
+use super::{humminbird, imagenex852, oculus, read_file, sl2, xtf, FormatError, ReadWarning};
 use serde::Serialize;
 use serde_json::json;
 use sonarflow_runtime::Timestamp;
@@ -205,7 +205,7 @@ pub fn inspect(path: &Path) -> Result<InspectReport, FormatError> {
             FormatError::new(
                 &name,
                 0,
-                "unrecognised format: not XTF, SL2, Humminbird, Imagenex 852 or MCAP",
+                "unrecognised format: not XTF, SL2, Humminbird, Imagenex 852, Oculus or MCAP",
             )
         })?;
     match format {
@@ -213,6 +213,7 @@ pub fn inspect(path: &Path) -> Result<InspectReport, FormatError> {
         Format::Humminbird => inspect_humminbird(path),
         Format::Sl2 => inspect_sl2(path),
         Format::Imagenex852 => inspect_852(path),
+        Format::Oculus => inspect_oculus(path),
         other => Err(FormatError::new(
             &name,
             0,
@@ -538,6 +539,103 @@ pub fn inspect_852(path: &Path) -> Result<InspectReport, FormatError> {
         "echo_byte_total": echo_total,
         "records_with_malformed_time": bad_times,
         "first_time_fields": first_time_text,
+    });
+    Ok(r)
+}
+
+/// An Oculus capture: its SimplePingResults per source device, the image shape, the demand
+/// and what was skipped. Version 2 pings carry the device's clock (seconds from power-up);
+/// version 1 pings have no usable time, so the report has none.
+pub fn inspect_oculus(path: &Path) -> Result<InspectReport, FormatError> {
+    let data = read_file(path)?;
+    let name = path.display().to_string();
+    let mut reader = oculus::Reader::new(&name, &data);
+    let mut r = report(path, Format::Oculus, data.len() as u64);
+    let mut chans: BTreeMap<u16, ChannelSummary> = BTreeMap::new();
+    let (mut versions, mut shapes, mut resolutions) =
+        (BTreeSet::new(), BTreeSet::new(), BTreeSet::new());
+    let (mut ranges, mut gains, mut speeds, mut freqs) = (
+        BTreeSet::new(),
+        BTreeSet::new(),
+        BTreeSet::new(),
+        BTreeSet::new(),
+    );
+    let (mut ids, mut bearings, mut gain_words, mut image_means) =
+        (None::<(u32, u32)>, None::<(f64, f64)>, 0u64, Vec::new());
+    let mut device_time: Option<(f64, f64)> = None;
+    let mut first_fields = None;
+    while let Some((_, p)) = reader.next() {
+        data.release_before(reader.offset());
+        versions.insert(p.version);
+        shapes.insert(format!(
+            "{} x {} x {} bit",
+            p.n_ranges,
+            p.n_beams,
+            8 * p.sample_bytes
+        ));
+        resolutions.insert(format!("{}", p.range_resolution_m));
+        ranges.insert(format!(
+            "{}{}",
+            p.range_demand,
+            if p.range_in_metres() { " m" } else { " %" }
+        ));
+        gains.insert(format!("{}", p.gain_percent));
+        speeds.insert(format!("{}", p.speed_of_sound_m_s));
+        freqs.insert(format!("{}", p.frequency_hz));
+        ids = Some(ids.map_or((p.ping_id, p.ping_id), |(a, b)| {
+            (a.min(p.ping_id), b.max(p.ping_id))
+        }));
+        let (lo, hi) = (p.bearings_deg[0], p.bearings_deg[p.n_beams - 1]);
+        bearings = Some(bearings.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
+        gain_words += p.gains.is_some() as u64;
+        if p.version == 2 && p.ping_start_time.is_finite() {
+            let t = p.ping_start_time;
+            device_time = Some(device_time.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
+        }
+        first_fields.get_or_insert_with(|| json!({
+            "src_id": p.header.src_id, "dst_id": p.header.dst_id, "msg_version": p.header.msg_version,
+            "master_mode": p.master_mode, "ping_rate": p.ping_rate, "gamma": p.gamma, "flags": p.flags,
+            "ping_start_time": p.ping_start_time, "temperature_c": p.temperature_c, "pressure_bar": p.pressure_bar,
+            "heading_deg": p.heading_deg, "pitch_deg": p.pitch_deg, "roll_deg": p.roll_deg,
+        }));
+        let stats = Stats::of(p.image.iter().map(|&v| v as f64));
+        image_means.push(stats.as_ref().map_or(f64::NAN, |s| s.mean));
+        *r.records.entry("simple_ping_result".into()).or_default() += 1;
+        let s = chans.entry(p.header.src_id).or_insert_with(|| {
+            let mut s = ChannelSummary::new(format!("oculus {}", p.header.src_id), p.sample_bytes);
+            s.frequency_hz = Some(p.frequency_hz);
+            s.slant_range_m = Some(p.range_m());
+            s
+        });
+        s.add(p.image.iter().map(|&v| v as f64), p.image.len());
+    }
+    for (id, n) in &reader.skipped.other_messages {
+        r.unknown_packets.insert(format!("message_{id}"), *n);
+    }
+    r.channels = chans.into_values().collect();
+    r.time = device_time.map(|(a, b)| TimeSpan {
+        clock: "device (seconds from power-up)".into(),
+        first_s: a,
+        last_s: b,
+        duration_s: b - a,
+        first_utc: None,
+        last_utc: None,
+    });
+    r.warnings = reader.warnings.clone();
+    r.details = json!({
+        "versions": versions,
+        "images": shapes,
+        "range_resolution_m": resolutions,
+        "range_demand": ranges,
+        "gain_percent": gains,
+        "speed_of_sound_m_s": speeds,
+        "frequency_hz": freqs,
+        "ping_id_range": ids.map(|(a, b)| [a, b]),
+        "bearing_range_deg": bearings.map(|(a, b)| [a, b]),
+        "pings_with_gain_words": gain_words,
+        "image_means": image_means,
+        "skipped": reader.skipped,
+        "first_ping": first_fields,
     });
     Ok(r)
 }

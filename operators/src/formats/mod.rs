@@ -10,6 +10,7 @@ pub mod detect;
 pub mod humminbird;
 pub mod imagenex852;
 pub mod inspect;
+pub mod oculus;
 pub mod sl2;
 pub mod time;
 pub mod xtf;

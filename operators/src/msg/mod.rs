@@ -3,12 +3,14 @@
 //!
 //! Units are in field names. Positions are WGS84 plus local NED metres (see [`crate::geo`]).
 
+mod fls;
 mod landmark;
 mod map;
 mod msis;
 mod nav;
 mod ping;
 
+pub use fls::FlsImage;
 pub use landmark::{Landmark, LandmarkClass, LandmarkList};
 pub use map::{SonarMap, SwathPose};
 pub use msis::{

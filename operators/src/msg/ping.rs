@@ -75,6 +75,10 @@ pub enum SampleFormat {
     U16,
     I16,
     F32,
+    /// Unsigned 24-bit (Oculus 24-bit images).
+    U24,
+    /// Unsigned 32-bit (Oculus 32-bit images; carried as `f32`, exact up to 2^24).
+    U32,
 }
 
 impl SampleFormat {
@@ -82,7 +86,8 @@ impl SampleFormat {
         match self {
             SampleFormat::U8 => 1,
             SampleFormat::U16 | SampleFormat::I16 => 2,
-            SampleFormat::F32 => 4,
+            SampleFormat::U24 => 3,
+            SampleFormat::F32 | SampleFormat::U32 => 4,
         }
     }
 }

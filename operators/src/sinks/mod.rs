@@ -1,5 +1,8 @@
 //! Sink operators: files and images.
 
+pub mod contrast;
+pub mod figure;
+pub mod fls_png;
 pub mod georef;
 pub mod landmark_files;
 pub mod map_png;
@@ -66,6 +69,7 @@ pub fn save_png(img: image::DynamicImage, path: &Path) -> Result<(), OpError> {
 pub fn register(reg: &mut Registry) {
     reg.register::<waterfall::WaterfallSink>()
         .register::<map_png::MapPng>()
+        .register::<fls_png::FlsPng>()
         .register::<landmark_files::GeoJsonSink>()
         .register::<landmark_files::CsvSink>();
 }

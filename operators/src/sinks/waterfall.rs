@@ -25,6 +25,7 @@ use sonarflow_runtime::{
 };
 use std::path::PathBuf;
 
+use super::contrast::Stretch;
 pub use super::waterfall_figure::Figure;
 
 /// Parameters of `sink.waterfall`.
@@ -124,10 +125,7 @@ struct Row {
 
 /// Builds waterfall images from pings.
 pub struct Waterfall {
-    pub low_percentile: f64,
-    pub high_percentile: f64,
-    pub log: bool,
-    pub gamma: f64,
+    pub stretch: Stretch,
     rows: Vec<Row>,
     /// Samples held in `rows`.
     samples: usize,
@@ -156,12 +154,9 @@ pub struct Raster {
 }
 
 impl Waterfall {
-    pub fn new(low_percentile: f64, high_percentile: f64, log: bool, gamma: f64) -> Self {
+    pub fn new(stretch: Stretch) -> Self {
         Waterfall {
-            low_percentile,
-            high_percentile,
-            log,
-            gamma,
+            stretch,
             rows: Vec::new(),
             samples: 0,
         }
@@ -215,40 +210,8 @@ impl Waterfall {
         }
     }
 
-    /// The value drawn for bin value `v` (NaN stays NaN: drawn black).
     fn value(&self, v: f32) -> f32 {
-        if !v.is_finite() {
-            f32::NAN
-        } else if self.log {
-            (1.0 + v.max(0.0)).ln()
-        } else {
-            v
-        }
-    }
-
-    /// The contrast stretch's bounds: the values at the two percentiles' ranks, by selection
-    /// (linear time; the same values a full sort would give at those ranks).
-    fn stretch(&self, values: impl Iterator<Item = f32>) -> (f32, f32) {
-        let mut values: Vec<f32> = values.filter(|v| v.is_finite()).collect();
-        if values.is_empty() {
-            return (0.0, 1.0);
-        }
-        let n = values.len();
-        let mut at = |p: f64| {
-            let i = (((p / 100.0) * (n - 1) as f64).round() as usize).min(n - 1);
-            *values.select_nth_unstable_by(i, |a, b| a.total_cmp(b)).1
-        };
-        let (lo, hi) = (at(self.low_percentile), at(self.high_percentile));
-        (lo, if hi > lo { hi } else { lo + 1.0 })
-    }
-
-    fn grey(&self, v: f32, (lo, hi): (f32, f32)) -> u8 {
-        if v.is_finite() {
-            let t = ((v - lo) / (hi - lo)).clamp(0.0, 1.0) as f64;
-            (t.powf(self.gamma) * 255.0).round() as u8
-        } else {
-            0
-        }
+        self.stretch.value(v)
     }
 
     /// The bare greyscale raster: one pixel per bin across (width 2 × the widest side), one
@@ -263,11 +226,11 @@ impl Waterfall {
             .rows
             .iter()
             .flat_map(|r| r.port.iter().chain(&r.starboard));
-        let range = self.stretch(bins.map(|&v| self.value(v)));
+        let range = self.stretch.bounds(bins.map(|&v| self.value(v)));
         let mut img = image::GrayImage::new((2 * side) as u32, self.rows.len().max(1) as u32);
         for (y, r) in self.rows.iter().enumerate() {
             let mut put = |x: usize, v: f32| {
-                let g = self.grey(self.value(v), range);
+                let g = self.stretch.grey(self.value(v), range);
                 img.put_pixel(x as u32, y as u32, image::Luma([g]));
             };
             for (i, &v) in r.port.iter().enumerate() {
@@ -456,8 +419,11 @@ impl Waterfall {
 
     /// The raster as greys, stretched over its own values.
     pub fn raster_grey(&self, r: &Raster) -> Vec<u8> {
-        let range = self.stretch(r.values.iter().copied());
-        r.values.iter().map(|&v| self.grey(v, range)).collect()
+        let range = self.stretch.bounds(r.values.iter().copied());
+        r.values
+            .iter()
+            .map(|&v| self.stretch.grey(v, range))
+            .collect()
     }
 }
 
@@ -528,7 +494,12 @@ impl Operator for WaterfallSink {
                 .then(|| std::time::Duration::from_secs_f64(c.save_every_s)),
             last_save: std::time::Instant::now(),
             unsaved: false,
-            waterfall: Waterfall::new(c.low_percentile, c.high_percentile, c.log, c.gamma),
+            waterfall: Waterfall::new(Stretch {
+                low_percentile: c.low_percentile,
+                high_percentile: c.high_percentile,
+                log: c.log,
+                gamma: c.gamma,
+            }),
         })))
     }
 }
@@ -619,6 +590,13 @@ mod tests {
     use super::*;
     use crate::msg::{SampleFormat, SidescanGeometry};
 
+    const STRETCH: Stretch = Stretch {
+        low_percentile: 1.0,
+        high_percentile: 99.0,
+        log: false,
+        gamma: 1.0,
+    };
+
     /// A ping of `bins` bins of 0.05 m a side, all 1 but a bright bin 10 m out to starboard.
     fn ping(bins: usize) -> SidescanPing {
         let mut starboard = vec![1.0; bins];
@@ -640,7 +618,7 @@ mod tests {
 
     /// 200 pings 0.1 m apart (20 m), 400 bins of 0.05 m a side (20 m).
     fn survey(moved: bool) -> Waterfall {
-        let mut w = Waterfall::new(1.0, 99.0, false, 1.0);
+        let mut w = Waterfall::new(STRETCH);
         for k in 0..200 {
             let along = if moved { 0.1 * k as f64 } else { 0.0 };
             w.push(&ping(400), 0.1 * k as f64, along);
@@ -683,7 +661,7 @@ mod tests {
     /// spread by time, 0.1 m apart, not piled at one place.
     #[test]
     fn repeated_positions_are_spread_by_time() {
-        let mut w = Waterfall::new(1.0, 99.0, false, 1.0);
+        let mut w = Waterfall::new(STRETCH);
         for k in 0..10 {
             w.push(&ping(400), 0.1 * k as f64, 0.3 * (k / 3) as f64);
         }

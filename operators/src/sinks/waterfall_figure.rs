@@ -4,6 +4,7 @@
 //! a title, a line that states the scale and aspect ratio, and a grey key. Drawn with
 //! `plotters` in the bundled font (`crate::font`); the raster is copied in pixel for pixel.
 
+use super::figure::{grey_key, layout, overhead, Area};
 use super::waterfall::{AlongTrack, Raster, Waterfall};
 use image::RgbImage;
 use plotters::prelude::*;
@@ -17,53 +18,12 @@ pub struct Figure {
     pub max_height: usize,
 }
 
-type Drawn = Result<(), Box<dyn std::error::Error>>;
-type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
-
-/// Pixels the axes, title and key take around the raster: measured once by laying the chart
-/// out on a probe area, so the raster then fills the plot area exactly.
-fn overhead() -> (u32, u32) {
-    static OVERHEAD: std::sync::OnceLock<(u32, u32)> = std::sync::OnceLock::new();
-    *OVERHEAD.get_or_init(|| {
-        crate::font::register();
-        let (w, h) = (1000u32, 1000u32);
-        let mut buf = vec![255u8; (w * h * 3) as usize];
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        let Ok(chart) = layout(&root, "probe", (-1.0, 1.0), (-1.0, 0.0)) else {
-            return (180, 150);
-        };
-        let (x, y) = chart.plotting_area().get_pixel_range();
-        (w - (x.end - x.start) as u32, h - (y.end - y.start) as u32)
-    })
-}
-
-type Chart<'a, 'b> = ChartContext<
-    'a,
-    BitMapBackend<'b>,
-    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
->;
-
-fn layout<'a, 'b>(
-    root: &'a Area<'b>,
-    title: &str,
-    x: (f64, f64),
-    y: (f64, f64),
-) -> Result<Chart<'a, 'b>, Box<dyn std::error::Error>> {
-    Ok(ChartBuilder::on(root)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(70)
-        .y_label_area_size(70)
-        .right_y_label_area_size(70)
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)?)
-}
-
 impl Figure {
     /// The figure of everything held so far; `every` is the sink's ping step (one in `every`).
     pub fn render(&self, w: &Waterfall, every: usize) -> RgbImage {
         let raster = w.raster(self.max_width, self.max_height, self.aspect);
         let grey = w.raster_grey(&raster);
-        let (ow, oh) = overhead();
+        let (ow, oh) = overhead(true);
         let (fw, fh) = (raster.width as u32 + ow, raster.height as u32 + oh);
         let mut buf = vec![255u8; (fw * fh * 3) as usize];
         let mut at = (0i32, 0i32);
@@ -126,7 +86,7 @@ impl Figure {
             w.len() * every.max(1),
             w.duration_s()
         );
-        let mut chart = layout(root, &title, (-r.side_m, r.side_m), (-rows_m, 0.0))?
+        let mut chart = layout(root, &title, (-r.side_m, r.side_m), (-rows_m, 0.0), true)?
             .set_secondary_coord(-r.side_m..r.side_m, -rows_m..0.0);
         let along = r.along;
         let time = |v: f64| match along {
@@ -154,24 +114,7 @@ impl Figure {
             .y_label_formatter(&|v| format!("{:.1}", time(*v)))
             .draw()?;
         let (x, y) = chart.plotting_area().get_pixel_range();
-        key(root, x.end - 190, 8)?;
+        grey_key(root, x.end - 190, 8)?;
         Ok((x.start, y.start))
     }
-}
-
-/// The grey key: a ramp from no echo to the strongest, black marked as no data.
-fn key(root: &Area, x: i32, y: i32) -> Drawn {
-    let font = ("sans-serif", 12).into_font();
-    for i in 0..100 {
-        let g = (i as f64 * 255.0 / 99.0).round() as u8;
-        root.draw(&Rectangle::new(
-            [(x + i, y), (x + i + 1, y + 10)],
-            RGBColor(g, g, g).filled(),
-        ))?;
-    }
-    root.draw(&Rectangle::new([(x, y), (x + 100, y + 10)], BLACK))?;
-    root.draw(&Text::new("weak", (x - 34, y - 1), font.clone()))?;
-    root.draw(&Text::new("strong echo", (x + 104, y - 1), font.clone()))?;
-    root.draw(&Text::new("(black: no data)", (x, y + 13), font))?;
-    Ok(())
 }

@@ -3,6 +3,7 @@
 pub mod common;
 pub mod humminbird;
 pub mod imagenex852;
+pub mod oculus;
 pub mod sim_msis;
 pub mod sim_sidescan;
 pub mod sl2;
@@ -15,6 +16,7 @@ pub fn register(reg: &mut Registry) {
         .register::<humminbird::HumminbirdSource>()
         .register::<sl2::Sl2Source>()
         .register::<imagenex852::Source852>()
+        .register::<oculus::OculusSource>()
         .register::<sim_sidescan::SimSidescan>()
         .register::<sim_msis::SimMsis>();
 }
