@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 
+mod emulate;
 mod progress;
 mod sweep;
 
@@ -90,6 +91,12 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         series_png: Option<PathBuf>,
     },
+    /// Emulate a sonar on the network (serving recorded frames), for live sources without
+    /// the device. Runs until Ctrl-C.
+    Emulate {
+        #[command(subcommand)]
+        what: Emulate,
+    },
     /// Draw a graph.
     Graph {
         graph: PathBuf,
@@ -97,6 +104,39 @@ enum Command {
         format: Format,
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+    },
+}
+
+#[derive(Subcommand)]
+enum Emulate {
+    /// An Oculus M-series sonar: status messages on UDP, SimplePingResults on TCP once a host
+    /// sends a simple fire message, at the demanded ping rate and message version; the images
+    /// are the frames of the captures given, in turn.
+    Oculus {
+        /// Oculus captures (raw network messages) to serve.
+        #[arg(required = true)]
+        captures: Vec<PathBuf>,
+        /// The TCP data port's address.
+        #[arg(long, default_value = "127.0.0.1:52100")]
+        data: std::net::SocketAddr,
+        /// Where to send the status messages (a broadcast address works too).
+        #[arg(long, default_value = "127.0.0.1:52102")]
+        status_to: std::net::SocketAddr,
+        /// The sonar address the status messages announce.
+        #[arg(long, default_value = "127.0.0.1")]
+        announce: std::net::Ipv4Addr,
+        /// Fault: 37 bytes of garbage before every N-th ping.
+        #[arg(long, default_value_t = 0, value_name = "N")]
+        garbage_every: u64,
+        /// Fault: every N-th ping with an impossible data size.
+        #[arg(long, default_value_t = 0, value_name = "N")]
+        corrupt_every: u64,
+        /// Fault: close each connection after N pings.
+        #[arg(long, default_value_t = 0, value_name = "N")]
+        drop_after: u64,
+        /// Fault: stop sending after N pings in all (the connection stays open).
+        #[arg(long, default_value_t = 0, value_name = "N")]
+        stall_after: u64,
     },
 }
 
@@ -203,6 +243,27 @@ fn main() -> ExitCode {
         Command::Operators { name, json } => operators(&registry, name.as_deref(), json),
         Command::Graph { graph, format, set } => draw_graph(&registry, graph, format, &set),
         Command::Inspect { file, json } => inspect(&file, json),
+        Command::Emulate {
+            what:
+                Emulate::Oculus {
+                    captures,
+                    data,
+                    status_to,
+                    announce,
+                    garbage_every,
+                    corrupt_every,
+                    drop_after,
+                    stall_after,
+                },
+        } => {
+            let faults = sonarflow_operators::emulate::oculus::Faults {
+                garbage_every,
+                corrupt_every,
+                drop_after,
+                stall_after,
+            };
+            emulate::oculus(&captures, data, status_to, announce, faults)
+        }
         Command::Train {
             what:
                 Train::Svm {

@@ -2,6 +2,7 @@
 //! and stage.
 
 pub mod classify;
+pub mod emulate;
 pub mod eval;
 pub mod font;
 pub mod formats;

@@ -4,6 +4,7 @@ pub mod common;
 pub mod humminbird;
 pub mod imagenex852;
 pub mod oculus;
+pub mod oculus_live;
 pub mod sim_msis;
 pub mod sim_sidescan;
 pub mod sl2;
@@ -17,6 +18,7 @@ pub fn register(reg: &mut Registry) {
         .register::<sl2::Sl2Source>()
         .register::<imagenex852::Source852>()
         .register::<oculus::OculusSource>()
+        .register::<oculus_live::OculusLive>()
         .register::<sim_sidescan::SimSidescan>()
         .register::<sim_msis::SimMsis>();
 }

@@ -1,0 +1,72 @@
+//! `sonarflow emulate`: device emulators on the network (`sonarflow_operators::emulate`).
+
+use sonarflow_operators::emulate::oculus::{Config, Emulator, Faults};
+use sonarflow_operators::formats::oculus::Reader;
+use sonarflow_operators::formats::read_file;
+use std::net::{Ipv4Addr, SocketAddr};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Serves the pings of `captures` as an Oculus until Ctrl-C.
+pub fn oculus(
+    captures: &[PathBuf],
+    data: SocketAddr,
+    status_to: SocketAddr,
+    announce: Ipv4Addr,
+    faults: Faults,
+) -> ExitCode {
+    let mut frames = Vec::new();
+    for path in captures {
+        let bytes = match read_file(path) {
+            Ok(b) => b,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(1);
+            }
+        };
+        let name = path.display().to_string();
+        let mut reader = Reader::new(&name, &bytes);
+        frames.extend(reader.by_ref().map(|(_, p)| p));
+        for w in &reader.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    if frames.is_empty() {
+        eprintln!("error: no SimplePingResult in the captures given");
+        return ExitCode::from(1);
+    }
+    let runtime = match tokio::runtime::Runtime::new() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    runtime.block_on(async move {
+        let n = frames.len();
+        let cfg = Config {
+            frames,
+            data,
+            status_to: Some(status_to),
+            announce,
+            src_id: 7892,
+            faults,
+        };
+        let emulator = match Emulator::start(cfg).await {
+            Ok(e) => e,
+            Err(e) => {
+                eprintln!("error: cannot listen on {data}: {e}");
+                return ExitCode::from(1);
+            }
+        };
+        eprintln!(
+            "Oculus emulator: {n} frame(s); data on tcp://{}, status messages to udp://{status_to} announcing {announce}; Ctrl-C stops",
+            emulator.data_addr
+        );
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = emulator.wait() => {}
+        }
+        ExitCode::SUCCESS
+    })
+}

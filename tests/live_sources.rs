@@ -1,0 +1,251 @@
+//! Live device sources against the device emulators on loopback: discovery, the images,
+//! reconnection, injected faults, and a device that stops answering. The emulator runs in
+//! this process (its own tokio runtime); the graph runs as `sonarflow run`, so its log can be
+//! read. Skipped with a printed reason when the Oculus capture in ../shared/data is absent.
+
+mod common;
+
+use common::shared_data;
+use sonarflow_operators::emulate::oculus::{Config, Emulator, Faults};
+use sonarflow_operators::formats::oculus::{self, Fire, SimplePing, Splitter};
+use std::net::{Ipv4Addr, SocketAddr};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn frames() -> Option<Vec<SimplePing>> {
+    let path = shared_data("oculus/three_pings_8bit.raw")?;
+    let data = std::fs::read(path).unwrap();
+    Some(
+        oculus::Reader::new("three", &data)
+            .map(|(_, p)| p)
+            .collect(),
+    )
+}
+
+/// A UDP port nothing listens on now (bound and released).
+fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// An emulator on an ephemeral data port, sending status messages to `status_port`.
+fn emulator(
+    rt: &tokio::runtime::Runtime,
+    frames: Vec<SimplePing>,
+    status_port: u16,
+    faults: Faults,
+) -> Emulator {
+    rt.block_on(Emulator::start(Config {
+        frames,
+        data: "127.0.0.1:0".parse().unwrap(),
+        status_to: Some(SocketAddr::from((Ipv4Addr::LOCALHOST, status_port))),
+        announce: Ipv4Addr::LOCALHOST,
+        src_id: 7892,
+        faults,
+    }))
+    .unwrap()
+}
+
+/// Runs a graph of `source.oculus_live` with `params` into a null sink; (exit code, stderr,
+/// images delivered, seconds).
+fn run_live(params: &str) -> (Option<i32>, String, u64, f64) {
+    let dir = std::env::temp_dir().join(format!(
+        "sonarflow-live-{}-{}",
+        std::process::id(),
+        free_udp_port()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let graph = dir.join("g.toml");
+    std::fs::write(
+        &graph,
+        format!(
+            "[graph]\nclock = \"live\"\n[nodes.sonar]\noperator = \"source.oculus_live\"\n{params}\n\
+             [nodes.n]\noperator = \"util.null\"\ninputs.in = \"sonar.images\"\n"
+        ),
+    )
+    .unwrap();
+    let metrics = dir.join("m.json");
+    let t0 = Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .arg("run")
+        .arg(&graph)
+        .arg("--quiet")
+        .arg("--metrics-json")
+        .arg(&metrics)
+        .output()
+        .unwrap();
+    let secs = t0.elapsed().as_secs_f64();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    let delivered = std::fs::read_to_string(&metrics)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .map_or(0, |m| common::node_metric(&m, "n", "messages_in"));
+    let _ = std::fs::remove_dir_all(&dir);
+    (out.status.code(), err, delivered, secs)
+}
+
+/// The emulator speaks the protocol: a fire message asking for version 2 at 40 Hz gets
+/// version 2 pings whose images are the capture's, in turn, with increasing ping ids.
+#[test]
+fn the_emulator_answers_a_fire_message_with_the_captures_pings() {
+    let Some(frames) = frames() else { return };
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let emu = emulator(&rt, frames.clone(), free_udp_port(), Faults::default());
+    let addr = emu.data_addr;
+    let got = rt.block_on(async move {
+        use tokio::io::{AsyncReadExt, AsyncWriteExt};
+        let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
+        let fire = Fire {
+            version: 2,
+            master_mode: 2,
+            ping_rate: 2,
+            gamma: 127,
+            flags: 0x09,
+            range: 2.0,
+            gain_percent: 50.0,
+            speed_of_sound_m_s: 0.0,
+            salinity_ppt: 35.0,
+        };
+        s.write_all(&fire.encode()).await.unwrap();
+        let mut split = Splitter::new(1 << 20);
+        let mut buf = vec![0u8; 1 << 16];
+        let mut got = Vec::new();
+        while got.len() < 5 {
+            let n = tokio::time::timeout(Duration::from_secs(10), s.read(&mut buf))
+                .await
+                .expect("pings within 10 s")
+                .unwrap();
+            assert!(n > 0, "the emulator closed the connection");
+            split.push(&buf[..n]);
+            while let Some(m) = split.pop() {
+                got.push(oculus::parse_simple_ping(&m).unwrap());
+            }
+        }
+        got
+    });
+    for (k, p) in got.iter().enumerate() {
+        assert_eq!(p.version, 2);
+        assert_eq!(p.image, frames[k % 3].image, "ping {k}");
+        assert_eq!(p.bearings_deg, frames[k % 3].bearings_deg);
+        assert_eq!(p.range_resolution_m, frames[k % 3].range_resolution_m);
+        if k > 0 {
+            assert!(p.ping_id > got[k - 1].ping_id);
+            assert!(p.ping_start_time > got[k - 1].ping_start_time);
+        }
+    }
+}
+
+/// Discovery by the status broadcast, then a run of 12 images.
+#[test]
+fn a_live_graph_finds_the_sonar_and_receives_its_images() {
+    let Some(frames) = frames() else { return };
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let status = free_udp_port();
+    let emu = emulator(&rt, frames, status, Faults::default());
+    let (code, err, n, _) = run_live(&format!(
+        "data_port = {}\nstatus_port = {status}\nping_rate = \"highest\"\nmax_pings = 12\nrange_m = 2.0",
+        emu.data_addr.port()
+    ));
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(n, 12, "{err}");
+    assert!(err.contains("from its status message"), "{err}");
+}
+
+/// A connection closed every 4 pings is reconnected each time; the run gets all 10 images
+/// and says how many connections it took and how many pings the sonar counted meanwhile.
+#[test]
+fn a_dropped_connection_is_reconnected_and_the_gap_counted() {
+    let Some(frames) = frames() else { return };
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let faults = Faults {
+        drop_after: 4,
+        ..Faults::default()
+    };
+    let emu = emulator(&rt, frames, free_udp_port(), faults);
+    let (code, err, n, _) = run_live(&format!(
+        "address = \"127.0.0.1\"\ndata_port = {}\nping_rate = \"highest\"\nmax_pings = 10",
+        emu.data_addr.port()
+    ));
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(n, 10, "{err}");
+    assert!(err.contains("reconnected"), "{err}");
+    assert!(
+        err.contains("10 image(s) over 3 connection(s), 2 lost"),
+        "{err}"
+    );
+    let missed: u64 = err
+        .split(" ping(s) missed")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no missed count: {err}"));
+    assert!(missed >= 2, "the reconnections cost pings: {err}");
+}
+
+/// Garbage between messages and bad pings are skipped and counted; the run still gets its
+/// images.
+#[test]
+fn garbage_and_bad_pings_are_skipped_and_counted() {
+    let Some(frames) = frames() else { return };
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let faults = Faults {
+        garbage_every: 3,
+        corrupt_every: 5,
+        ..Faults::default()
+    };
+    let emu = emulator(&rt, frames, free_udp_port(), faults);
+    let (code, err, n, _) = run_live(&format!(
+        "address = \"127.0.0.1\"\ndata_port = {}\nping_rate = \"highest\"\nmax_pings = 12\nmessage_version = 1",
+        emu.data_addr.port()
+    ));
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(n, 12, "{err}");
+    // 15 pings sent for 12 good ones: 3 bad (the 5th, 10th, 15th), garbage before the 3rd,
+    // 6th, 9th, 12th and 15th (37 bytes each; the last may be cut off by the end).
+    assert!(err.contains("bad SimplePingResult skipped"), "{err}");
+    assert!(
+        err.contains(" 2 bad ping(s)") || err.contains(" 3 bad ping(s)"),
+        "{err}"
+    );
+    assert!(
+        err.contains("148 byte(s) of garbage") || err.contains("185 byte(s) of garbage"),
+        "{err}"
+    );
+}
+
+/// A sonar that stops sending (connection open) ends the run with an error that says so,
+/// after `timeout_s`, not a hang.
+#[test]
+fn a_device_that_stops_answering_is_an_error_after_the_timeout() {
+    let Some(frames) = frames() else { return };
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let faults = Faults {
+        stall_after: 3,
+        ..Faults::default()
+    };
+    let emu = emulator(&rt, frames, free_udp_port(), faults);
+    let (code, err, n, secs) = run_live(&format!(
+        "address = \"127.0.0.1\"\ndata_port = {}\nping_rate = \"highest\"\ntimeout_s = 1.5",
+        emu.data_addr.port()
+    ));
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(n, 3, "{err}");
+    assert!(err.contains("stopped answering"), "{err}");
+    assert!(secs < 20.0, "{secs} s");
+}
+
+/// No sonar at all: discovery gives up after the timeout, naming the port.
+#[test]
+fn no_status_message_is_an_error_naming_the_port() {
+    let port = free_udp_port();
+    let (code, err, _, secs) = run_live(&format!("status_port = {port}\ntimeout_s = 1.0"));
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains(&format!("no Oculus status message on UDP port {port}")),
+        "{err}"
+    );
+    assert!(secs < 20.0, "{secs} s");
+}
