@@ -10,7 +10,7 @@ set -uo pipefail
 cd "$(dirname "$0")"
 secs=${1:-1800}
 shift || true
-targets=${*:-xtf sl2 humminbird imagenex852 oculus cbor zenoh_sample mcap}
+targets=${*:-xtf sl2 humminbird imagenex852 oculus ping cbor zenoh_sample mcap}
 data=../../shared/data
 mkdir -p campaign
 cargo +nightly fuzz build -O 2>&1 | tail -1

@@ -70,3 +70,42 @@ pub fn oculus(
         ExitCode::SUCCESS
     })
 }
+
+/// Answers as a Ping360 behind the scanning-sonar simulator until Ctrl-C.
+pub fn ping360(
+    addr: SocketAddr,
+    scenario: &str,
+    seed: u64,
+    faults: sonarflow_operators::emulate::ping360::Faults,
+) -> ExitCode {
+    use sonarflow_operators::emulate::ping360::Emulator;
+    let Some(sim) = sonarflow_operators::sim::msis::MsisSim::named(scenario, seed) else {
+        eprintln!("error: unknown scenario `{scenario}`: \"harbour\" or \"one_wall\"");
+        return ExitCode::from(2);
+    };
+    let runtime = match tokio::runtime::Runtime::new() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    runtime.block_on(async move {
+        let emulator = match Emulator::start(sim, addr, faults).await {
+            Ok(e) => e,
+            Err(e) => {
+                eprintln!("error: cannot listen on {addr}: {e}");
+                return ExitCode::from(1);
+            }
+        };
+        eprintln!(
+            "Ping360 emulator: the {scenario} scenario, seed {seed}, on udp://{}; Ctrl-C stops",
+            emulator.addr
+        );
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = emulator.wait() => {}
+        }
+        ExitCode::SUCCESS
+    })
+}

@@ -138,6 +138,28 @@ enum Emulate {
         #[arg(long, default_value_t = 0, value_name = "N")]
         stall_after: u64,
     },
+    /// A Ping360 on UDP behind the scanning-sonar simulator: `transducer` commands are
+    /// answered with the simulator's next beam at the commanded angle and samples.
+    Ping360 {
+        /// The UDP address to answer on.
+        #[arg(long, default_value = "127.0.0.1:9092")]
+        addr: std::net::SocketAddr,
+        /// The simulator's scenario ("harbour" or "one_wall").
+        #[arg(long, default_value = "harbour")]
+        scenario: String,
+        /// The simulator's seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Fault: 23 bytes of garbage before every N-th reply.
+        #[arg(long, default_value_t = 0, value_name = "N")]
+        garbage_every: u64,
+        /// Fault: every N-th reply sent first with a wrong checksum.
+        #[arg(long, default_value_t = 0, value_name = "N")]
+        bad_checksum_every: u64,
+        /// Fault: answer nothing after N beams.
+        #[arg(long, default_value_t = 0, value_name = "N")]
+        silent_after: u64,
+    },
 }
 
 #[derive(Subcommand)]
@@ -263,6 +285,24 @@ fn main() -> ExitCode {
                 stall_after,
             };
             emulate::oculus(&captures, data, status_to, announce, faults)
+        }
+        Command::Emulate {
+            what:
+                Emulate::Ping360 {
+                    addr,
+                    scenario,
+                    seed,
+                    garbage_every,
+                    bad_checksum_every,
+                    silent_after,
+                },
+        } => {
+            let faults = sonarflow_operators::emulate::ping360::Faults {
+                garbage_every,
+                bad_checksum_every,
+                silent_after,
+            };
+            emulate::ping360(addr, &scenario, seed, faults)
         }
         Command::Train {
             what:

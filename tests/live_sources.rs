@@ -249,3 +249,175 @@ fn no_status_message_is_an_error_naming_the_port() {
     );
     assert!(secs < 20.0, "{secs} s");
 }
+
+mod ping360 {
+    use super::*;
+    use sonarflow_operators::emulate::ping360::{Emulator, Faults};
+    use sonarflow_operators::sim::msis::MsisSim;
+
+    fn start(rt: &tokio::runtime::Runtime, addr: &str, faults: Faults) -> Emulator {
+        let sim = MsisSim::named("harbour", 1).unwrap();
+        rt.block_on(Emulator::start(sim, addr.parse().unwrap(), faults))
+            .unwrap()
+    }
+
+    /// Runs `graph` (text) as `sonarflow run`; (exit code, stderr, metrics).
+    fn run(graph: &str) -> (Option<i32>, String, serde_json::Value) {
+        let dir = std::env::temp_dir().join(format!(
+            "sonarflow-p360-{}-{}",
+            std::process::id(),
+            free_udp_port()
+        ));
+        std::fs::create_dir_all(&dir).unwrap();
+        let g = dir.join("g.toml");
+        std::fs::write(&g, graph).unwrap();
+        let m = dir.join("m.json");
+        let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+            .arg("run")
+            .arg(&g)
+            .args(["--quiet", "--metrics-json"])
+            .arg(&m)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let metrics = std::fs::read_to_string(&m)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or(serde_json::Value::Null);
+        let _ = std::fs::remove_dir_all(&dir);
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+            metrics,
+        )
+    }
+
+    fn source(addr: SocketAddr, extra: &str) -> String {
+        format!(
+            "[graph]\nclock = \"live\"\n[nodes.sonar]\noperator = \"source.ping360\"\naddress = \"{addr}\"\n{extra}\n"
+        )
+    }
+
+    /// The seed-002 chain unchanged on the Ping360's beams: SNR, wall candidates, the SVM.
+    /// One revolution of the emulated harbour gives walls.
+    #[test]
+    fn the_wall_chain_runs_on_a_ping360() {
+        let rt = tokio::runtime::Runtime::new().unwrap();
+        let emu = start(&rt, "127.0.0.1:0", Faults::default());
+        let graph = source(emu.addr, "max_beams = 67")
+            + "[nodes.snr]\noperator = \"msis.snr\"\ninputs.beams = \"sonar.beams\"\n\
+               [nodes.candidates]\noperator = \"msis.wall_candidates\"\ninputs.beams = \"snr.beams\"\n\
+               [nodes.svm]\noperator = \"classify.svm\"\nmodel = \"{}/graphs/models/msis_walls.json\"\ninputs.candidates = \"candidates.candidates\"\n\
+               [nodes.walls]\noperator = \"util.null\"\ninputs.in = \"svm.walls\"\n";
+        let graph = graph.replace("{}", env!("CARGO_MANIFEST_DIR"));
+        let (code, err, m) = run(&graph);
+        assert_eq!(code, Some(0), "{err}");
+        assert_eq!(common::node_metric(&m, "snr", "messages_in"), 67, "{err}");
+        let walls = common::node_metric(&m, "walls", "messages_in");
+        assert!(
+            walls > 10,
+            "{walls} walls from a revolution of the harbour: {err}"
+        );
+    }
+
+    /// Garbage and bad checksums are skipped and counted; every beam still arrives.
+    #[test]
+    fn garbage_and_bad_checksums_are_counted() {
+        let rt = tokio::runtime::Runtime::new().unwrap();
+        let faults = Faults {
+            garbage_every: 3,
+            bad_checksum_every: 4,
+            ..Faults::default()
+        };
+        let emu = start(&rt, "127.0.0.1:0", faults);
+        let graph = source(emu.addr, "max_beams = 12\nrange_m = 10")
+            + "[nodes.n]\noperator = \"util.null\"\ninputs.in = \"sonar.beams\"\n";
+        let (code, err, m) = run(&graph);
+        assert_eq!(code, Some(0), "{err}");
+        assert_eq!(common::node_metric(&m, "n", "messages_in"), 12, "{err}");
+        // Replies 3, 6, 9, 12 with 23 bytes of garbage before them; 4, 8, 12 first with a
+        // bad checksum (the bad frame's bytes after its first two are counted as garbage
+        // too, as the splitter looks for the next frame inside it).
+        assert!(err.contains(" 3 bad checksum(s)"), "{err}");
+        let garbage: u64 = err
+            .split(" byte(s) of garbage")
+            .next()
+            .and_then(|s| s.rsplit(' ').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("no garbage count: {err}"));
+        assert!(garbage >= 4 * 23, "{err}");
+    }
+
+    /// A device that stops answering: the request is repeated every `reply_timeout_s`, and
+    /// after `timeout_s` without a beam the run ends with an error saying so.
+    #[test]
+    fn a_silent_device_is_an_error_after_the_timeout() {
+        let rt = tokio::runtime::Runtime::new().unwrap();
+        let faults = Faults {
+            silent_after: 5,
+            ..Faults::default()
+        };
+        let emu = start(&rt, "127.0.0.1:0", faults);
+        let graph = source(
+            emu.addr,
+            "range_m = 10\nreply_timeout_s = 0.3\ntimeout_s = 1.5",
+        ) + "[nodes.n]\noperator = \"util.null\"\ninputs.in = \"sonar.beams\"\n";
+        let t0 = Instant::now();
+        let (code, err, m) = run(&graph);
+        assert_eq!(code, Some(1), "{err}");
+        assert_eq!(common::node_metric(&m, "n", "messages_in"), 5, "{err}");
+        assert!(err.contains("stopped answering"), "{err}");
+        assert!(t0.elapsed() < Duration::from_secs(20));
+    }
+
+    /// The emulator killed and started again on the same port part way: the source asks
+    /// again until it answers, counts the repeats, and gets all its beams.
+    #[test]
+    fn a_restarted_device_is_asked_again_and_the_gap_counted() {
+        let rt = tokio::runtime::Runtime::new().unwrap();
+        let emu = start(&rt, "127.0.0.1:0", Faults::default());
+        let addr = emu.addr;
+        let dir =
+            std::env::temp_dir().join(format!("sonarflow-p360-restart-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let g = dir.join("g.toml");
+        // 67 ms a beam at 50 m: 40 beams take about 2.7 s.
+        std::fs::write(
+            &g,
+            source(addr, "max_beams = 40\nreply_timeout_s = 0.2")
+                + "[nodes.n]\noperator = \"util.null\"\ninputs.in = \"sonar.beams\"\n",
+        )
+        .unwrap();
+        let m = dir.join("m.json");
+        let child = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+            .arg("run")
+            .arg(&g)
+            .args(["--quiet", "--metrics-json"])
+            .arg(&m)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(700));
+        drop(emu);
+        std::thread::sleep(Duration::from_millis(800));
+        let _again = start(&rt, &addr.to_string(), Faults::default());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        let metrics: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
+        assert_eq!(
+            common::node_metric(&metrics, "n", "messages_in"),
+            40,
+            "{err}"
+        );
+        let repeated: u64 = err
+            .split(" request(s) repeated")
+            .next()
+            .and_then(|s| s.rsplit(' ').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("no repeat count: {err}"));
+        assert!(repeated >= 2, "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

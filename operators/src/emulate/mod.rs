@@ -3,3 +3,4 @@
 //! for users who want to try a graph before the device is on the bench (`sonarflow emulate`).
 
 pub mod oculus;
+pub mod ping360;

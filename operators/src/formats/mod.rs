@@ -11,6 +11,7 @@ pub mod humminbird;
 pub mod imagenex852;
 pub mod inspect;
 pub mod oculus;
+pub mod ping;
 pub mod sl2;
 pub mod time;
 pub mod xtf;

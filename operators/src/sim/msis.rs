@@ -304,12 +304,19 @@ impl MsisSim {
         (self.route.duration_s() / self.beam_period_s()).floor() as u64
     }
 
-    /// Beam `k` (deterministic: its own random stream).
+    /// Beam `k` (deterministic: its own random stream), at the k-th step of the head.
     pub fn beam(&self, k: u64) -> SimBeam {
+        let bearing = (k as f64 * self.sonar.step_deg).to_radians();
+        self.beam_at(k, bearing)
+    }
+
+    /// Beam `k`'s time and random stream, the head at `bearing` (radians clockwise from the
+    /// heading) instead of its k-th step: for a head that is told where to look (Ping360).
+    pub fn beam_at(&self, k: u64, bearing: f64) -> SimBeam {
         let s = &self.sonar;
         let mut rng = Rng::derive(self.seed, k);
         let time_s = k as f64 * self.beam_period_s();
-        let bearing = (k as f64 * s.step_deg).to_radians().rem_euclid(TAU);
+        let bearing = bearing.rem_euclid(TAU);
         let pose = self.route.pose(time_s);
         let o = [pose[0], pose[1]];
         let world = pose[2] + bearing;

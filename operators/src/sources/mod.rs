@@ -5,6 +5,7 @@ pub mod humminbird;
 pub mod imagenex852;
 pub mod oculus;
 pub mod oculus_live;
+pub mod ping360;
 pub mod sim_msis;
 pub mod sim_sidescan;
 pub mod sl2;
@@ -19,6 +20,7 @@ pub fn register(reg: &mut Registry) {
         .register::<imagenex852::Source852>()
         .register::<oculus::OculusSource>()
         .register::<oculus_live::OculusLive>()
+        .register::<ping360::Ping360Source>()
         .register::<sim_sidescan::SimSidescan>()
         .register::<sim_msis::SimMsis>();
 }

@@ -1,0 +1,141 @@
+//! A Blue Robotics Ping360 on UDP (as the BlueROV2 companion bridges it, port 9092), behind
+//! the scanning-sonar simulator: each `transducer` command with `transmit` set is answered
+//! with a `device_data` beam of the simulator's next beam, the head at the commanded angle,
+//! resampled to the commanded samples (range of sample i: (i + 0.5) × sample period × 1500 m/s
+//! / 2) and stored as 8-bit samples (the simulator's values clipped at 255, as the device's
+//! are; no rescaling, so the known noise levels of `msis.snr` still hold). It also answers
+//! `general_request` for the protocol version and device information, and acks `motor_off`.
+//! A beam is answered after its listening time (samples × sample period) plus 2 ms, as the
+//! device takes at least that.
+//! Faults can be injected for tests.
+
+use crate::formats::ping::{self, id, DeviceData, Frame, Splitter};
+use crate::sim::msis::MsisSim;
+use std::net::SocketAddr;
+use tokio::net::UdpSocket;
+
+/// Sound speed the emulator maps sample periods to ranges with, m/s.
+pub const SOUND_SPEED_M_S: f64 = 1500.0;
+
+/// Faults to inject (0: never).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Faults {
+    /// Send 23 bytes of garbage before every n-th reply.
+    pub garbage_every: u64,
+    /// Send every n-th reply with a wrong checksum (and then the reply again, correct).
+    pub bad_checksum_every: u64,
+    /// Answer nothing after n beams (a device that stops answering).
+    pub silent_after: u64,
+}
+
+pub struct Emulator {
+    pub addr: SocketAddr,
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl Drop for Emulator {
+    fn drop(&mut self) {
+        self.task.abort();
+    }
+}
+
+impl Emulator {
+    /// Binds `addr` (port 0: any) and serves on the current tokio runtime.
+    pub async fn start(
+        sim: MsisSim,
+        addr: SocketAddr,
+        faults: Faults,
+    ) -> std::io::Result<Emulator> {
+        let sock = UdpSocket::bind(addr).await?;
+        let addr = sock.local_addr()?;
+        let task = tokio::spawn(serve(sim, sock, faults));
+        Ok(Emulator { addr, task })
+    }
+
+    pub async fn wait(mut self) {
+        let _ = (&mut self.task).await;
+    }
+}
+
+/// The simulator's beam `k` with the head at `angle_grad`, as the samples `head` asks for.
+pub fn device_data(sim: &MsisSim, k: u64, head: &ping::HeadSettings) -> DeviceData {
+    let beam = sim.beam_at(k, ping::grad_to_rad(head.angle_grad));
+    let bin = sim.sonar.bin_m;
+    let data = (0..head.number_of_samples as usize)
+        .map(|i| {
+            let r = head.sample_range_m(i, SOUND_SPEED_M_S);
+            let j = (r / bin) as usize;
+            beam.bins
+                .get(j)
+                .map_or(0, |&v| v.clamp(0.0, 255.0).round() as u8)
+        })
+        .collect();
+    DeviceData { head: *head, data }
+}
+
+async fn serve(sim: MsisSim, sock: UdpSocket, faults: Faults) {
+    let mut buf = vec![0u8; 65_536];
+    let mut split = Splitter::new(4096);
+    let mut beams = 0u64;
+    let mut replies = 0u64;
+    loop {
+        let Ok((n, peer)) = sock.recv_from(&mut buf).await else {
+            continue;
+        };
+        split.push(&buf[..n]);
+        while let Some(r) = split.pop() {
+            let Ok(frame) = r else { continue };
+            let reply = match frame.message_id {
+                id::GENERAL_REQUEST if frame.payload == id::PROTOCOL_VERSION.to_le_bytes() => {
+                    Some(Frame::new(id::PROTOCOL_VERSION, vec![1, 0, 0, 0]))
+                }
+                id::GENERAL_REQUEST if frame.payload == id::DEVICE_INFORMATION.to_le_bytes() => {
+                    // Device type 2 (Ping360), revision 1, firmware 3.3.0.
+                    Some(Frame::new(id::DEVICE_INFORMATION, vec![2, 1, 3, 3, 0, 0]))
+                }
+                id::TRANSDUCER => match ping::parse_transducer(&frame) {
+                    Some((head, true)) => {
+                        if faults.silent_after > 0 && beams >= faults.silent_after {
+                            None
+                        } else {
+                            // The echo takes its two-way travel time over the range.
+                            let listen = head.number_of_samples as f64
+                                * head.sample_period_25ns as f64
+                                * 25e-9;
+                            tokio::time::sleep(std::time::Duration::from_secs_f64(listen + 0.002))
+                                .await;
+                            let d = device_data(&sim, beams, &head);
+                            beams += 1;
+                            Some(ping::encode_device_data(&d))
+                        }
+                    }
+                    Some((_, false)) => None,
+                    None => Some(nack(frame.message_id, "bad transducer payload")),
+                },
+                id::MOTOR_OFF => Some(Frame::new(id::ACK, id::MOTOR_OFF.to_le_bytes().to_vec())),
+                other => Some(nack(other, "not supported by the emulator")),
+            };
+            let Some(reply) = reply else { continue };
+            replies += 1;
+            let mut out = Vec::new();
+            if faults.garbage_every > 0 && replies.is_multiple_of(faults.garbage_every) {
+                out.extend_from_slice(&[0x5A; 23]);
+            }
+            let bytes = reply.encode();
+            if faults.bad_checksum_every > 0 && replies.is_multiple_of(faults.bad_checksum_every) {
+                let mut bad = bytes.clone();
+                let last = bad.len() - 1;
+                bad[last] ^= 0x55;
+                out.extend_from_slice(&bad);
+            }
+            out.extend_from_slice(&bytes);
+            let _ = sock.send_to(&out, peer).await;
+        }
+    }
+}
+
+fn nack(nacked: u16, why: &str) -> Frame {
+    let mut p = nacked.to_le_bytes().to_vec();
+    p.extend_from_slice(why.as_bytes());
+    Frame::new(id::NACK, p)
+}
