@@ -195,6 +195,66 @@ fn a_recording_cut_by_sigkill_is_readable_to_its_last_chunk() {
     assert_eq!(v["messages"], good);
 }
 
+/// For a graph with a live source, an emulator of its device (on this process's runtime)
+/// and the `--set`s that point the source at it and bound the run.
+fn live_device(
+    text: &str,
+    cmd: &mut Command,
+) -> Option<(tokio::runtime::Runtime, Box<dyn std::any::Any>)> {
+    use sonarflow_operators::emulate::{oculus, ping360};
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let free = || {
+        std::net::UdpSocket::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port()
+    };
+    if text.contains("operator = \"source.oculus_live\"") {
+        let data = std::fs::read("../shared/data/oculus/three_pings_8bit.raw").ok()?;
+        let frames = sonarflow_operators::formats::oculus::Reader::new("capture", &data)
+            .map(|(_, p)| p)
+            .collect();
+        let status = free();
+        let emu = rt
+            .block_on(oculus::Emulator::start(oculus::Config {
+                frames,
+                data: "127.0.0.1:0".parse().unwrap(),
+                status_to: Some(([127, 0, 0, 1], status).into()),
+                announce: std::net::Ipv4Addr::LOCALHOST,
+                src_id: 7892,
+                faults: oculus::Faults::default(),
+            }))
+            .unwrap();
+        cmd.args(["--set", &format!("sonar.status_port={status}")]);
+        cmd.args([
+            "--set",
+            &format!("sonar.data_port={}", emu.data_addr.port()),
+        ]);
+        cmd.args([
+            "--set",
+            "sonar.max_pings=10",
+            "--set",
+            "sonar.ping_rate=\"highest\"",
+        ]);
+        return Some((rt, Box::new(emu)));
+    }
+    if text.contains("operator = \"source.ping360\"") {
+        let sim = sonarflow_operators::sim::msis::MsisSim::named("harbour", 1).unwrap();
+        let emu = rt
+            .block_on(ping360::Emulator::start(
+                sim,
+                "127.0.0.1:0".parse().unwrap(),
+                ping360::Faults::default(),
+            ))
+            .unwrap();
+        cmd.args(["--set", &format!("sonar.address=\"{}\"", emu.addr)]);
+        cmd.args(["--set", "sonar.max_beams=20"]);
+        return Some((rt, Box::new(emu)));
+    }
+    None
+}
+
 /// `--record FILE` on every shipped graph finishes (the recorder merges its inputs in time
 /// order, and the queues of the sparse outputs' neighbours spill while it waits instead of
 /// stopping the graph) and writes a readable recording. A graph with a `[record]` table
@@ -230,6 +290,9 @@ fn record_flag_records_every_shipped_graph() {
         if text.contains("operator = \"source.sim.sidescan\"") {
             cmd.args(["--set", "sim.duration_s=20"]);
         }
+        // The live graphs talk to a device: each gets its emulator, on free ports, and a
+        // limit on what it takes.
+        let _device = live_device(&text, &mut cmd);
         if name == "mcap_replay" {
             cmd.arg("--set")
                 .arg(format!("replay.path=\"{}\"", base.display()));
