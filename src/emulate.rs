@@ -74,6 +74,7 @@ pub fn oculus(
 /// Answers as a Ping360 behind the scanning-sonar simulator until Ctrl-C.
 pub fn ping360(
     addr: SocketAddr,
+    pty: bool,
     scenario: &str,
     seed: u64,
     faults: sonarflow_operators::emulate::ping360::Faults,
@@ -91,6 +92,25 @@ pub fn ping360(
         }
     };
     runtime.block_on(async move {
+        if pty {
+            let emulator =
+                match sonarflow_operators::emulate::ping360::SerialEmulator::start(sim, faults) {
+                    Ok(e) => e,
+                    Err(e) => {
+                        eprintln!("error: cannot open a pseudo-terminal: {e}");
+                        return ExitCode::from(1);
+                    }
+                };
+            eprintln!(
+                "Ping360 emulator: the {scenario} scenario, seed {seed}, on the serial line {} (set the source's `serial` to it); Ctrl-C stops",
+                emulator.path
+            );
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => {}
+                _ = emulator.wait() => {}
+            }
+            return ExitCode::SUCCESS;
+        }
         let emulator = match Emulator::start(sim, addr, faults).await {
             Ok(e) => e,
             Err(e) => {

@@ -144,6 +144,10 @@ enum Emulate {
         /// The UDP address to answer on.
         #[arg(long, default_value = "127.0.0.1:9092")]
         addr: std::net::SocketAddr,
+        /// Answer on a pseudo-terminal instead (a serial line): its path is printed, for the
+        /// source's `serial` parameter.
+        #[arg(long)]
+        pty: bool,
         /// The simulator's scenario ("harbour" or "one_wall").
         #[arg(long, default_value = "harbour")]
         scenario: String,
@@ -290,6 +294,7 @@ fn main() -> ExitCode {
             what:
                 Emulate::Ping360 {
                     addr,
+                    pty,
                     scenario,
                     seed,
                     garbage_every,
@@ -302,7 +307,7 @@ fn main() -> ExitCode {
                 bad_checksum_every,
                 silent_after,
             };
-            emulate::ping360(addr, &scenario, seed, faults)
+            emulate::ping360(addr, pty, &scenario, seed, faults)
         }
         Command::Train {
             what:

@@ -320,6 +320,34 @@ mod ping360 {
         );
     }
 
+    /// The same over a serial line: the emulator on a pseudo-terminal, the source opening
+    /// its other side as the device.
+    #[test]
+    fn a_ping360_on_a_serial_line() {
+        let rt = tokio::runtime::Runtime::new().unwrap();
+        let sim = MsisSim::named("harbour", 1).unwrap();
+        let emu = rt
+            .block_on(async {
+                sonarflow_operators::emulate::ping360::SerialEmulator::start(sim, Faults::default())
+            })
+            .unwrap();
+        let graph = format!(
+            "[graph]\nclock = \"live\"\n[nodes.sonar]\noperator = \"source.ping360\"\nserial = \"{}\"\nbaud = 115200\nmax_beams = 12\nrange_m = 10\n\
+             [nodes.n]\noperator = \"util.null\"\ninputs.in = \"sonar.beams\"\n",
+            emu.path
+        );
+        let (code, err, m) = run(&graph);
+        assert_eq!(code, Some(0), "{err}");
+        assert_eq!(common::node_metric(&m, "n", "messages_in"), 12, "{err}");
+        assert!(
+            err.contains(&format!(
+                "Ping360 at {} (115200 baud): 12 beam(s)",
+                emu.path
+            )),
+            "{err}"
+        );
+    }
+
     /// Garbage and bad checksums are skipped and counted; every beam still arrives.
     #[test]
     fn garbage_and_bad_checksums_are_counted() {

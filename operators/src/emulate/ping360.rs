@@ -73,11 +73,71 @@ pub fn device_data(sim: &MsisSim, k: u64, head: &ping::HeadSettings) -> DeviceDa
     DeviceData { head: *head, data }
 }
 
+/// The device's state between commands: beams taken, replies sent.
+struct Device {
+    sim: MsisSim,
+    faults: Faults,
+    beams: u64,
+    replies: u64,
+}
+
+impl Device {
+    /// The bytes to answer `frame` with (after the beam's listening time), if any.
+    async fn answer(&mut self, frame: &Frame) -> Option<Vec<u8>> {
+        let reply = match frame.message_id {
+            id::GENERAL_REQUEST if frame.payload == id::PROTOCOL_VERSION.to_le_bytes() => {
+                Frame::new(id::PROTOCOL_VERSION, vec![1, 0, 0, 0])
+            }
+            id::GENERAL_REQUEST if frame.payload == id::DEVICE_INFORMATION.to_le_bytes() => {
+                // Device type 2 (Ping360), revision 1, firmware 3.3.0.
+                Frame::new(id::DEVICE_INFORMATION, vec![2, 1, 3, 3, 0, 0])
+            }
+            id::TRANSDUCER => match ping::parse_transducer(frame) {
+                Some((head, true)) => {
+                    if self.faults.silent_after > 0 && self.beams >= self.faults.silent_after {
+                        return None;
+                    }
+                    // The echo takes its two-way travel time over the range.
+                    let listen =
+                        head.number_of_samples as f64 * head.sample_period_25ns as f64 * 25e-9;
+                    tokio::time::sleep(std::time::Duration::from_secs_f64(listen + 0.002)).await;
+                    let d = device_data(&self.sim, self.beams, &head);
+                    self.beams += 1;
+                    ping::encode_device_data(&d)
+                }
+                Some((_, false)) => return None,
+                None => nack(frame.message_id, "bad transducer payload"),
+            },
+            id::MOTOR_OFF => Frame::new(id::ACK, id::MOTOR_OFF.to_le_bytes().to_vec()),
+            other => nack(other, "not supported by the emulator"),
+        };
+        self.replies += 1;
+        let f = &self.faults;
+        let mut out = Vec::new();
+        if f.garbage_every > 0 && self.replies.is_multiple_of(f.garbage_every) {
+            out.extend_from_slice(&[0x5A; 23]);
+        }
+        let bytes = reply.encode();
+        if f.bad_checksum_every > 0 && self.replies.is_multiple_of(f.bad_checksum_every) {
+            let mut bad = bytes.clone();
+            let last = bad.len() - 1;
+            bad[last] ^= 0x55;
+            out.extend_from_slice(&bad);
+        }
+        out.extend_from_slice(&bytes);
+        Some(out)
+    }
+}
+
 async fn serve(sim: MsisSim, sock: UdpSocket, faults: Faults) {
+    let mut device = Device {
+        sim,
+        faults,
+        beams: 0,
+        replies: 0,
+    };
     let mut buf = vec![0u8; 65_536];
     let mut split = Splitter::new(4096);
-    let mut beams = 0u64;
-    let mut replies = 0u64;
     loop {
         let Ok((n, peer)) = sock.recv_from(&mut buf).await else {
             continue;
@@ -85,52 +145,62 @@ async fn serve(sim: MsisSim, sock: UdpSocket, faults: Faults) {
         split.push(&buf[..n]);
         while let Some(r) = split.pop() {
             let Ok(frame) = r else { continue };
-            let reply = match frame.message_id {
-                id::GENERAL_REQUEST if frame.payload == id::PROTOCOL_VERSION.to_le_bytes() => {
-                    Some(Frame::new(id::PROTOCOL_VERSION, vec![1, 0, 0, 0]))
-                }
-                id::GENERAL_REQUEST if frame.payload == id::DEVICE_INFORMATION.to_le_bytes() => {
-                    // Device type 2 (Ping360), revision 1, firmware 3.3.0.
-                    Some(Frame::new(id::DEVICE_INFORMATION, vec![2, 1, 3, 3, 0, 0]))
-                }
-                id::TRANSDUCER => match ping::parse_transducer(&frame) {
-                    Some((head, true)) => {
-                        if faults.silent_after > 0 && beams >= faults.silent_after {
-                            None
-                        } else {
-                            // The echo takes its two-way travel time over the range.
-                            let listen = head.number_of_samples as f64
-                                * head.sample_period_25ns as f64
-                                * 25e-9;
-                            tokio::time::sleep(std::time::Duration::from_secs_f64(listen + 0.002))
-                                .await;
-                            let d = device_data(&sim, beams, &head);
-                            beams += 1;
-                            Some(ping::encode_device_data(&d))
-                        }
-                    }
-                    Some((_, false)) => None,
-                    None => Some(nack(frame.message_id, "bad transducer payload")),
-                },
-                id::MOTOR_OFF => Some(Frame::new(id::ACK, id::MOTOR_OFF.to_le_bytes().to_vec())),
-                other => Some(nack(other, "not supported by the emulator")),
-            };
-            let Some(reply) = reply else { continue };
-            replies += 1;
-            let mut out = Vec::new();
-            if faults.garbage_every > 0 && replies.is_multiple_of(faults.garbage_every) {
-                out.extend_from_slice(&[0x5A; 23]);
+            if let Some(out) = device.answer(&frame).await {
+                let _ = sock.send_to(&out, peer).await;
             }
-            let bytes = reply.encode();
-            if faults.bad_checksum_every > 0 && replies.is_multiple_of(faults.bad_checksum_every) {
-                let mut bad = bytes.clone();
-                let last = bad.len() - 1;
-                bad[last] ^= 0x55;
-                out.extend_from_slice(&bad);
-            }
-            out.extend_from_slice(&bytes);
-            let _ = sock.send_to(&out, peer).await;
         }
+    }
+}
+
+/// The same device on a serial line: the controlling side of a pseudo-terminal, whose other
+/// side (`path`) a host opens as the Ping360's serial port.
+pub struct SerialEmulator {
+    pub path: String,
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl Drop for SerialEmulator {
+    fn drop(&mut self) {
+        self.task.abort();
+    }
+}
+
+impl SerialEmulator {
+    pub fn start(sim: MsisSim, faults: Faults) -> std::io::Result<SerialEmulator> {
+        let (line, path) = crate::sources::serial::pty()?;
+        let task = tokio::spawn(async move {
+            let mut device = Device {
+                sim,
+                faults,
+                beams: 0,
+                replies: 0,
+            };
+            let mut buf = vec![0u8; 4096];
+            let mut split = Splitter::new(4096);
+            loop {
+                match line.read(&mut buf).await {
+                    Ok(0) => {}
+                    Ok(n) => {
+                        split.push(&buf[..n]);
+                        while let Some(r) = split.pop() {
+                            let Ok(frame) = r else { continue };
+                            if let Some(out) = device.answer(&frame).await {
+                                let _ = line.write_all(&out).await;
+                            }
+                        }
+                        continue;
+                    }
+                    // No host has the other side open (EIO): wait for one.
+                    Err(_) => {}
+                }
+                tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+            }
+        });
+        Ok(SerialEmulator { path, task })
+    }
+
+    pub async fn wait(mut self) {
+        let _ = (&mut self.task).await;
     }
 }
 

@@ -6,6 +6,7 @@ pub mod imagenex852;
 pub mod oculus;
 pub mod oculus_live;
 pub mod ping360;
+pub mod serial;
 pub mod sim_msis;
 pub mod sim_sidescan;
 pub mod sl2;

@@ -10,7 +10,7 @@
 //! Faults: a reply that does not come within `reply_timeout_s` is asked for again (a device
 //! restarting, a lost datagram) and counted; garbage, bad checksums and malformed replies are
 //! skipped and counted; no reply at all for `timeout_s` ends the run with an error that says
-//! so. Serial links are not read yet.
+//! so. The same over a serial line (`serial`, `baud`), read without blocking a runtime thread.
 
 use crate::formats::ping::{self, id, HeadSettings, Splitter};
 use crate::msg::SonarBeam;
@@ -32,6 +32,12 @@ pub struct Config {
     /// companion computer's bridge).
     #[serde(default = "default_address")]
     pub address: String,
+    /// A serial device (`/dev/ttyUSB0`) to use instead of UDP. Default: not set (UDP).
+    #[serde(default)]
+    pub serial: Option<String>,
+    /// The serial line's baud rate (9600-921600). Default 115200 (the Ping360's).
+    #[serde(default = "default_baud")]
+    pub baud: u32,
     /// Range, metres (sets the sample period for `samples`). Default 50.
     #[serde(default = "default_range")]
     pub range_m: f64,
@@ -74,6 +80,9 @@ pub struct Config {
 
 fn default_address() -> String {
     "192.168.2.2:9092".into()
+}
+fn default_baud() -> u32 {
+    115_200
 }
 fn default_range() -> f64 {
     50.0
@@ -128,6 +137,16 @@ impl Operator for Ping360Source {
                 ),
             )
         })?;
+        let bauds = [
+            9600, 19200, 38400, 57600, 115_200, 230_400, 460_800, 921_600,
+        ];
+        if !bauds.contains(&c.baud) {
+            let why = format!(
+                "is one of 9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600; got {}",
+                c.baud
+            );
+            return Err(ConfigError::key("baud", why));
+        }
         check::in_range("range_m", c.range_m, 0.5, 100.0)?;
         check::in_range("samples", c.samples as f64, 200.0, 1200.0)?;
         check::in_range("step_grad", c.step_grad as f64, 1.0, 200.0)?;
@@ -168,6 +187,28 @@ impl Operator for Ping360Source {
     }
 }
 
+/// Where the frames go and come from.
+enum Link {
+    Udp(tokio::net::UdpSocket),
+    Serial(super::serial::Serial),
+}
+
+impl Link {
+    async fn send(&self, bytes: &[u8]) -> std::io::Result<()> {
+        match self {
+            Link::Udp(s) => s.send(bytes).await.map(|_| ()),
+            Link::Serial(s) => s.write_all(bytes).await,
+        }
+    }
+
+    async fn recv(&self, buf: &mut [u8]) -> std::io::Result<usize> {
+        match self {
+            Link::Udp(s) => s.recv(buf).await,
+            Link::Serial(s) => s.read(buf).await,
+        }
+    }
+}
+
 #[derive(Debug, Default)]
 struct Counts {
     beams: u64,
@@ -196,12 +237,26 @@ impl Source for Ping360Source {
         if let Some(m) = self.cfg.max_beams {
             ctx.set_length(m);
         }
-        let sock = tokio::net::UdpSocket::bind("0.0.0.0:0")
-            .await
-            .map_err(|e| OpError::new(format!("cannot open a UDP socket: {e}")))?;
-        sock.connect(self.addr)
-            .await
-            .map_err(|e| OpError::new(format!("cannot reach the Ping360 at {}: {e}", self.addr)))?;
+        let (sock, at) = match &self.cfg.serial {
+            Some(path) => {
+                let line = super::serial::Serial::open(path, self.cfg.baud).map_err(|e| {
+                    OpError::new(format!("cannot open the Ping360's serial line {path}: {e}"))
+                })?;
+                (
+                    Link::Serial(line),
+                    format!("{path} ({} baud)", self.cfg.baud),
+                )
+            }
+            None => {
+                let sock = tokio::net::UdpSocket::bind("0.0.0.0:0")
+                    .await
+                    .map_err(|e| OpError::new(format!("cannot open a UDP socket: {e}")))?;
+                sock.connect(self.addr).await.map_err(|e| {
+                    OpError::new(format!("cannot reach the Ping360 at {}: {e}", self.addr))
+                })?;
+                (Link::Udp(sock), self.addr.to_string())
+            }
+        };
         let bin_m = self.head.sample_m(self.cfg.sound_speed_m_s);
         let sweep = self.sweep();
         let reply_timeout = Duration::from_secs_f64(self.cfg.reply_timeout_s);
@@ -226,8 +281,8 @@ impl Source for Ping360Source {
             loop {
                 if last_beam.elapsed() >= timeout {
                     break 'run Err(OpError::new(format!(
-                        "no beam from the Ping360 at {} for {} s ({} beams, {} requests repeated): the device stopped answering",
-                        self.addr, self.cfg.timeout_s, c.beams, c.retries
+                        "no beam from the Ping360 at {at} for {} s ({} beams, {} requests repeated): the device stopped answering",
+                        self.cfg.timeout_s, c.beams, c.retries
                     )));
                 }
                 let wait = tokio::time::timeout_at(asked + reply_timeout, sock.recv(&mut buf));
@@ -299,8 +354,8 @@ impl Source for Ping360Source {
             }
         };
         let summary = format!(
-            "Ping360 at {}: {} beam(s); {} request(s) repeated, {} bad checksum(s), {} byte(s) of garbage, {} bad reply(ies), {} other message(s) skipped",
-            self.addr, c.beams, c.retries, c.bad_checksums, c.garbage_bytes, c.bad_replies, c.other_messages
+            "Ping360 at {at}: {} beam(s); {} request(s) repeated, {} bad checksum(s), {} byte(s) of garbage, {} bad reply(ies), {} other message(s) skipped",
+            c.beams, c.retries, c.bad_checksums, c.garbage_bytes, c.bad_replies, c.other_messages
         );
         if c.retries + c.bad_checksums + c.garbage_bytes + c.bad_replies > 0 {
             tracing::warn!(node = %ctx.node, "{summary}");
