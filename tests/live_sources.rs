@@ -237,6 +237,77 @@ fn a_device_that_stops_answering_is_an_error_after_the_timeout() {
     assert!(secs < 20.0, "{secs} s");
 }
 
+/// A live session recorded to MCAP and replayed through the same sink gives the same files:
+/// the replay-determinism promise, extended to a device.
+#[test]
+fn a_recorded_live_session_replays_to_the_same_outputs() {
+    let Some(frames) = frames() else { return };
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let emu = emulator(&rt, frames, free_udp_port(), Faults::default());
+    let dir = std::env::temp_dir().join(format!("sonarflow-live-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fan = |name: &str, input: &str| {
+        format!(
+            "[nodes.fan]\noperator = \"sink.fls_png\"\npath = \"{}/{name}_{{n}}.png\"\ntitle = \"t\"\nwidth_px = 300\ninputs.images = \"{input}\"\n",
+            dir.display()
+        )
+    };
+    let live = dir.join("live.toml");
+    std::fs::write(
+        &live,
+        format!(
+            "[graph]\nclock = \"live\"\n[nodes.sonar]\noperator = \"source.oculus_live\"\naddress = \"127.0.0.1\"\ndata_port = {}\nping_rate = \"highest\"\nmax_pings = 6\n{}",
+            emu.data_addr.port(),
+            fan("live", "sonar.images")
+        ),
+    )
+    .unwrap();
+    let rec = dir.join("session.mcap");
+    let bin = env!("CARGO_BIN_EXE_sonarflow");
+    let out = Command::new(bin)
+        .args(["run", "--quiet"])
+        .arg(&live)
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let replay = dir.join("replay.toml");
+    std::fs::write(
+        &replay,
+        format!(
+            "[nodes.replay]\noperator = \"source.mcap\"\npath = \"{}\"\nchannels = [{{ name = \"sonar.images\", type = \"FlsImage\" }}]\nrate = \"max\"\n{}",
+            rec.display(),
+            fan("replay", "replay.sonar.images")
+        ),
+    )
+    .unwrap();
+    let out = Command::new(bin)
+        .args(["run", "--quiet"])
+        .arg(&replay)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for n in 0..6 {
+        let a = std::fs::read(dir.join(format!("live_{n:04}.png"))).unwrap();
+        let b = std::fs::read(dir.join(format!("replay_{n:04}.png"))).unwrap();
+        assert!(
+            a == b,
+            "image {n} differs between the live run and its replay"
+        );
+    }
+    assert!(!dir.join("replay_0006.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// No sonar at all: discovery gives up after the timeout, naming the port.
 #[test]
 fn no_status_message_is_an_error_naming_the_port() {
@@ -346,6 +417,69 @@ mod ping360 {
             )),
             "{err}"
         );
+    }
+
+    /// A Ping360 session recorded to MCAP and replayed through the same wall chain writes the
+    /// same wall candidates' features, byte for byte.
+    #[test]
+    fn a_recorded_ping360_session_replays_to_the_same_features() {
+        let rt = tokio::runtime::Runtime::new().unwrap();
+        let emu = start(&rt, "127.0.0.1:0", Faults::default());
+        let dir =
+            std::env::temp_dir().join(format!("sonarflow-p360-replay-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let chain = |name: &str, input: &str| {
+            format!(
+                "[nodes.snr]\noperator = \"msis.snr\"\ninputs.beams = \"{input}\"\n\
+                 [nodes.candidates]\noperator = \"msis.wall_candidates\"\ninputs.beams = \"snr.beams\"\n\
+                 [nodes.features]\noperator = \"sink.features_csv\"\nlabelled_only = false\npath = \"{}/{name}.csv\"\ninputs.candidates = \"candidates.candidates\"\n",
+                dir.display()
+            )
+        };
+        let live = dir.join("live.toml");
+        std::fs::write(
+            &live,
+            source(emu.addr, "max_beams = 30") + &chain("live", "sonar.beams"),
+        )
+        .unwrap();
+        let rec = dir.join("session.mcap");
+        let bin = env!("CARGO_BIN_EXE_sonarflow");
+        let out = Command::new(bin)
+            .args(["run", "--quiet"])
+            .arg(&live)
+            .arg("--record")
+            .arg(&rec)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let replay = dir.join("replay.toml");
+        std::fs::write(
+            &replay,
+            format!(
+                "[nodes.replay]\noperator = \"source.mcap\"\npath = \"{}\"\nchannels = [{{ name = \"sonar.beams\", type = \"SonarBeam\" }}]\nrate = \"max\"\n",
+                rec.display()
+            ) + &chain("replay", "replay.sonar.beams"),
+        )
+        .unwrap();
+        let out = Command::new(bin)
+            .args(["run", "--quiet"])
+            .arg(&replay)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let a = std::fs::read_to_string(dir.join("live.csv")).unwrap();
+        let b = std::fs::read_to_string(dir.join("replay.csv")).unwrap();
+        assert!(a.lines().count() > 10, "{a}");
+        assert_eq!(a, b);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     /// Garbage and bad checksums are skipped and counted; every beam still arrives.
