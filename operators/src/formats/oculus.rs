@@ -148,110 +148,28 @@ pub fn parse_simple_ping(msg: &[u8]) -> Result<SimplePing, (usize, String)> {
             ),
         ));
     }
-    let b = Bytes::new(&msg[..len]);
+    let msg = &msg[..len];
+    let b = Bytes::new(msg);
     let v2 = header.msg_version == 2;
-    let fixed = if v2 { V2_LEN } else { V1_LEN };
-    if len < fixed {
-        return Err((
-            10,
-            format!(
-                "payload of {} bytes is shorter than a version {} SimplePingResult ({} bytes)",
-                header.payload_size,
-                if v2 { 2 } else { 1 },
-                fixed - HEADER_LEN
-            ),
-        ));
-    }
+    let shape = Shape::of(&b, &header, v2)?;
     let f = |at: usize| b.f64_le(at).unwrap_or(f64::NAN);
     let u32_at = |at: usize| b.u32_le(at).unwrap_or(0);
-    let (p, sos_at, start, ds_at) = if v2 {
-        (89, 145, f(153), 161)
+    let (p, sos_at, start) = if v2 {
+        (89, 145, f(153))
     } else {
-        (53, 85, u32_at(93) as f64, 97)
+        (53, 85, u32_at(93) as f64)
     };
-    let data_size = b.u8(ds_at).unwrap_or(u8::MAX);
-    let sample_bytes = match data_size {
-        0..=3 => data_size as usize + 1,
-        other => {
-            return Err((
-                ds_at,
-                format!("data size {other} is not 0-3 (8, 16, 24 or 32 bits)"),
-            ))
-        }
-    };
-    let res_at = ds_at + 1;
-    let range_resolution_m = f(res_at);
-    if !(range_resolution_m.is_finite() && range_resolution_m > 0.0 && range_resolution_m < 10.0) {
-        return Err((
-            res_at,
-            format!("range resolution {range_resolution_m} m is not in (0, 10)"),
-        ));
-    }
-    let n_ranges = b.u16_le(res_at + 8).unwrap_or(0) as usize;
-    let n_beams = b.u16_le(res_at + 10).unwrap_or(0) as usize;
-    if n_ranges == 0 || n_beams == 0 {
-        return Err((
-            res_at + 8,
-            format!("{n_ranges} ranges × {n_beams} beams: an empty image"),
-        ));
-    }
-    let io_at = if v2 { 190 } else { 110 };
-    let image_offset = u32_at(io_at) as usize;
-    let image_size = u32_at(io_at + 4) as usize;
-    let flags = b.u8(20).unwrap_or(0);
-    let gain_words = flags & 0x04 != 0;
-    let row = n_beams * sample_bytes + if gain_words { 4 } else { 0 };
-    let bearings_end = fixed + 2 * n_beams;
-    if image_offset < bearings_end {
-        return Err((io_at, format!("image offset {image_offset} is inside the header or the {n_beams} bearings (which end at {bearings_end})")));
-    }
-    if image_size != n_ranges * row {
-        return Err((io_at + 4, format!("image size {image_size} is not {n_ranges} rows × {row} bytes ({n_beams} beams × {sample_bytes} bytes{})", if gain_words { " + a 4-byte gain" } else { "" })));
-    }
-    if image_offset
-        .checked_add(image_size)
-        .is_none_or(|end| end > len)
-    {
-        return Err((io_at, format!("image of {image_size} bytes at offset {image_offset} runs past the message's {len} bytes")));
-    }
-    let bearings_deg = (0..n_beams)
-        .map(|i| b.i16_le(fixed + 2 * i).unwrap_or(0) as f64 * 0.01)
+    let bearings_deg = (0..shape.n_beams)
+        .map(|i| b.i16_le(shape.fixed + 2 * i).unwrap_or(0) as f64 * 0.01)
         .collect();
-    let mut image = Vec::with_capacity(n_ranges * n_beams);
-    let mut gains = gain_words.then(|| Vec::with_capacity(n_ranges));
-    for r in 0..n_ranges {
-        let mut at = image_offset + r * row;
-        if let Some(g) = gains.as_mut() {
-            g.push(b.f32_le(at).unwrap_or(f32::NAN));
-            at += 4;
-        }
-        let samples = &msg[at..at + n_beams * sample_bytes];
-        match sample_bytes {
-            1 => image.extend(samples.iter().map(|&v| v as f32)),
-            2 => image.extend(
-                samples
-                    .chunks_exact(2)
-                    .map(|c| u16::from_le_bytes([c[0], c[1]]) as f32),
-            ),
-            3 => image.extend(
-                samples
-                    .chunks_exact(3)
-                    .map(|c| u32::from_le_bytes([c[0], c[1], c[2], 0]) as f32),
-            ),
-            _ => image.extend(
-                samples
-                    .chunks_exact(4)
-                    .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as f32),
-            ),
-        }
-    }
+    let (image, gains) = shape.image(msg);
     Ok(SimplePing {
         header,
         version: if v2 { 2 } else { 1 },
         master_mode: b.u8(16).unwrap_or(0),
         ping_rate: b.u8(17).unwrap_or(0),
         gamma: b.u8(19).unwrap_or(0),
-        flags,
+        flags: shape.flags,
         range_demand: f(21),
         gain_percent: f(29),
         ping_id: u32_at(p),
@@ -264,14 +182,122 @@ pub fn parse_simple_ping(msg: &[u8]) -> Result<SimplePing, (usize, String)> {
         roll_deg: v2.then(|| f(137)),
         speed_of_sound_m_s: f(sos_at),
         ping_start_time: start,
-        sample_bytes,
-        range_resolution_m,
-        n_ranges,
-        n_beams,
+        sample_bytes: shape.sample_bytes,
+        range_resolution_m: shape.range_resolution_m,
+        n_ranges: shape.n_ranges,
+        n_beams: shape.n_beams,
         bearings_deg,
         gains,
         image,
     })
+}
+
+/// A SimplePingResult's image layout, every size checked against the others and the bytes
+/// present.
+struct Shape {
+    /// Bytes before the bearings.
+    fixed: usize,
+    flags: u8,
+    sample_bytes: usize,
+    range_resolution_m: f64,
+    n_ranges: usize,
+    n_beams: usize,
+    image_offset: usize,
+    gain_words: bool,
+}
+
+impl Shape {
+    fn of(b: &Bytes, header: &Header, v2: bool) -> Result<Shape, (usize, String)> {
+        let len = b.data.len();
+        let fixed = if v2 { V2_LEN } else { V1_LEN };
+        if len < fixed {
+            return Err((
+                10,
+                format!(
+                    "payload of {} bytes is shorter than a version {} SimplePingResult ({} bytes)",
+                    header.payload_size,
+                    if v2 { 2 } else { 1 },
+                    fixed - HEADER_LEN
+                ),
+            ));
+        }
+        let ds_at = if v2 { 161 } else { 97 };
+        let data_size = b.u8(ds_at).unwrap_or(u8::MAX);
+        let sample_bytes = match data_size {
+            0..=3 => data_size as usize + 1,
+            other => {
+                let why = format!("data size {other} is not 0-3 (8, 16, 24 or 32 bits)");
+                return Err((ds_at, why));
+            }
+        };
+        let res_at = ds_at + 1;
+        let range_resolution_m = b.f64_le(res_at).unwrap_or(f64::NAN);
+        if !(range_resolution_m.is_finite()
+            && range_resolution_m > 0.0
+            && range_resolution_m < 10.0)
+        {
+            let why = format!("range resolution {range_resolution_m} m is not in (0, 10)");
+            return Err((res_at, why));
+        }
+        let n_ranges = b.u16_le(res_at + 8).unwrap_or(0) as usize;
+        let n_beams = b.u16_le(res_at + 10).unwrap_or(0) as usize;
+        if n_ranges == 0 || n_beams == 0 {
+            let why = format!("{n_ranges} ranges × {n_beams} beams: an empty image");
+            return Err((res_at + 8, why));
+        }
+        let io_at = if v2 { 190 } else { 110 };
+        let image_offset = b.u32_le(io_at).unwrap_or(0) as usize;
+        let image_size = b.u32_le(io_at + 4).unwrap_or(0) as usize;
+        let flags = b.u8(20).unwrap_or(0);
+        let gain_words = flags & 0x04 != 0;
+        let row = n_beams * sample_bytes + if gain_words { 4 } else { 0 };
+        let bearings_end = fixed + 2 * n_beams;
+        if image_offset < bearings_end {
+            return Err((io_at, format!("image offset {image_offset} is inside the header or the {n_beams} bearings (which end at {bearings_end})")));
+        }
+        if image_size != n_ranges * row {
+            return Err((io_at + 4, format!("image size {image_size} is not {n_ranges} rows × {row} bytes ({n_beams} beams × {sample_bytes} bytes{})", if gain_words { " + a 4-byte gain" } else { "" })));
+        }
+        if image_offset
+            .checked_add(image_size)
+            .is_none_or(|end| end > len)
+        {
+            return Err((io_at, format!("image of {image_size} bytes at offset {image_offset} runs past the message's {len} bytes")));
+        }
+        Ok(Shape {
+            fixed,
+            flags,
+            sample_bytes,
+            range_resolution_m,
+            n_ranges,
+            n_beams,
+            image_offset,
+            gain_words,
+        })
+    }
+
+    /// The samples, row by row, and the gain of each row where sent.
+    fn image(&self, msg: &[u8]) -> (Vec<f32>, Option<Vec<f32>>) {
+        let b = Bytes::new(msg);
+        let (n, bytes) = (self.n_beams, self.sample_bytes);
+        let row = n * bytes + if self.gain_words { 4 } else { 0 };
+        let mut image = Vec::with_capacity(self.n_ranges * n);
+        let mut gains = self.gain_words.then(|| Vec::with_capacity(self.n_ranges));
+        for r in 0..self.n_ranges {
+            let mut at = self.image_offset + r * row;
+            if let Some(g) = gains.as_mut() {
+                g.push(b.f32_le(at).unwrap_or(f32::NAN));
+                at += 4;
+            }
+            // Unsigned little-endian samples of 1 to 4 bytes (checked to fit by `of`).
+            image.extend(msg[at..at + n * bytes].chunks_exact(bytes).map(|c| {
+                let mut w = [0u8; 4];
+                w[..bytes].copy_from_slice(c);
+                u32::from_le_bytes(w) as f32
+            }));
+        }
+        (image, gains)
+    }
 }
 
 /// Encodes a SimplePingResult (the inverse of [`parse_simple_ping`]): for the device emulator

@@ -26,7 +26,7 @@ use sonarflow_runtime::{
 use std::path::PathBuf;
 
 use super::contrast::Stretch;
-pub use super::waterfall_figure::Figure;
+pub use super::waterfall_figure::{AlongTrack, Figure, Raster, Rows};
 
 /// Parameters of `sink.waterfall`.
 #[derive(Debug, Deserialize, JsonSchema)]
@@ -129,28 +129,6 @@ pub struct Waterfall {
     rows: Vec<Row>,
     /// Samples held in `rows`.
     samples: usize,
-}
-
-/// How the rows of a figure's raster map to the survey.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum AlongTrack {
-    /// Row y covers travelled distance [y, y + 1) × `m_per_row` from the first ping (the
-    /// pings' navigation); the pings in it are averaged.
-    Distance { m_per_row: f64, total_m: f64 },
-    /// One row per held ping (no navigation: the along-track scale is not known).
-    Pings,
-}
-
-/// A waterfall resampled for a figure: values after the log, NaN where nothing was seen.
-pub struct Raster {
-    pub width: usize,
-    pub height: usize,
-    pub values: Vec<f32>,
-    /// Slant range per pixel across, metres.
-    pub across_m_per_px: f64,
-    /// Slant range of the outer edge of each side, metres.
-    pub side_m: f64,
-    pub along: AlongTrack,
 }
 
 impl Waterfall {
@@ -424,6 +402,27 @@ impl Waterfall {
             .iter()
             .map(|&v| self.stretch.grey(v, range))
             .collect()
+    }
+}
+
+impl Rows for Waterfall {
+    fn raster(&self, max_width: usize, max_height: usize, aspect: f64) -> Raster {
+        Waterfall::raster(self, max_width, max_height, aspect)
+    }
+    fn raster_grey(&self, r: &Raster) -> Vec<u8> {
+        Waterfall::raster_grey(self, r)
+    }
+    fn rows(&self) -> usize {
+        self.len()
+    }
+    fn duration_s(&self) -> f64 {
+        Waterfall::duration_s(self)
+    }
+    fn time_at_along(&self, along_m: f64) -> f64 {
+        Waterfall::time_at_along(self, along_m)
+    }
+    fn time_at_row(&self, i: usize) -> f64 {
+        Waterfall::time_at_row(self, i)
     }
 }
 

@@ -1,13 +1,50 @@
-//! The waterfall as a figure: the metric raster of `super::waterfall::Waterfall` with axes
+//! The waterfall as a figure: a metric raster of side-scan rows ([`Rows`]) with axes
 //! (slant range in metres across, port left and starboard right; distance along the track in
 //! metres down, or the ping count without navigation; time since the first ping on the right),
 //! a title, a line that states the scale and aspect ratio, and a grey key. Drawn with
 //! `plotters` in the bundled font (`crate::font`); the raster is copied in pixel for pixel.
 
 use super::figure::{grey_key, layout, overhead, Area};
-use super::waterfall::{AlongTrack, Raster, Waterfall};
 use image::RgbImage;
 use plotters::prelude::*;
+
+/// How the rows of a figure's raster map to the survey.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlongTrack {
+    /// Row y covers travelled distance [y, y + 1) × `m_per_row` from the first ping (the
+    /// pings' navigation); the pings in it are averaged.
+    Distance { m_per_row: f64, total_m: f64 },
+    /// One row per held ping (no navigation: the along-track scale is not known).
+    Pings,
+}
+
+/// A waterfall resampled for a figure: values after the log, NaN where nothing was seen.
+pub struct Raster {
+    pub width: usize,
+    pub height: usize,
+    pub values: Vec<f32>,
+    /// Slant range per pixel across, metres.
+    pub across_m_per_px: f64,
+    /// Slant range of the outer edge of each side, metres.
+    pub side_m: f64,
+    pub along: AlongTrack,
+}
+
+/// What a figure needs of the rows it draws (`super::waterfall::Waterfall` has them).
+pub trait Rows {
+    /// The rows on a metric grid (see `Waterfall::raster`).
+    fn raster(&self, max_width: usize, max_height: usize, aspect: f64) -> Raster;
+    /// The raster as greys.
+    fn raster_grey(&self, r: &Raster) -> Vec<u8>;
+    /// Rows held.
+    fn rows(&self) -> usize;
+    /// Seconds from the first held row to the last.
+    fn duration_s(&self) -> f64;
+    /// Seconds since the first row at `along_m` metres along the track.
+    fn time_at_along(&self, along_m: f64) -> f64;
+    /// Seconds since the first row of held row `i`.
+    fn time_at_row(&self, i: usize) -> f64;
+}
 
 /// How a waterfall is drawn (the sink's parameters).
 #[derive(Clone, Debug)]
@@ -20,7 +57,7 @@ pub struct Figure {
 
 impl Figure {
     /// The figure of everything held so far; `every` is the sink's ping step (one in `every`).
-    pub fn render(&self, w: &Waterfall, every: usize) -> RgbImage {
+    pub fn render(&self, w: &impl Rows, every: usize) -> RgbImage {
         let raster = w.raster(self.max_width, self.max_height, self.aspect);
         let grey = w.raster_grey(&raster);
         let (ow, oh) = overhead(true);
@@ -52,7 +89,7 @@ impl Figure {
     fn draw(
         &self,
         root: &Area,
-        w: &Waterfall,
+        w: &impl Rows,
         r: &Raster,
         every: usize,
     ) -> Result<(i32, i32), Box<dyn std::error::Error>> {
@@ -83,7 +120,7 @@ impl Figure {
         let title = format!(
             "{}: {} pings over {:.1} s",
             self.title,
-            w.len() * every.max(1),
+            w.rows() * every.max(1),
             w.duration_s()
         );
         let mut chart = layout(root, &title, (-r.side_m, r.side_m), (-rows_m, 0.0), true)?

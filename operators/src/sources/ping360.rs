@@ -219,6 +219,45 @@ struct Counts {
     other_messages: u64,
 }
 
+/// The beam at `angle` from the frames received so far, if one has come; garbage, bad
+/// checksums, bad replies and other messages on the way are counted.
+fn take_beam(
+    split: &mut Splitter,
+    c: &mut Counts,
+    angle: u16,
+    node: &str,
+) -> Option<ping::DeviceData> {
+    while let Some(r) = split.pop() {
+        let frame = match r {
+            Ok(f) => f,
+            Err(ping::Fault::Garbage(n)) => {
+                c.garbage_bytes += n as u64;
+                continue;
+            }
+            Err(ping::Fault::Checksum { .. }) => {
+                c.bad_checksums += 1;
+                continue;
+            }
+        };
+        if frame.message_id != id::DEVICE_DATA {
+            c.other_messages += 1;
+            continue;
+        }
+        match ping::parse_device_data(&frame) {
+            Ok(d) if d.head.angle_grad == angle => return Some(d),
+            // A late answer to an earlier request.
+            Ok(_) => c.other_messages += 1,
+            Err(why) => {
+                c.bad_replies += 1;
+                if c.bad_replies <= 10 {
+                    tracing::warn!(node = %node, "bad device_data skipped: {why}");
+                }
+            }
+        }
+    }
+    None
+}
+
 impl Ping360Source {
     /// The angles of one sweep of the sector.
     fn sweep(&self) -> Vec<u16> {
@@ -304,37 +343,7 @@ impl Source for Ping360Source {
                     Ok(Ok(n)) => n,
                 };
                 split.push(&buf[..n]);
-                while let Some(r) = split.pop() {
-                    let frame = match r {
-                        Ok(f) => f,
-                        Err(ping::Fault::Garbage(n)) => {
-                            c.garbage_bytes += n as u64;
-                            continue;
-                        }
-                        Err(ping::Fault::Checksum { .. }) => {
-                            c.bad_checksums += 1;
-                            continue;
-                        }
-                    };
-                    if frame.message_id != id::DEVICE_DATA {
-                        c.other_messages += 1;
-                        continue;
-                    }
-                    let d = match ping::parse_device_data(&frame) {
-                        Ok(d) => d,
-                        Err(why) => {
-                            c.bad_replies += 1;
-                            if c.bad_replies <= 10 {
-                                tracing::warn!(node = %ctx.node, "bad device_data skipped: {why}");
-                            }
-                            continue;
-                        }
-                    };
-                    if d.head.angle_grad != angle {
-                        // A late answer to an earlier request.
-                        c.other_messages += 1;
-                        continue;
-                    }
+                if let Some(d) = take_beam(&mut split, &mut c, angle, &ctx.node) {
                     let t = Timestamp::now_utc();
                     last_beam = tokio::time::Instant::now();
                     let beam = SonarBeam {
