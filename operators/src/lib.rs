@@ -4,6 +4,7 @@
 pub mod classify;
 pub mod emulate;
 pub mod eval;
+pub mod fls;
 pub mod font;
 pub mod formats;
 pub mod geo;

@@ -1,0 +1,5 @@
+//! Forward-looking sonar + profiling sonar fusion for 3-D mapping (the fourth suite), after
+//! *Sensor fusion of two sonar devices for underwater 3D mapping with an AUV*. The stages land
+//! one by one; so far the front-slope model.
+
+pub mod front_slope;
