@@ -21,6 +21,12 @@
 //! t = 41.5°): row 2's printed value is not reproduced by any reading we found, and is taken
 //! to be a misprint or a different tilt in that experiment. The printed form is kept as
 //! [`predicted_slope_as_printed`] for comparison.
+//!
+//! The adopted reading does not agree with the paper's own convention elsewhere: eqs. 1-2 and
+//! 16 take t as the beam's centre (r_min = h_r / sin(t + s/2) is the lower boundary's range).
+//! Either Table 1 lists the upper boundary's angle as the tilt, or eq. 21's derivation shifted
+//! both angles by s/2; the paper does not say which. The simulator (with exact geometry) is to
+//! decide: its measured slope will be reported beside both readings.
 
 /// Which reading of eq. 21.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
