@@ -1,5 +1,6 @@
 //! Forward-looking sonar + profiling sonar fusion for 3-D mapping (the fourth suite), after
 //! *Sensor fusion of two sonar devices for underwater 3D mapping with an AUV*. The stages land
-//! one by one; so far the front-slope model.
+//! one by one; so far the single-sonar heights (eqs. 1-16) and the front-slope model (eqs. 17-21).
 
+pub mod edges;
 pub mod front_slope;

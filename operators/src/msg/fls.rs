@@ -8,7 +8,8 @@ use sonarflow_runtime::{Message, Timestamp};
 
 /// One forward-looking sonar image in polar form: `bearings_deg.len()` beams side by side,
 /// `n_ranges` range rows. Sample `(r, b)` (row r, beam b) is `intensity[r * n_beams + b]` and
-/// lies at range `(r + 0.5) × range_resolution_m` along beam b; row 0 is nearest the sonar.
+/// lies at range `start_range_m + (r + 0.5) × range_resolution_m` along beam b; row 0 is
+/// nearest the sonar.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct FlsImage {
     pub time: Timestamp,
@@ -21,6 +22,9 @@ pub struct FlsImage {
     /// Oculus: negative to port, positive to starboard), ascending.
     pub bearings_deg: Vec<f64>,
     pub range_resolution_m: f64,
+    /// Range of the near edge of row 0, metres (the window start: 0 for the Oculus, 0.42 in
+    /// the DIDSON experiments of the fusion paper).
+    pub start_range_m: f64,
     pub n_ranges: usize,
     pub intensity: Vec<f32>,
     /// One receiver gain per row, where the device sends them (the Oculus's gain words).
@@ -50,9 +54,9 @@ impl FlsImage {
         self.bearings_deg.len()
     }
 
-    /// The range the image covers, metres.
+    /// The range of the far edge of the last row, metres.
     pub fn range_m(&self) -> f64 {
-        self.n_ranges as f64 * self.range_resolution_m
+        self.start_range_m + self.n_ranges as f64 * self.range_resolution_m
     }
 
     /// Sample of row `r`, beam `b`.

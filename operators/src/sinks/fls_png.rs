@@ -246,6 +246,9 @@ fn validate(img: &FlsImage) -> Result<(), String> {
     if !(img.range_resolution_m.is_finite() && img.range_resolution_m > 0.0) {
         return Err(format!("range resolution {} m", img.range_resolution_m));
     }
+    if !(img.start_range_m.is_finite() && img.start_range_m >= 0.0) {
+        return Err(format!("start range {} m", img.start_range_m));
+    }
     Ok(())
 }
 
@@ -272,8 +275,9 @@ impl Fan {
             for px in 0..width_px {
                 let x = x0 + (px as f64 + 0.5) * m_per_px;
                 let deg = x.atan2(y).to_degrees();
-                let row = (x.hypot(y) / img.range_resolution_m) as usize;
-                if row < img.n_ranges && deg >= span.0 && deg <= span.1 {
+                let r = x.hypot(y) - img.start_range_m;
+                let row = (r / img.range_resolution_m) as usize;
+                if r >= 0.0 && row < img.n_ranges && deg >= span.0 && deg <= span.1 {
                     values[py * width_px + px] = sample(img, row, deg, stretch);
                     inside[py * width_px + px] = true;
                 }
@@ -409,6 +413,7 @@ mod tests {
             source: "test".into(),
             bearings_deg,
             range_resolution_m: 0.02,
+            start_range_m: 0.0,
             n_ranges: 100,
             intensity,
             row_gains: None,

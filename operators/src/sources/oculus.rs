@@ -87,6 +87,7 @@ pub fn fls_image(p: &SimplePing, index: u64, t: Timestamp) -> FlsImage {
         source: format!("oculus {}", p.header.src_id),
         bearings_deg: p.bearings_deg.clone(),
         range_resolution_m: p.range_resolution_m,
+        start_range_m: 0.0,
         n_ranges: p.n_ranges,
         intensity: p.image.clone(),
         row_gains: p.gains.clone(),
