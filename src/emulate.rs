@@ -35,14 +35,7 @@ pub fn oculus(
         eprintln!("error: no SimplePingResult in the captures given");
         return ExitCode::from(1);
     }
-    let runtime = match tokio::runtime::Runtime::new() {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(1);
-        }
-    };
-    runtime.block_on(async move {
+    on_runtime(async move {
         let n = frames.len();
         let cfg = Config {
             frames,
@@ -63,12 +56,28 @@ pub fn oculus(
             "Oculus emulator: {n} frame(s); data on tcp://{}, status messages to udp://{status_to} announcing {announce}; Ctrl-C stops",
             emulator.data_addr
         );
-        tokio::select! {
-            _ = tokio::signal::ctrl_c() => {}
-            _ = emulator.wait() => {}
-        }
-        ExitCode::SUCCESS
+        until_ctrl_c(emulator.wait()).await
     })
+}
+
+/// Runs `f` on a new tokio runtime.
+fn on_runtime(f: impl std::future::Future<Output = ExitCode>) -> ExitCode {
+    match tokio::runtime::Runtime::new() {
+        Ok(r) => r.block_on(f),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Waits for Ctrl-C (or for `serving` to end).
+async fn until_ctrl_c(serving: impl std::future::Future<Output = ()>) -> ExitCode {
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        _ = serving => {}
+    }
+    ExitCode::SUCCESS
 }
 
 /// Answers as a Ping360 behind the scanning-sonar simulator until Ctrl-C.
@@ -84,14 +93,7 @@ pub fn ping360(
         eprintln!("error: unknown scenario `{scenario}`: \"harbour\" or \"one_wall\"");
         return ExitCode::from(2);
     };
-    let runtime = match tokio::runtime::Runtime::new() {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(1);
-        }
-    };
-    runtime.block_on(async move {
+    on_runtime(async move {
         if pty {
             let emulator =
                 match sonarflow_operators::emulate::ping360::SerialEmulator::start(sim, faults) {
@@ -105,11 +107,7 @@ pub fn ping360(
                 "Ping360 emulator: the {scenario} scenario, seed {seed}, on the serial line {} (set the source's `serial` to it); Ctrl-C stops",
                 emulator.path
             );
-            tokio::select! {
-                _ = tokio::signal::ctrl_c() => {}
-                _ = emulator.wait() => {}
-            }
-            return ExitCode::SUCCESS;
+            return until_ctrl_c(emulator.wait()).await;
         }
         let emulator = match Emulator::start(sim, addr, faults).await {
             Ok(e) => e,
@@ -122,10 +120,6 @@ pub fn ping360(
             "Ping360 emulator: the {scenario} scenario, seed {seed}, on udp://{}; Ctrl-C stops",
             emulator.addr
         );
-        tokio::select! {
-            _ = tokio::signal::ctrl_c() => {}
-            _ = emulator.wait() => {}
-        }
-        ExitCode::SUCCESS
+        until_ctrl_c(emulator.wait()).await
     })
 }

@@ -49,42 +49,76 @@ fn emulator(
     .unwrap()
 }
 
-/// Runs a graph of `source.oculus_live` with `params` into a null sink; (exit code, stderr,
-/// images delivered, seconds).
-fn run_live(params: &str) -> (Option<i32>, String, u64, f64) {
+/// Runs `graph` (text) as `sonarflow run --quiet`, recording to `record` if given; (exit code,
+/// stderr, metrics).
+fn run_graph(
+    graph: &str,
+    record: Option<&std::path::Path>,
+) -> (Option<i32>, String, serde_json::Value) {
     let dir = std::env::temp_dir().join(format!(
         "sonarflow-live-{}-{}",
         std::process::id(),
         free_udp_port()
     ));
     std::fs::create_dir_all(&dir).unwrap();
-    let graph = dir.join("g.toml");
-    std::fs::write(
-        &graph,
-        format!(
+    let g = dir.join("g.toml");
+    std::fs::write(&g, graph).unwrap();
+    let m = dir.join("m.json");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_sonarflow"));
+    cmd.arg("run")
+        .arg(&g)
+        .args(["--quiet", "--metrics-json"])
+        .arg(&m);
+    if let Some(r) = record {
+        cmd.arg("--record").arg(r);
+    }
+    let out = cmd
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let metrics = std::fs::read_to_string(&m)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(serde_json::Value::Null);
+    let _ = std::fs::remove_dir_all(&dir);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        metrics,
+    )
+}
+
+/// Runs a graph of `source.oculus_live` with `params` into a null sink; (exit code, stderr,
+/// images delivered, seconds).
+fn run_live(params: &str) -> (Option<i32>, String, u64, f64) {
+    let t0 = Instant::now();
+    let (code, err, m) = run_graph(
+        &format!(
             "[graph]\nclock = \"live\"\n[nodes.sonar]\noperator = \"source.oculus_live\"\n{params}\n\
              [nodes.n]\noperator = \"util.null\"\ninputs.in = \"sonar.images\"\n"
         ),
-    )
-    .unwrap();
-    let metrics = dir.join("m.json");
-    let t0 = Instant::now();
-    let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
-        .arg("run")
-        .arg(&graph)
-        .arg("--quiet")
-        .arg("--metrics-json")
-        .arg(&metrics)
-        .output()
-        .unwrap();
-    let secs = t0.elapsed().as_secs_f64();
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    let delivered = std::fs::read_to_string(&metrics)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .map_or(0, |m| common::node_metric(&m, "n", "messages_in"));
-    let _ = std::fs::remove_dir_all(&dir);
-    (out.status.code(), err, delivered, secs)
+        None,
+    );
+    let delivered = if m.is_null() {
+        0
+    } else {
+        common::node_metric(&m, "n", "messages_in")
+    };
+    (code, err, delivered, t0.elapsed().as_secs_f64())
+}
+
+/// Runs `live` (a graph text) recording its edges, then `replay(recording)`; panics if either
+/// fails.
+fn record_then_replay(
+    live: &str,
+    replay: impl Fn(&std::path::Path) -> String,
+    dir: &std::path::Path,
+) {
+    let rec = dir.join("session.mcap");
+    let (code, err, _) = run_graph(live, Some(&rec));
+    assert_eq!(code, Some(0), "the live run: {err}");
+    let (code, err, _) = run_graph(&replay(&rec), None);
+    assert_eq!(code, Some(0), "the replay: {err}");
 }
 
 /// The emulator speaks the protocol: a fire message asking for version 2 at 40 Hz gets
@@ -252,49 +286,21 @@ fn a_recorded_live_session_replays_to_the_same_outputs() {
             dir.display()
         )
     };
-    let live = dir.join("live.toml");
-    std::fs::write(
-        &live,
-        format!(
-            "[graph]\nclock = \"live\"\n[nodes.sonar]\noperator = \"source.oculus_live\"\naddress = \"127.0.0.1\"\ndata_port = {}\nping_rate = \"highest\"\nmax_pings = 6\n{}",
-            emu.data_addr.port(),
-            fan("live", "sonar.images")
-        ),
-    )
-    .unwrap();
-    let rec = dir.join("session.mcap");
-    let bin = env!("CARGO_BIN_EXE_sonarflow");
-    let out = Command::new(bin)
-        .args(["run", "--quiet"])
-        .arg(&live)
-        .arg("--record")
-        .arg(&rec)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let live = format!(
+        "[graph]\nclock = \"live\"\n[nodes.sonar]\noperator = \"source.oculus_live\"\naddress = \"127.0.0.1\"\ndata_port = {}\nping_rate = \"highest\"\nmax_pings = 6\n{}",
+        emu.data_addr.port(),
+        fan("live", "sonar.images")
     );
-    let replay = dir.join("replay.toml");
-    std::fs::write(
-        &replay,
-        format!(
-            "[nodes.replay]\noperator = \"source.mcap\"\npath = \"{}\"\nchannels = [{{ name = \"sonar.images\", type = \"FlsImage\" }}]\nrate = \"max\"\n{}",
-            rec.display(),
-            fan("replay", "replay.sonar.images")
-        ),
-    )
-    .unwrap();
-    let out = Command::new(bin)
-        .args(["run", "--quiet"])
-        .arg(&replay)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    record_then_replay(
+        &live,
+        |rec| {
+            format!(
+                "[nodes.replay]\noperator = \"source.mcap\"\npath = \"{}\"\nchannels = [{{ name = \"sonar.images\", type = \"FlsImage\" }}]\nrate = \"max\"\n{}",
+                rec.display(),
+                fan("replay", "replay.sonar.images")
+            )
+        },
+        &dir,
     );
     for n in 0..6 {
         let a = std::fs::read(dir.join(format!("live_{n:04}.png"))).unwrap();
@@ -332,35 +338,8 @@ mod ping360 {
             .unwrap()
     }
 
-    /// Runs `graph` (text) as `sonarflow run`; (exit code, stderr, metrics).
     fn run(graph: &str) -> (Option<i32>, String, serde_json::Value) {
-        let dir = std::env::temp_dir().join(format!(
-            "sonarflow-p360-{}-{}",
-            std::process::id(),
-            free_udp_port()
-        ));
-        std::fs::create_dir_all(&dir).unwrap();
-        let g = dir.join("g.toml");
-        std::fs::write(&g, graph).unwrap();
-        let m = dir.join("m.json");
-        let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
-            .arg("run")
-            .arg(&g)
-            .args(["--quiet", "--metrics-json"])
-            .arg(&m)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .unwrap();
-        let metrics = std::fs::read_to_string(&m)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .unwrap_or(serde_json::Value::Null);
-        let _ = std::fs::remove_dir_all(&dir);
-        (
-            out.status.code(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-            metrics,
-        )
+        run_graph(graph, None)
     }
 
     fn source(addr: SocketAddr, extra: &str) -> String {
@@ -436,44 +415,15 @@ mod ping360 {
                 dir.display()
             )
         };
-        let live = dir.join("live.toml");
-        std::fs::write(
-            &live,
-            source(emu.addr, "max_beams = 30") + &chain("live", "sonar.beams"),
-        )
-        .unwrap();
-        let rec = dir.join("session.mcap");
-        let bin = env!("CARGO_BIN_EXE_sonarflow");
-        let out = Command::new(bin)
-            .args(["run", "--quiet"])
-            .arg(&live)
-            .arg("--record")
-            .arg(&rec)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let replay = dir.join("replay.toml");
-        std::fs::write(
-            &replay,
-            format!(
-                "[nodes.replay]\noperator = \"source.mcap\"\npath = \"{}\"\nchannels = [{{ name = \"sonar.beams\", type = \"SonarBeam\" }}]\nrate = \"max\"\n",
-                rec.display()
-            ) + &chain("replay", "replay.sonar.beams"),
-        )
-        .unwrap();
-        let out = Command::new(bin)
-            .args(["run", "--quiet"])
-            .arg(&replay)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        record_then_replay(
+            &(source(emu.addr, "max_beams = 30") + &chain("live", "sonar.beams")),
+            |rec| {
+                format!(
+                    "[nodes.replay]\noperator = \"source.mcap\"\npath = \"{}\"\nchannels = [{{ name = \"sonar.beams\", type = \"SonarBeam\" }}]\nrate = \"max\"\n",
+                    rec.display()
+                ) + &chain("replay", "replay.sonar.beams")
+            },
+            &dir,
         );
         let a = std::fs::read_to_string(dir.join("live.csv")).unwrap();
         let b = std::fs::read_to_string(dir.join("replay.csv")).unwrap();

@@ -11,6 +11,31 @@ pub struct Stretch {
 }
 
 impl Stretch {
+    /// A stretch from a sink's parameters, checked: percentiles in 0-100, low under high,
+    /// gamma positive; errors name the parameter.
+    pub fn checked(
+        low_percentile: f64,
+        high_percentile: f64,
+        log: bool,
+        gamma: f64,
+    ) -> Result<Stretch, sonarflow_runtime::ConfigError> {
+        use sonarflow_runtime::{check, ConfigError};
+        check::in_range("low_percentile", low_percentile, 0.0, 100.0)?;
+        check::in_range("high_percentile", high_percentile, 0.0, 100.0)?;
+        if low_percentile >= high_percentile {
+            let why =
+                format!("must exceed `low_percentile` ({low_percentile}), got {high_percentile}");
+            return Err(ConfigError::key("high_percentile", why));
+        }
+        check::positive("gamma", gamma)?;
+        Ok(Stretch {
+            low_percentile,
+            high_percentile,
+            log,
+            gamma,
+        })
+    }
+
     /// The value drawn for sample `v` (NaN stays NaN).
     pub fn value(&self, v: f32) -> f32 {
         if !v.is_finite() {

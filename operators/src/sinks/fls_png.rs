@@ -96,14 +96,7 @@ impl Operator for FlsPng {
     }
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
-        check::in_range("low_percentile", c.low_percentile, 0.0, 100.0)?;
-        check::in_range("high_percentile", c.high_percentile, 0.0, 100.0)?;
-        if c.low_percentile >= c.high_percentile {
-            let (lo, hi) = (c.low_percentile, c.high_percentile);
-            let why = format!("must exceed `low_percentile` ({lo}), got {hi}");
-            return Err(ConfigError::key("high_percentile", why));
-        }
-        check::positive("gamma", c.gamma)?;
+        let stretch = Stretch::checked(c.low_percentile, c.high_percentile, c.log, c.gamma)?;
         check::at_least("every", c.every, 1)?;
         check::in_range("width_px", c.width_px as f64, 100.0, 8000.0)?;
         Ok(NodeImpl::Process(Box::new(FlsPng {
@@ -112,12 +105,7 @@ impl Operator for FlsPng {
             seen: 0,
             written: 0,
             width_px: c.width_px,
-            stretch: Stretch {
-                low_percentile: c.low_percentile,
-                high_percentile: c.high_percentile,
-                log: c.log,
-                gamma: c.gamma,
-            },
+            stretch,
             title: c.title,
         })))
     }

@@ -460,14 +460,7 @@ impl Operator for WaterfallSink {
     }
 
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
-        check::in_range("low_percentile", c.low_percentile, 0.0, 100.0)?;
-        check::in_range("high_percentile", c.high_percentile, 0.0, 100.0)?;
-        if c.low_percentile >= c.high_percentile {
-            let (lo, hi) = (c.low_percentile, c.high_percentile);
-            let why = format!("must exceed `low_percentile` ({lo}), got {hi}");
-            return Err(ConfigError::key("high_percentile", why));
-        }
-        check::positive("gamma", c.gamma)?;
+        let stretch = Stretch::checked(c.low_percentile, c.high_percentile, c.log, c.gamma)?;
         check::at_least("every", c.every, 1)?;
         check::at_least("max_samples", c.max_samples, 1000)?;
         check::in_range("save_every_s", c.save_every_s, 0.0, 86_400.0)?;
@@ -493,12 +486,7 @@ impl Operator for WaterfallSink {
                 .then(|| std::time::Duration::from_secs_f64(c.save_every_s)),
             last_save: std::time::Instant::now(),
             unsaved: false,
-            waterfall: Waterfall::new(Stretch {
-                low_percentile: c.low_percentile,
-                high_percentile: c.high_percentile,
-                log: c.log,
-                gamma: c.gamma,
-            }),
+            waterfall: Waterfall::new(stretch),
         })))
     }
 }
