@@ -318,7 +318,7 @@ mod tests {
             let p: Vec<[f64; 2]> = (0..20)
                 .map(|i| [1.0 + c * i as f64 * 0.05, 2.0 + s * i as f64 * 0.05])
                 .collect();
-            let l = fit_line(&p, &vec![1.0; 20]);
+            let l = fit_line(&p, &[1.0; 20]);
             assert!(
                 (l.alpha.to_degrees() - deg).abs() < 1e-6,
                 "{deg}: {}",
