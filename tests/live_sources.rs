@@ -432,6 +432,23 @@ mod ping360 {
         let _ = std::fs::remove_dir_all(&dir);
     }
 
+    /// The device sweeping by itself (`auto_transmit`): the beams come as `auto_device_data`
+    /// through the chain's first stage, no request repeated, and the run ends at its limit.
+    #[test]
+    fn an_automatic_sweep_gives_the_beams_in_turn() {
+        let rt = tokio::runtime::Runtime::new().unwrap();
+        let emu = start(&rt, "127.0.0.1:0", Faults::default());
+        let graph = source(
+            emu.addr,
+            "auto = true\nmax_beams = 20\nrange_m = 10\nstep_grad = 4",
+        ) + "[nodes.snr]\noperator = \"msis.snr\"\ninputs.beams = \"sonar.beams\"\n\
+               [nodes.n]\noperator = \"util.null\"\ninputs.in = \"snr.beams\"\n";
+        let (code, err, m) = run(&graph);
+        assert_eq!(code, Some(0), "{err}");
+        assert_eq!(common::node_metric(&m, "n", "messages_in"), 20, "{err}");
+        assert!(err.contains("20 beam(s); 0 request(s) repeated"), "{err}");
+    }
+
     /// Garbage and bad checksums are skipped and counted; every beam still arrives.
     #[test]
     fn garbage_and_bad_checksums_are_counted() {

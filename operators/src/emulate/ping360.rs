@@ -5,6 +5,8 @@
 //! / 2) and stored as 8-bit samples (the simulator's values clipped at 255, as the device's
 //! are; no rescaling, so the known noise levels of `msis.snr` still hold). It also answers
 //! `general_request` for the protocol version and device information, and acks `motor_off`.
+//! On UDP it also takes `auto_transmit` and sweeps by itself, sending `auto_device_data`
+//! beam after beam (back to the start angle past the stop angle) until any other command.
 //! A beam is answered after its listening time (samples × sample period) plus 2 ms, as the
 //! device takes at least that.
 //! Faults can be injected for tests.
@@ -129,6 +131,34 @@ impl Device {
     }
 }
 
+/// An automatic sweep in progress: its settings, the next angle, who asked.
+struct Sweep {
+    auto: ping::AutoTransmit,
+    angle: u16,
+    peer: SocketAddr,
+}
+
+impl Device {
+    /// The next beam of an automatic sweep, as bytes (None once silent), and the angle after.
+    fn auto_beam(&mut self, sweep: &mut Sweep) -> Option<Vec<u8>> {
+        if self.faults.silent_after > 0 && self.beams >= self.faults.silent_after {
+            return None;
+        }
+        let head = ping::HeadSettings {
+            angle_grad: sweep.angle,
+            ..sweep.auto.head
+        };
+        let d = device_data(&self.sim, self.beams, &head);
+        self.beams += 1;
+        // Past the stop angle the sweep starts again at the start angle.
+        let a = &sweep.auto;
+        let span = (a.stop_grad + 400 - a.start_grad) % 400;
+        let next = (sweep.angle + 400 - a.start_grad) % 400 + a.num_steps.max(1) as u16;
+        sweep.angle = (a.start_grad + if next > span { 0 } else { next }) % 400;
+        Some(ping::encode_auto_device_data(a, head.angle_grad, &d.data).encode())
+    }
+}
+
 async fn serve(sim: MsisSim, sock: UdpSocket, faults: Faults) {
     let mut device = Device {
         sim,
@@ -138,15 +168,39 @@ async fn serve(sim: MsisSim, sock: UdpSocket, faults: Faults) {
     };
     let mut buf = vec![0u8; 65_536];
     let mut split = Splitter::new(4096);
+    let mut sweep: Option<Sweep> = None;
+    let mut next_auto = tokio::time::Instant::now();
     loop {
-        let Ok((n, peer)) = sock.recv_from(&mut buf).await else {
-            continue;
-        };
-        split.push(&buf[..n]);
-        while let Some(r) = split.pop() {
-            let Ok(frame) = r else { continue };
-            if let Some(out) = device.answer(&frame).await {
-                let _ = sock.send_to(&out, peer).await;
+        let auto_due = tokio::time::sleep_until(next_auto);
+        tokio::select! {
+            r = sock.recv_from(&mut buf) => {
+                let Ok((n, peer)) = r else { continue };
+                split.push(&buf[..n]);
+                while let Some(r) = split.pop() {
+                    let Ok(frame) = r else { continue };
+                    // An automatic sweep runs until any other command.
+                    if let Some(auto) = ping::parse_auto_transmit(&frame) {
+                        sweep = Some(Sweep { auto, angle: auto.start_grad, peer });
+                        next_auto = tokio::time::Instant::now();
+                        continue;
+                    }
+                    sweep = None;
+                    if let Some(out) = device.answer(&frame).await {
+                        let _ = sock.send_to(&out, peer).await;
+                    }
+                }
+            }
+            _ = auto_due, if sweep.is_some() => {
+                let s = sweep.as_mut().expect("a sweep is on");
+                let h = &s.auto.head;
+                // The beam's listening time, the sweep's delay, and 2 ms.
+                let wait = h.number_of_samples as f64 * h.sample_period_25ns as f64 * 25e-9
+                    + s.auto.delay_ms as f64 * 1e-3
+                    + 0.002;
+                next_auto += std::time::Duration::from_secs_f64(wait);
+                if let Some(out) = device.auto_beam(s) {
+                    let _ = sock.send_to(&out, s.peer).await;
+                }
             }
         }
     }

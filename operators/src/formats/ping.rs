@@ -263,6 +263,108 @@ pub fn parse_device_data(f: &Frame) -> Result<DeviceData, String> {
     })
 }
 
+/// `auto_transmit` (2602): the device sweeps the sector by itself, `num_steps` gradians a
+/// beam, `delay_ms` between beams, sending `auto_device_data` for each, until told otherwise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AutoTransmit {
+    /// The head settings; `angle_grad` is not part of the message (the sweep sets it).
+    pub head: HeadSettings,
+    pub start_grad: u16,
+    pub stop_grad: u16,
+    pub num_steps: u8,
+    pub delay_ms: u8,
+}
+
+pub fn encode_auto_transmit(a: &AutoTransmit) -> Frame {
+    let h = &a.head;
+    let mut p = vec![h.mode, h.gain_setting];
+    for v in [
+        h.transmit_duration_us,
+        h.sample_period_25ns,
+        h.transmit_frequency_khz,
+        h.number_of_samples,
+        a.start_grad,
+        a.stop_grad,
+    ] {
+        p.extend_from_slice(&v.to_le_bytes());
+    }
+    p.extend_from_slice(&[a.num_steps, a.delay_ms]);
+    Frame::new(id::AUTO_TRANSMIT, p)
+}
+
+pub fn parse_auto_transmit(f: &Frame) -> Option<AutoTransmit> {
+    (f.message_id == id::AUTO_TRANSMIT && f.payload.len() == 16).then_some(())?;
+    let b = Bytes::new(&f.payload);
+    Some(AutoTransmit {
+        head: HeadSettings {
+            mode: b.u8(0)?,
+            gain_setting: b.u8(1)?,
+            angle_grad: 0,
+            transmit_duration_us: b.u16_le(2)?,
+            sample_period_25ns: b.u16_le(4)?,
+            transmit_frequency_khz: b.u16_le(6)?,
+            number_of_samples: b.u16_le(8)?,
+        },
+        start_grad: b.u16_le(10)?,
+        stop_grad: b.u16_le(12)?,
+        num_steps: b.u8(14)?,
+        delay_ms: b.u8(15)?,
+    })
+}
+
+/// `auto_device_data` (2301): one beam of an automatic sweep.
+pub fn encode_auto_device_data(a: &AutoTransmit, angle_grad: u16, data: &[u8]) -> Frame {
+    let h = &a.head;
+    let mut p = vec![h.mode, h.gain_setting];
+    for v in [
+        angle_grad,
+        h.transmit_duration_us,
+        h.sample_period_25ns,
+        h.transmit_frequency_khz,
+        a.start_grad,
+        a.stop_grad,
+    ] {
+        p.extend_from_slice(&v.to_le_bytes());
+    }
+    p.extend_from_slice(&[a.num_steps, a.delay_ms]);
+    p.extend_from_slice(&h.number_of_samples.to_le_bytes());
+    p.extend_from_slice(&(data.len() as u16).to_le_bytes());
+    p.extend_from_slice(data);
+    Frame::new(id::AUTO_DEVICE_DATA, p)
+}
+
+/// An `auto_device_data` frame as device data (its angle and samples), or why not.
+pub fn parse_auto_device_data(f: &Frame) -> Result<DeviceData, String> {
+    if f.message_id != id::AUTO_DEVICE_DATA {
+        return Err(format!(
+            "message {} is not auto_device_data (2301)",
+            f.message_id
+        ));
+    }
+    let b = Bytes::new(&f.payload);
+    let short = || "auto_device_data shorter than its settings".to_string();
+    let head = HeadSettings {
+        mode: b.u8(0).ok_or_else(short)?,
+        gain_setting: b.u8(1).ok_or_else(short)?,
+        angle_grad: b.u16_le(2).ok_or_else(short)?,
+        transmit_duration_us: b.u16_le(4).ok_or_else(short)?,
+        sample_period_25ns: b.u16_le(6).ok_or_else(short)?,
+        transmit_frequency_khz: b.u16_le(8).ok_or_else(short)?,
+        number_of_samples: b.u16_le(16).ok_or_else(short)?,
+    };
+    let n = b.u16_le(18).ok_or_else(short)? as usize;
+    if 20 + n != f.payload.len() {
+        return Err(format!(
+            "auto_device_data of {} bytes says {n} samples",
+            f.payload.len()
+        ));
+    }
+    Ok(DeviceData {
+        head,
+        data: f.payload[20..].to_vec(),
+    })
+}
+
 /// Gradians (400 a turn) to radians in (−π, π].
 pub fn grad_to_rad(g: u16) -> f64 {
     let r = (g % 400) as f64 * std::f64::consts::TAU / 400.0;
@@ -316,6 +418,26 @@ mod tests {
             data: vec![1, 2, 3, 4, 5],
         };
         assert_eq!(parse_device_data(&encode_device_data(&d)), Ok(d.clone()));
+        let a = AutoTransmit {
+            head: head(),
+            start_grad: 0,
+            stop_grad: 399,
+            num_steps: 2,
+            delay_ms: 0,
+        };
+        assert_eq!(
+            parse_auto_transmit(&encode_auto_transmit(&a)),
+            Some(AutoTransmit {
+                head: HeadSettings {
+                    angle_grad: 0,
+                    ..head()
+                },
+                ..a
+            })
+        );
+        let got =
+            parse_auto_device_data(&encode_auto_device_data(&a, 123, &[1, 2, 3, 4, 5])).unwrap();
+        assert_eq!(got, d);
         let mut f = encode_device_data(&d);
         f.payload.pop();
         assert!(parse_device_data(&f)

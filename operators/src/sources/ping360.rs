@@ -11,6 +11,9 @@
 //! restarting, a lost datagram) and counted; garbage, bad checksums and malformed replies are
 //! skipped and counted; no reply at all for `timeout_s` ends the run with an error that says
 //! so. The same over a serial line (`serial`, `baud`), read without blocking a runtime thread.
+//! With `auto`, the device sweeps by itself (`auto_transmit`) and each `auto_device_data` beam
+//! is taken as it comes; a silence of `reply_timeout_s` asks for the sweep again, and the
+//! motor is turned off at the end.
 
 use crate::formats::ping::{self, id, HeadSettings, Splitter};
 use crate::msg::SonarBeam;
@@ -76,6 +79,10 @@ pub struct Config {
     /// Stop after this many beams. Default: run until stopped.
     #[serde(default)]
     pub max_beams: Option<u64>,
+    /// Let the device sweep by itself (`auto_transmit`, beams as `auto_device_data`) instead
+    /// of steering it beam by beam (`transducer`). Needs firmware that has it. Default false.
+    #[serde(default)]
+    pub auto: bool,
 }
 
 fn default_address() -> String {
@@ -219,12 +226,13 @@ struct Counts {
     other_messages: u64,
 }
 
-/// The beam at `angle` from the frames received so far, if one has come; garbage, bad
-/// checksums, bad replies and other messages on the way are counted.
+/// The beam at angle `want` (any angle, from an automatic sweep, for None) from the frames
+/// received so far, if one has come; garbage, bad checksums, bad replies and other messages
+/// on the way are counted.
 fn take_beam(
     split: &mut Splitter,
     c: &mut Counts,
-    angle: u16,
+    want: Option<u16>,
     node: &str,
 ) -> Option<ping::DeviceData> {
     while let Some(r) = split.pop() {
@@ -239,12 +247,16 @@ fn take_beam(
                 continue;
             }
         };
-        if frame.message_id != id::DEVICE_DATA {
-            c.other_messages += 1;
-            continue;
-        }
-        match ping::parse_device_data(&frame) {
-            Ok(d) if d.head.angle_grad == angle => return Some(d),
+        let parsed = match (frame.message_id, want) {
+            (id::DEVICE_DATA, Some(_)) => ping::parse_device_data(&frame),
+            (id::AUTO_DEVICE_DATA, None) => ping::parse_auto_device_data(&frame),
+            _ => {
+                c.other_messages += 1;
+                continue;
+            }
+        };
+        match parsed {
+            Ok(d) if want.is_none_or(|a| d.head.angle_grad == a) => return Some(d),
             // A late answer to an earlier request.
             Ok(_) => c.other_messages += 1,
             Err(why) => {
@@ -259,6 +271,17 @@ fn take_beam(
 }
 
 impl Ping360Source {
+    /// The `auto_transmit` of this source's sector and head settings.
+    fn auto_transmit(&self) -> ping::AutoTransmit {
+        ping::AutoTransmit {
+            head: self.head,
+            start_grad: self.cfg.start_grad,
+            stop_grad: self.cfg.stop_grad,
+            num_steps: self.cfg.step_grad.min(255) as u8,
+            delay_ms: 0,
+        }
+    }
+
     /// The angles of one sweep of the sector.
     fn sweep(&self) -> Vec<u16> {
         let (a, b, s) = (self.cfg.start_grad, self.cfg.stop_grad, self.cfg.step_grad);
@@ -305,6 +328,7 @@ impl Source for Ping360Source {
         let mut buf = vec![0u8; 65_536];
         let mut c = Counts::default();
         let mut k = 0usize;
+        let mut asked_at_retries = u64::MAX;
         let result = 'run: loop {
             if ctx.stop.is_stopped() || self.cfg.max_beams.is_some_and(|m| c.beams >= m) {
                 break Ok(());
@@ -314,7 +338,15 @@ impl Source for Ping360Source {
                 angle_grad: angle,
                 ..self.head
             };
-            let _ = sock.send(&ping::transducer(&head, true).encode()).await;
+            // Beam by beam, or (auto) the sweep asked for once, and again after a silence.
+            let ask = match self.cfg.auto {
+                false => ping::transducer(&head, true),
+                true => ping::encode_auto_transmit(&self.auto_transmit()),
+            };
+            if !self.cfg.auto || k == 0 || c.retries > asked_at_retries {
+                asked_at_retries = c.retries;
+                let _ = sock.send(&ask.encode()).await;
+            }
             let asked = tokio::time::Instant::now();
             // Wait for the beam at this angle.
             loop {
@@ -343,7 +375,9 @@ impl Source for Ping360Source {
                     Ok(Ok(n)) => n,
                 };
                 split.push(&buf[..n]);
-                if let Some(d) = take_beam(&mut split, &mut c, angle, &ctx.node) {
+                let want = (!self.cfg.auto).then_some(angle);
+                if let Some(d) = take_beam(&mut split, &mut c, want, &ctx.node) {
+                    let angle = d.head.angle_grad;
                     let t = Timestamp::now_utc();
                     last_beam = tokio::time::Instant::now();
                     let beam = SonarBeam {
@@ -362,6 +396,11 @@ impl Source for Ping360Source {
                 }
             }
         };
+        if self.cfg.auto {
+            let _ = sock
+                .send(&ping::Frame::new(id::MOTOR_OFF, Vec::new()).encode())
+                .await;
+        }
         let summary = format!(
             "Ping360 at {at}: {} beam(s); {} request(s) repeated, {} bad checksum(s), {} byte(s) of garbage, {} bad reply(ies), {} other message(s) skipped",
             c.beams, c.retries, c.bad_checksums, c.garbage_bytes, c.bad_replies, c.other_messages
