@@ -29,4 +29,5 @@ pub fn register(reg: &mut Registry) {
     msis::register(reg);
     classify::register(reg);
     slam::register(reg);
+    fls::register(reg);
 }

@@ -32,6 +32,7 @@ run replay graphs/mcap_replay.toml --set replay.path="$out/record/sim_sidescan.m
   --set waterfall.path="$out/replay/replay_waterfall.png"
 run sim_waterfall graphs/sim_waterfall.toml --set waterfall.path="$out/sim_waterfall/sim_waterfall.png"
 run topside graphs/sss_vehicle_topside.toml --set vars.out="$out/topside"
+run fls_ps graphs/fls_ps_tank.toml --set vars.out="$out/fls_ps"
 if [ -d "$data" ]; then
   run sss_xtf graphs/sss_xtf.toml --set vars.out="$out/sss_xtf"
   run sss_humminbird graphs/sss_humminbird.toml --set vars.out="$out/sss_humminbird"

@@ -1,6 +1,7 @@
 //! Evaluation against simulator ground truth.
 
 pub mod landmarks;
+pub mod objects;
 pub mod trajectory;
 pub mod trajectory_plot;
 
@@ -8,5 +9,6 @@ use sonarflow_runtime::Registry;
 
 pub fn register(reg: &mut Registry) {
     reg.register::<landmarks::EvalLandmarks>()
+        .register::<objects::EvalObjects>()
         .register::<trajectory::EvalTrajectory>();
 }

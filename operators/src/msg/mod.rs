@@ -3,6 +3,7 @@
 //!
 //! Units are in field names. Positions are WGS84 plus local NED metres (see [`crate::geo`]).
 
+mod cloud;
 mod fls;
 mod landmark;
 mod map;
@@ -10,6 +11,10 @@ mod msis;
 mod nav;
 mod ping;
 
+pub use cloud::{
+    Cloud, CloudPoint, FlsAreas, LineFeature, ObjectTruth, PointSource, ProfileBeam, SceneTruth,
+    Shape, SliceLines, Submap, SubmapLines,
+};
 pub use fls::FlsImage;
 pub use landmark::{Landmark, LandmarkClass, LandmarkList};
 pub use map::{SonarMap, SwathPose};

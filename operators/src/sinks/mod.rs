@@ -6,6 +6,7 @@ pub mod fls_png;
 pub mod georef;
 pub mod landmark_files;
 pub mod map_png;
+pub mod ply;
 pub mod waterfall;
 pub mod waterfall_figure;
 
@@ -70,6 +71,7 @@ pub fn register(reg: &mut Registry) {
     reg.register::<waterfall::WaterfallSink>()
         .register::<map_png::MapPng>()
         .register::<fls_png::FlsPng>()
+        .register::<ply::PlySink>()
         .register::<landmark_files::GeoJsonSink>()
         .register::<landmark_files::CsvSink>();
 }

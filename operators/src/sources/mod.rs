@@ -7,6 +7,7 @@ pub mod oculus;
 pub mod oculus_live;
 pub mod ping360;
 pub mod serial;
+pub mod sim_fls_ps;
 pub mod sim_msis;
 pub mod sim_sidescan;
 pub mod sl2;
@@ -23,5 +24,6 @@ pub fn register(reg: &mut Registry) {
         .register::<oculus_live::OculusLive>()
         .register::<ping360::Ping360Source>()
         .register::<sim_sidescan::SimSidescan>()
-        .register::<sim_msis::SimMsis>();
+        .register::<sim_msis::SimMsis>()
+        .register::<sim_fls_ps::SimFlsPs>();
 }

@@ -1,0 +1,457 @@
+//! `fuse.fls_ps`: the fusion of Sections 3.4-3.5 on each submap's line features. The FLS map's
+//! front slopes are moved onto the PS map by the critical points (eqs. 32-34) and turned to
+//! the PS's slope (eq. 35); the narrow PS profile is padded into the occupied slices and carved
+//! at each slice's critical point; the submaps' maps join the global map (eq. 36).
+//!
+//! How the steps are read (the paper describes them in prose):
+//! - Objects. A slice is occupied when it holds an object line. Its front line is the object
+//!   line of most inliers rising at least `min_front_deg` towards +x. Each front line is
+//!   matched to the PS front line whose critical point is nearest in x (within `gate_m`); the
+//!   slices matched to one PS line are one object. A PS line whose points span less than
+//!   `min_cover` of the FLS's critical height is no match: a corner's few echoes make short
+//!   lines of any slope, which would turn a good front the wrong way. An object the PS does
+//!   not describe keeps its FLS points as they are.
+//! - Eqs. 33-34, once per object: Δp from the critical point of the slice nearest the PS's
+//!   plane to the PS's critical point, along x only: the FLS's height at its critical point
+//!   (eq. 16) is exact to its range resolution (1 cm), while the PS's 1.8° beam smears a
+//!   corner's echo up and down its arc (±7 cm at 4.5 m; the simulator shows the PS's critical
+//!   points 0-11 cm above the true tops), so moving the FLS map up to the PS's would add the
+//!   PS's error to the heights the FLS has right; and R the turn between the two maps'
+//!   seabed slopes, about the PS's critical point (the paper's eq. 34 turns about the origin, which would
+//!   swing a map tens of metres from it by the smallest seabed difference). Applied to every
+//!   object point of the object's slices: one rigid move of the FLS local map per object.
+//! - Eq. 35: Δα = α_est − ᾱ', α_est the PS front line's slope, ᾱ' the mean of the slices'
+//!   front slopes; each slice's front-slope points (its object points in front of and below
+//!   its critical point, the highest upper end of its rising lines) are turned by Δα about
+//!   that (moved) critical point. A front turned upright is longer than the face (it keeps
+//!   the slope's length), so the points it takes below the seabed (z < −2σ_r) are dropped,
+//!   counted.
+//! - Padding and carving (Section 3.5): the points of the PS's front line (the face the FLS
+//!   cannot see; the top the FLS sees better) are copied into each occupied slice (at the
+//!   slice's centre y), shifted along x so that the PS front at the slice's critical height
+//!   lands on the slice's critical point, and carved: copies above the slice's critical
+//!   height (by more than σ_r) are dropped, so the padded profile takes the FLS's plan shape
+//!   and the slice's height.
+//! - Overlapping submaps (see `fls.submaps`): every submap corrects every object it holds,
+//!   and sends the points (corrected or not) that lie in its own band: nothing is lost or
+//!   sent twice; an object across two bands gets each part from the submap whose own band
+//!   holds it.
+
+use super::fuse::align;
+use super::lines::correct_slope;
+use crate::msg::{Cloud, CloudPoint, LineFeature, PointSource, SliceLines, SubmapLines};
+use async_trait::async_trait;
+use schemars::JsonSchema;
+use serde::Deserialize;
+use sonarflow_runtime::{
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, OpError, Operator, Out, Outputs,
+    PortSpec, Process, Received,
+};
+use std::collections::HashSet;
+
+/// Parameters of `fuse.fls_ps`.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Least slope of a front line, degrees. Default 30: the front slopes eq. 21 predicts for
+    /// Table 3's set-ups are 37.5-52.5° and faces are steeper, while a line through a top and
+    /// the upper end of the slope before it (RANSAC finds those) lies under 25°.
+    #[serde(default = "min_front")]
+    pub min_front_deg: f64,
+    /// Largest x distance between an FLS and a PS critical point of one object, metres.
+    /// Default 0.6.
+    #[serde(default = "gate")]
+    pub gate_m: f64,
+    /// How far in front of its critical point an object's points reach, metres. Default 1.2.
+    #[serde(default = "reach_front")]
+    pub reach_front_m: f64,
+    /// How far behind its critical point an object's points reach, metres. Default 0.8.
+    #[serde(default = "reach_back")]
+    pub reach_back_m: f64,
+    /// Least height a PS front line's points must span, as a fraction of the FLS's
+    /// critical height, for the PS to correct the object. Default 0.5.
+    #[serde(default = "half")]
+    pub min_cover: f64,
+    /// Turn each slice's front by the PS slope less its own slope, instead of less the mean
+    /// over the slices (the paper's ᾱ'). Default false.
+    #[serde(default)]
+    pub per_slice: bool,
+    /// σ_r, metres (as in `ps.lines`). Default 0.03.
+    #[serde(default = "sigma_r")]
+    pub sigma_r_m: f64,
+}
+
+fn min_front() -> f64 {
+    30.0
+}
+fn gate() -> f64 {
+    0.6
+}
+fn reach_front() -> f64 {
+    1.2
+}
+fn reach_back() -> f64 {
+    0.8
+}
+fn half() -> f64 {
+    0.5
+}
+fn sigma_r() -> f64 {
+    0.03
+}
+
+/// What the fusion counted over the run.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct Counts {
+    pub objects: u64,
+    pub corrected_slices: u64,
+    pub below_seabed: u64,
+    pub padded: u64,
+    pub carved: u64,
+    /// Points outside the submap's own band (another submap sends them).
+    pub outside_band: u64,
+}
+
+pub struct Fuse {
+    c: Config,
+    counts: Counts,
+}
+
+const LINES: In<SubmapLines> = In::new("lines", "submaps with line features (ps.lines)");
+const FUSED: Out<Cloud> = Out::new("fused", "the corrected FLS points and the padded PS points");
+const SINGLE: Out<Cloud> = Out::new("single", "the FLS points alone, for comparison");
+
+impl Operator for Fuse {
+    const NAME: &'static str = "fuse.fls_ps";
+    const SUMMARY: &'static str =
+        "FLS front slopes corrected by the profiling sonar, PS padded by the FLS (eqs. 32-36)";
+    const KIND: Kind = Kind::Transform;
+    type Config = Config;
+
+    fn inputs() -> Vec<PortSpec> {
+        vec![LINES.spec()]
+    }
+    fn outputs() -> Vec<PortSpec> {
+        vec![FUSED.spec(), SINGLE.spec()]
+    }
+
+    fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        check::in_range("min_front_deg", c.min_front_deg, 0.0, 90.0)?;
+        check::positive("gate_m", c.gate_m)?;
+        check::non_negative("reach_front_m", c.reach_front_m)?;
+        check::non_negative("reach_back_m", c.reach_back_m)?;
+        check::positive("sigma_r_m", c.sigma_r_m)?;
+        check::in_range("min_cover", c.min_cover, 0.0, 1.0)?;
+        Ok(NodeImpl::Process(Box::new(Fuse::new(c))))
+    }
+}
+
+/// Weighted mean slope of the seabed lines, radians (0 without any).
+fn seabed_slope<'a>(lines: impl Iterator<Item = &'a LineFeature>) -> f64 {
+    let (mut s, mut w) = (0.0, 0.0);
+    for l in lines.filter(|l| l.seabed) {
+        s += l.alpha_deg.to_radians() * l.inliers.len() as f64;
+        w += l.inliers.len() as f64;
+    }
+    if w > 0.0 {
+        s / w
+    } else {
+        0.0
+    }
+}
+
+/// One object: the PS front line and the slices matched to it, with their front lines.
+struct Object<'a> {
+    ps: &'a LineFeature,
+    /// The front line of the slice nearest the PS's plane.
+    reference: &'a LineFeature,
+    slices: Vec<(&'a SliceLines, &'a LineFeature)>,
+}
+
+/// The y of the PS's plane: the mean of its points'.
+fn ps_plane(sl: &SubmapLines) -> f64 {
+    let ps = &sl.submap.ps;
+    ps.iter().map(|p| p[1]).sum::<f64>() / ps.len().max(1) as f64
+}
+
+impl Fuse {
+    pub fn new(c: Config) -> Self {
+        Fuse {
+            c,
+            counts: Counts::default(),
+        }
+    }
+
+    pub fn counts(&self) -> Counts {
+        self.counts
+    }
+
+    fn front<'a>(&self, s: &'a SliceLines) -> Option<&'a LineFeature> {
+        s.lines
+            .iter()
+            .filter(|l| !l.seabed && l.alpha_deg >= self.c.min_front_deg)
+            .max_by_key(|l| l.inliers.len())
+    }
+
+    /// The objects of a submap: the slices' front lines grouped by their critical points'
+    /// x (within `gate_m` of the group's last), each group with the PS front line of the most
+    /// inliers within `gate_m` of its reference slice (the one nearest the PS's plane).
+    fn objects<'a>(&self, sl: &'a SubmapLines) -> Vec<Object<'a>> {
+        let mut fronts: Vec<(&SliceLines, &LineFeature)> = sl
+            .fls
+            .iter()
+            .filter_map(|s| Some((s, self.front(s)?)))
+            .collect();
+        fronts.sort_by(|a, b| a.1.critical[0].total_cmp(&b.1.critical[0]));
+        let mut groups: Vec<Vec<(&SliceLines, &LineFeature)>> = Vec::new();
+        for f in fronts {
+            match groups.last_mut() {
+                Some(g) if f.1.critical[0] - g[g.len() - 1].1.critical[0] <= self.c.gate_m => {
+                    g.push(f)
+                }
+                _ => groups.push(vec![f]),
+            }
+        }
+        let ps_y = ps_plane(sl);
+        let centre = |s: &SliceLines| (s.y[0] + s.y[1]) / 2.0;
+        let mut objects = Vec::new();
+        for slices in groups {
+            let Some(&(_, reference)) = slices.iter().min_by(|a, b| {
+                (centre(a.0) - ps_y)
+                    .abs()
+                    .total_cmp(&(centre(b.0) - ps_y).abs())
+            }) else {
+                continue;
+            };
+            let height = slices.iter().map(|s| s.1.critical[1]).fold(0.0, f64::max);
+            // The PS line must describe the front's height: its points span at least
+            // `min_cover` of the FLS's highest critical point (a corner's few echoes make short lines
+            // of any slope).
+            let span = |l: &LineFeature| {
+                let z = l.inliers.iter().map(|&i| sl.submap.ps[i][2]);
+                let (lo, hi) = z.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                });
+                hi - lo
+            };
+            let ps = (sl.ps.lines.iter())
+                .filter(|l| !l.seabed && l.alpha_deg >= self.c.min_front_deg)
+                .filter(|l| (l.critical[0] - reference.critical[0]).abs() <= self.c.gate_m)
+                .filter(|l| span(l) >= self.c.min_cover * height)
+                .max_by_key(|l| l.inliers.len());
+            if let Some(ps) = ps {
+                objects.push(Object {
+                    ps,
+                    reference,
+                    slices,
+                });
+            }
+        }
+        objects
+    }
+
+    /// An object's corrected FLS points and padded PS points; marks the FLS points it takes.
+    fn correct(
+        &mut self,
+        sl: &SubmapLines,
+        o: &Object,
+        seabed: (f64, f64),
+        used: &mut HashSet<usize>,
+    ) -> Vec<CloudPoint> {
+        let fls = &sl.submap.fls;
+        let centre = |s: &SliceLines| (s.y[0] + s.y[1]) / 2.0;
+        let (c_a, alpha_est) = (o.ps.critical, o.ps.alpha_deg);
+        // Eq. 33 along x only: the heights stay the FLS's (see the module docs).
+        let c_d = o.reference.critical;
+        let c_a = [c_a[0], c_d[1]];
+        let mean_front =
+            o.slices.iter().map(|s| s.1.alpha_deg).sum::<f64>() / o.slices.len() as f64;
+        let d_alpha = (alpha_est - mean_front).to_radians(); // Δα = α_est − ᾱ'
+        tracing::debug!(
+            "fuse.fls_ps: submap {}: object at x {:.2} m, FLS front {:.1}° over {} slices, critical point {:.2}, {:.2} m; PS front {:.1}° from {} points, critical point {:.2}, {:.2} m",
+            sl.submap.index,
+            c_d[0],
+            mean_front,
+            o.slices.len(),
+            c_d[0],
+            c_d[1],
+            alpha_est,
+            o.ps.inliers.len(),
+            o.ps.critical[0],
+            o.ps.critical[1]
+        );
+        let mut out = Vec::new();
+        for &(s, front) in &o.slices {
+            let near = |x: f64| {
+                x >= front.critical[0] - self.c.reach_front_m
+                    && x <= front.critical[0] + self.c.reach_back_m
+            };
+            let ids: Vec<usize> = (s.lines.iter().filter(|l| !l.seabed))
+                .flat_map(|l| l.inliers.iter().copied())
+                .filter(|&i| near(fls[i][0]) && !used.contains(&i))
+                .collect();
+            // The slice's critical point: the highest upper end of its rising object lines
+            // near the front line (a slope RANSAC cut in two has its top on the upper piece).
+            let top = (s.lines.iter())
+                .filter(|l| !l.seabed && l.alpha_deg >= self.c.min_front_deg)
+                .filter(|l| (l.critical[0] - front.critical[0]).abs() <= self.c.gate_m / 2.0)
+                .map(|l| l.critical)
+                .fold(front.critical, |a, b| if b[1] > a[1] { b } else { a });
+            // Eqs. 33-34: the move onto the PS map, one per object.
+            let mut moved: Vec<[f64; 2]> = ids.iter().map(|&i| [fls[i][0], fls[i][2]]).collect();
+            align(&mut moved, c_d, c_a, seabed.0, seabed.1);
+            let mut crit = [top];
+            align(&mut crit, c_d, c_a, seabed.0, seabed.1);
+            let crit = [crit[0][0], top[1]];
+            for (&i, m) in ids.iter().zip(&moved) {
+                used.insert(i);
+                let mut p = [[m[0], fls[i][1], m[1]]];
+                let mut source = PointSource::Fls;
+                // The points composing the front slope: in front of the critical point.
+                if m[0] < crit[0] + self.c.sigma_r_m && m[1] < crit[1] {
+                    let d = if self.c.per_slice {
+                        (alpha_est - front.alpha_deg).to_radians()
+                    } else {
+                        d_alpha
+                    };
+                    correct_slope(&mut p, [crit[0], fls[i][1], crit[1]], d); // eq. 35
+                    source = PointSource::FlsCorrected;
+                }
+                if p[0][2] < -2.0 * self.c.sigma_r_m {
+                    self.counts.below_seabed += 1;
+                    continue;
+                }
+                if !(fls[i][0] >= sl.submap.own_x0_m && fls[i][0] < sl.submap.own_x1_m) {
+                    self.counts.outside_band += 1;
+                    continue;
+                }
+                out.push(CloudPoint {
+                    p: p[0],
+                    source,
+                    object: true,
+                });
+            }
+            self.counts.corrected_slices += 1;
+            out.extend(self.pad(sl, o, centre(s), crit));
+        }
+        out
+    }
+
+    /// Section 3.5: the PS's object points near `o` copied into the slice at `y`, moved to its
+    /// critical point `crit` along x and carved at its height.
+    fn pad(&mut self, sl: &SubmapLines, o: &Object, y: f64, crit: [f64; 2]) -> Vec<CloudPoint> {
+        let ps = &sl.submap.ps;
+        // Where the PS front reaches this slice's critical height: the copies are moved so
+        // that point lands on the slice's critical point (for an upright face, the PS's own
+        // critical point; for a slope, lower and nearer).
+        let c_a = o.ps.critical;
+        let tan = o.ps.alpha_deg.to_radians().tan().max(1e-3);
+        let c_a = [c_a[0] - (c_a[1] - crit[1]).max(0.0) / tan, c_a[1]];
+        let mut out = Vec::new();
+        // The PS front line's points: the face the FLS could not see. (The top behind it the
+        // FLS has already, sharper than the PS's grazing echoes, which smear along x.)
+        let mut ids = o.ps.inliers.clone();
+        ids.sort_unstable();
+        ids.dedup();
+        for i in ids {
+            let p = ps[i];
+            if p[2] > crit[1] + self.c.sigma_r_m {
+                self.counts.carved += 1;
+                continue;
+            }
+            let x = p[0] + crit[0] - c_a[0];
+            if !(x >= sl.submap.own_x0_m && x < sl.submap.own_x1_m) {
+                self.counts.outside_band += 1;
+                continue;
+            }
+            self.counts.padded += 1;
+            out.push(CloudPoint {
+                p: [x, y, p[2]],
+                source: PointSource::PsPadded,
+                object: true,
+            });
+        }
+        out
+    }
+
+    /// One submap's fused and single-sonar clouds.
+    pub fn fuse(&mut self, sl: &SubmapLines) -> (Vec<CloudPoint>, Vec<CloudPoint>) {
+        let s = &sl.submap;
+        let own = |x: f64| x >= s.own_x0_m && x < s.own_x1_m;
+        let seabed = (
+            seabed_slope(sl.fls.iter().flat_map(|s| s.lines.iter())),
+            seabed_slope(sl.ps.lines.iter()),
+        );
+        let object_ids: HashSet<usize> = (sl.fls.iter().flat_map(|s| s.lines.iter()))
+            .filter(|l| !l.seabed)
+            .flat_map(|l| l.inliers.iter().copied())
+            .collect();
+        let point = |i: usize, source| CloudPoint {
+            p: s.fls[i],
+            source,
+            object: object_ids.contains(&i),
+        };
+        let single: Vec<CloudPoint> = (0..s.fls.len())
+            .filter(|&i| own(s.fls[i][0]))
+            .map(|i| point(i, PointSource::Fls))
+            .collect();
+        let mut fused = Vec::new();
+        let mut used = HashSet::new();
+        for o in self.objects(sl) {
+            if own(o.reference.critical[0]) {
+                self.counts.objects += 1;
+            }
+            let pts = self.correct(sl, &o, seabed, &mut used);
+            fused.extend(pts);
+        }
+        fused.extend(
+            (0..s.fls.len())
+                .filter(|&i| own(s.fls[i][0]) && !used.contains(&i))
+                .map(|i| point(i, PointSource::Fls)),
+        );
+        // The PS map's corrected form (l'_A of eq. 36): its seabed, and its object points as
+        // padded into the occupied slices above; the raw object echoes, smeared by the PS's
+        // 20° across-track opening, are not sent on.
+        let seabed_ps = (sl.ps.lines.iter().filter(|l| l.seabed)).flat_map(|l| l.inliers.iter());
+        let mut seabed_ps: Vec<usize> = seabed_ps.copied().filter(|&i| own(s.ps[i][0])).collect();
+        seabed_ps.sort_unstable();
+        seabed_ps.dedup();
+        fused.extend(seabed_ps.into_iter().map(|i| CloudPoint {
+            p: s.ps[i],
+            source: PointSource::Ps,
+            object: false,
+        }));
+        (fused, single)
+    }
+}
+
+#[async_trait]
+impl Process for Fuse {
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
+        let sl = msg.as_ref(&LINES)?;
+        let (fused, single) = self.fuse(sl);
+        let cloud = |points| Cloud {
+            time: sl.submap.time,
+            points,
+            predicted_slope_deg: sl.submap.predicted_slope_deg,
+            vehicle_x_m: sl.submap.x1_m,
+        };
+        out.send(&FUSED, msg.time(), cloud(fused)).await;
+        out.send(&SINGLE, msg.time(), cloud(single)).await;
+        Ok(())
+    }
+
+    async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
+        let c = self.counts;
+        tracing::info!(
+            "fuse.fls_ps: {} objects, {} slices corrected, {} points padded, {} carved, {} below the seabed dropped, {} outside a submap's own band (sent by its neighbour)",
+            c.objects,
+            c.corrected_slices,
+            c.padded,
+            c.carved,
+            c.below_seabed,
+            c.outside_band
+        );
+        Ok(())
+    }
+}
