@@ -22,7 +22,8 @@
 //!   object point of the object's slices: one rigid move of the FLS local map per object.
 //! - Eq. 35: Δα = α_est − ᾱ', α_est the PS front line's slope, ᾱ' the mean of the slices'
 //!   front slopes; each slice's front-slope points (its object points in front of and below
-//!   its critical point, the highest upper end of its rising lines) are turned by Δα about
+//!   its critical point, the highest upper end of its rising lines, no farther ahead than its
+//!   front line meets the seabed, plus 0.1 m) are turned by Δα about
 //!   that (moved) critical point. A front turned upright is longer than the face (it keeps
 //!   the slope's length), so the points it takes below the seabed (z < −2σ_r) are dropped,
 //!   counted.
@@ -50,7 +51,7 @@ use sonarflow_runtime::{
 use std::collections::HashSet;
 
 /// Parameters of `fuse.fls_ps`.
-#[derive(Debug, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
     /// Least slope of a front line, degrees. Default 30: the front slopes eq. 21 predicts for
@@ -163,8 +164,8 @@ fn seabed_slope<'a>(lines: impl Iterator<Item = &'a LineFeature>) -> f64 {
 /// One object: the PS front line and the slices matched to it, with their front lines.
 struct Object<'a> {
     ps: &'a LineFeature,
-    /// The front line of the slice nearest the PS's plane.
-    reference: &'a LineFeature,
+    /// The critical point of the slice nearest the PS's plane.
+    reference: [f64; 2],
     slices: Vec<(&'a SliceLines, &'a LineFeature)>,
 }
 
@@ -193,6 +194,16 @@ impl Fuse {
             .max_by_key(|l| l.inliers.len())
     }
 
+    /// A slice's critical point: the highest upper end of its rising object lines near its
+    /// front line (a slope RANSAC cut in two has its top on the upper piece).
+    fn top(&self, s: &SliceLines, front: &LineFeature) -> [f64; 2] {
+        (s.lines.iter())
+            .filter(|l| !l.seabed && l.alpha_deg >= self.c.min_front_deg)
+            .filter(|l| (l.critical[0] - front.critical[0]).abs() <= self.c.gate_m / 2.0)
+            .map(|l| l.critical)
+            .fold(front.critical, |a, b| if b[1] > a[1] { b } else { a })
+    }
+
     /// The objects of a submap: the slices' front lines grouped by their critical points'
     /// x (within `gate_m` of the group's last), each group with the PS front line of the most
     /// inliers within `gate_m` of its reference slice (the one nearest the PS's plane).
@@ -216,17 +227,18 @@ impl Fuse {
         let centre = |s: &SliceLines| (s.y[0] + s.y[1]) / 2.0;
         let mut objects = Vec::new();
         for slices in groups {
-            let Some(&(_, reference)) = slices.iter().min_by(|a, b| {
+            let Some(&(rs, rf)) = slices.iter().min_by(|a, b| {
                 (centre(a.0) - ps_y)
                     .abs()
                     .total_cmp(&(centre(b.0) - ps_y).abs())
             }) else {
                 continue;
             };
+            let reference = self.top(rs, rf);
             let height = slices.iter().map(|s| s.1.critical[1]).fold(0.0, f64::max);
             // The PS line must describe the front's height: its points span at least
-            // `min_cover` of the FLS's highest critical point (a corner's few echoes make short lines
-            // of any slope).
+            // `min_cover` of the FLS's highest critical point (a corner's few echoes make
+            // short lines of any slope).
             let span = |l: &LineFeature| {
                 let z = l.inliers.iter().map(|&i| sl.submap.ps[i][2]);
                 let (lo, hi) = z.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -236,7 +248,7 @@ impl Fuse {
             };
             let ps = (sl.ps.lines.iter())
                 .filter(|l| !l.seabed && l.alpha_deg >= self.c.min_front_deg)
-                .filter(|l| (l.critical[0] - reference.critical[0]).abs() <= self.c.gate_m)
+                .filter(|l| (l.critical[0] - reference[0]).abs() <= self.c.gate_m)
                 .filter(|l| span(l) >= self.c.min_cover * height)
                 .max_by_key(|l| l.inliers.len());
             if let Some(ps) = ps {
@@ -262,7 +274,7 @@ impl Fuse {
         let centre = |s: &SliceLines| (s.y[0] + s.y[1]) / 2.0;
         let (c_a, alpha_est) = (o.ps.critical, o.ps.alpha_deg);
         // Eq. 33 along x only: the heights stay the FLS's (see the module docs).
-        let c_d = o.reference.critical;
+        let c_d = o.reference;
         let c_a = [c_a[0], c_d[1]];
         let mean_front =
             o.slices.iter().map(|s| s.1.alpha_deg).sum::<f64>() / o.slices.len() as f64;
@@ -290,13 +302,7 @@ impl Fuse {
                 .flat_map(|l| l.inliers.iter().copied())
                 .filter(|&i| near(fls[i][0]) && !used.contains(&i))
                 .collect();
-            // The slice's critical point: the highest upper end of its rising object lines
-            // near the front line (a slope RANSAC cut in two has its top on the upper piece).
-            let top = (s.lines.iter())
-                .filter(|l| !l.seabed && l.alpha_deg >= self.c.min_front_deg)
-                .filter(|l| (l.critical[0] - front.critical[0]).abs() <= self.c.gate_m / 2.0)
-                .map(|l| l.critical)
-                .fold(front.critical, |a, b| if b[1] > a[1] { b } else { a });
+            let top = self.top(s, front);
             // Eqs. 33-34: the move onto the PS map, one per object.
             let mut moved: Vec<[f64; 2]> = ids.iter().map(|&i| [fls[i][0], fls[i][2]]).collect();
             align(&mut moved, c_d, c_a, seabed.0, seabed.1);
@@ -307,8 +313,11 @@ impl Fuse {
                 used.insert(i);
                 let mut p = [[m[0], fls[i][1], m[1]]];
                 let mut source = PointSource::Fls;
-                // The points composing the front slope: in front of the critical point.
-                if m[0] < crit[0] + self.c.sigma_r_m && m[1] < crit[1] {
+                // The points composing the front slope: in front of and below the critical
+                // point, no farther ahead than the front line reaches the seabed (points
+                // farther out are not part of it, and turning them would lift them).
+                let reach = crit[1] / front.alpha_deg.max(10.0).to_radians().tan() + 0.1;
+                if m[0] < crit[0] + self.c.sigma_r_m && m[0] >= crit[0] - reach && m[1] < crit[1] {
                     let d = if self.c.per_slice {
                         (alpha_est - front.alpha_deg).to_radians()
                     } else {
@@ -398,7 +407,7 @@ impl Fuse {
         let mut fused = Vec::new();
         let mut used = HashSet::new();
         for o in self.objects(sl) {
-            if own(o.reference.critical[0]) {
+            if own(o.reference[0]) {
                 self.counts.objects += 1;
             }
             let pts = self.correct(sl, &o, seabed, &mut used);

@@ -367,6 +367,7 @@ impl Map for Profile {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sonarflow_runtime::BuildContext;
 
     #[test]
     fn the_first_echo_is_taken_at_its_peak() {
@@ -382,6 +383,49 @@ mod tests {
         assert_eq!(first_echo(&bins, 0, 25.0), Some(64));
         assert_eq!(first_echo(&[1.0; 50], 0, 25.0), None);
         assert_eq!(first_echo(&bins, 99, 25.0), None);
+    }
+
+    fn map<M: Map>() -> M {
+        let c: M::Config = serde_json::from_str("{}").unwrap();
+        M::new(c, &BuildContext::new("test", ".")).unwrap()
+    }
+
+    /// A simulated frame with no object in view: every beam gives a seabed point, on the
+    /// seabed (z ≈ 0) where the beam's lower boundary meets it (r_emin ahead); a frame with
+    /// the cylinder's top in the front area gives points at its height.
+    #[test]
+    fn simulated_frames_give_seabed_and_object_points() {
+        use crate::sim::fls_ps::FlsPsSim;
+        use crate::sources::sim_fls_ps::SimFlsPs;
+        let sim = FlsPsSim::tank(2, 3).unwrap();
+        let src = SimFlsPs::on(sim.clone());
+        let (mut areas, mut edges) = (map::<Areas>(), map::<Edges>());
+        let a = areas.map(&src.fls_ping(0)).unwrap().unwrap();
+        assert!((a.r_emin_m - 2.61 / 37f64.to_radians().sin()).abs() < 1e-9);
+        let c = edges.map(&a).unwrap().unwrap();
+        // Speckle leaves some beams without a rise of `min_rise` at the edge.
+        assert!(c.points.len() > 60, "{} points", c.points.len());
+        let ahead = a.r_emin_m * 37f64.to_radians().cos();
+        for p in &c.points {
+            // Within 3 cm near the track; eq. 15's depression (−sin e for every azimuth, where
+            // the array's cone has −cos ζ sin e) puts the fan's edges a few cm low.
+            let tol = if p.p[1].abs() < 0.3 { 0.03 } else { 0.08 };
+            assert!(!p.object && p.p[2].abs() < tol, "{p:?}");
+            assert!((p.p[0] - sim.x_start_m - ahead).abs() < 0.15, "{p:?}");
+        }
+        // The cylinder (0.5 m high at x = 8.5) 3.3 m ahead: its top is nearer than r_emin.
+        let k = ((8.35 - 3.3 - sim.x_start_m) / sim.speed_m_s * sim.rate_hz) as usize;
+        let c = edges
+            .map(&areas.map(&src.fls_ping(k)).unwrap().unwrap())
+            .unwrap()
+            .unwrap();
+        let top = c
+            .points
+            .iter()
+            .filter(|p| p.object)
+            .map(|p| p.p[2])
+            .fold(0.0, f64::max);
+        assert!(top > 0.2 && top < 0.53, "highest object point {top} m");
     }
 
     #[test]

@@ -164,6 +164,36 @@ impl Operator for SimFlsPs {
 }
 
 impl SimFlsPs {
+    /// The source on a simulation, its sensor time starting at 0 (benchmarks, tests).
+    pub fn on(sim: FlsPsSim) -> Self {
+        SimFlsPs {
+            sim,
+            start_ns: 0,
+            frame: LocalFrame::new(ORIGIN_DEG[0], ORIGIN_DEG[1]),
+        }
+    }
+
+    /// FLS ping k as the source sends it.
+    pub fn fls_ping(&self, k: usize) -> FlsImage {
+        let t_s = self.sim.time_s(k);
+        let t = self.time(t_s);
+        self.image(k, t, self.nav(t, t_s))
+    }
+
+    /// PS ping k as the source sends it.
+    pub fn ps_ping(&self, k: usize) -> ProfileBeam {
+        let ps_s = self.sim.time_s(k) + 0.5 / self.sim.rate_hz;
+        let ps_t = self.time(ps_s);
+        let (angle_deg, bins) = self.sim.ps_beam(k);
+        ProfileBeam {
+            time: ps_t,
+            angle_deg,
+            bins,
+            bin_m: self.sim.ps.bin_m,
+            nav: self.nav(ps_t, ps_s),
+        }
+    }
+
     fn nav(&self, t: Timestamp, t_s: f64) -> NavState {
         let [x, y, _] = self.sim.position(t_s);
         let (lat_deg, lon_deg, _) = self.frame.to_geodetic([x, y, 0.0]);
@@ -228,17 +258,8 @@ impl Source for SimFlsPs {
             let nav = self.nav(t, t_s);
             ctx.out.send(&POSE, t, nav.clone()).await;
             ctx.out.send(&IMAGES, t, self.image(k, t, nav)).await;
-            let ps_s = t_s + 0.5 / self.sim.rate_hz;
-            let ps_t = self.time(ps_s);
-            let (angle_deg, bins) = self.sim.ps_beam(k);
-            let beam = ProfileBeam {
-                time: ps_t,
-                angle_deg,
-                bins,
-                bin_m: self.sim.ps.bin_m,
-                nav: self.nav(ps_t, ps_s),
-            };
-            ctx.out.send(&PROFILES, ps_t, beam).await;
+            let beam = self.ps_ping(k);
+            ctx.out.send(&PROFILES, beam.time, beam).await;
             ctx.advance(1);
         }
         Ok(())
