@@ -1,29 +1,29 @@
 //! `sonarflow emulate`: device emulators on the network (`sonarflow_operators::emulate`).
 
-use sonarflow_operators::emulate::oculus::{Config, Emulator, Faults};
-use sonarflow_operators::formats::oculus::Reader;
+use sonarflow_operators::emulate::oculus::{simulated_frames, Config, Emulator, Faults};
+use sonarflow_operators::formats::oculus::{Reader, SimplePing};
 use sonarflow_operators::formats::read_file;
 use std::net::{Ipv4Addr, SocketAddr};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Serves the pings of `captures` as an Oculus until Ctrl-C.
-pub fn oculus(
-    captures: &[PathBuf],
-    data: SocketAddr,
-    status_to: SocketAddr,
-    announce: Ipv4Addr,
-    faults: Faults,
-) -> ExitCode {
+/// What an Oculus emulator serves.
+pub enum Frames {
+    /// The pings of Oculus captures.
+    Captures(Vec<PathBuf>),
+    /// Frames of the FLS tank simulator.
+    Sim {
+        experiment: u32,
+        seed: u64,
+        count: usize,
+    },
+}
+
+/// The pings of `captures`, with the readers' warnings printed.
+fn captured(captures: &[PathBuf]) -> Result<Vec<SimplePing>, String> {
     let mut frames = Vec::new();
     for path in captures {
-        let bytes = match read_file(path) {
-            Ok(b) => b,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(1);
-            }
-        };
+        let bytes = read_file(path).map_err(|e| e.to_string())?;
         let name = path.display().to_string();
         let mut reader = Reader::new(&name, &bytes);
         frames.extend(reader.by_ref().map(|(_, p)| p));
@@ -32,9 +32,35 @@ pub fn oculus(
         }
     }
     if frames.is_empty() {
-        eprintln!("error: no SimplePingResult in the captures given");
-        return ExitCode::from(1);
+        return Err("no SimplePingResult in the captures given".into());
     }
+    Ok(frames)
+}
+
+/// Serves `source`'s pings as an Oculus until Ctrl-C.
+pub fn oculus(
+    source: Frames,
+    data: SocketAddr,
+    status_to: SocketAddr,
+    announce: Ipv4Addr,
+    faults: Faults,
+) -> ExitCode {
+    let frames = match source {
+        Frames::Captures(c) => captured(&c),
+        Frames::Sim {
+            experiment,
+            seed,
+            count,
+        } => simulated_frames(experiment, seed, count)
+            .ok_or_else(|| format!("experiment {experiment} is not 1, 2 or 3 (Table 3)")),
+    };
+    let frames = match frames {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
     on_runtime(async move {
         let n = frames.len();
         let cfg = Config {

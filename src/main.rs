@@ -114,8 +114,20 @@ enum Emulate {
     /// are the frames of the captures given, in turn.
     Oculus {
         /// Oculus captures (raw network messages) to serve.
-        #[arg(required = true)]
+        #[arg(required_unless_present = "sim")]
         captures: Vec<PathBuf>,
+        /// Serve frames of the FLS tank simulator (source.sim.fls_ps) instead of captures.
+        #[arg(long, conflicts_with = "captures")]
+        sim: bool,
+        /// With --sim: the simulator's experiment (1-3, Table 3 of the fusion paper).
+        #[arg(long, default_value_t = 2)]
+        experiment: u32,
+        /// With --sim: the simulator's seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// With --sim: how many frames, spread over the simulated run, are served in turn.
+        #[arg(long, default_value_t = 200)]
+        frames: usize,
         /// The TCP data port's address.
         #[arg(long, default_value = "127.0.0.1:52100")]
         data: std::net::SocketAddr,
@@ -269,46 +281,7 @@ fn main() -> ExitCode {
         Command::Operators { name, json } => operators(&registry, name.as_deref(), json),
         Command::Graph { graph, format, set } => draw_graph(&registry, graph, format, &set),
         Command::Inspect { file, json } => inspect(&file, json),
-        Command::Emulate {
-            what:
-                Emulate::Oculus {
-                    captures,
-                    data,
-                    status_to,
-                    announce,
-                    garbage_every,
-                    corrupt_every,
-                    drop_after,
-                    stall_after,
-                },
-        } => {
-            let faults = sonarflow_operators::emulate::oculus::Faults {
-                garbage_every,
-                corrupt_every,
-                drop_after,
-                stall_after,
-            };
-            emulate::oculus(&captures, data, status_to, announce, faults)
-        }
-        Command::Emulate {
-            what:
-                Emulate::Ping360 {
-                    addr,
-                    pty,
-                    scenario,
-                    seed,
-                    garbage_every,
-                    bad_checksum_every,
-                    silent_after,
-                },
-        } => {
-            let faults = sonarflow_operators::emulate::ping360::Faults {
-                garbage_every,
-                bad_checksum_every,
-                silent_after,
-            };
-            emulate::ping360(addr, pty, &scenario, seed, faults)
-        }
+        Command::Emulate { what } => emulate_command(what),
         Command::Train {
             what:
                 Train::Svm {
@@ -320,6 +293,59 @@ fn main() -> ExitCode {
                     test,
                 },
         } => train_svm(&data, &out, kernel, folds, seed, test.as_deref()),
+    }
+}
+
+/// `sonarflow emulate ...`.
+fn emulate_command(what: Emulate) -> ExitCode {
+    match what {
+        Emulate::Oculus {
+            captures,
+            sim,
+            experiment,
+            seed,
+            frames,
+            data,
+            status_to,
+            announce,
+            garbage_every,
+            corrupt_every,
+            drop_after,
+            stall_after,
+        } => {
+            let faults = sonarflow_operators::emulate::oculus::Faults {
+                garbage_every,
+                corrupt_every,
+                drop_after,
+                stall_after,
+            };
+            let source = if sim {
+                emulate::Frames::Sim {
+                    experiment,
+                    seed,
+                    count: frames,
+                }
+            } else {
+                emulate::Frames::Captures(captures)
+            };
+            emulate::oculus(source, data, status_to, announce, faults)
+        }
+        Emulate::Ping360 {
+            addr,
+            pty,
+            scenario,
+            seed,
+            garbage_every,
+            bad_checksum_every,
+            silent_after,
+        } => {
+            let faults = sonarflow_operators::emulate::ping360::Faults {
+                garbage_every,
+                bad_checksum_every,
+                silent_after,
+            };
+            emulate::ping360(addr, pty, &scenario, seed, faults)
+        }
     }
 }
 

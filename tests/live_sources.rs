@@ -1,19 +1,25 @@
 //! Live device sources against the device emulators on loopback: discovery, the images,
 //! reconnection, injected faults, and a device that stops answering. The emulator runs in
 //! this process (its own tokio runtime); the graph runs as `sonarflow run`, so its log can be
-//! read. Skipped with a printed reason when the Oculus capture in ../shared/data is absent.
+//! read. The Oculus emulator serves the capture in ../shared/data, or simulated frames where
+//! it is absent (said so).
 
 mod common;
 
 use common::shared_data;
-use sonarflow_operators::emulate::oculus::{Config, Emulator, Faults};
+use sonarflow_operators::emulate::oculus::{simulated_frames, Config, Emulator, Faults};
 use sonarflow_operators::formats::oculus::{self, Fire, SimplePing, Splitter};
 use std::net::{Ipv4Addr, SocketAddr};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+/// The real capture's three pings; where ../shared/data is absent, three frames of the FLS
+/// tank simulator (the emulator's `--sim`), so the protocol is tested either way.
 fn frames() -> Option<Vec<SimplePing>> {
-    let path = shared_data("oculus/three_pings_8bit.raw")?;
+    let Some(path) = shared_data("oculus/three_pings_8bit.raw") else {
+        println!("the Oculus capture is absent: serving simulated frames");
+        return simulated_frames(2, 1, 3);
+    };
     let data = std::fs::read(path).unwrap();
     Some(
         oculus::Reader::new("three", &data)
@@ -170,6 +176,28 @@ fn the_emulator_answers_a_fire_message_with_the_captures_pings() {
             assert!(p.ping_start_time > got[k - 1].ping_start_time);
         }
     }
+}
+
+/// Simulated frames go over the protocol whole: 96 beams, the rows before the simulator's
+/// 0.42 m window sent empty, 8-bit samples as the simulator made them.
+#[test]
+fn simulated_frames_survive_the_protocol() {
+    let frames = simulated_frames(2, 1, 4).unwrap();
+    assert_eq!(frames.len(), 4);
+    for f in &frames {
+        assert_eq!((f.n_beams, f.n_ranges, f.sample_bytes), (96, 43 + 512, 1));
+        let bytes = oculus::encode_simple_ping(f);
+        let back: Vec<SimplePing> = oculus::Reader::new("sim", &bytes).map(|(_, p)| p).collect();
+        assert_eq!(back.len(), 1);
+        assert_eq!(back[0].image, f.image);
+        assert_eq!(back[0].bearings_deg.len(), 96);
+        assert!(f.image[..43 * 96].iter().all(|&v| v == 0.0));
+        assert!(
+            f.image[43 * 96..].iter().any(|&v| v > 30.0),
+            "the seabed is in the frame"
+        );
+    }
+    assert!(simulated_frames(4, 1, 4).is_none());
 }
 
 /// Discovery by the status broadcast, then a run of 12 images.

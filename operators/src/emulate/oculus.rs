@@ -2,9 +2,15 @@
 //! sonar's address in it), a TCP data port that takes simple fire messages and, once it has
 //! one, sends SimplePingResults at the demanded ping rate, in the demanded message version,
 //! with ping ids that count on while no host is connected (a host that reconnects sees the
-//! gap). The images are the frames it was given, in turn. Faults can be injected for tests.
+//! gap). The images are the frames it was given, in turn: a capture's, or the FLS tank
+//! simulator's ([`simulated_frames`]). Faults can be injected for tests.
 
-use crate::formats::oculus::{encode_simple_ping, encode_status, Fire, SimplePing, Splitter};
+use crate::formats::oculus::{
+    encode_simple_ping, encode_status, Fire, Header, SimplePing, Splitter, SIMPLE_PING_RESULT,
+};
+use crate::msg::FlsImage;
+use crate::sim::fls_ps::FlsPsSim;
+use crate::sources::sim_fls_ps::SimFlsPs;
 use std::net::{Ipv4Addr, SocketAddr};
 use std::time::Duration;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -36,6 +42,62 @@ pub struct Config {
     pub announce: Ipv4Addr,
     pub src_id: u16,
     pub faults: Faults,
+}
+
+/// `count` frames of the FLS tank simulator (`source.sim.fls_ps`'s experiment and seed),
+/// spread evenly over its run, as an Oculus sends them: 8-bit samples, rows from the sonar
+/// (the simulator's window starts at 0.42 m; the rows before it are sent empty). None for an
+/// experiment that is not 1, 2 or 3.
+pub fn simulated_frames(experiment: u32, seed: u64, count: usize) -> Option<Vec<SimplePing>> {
+    let sim = FlsPsSim::tank(experiment, seed)?;
+    let n = sim.pings();
+    let src = SimFlsPs::on(sim);
+    let count = count.clamp(1, n);
+    Some(
+        (0..count)
+            .map(|i| as_oculus(&src.fls_ping(i * n / count)))
+            .collect(),
+    )
+}
+
+/// An FLS image as a version 2 SimplePingResult (no gain rows, range in metres).
+pub fn as_oculus(img: &FlsImage) -> SimplePing {
+    let pad = (img.start_range_m / img.range_resolution_m).round() as usize;
+    let mut image = vec![0.0f32; pad * img.n_beams()];
+    image.extend(img.intensity.iter().map(|v| v.clamp(0.0, 255.0).round()));
+    SimplePing {
+        header: Header {
+            src_id: 7892,
+            dst_id: 0,
+            msg_id: SIMPLE_PING_RESULT,
+            msg_version: 2,
+            payload_size: 0,
+        },
+        version: 2,
+        master_mode: 2,
+        ping_rate: 0,
+        gamma: 127,
+        flags: 0x19,
+        range_demand: img.range_m(),
+        gain_percent: img.gain_percent.unwrap_or(50.0),
+        ping_id: img.ping_number as u32,
+        status: 0,
+        frequency_hz: img.frequency_hz,
+        temperature_c: 15.0,
+        pressure_bar: 1.0,
+        heading_deg: Some(0.0),
+        pitch_deg: Some(0.0),
+        roll_deg: Some(0.0),
+        speed_of_sound_m_s: img.sound_speed_m_s,
+        ping_start_time: img.time.0 as f64 * 1e-9,
+        sample_bytes: 1,
+        range_resolution_m: img.range_resolution_m,
+        n_ranges: pad + img.n_ranges,
+        n_beams: img.n_beams(),
+        bearings_deg: img.bearings_deg.clone(),
+        gains: None,
+        image,
+    }
 }
 
 /// A running emulator.
