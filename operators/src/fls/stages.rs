@@ -34,7 +34,11 @@ pub struct AreasConfig {
     pub altitude_m: Option<f64>,
 }
 
-pub struct Areas(AreasConfig);
+pub struct Areas {
+    c: AreasConfig,
+    /// Images whose samples do not fill rows × beams, or have no finite range resolution.
+    malformed: u64,
+}
 
 fn need(v: Option<f64>, what: &str, key: &str) -> Result<f64, OpError> {
     v.ok_or_else(|| {
@@ -64,19 +68,27 @@ impl Map for Areas {
         if let Some(a) = c.altitude_m {
             check::positive("altitude_m", a)?;
         }
-        Ok(Areas(c))
+        Ok(Areas { c, malformed: 0 })
     }
 
+    /// A malformed image (from a peer or a damaged recording) is skipped and counted.
     fn map(&mut self, img: &FlsImage) -> Result<Option<FlsAreas>, OpError> {
-        let tilt_deg = need(self.0.tilt_deg.or(img.tilt_deg), "tilt", "tilt_deg")?;
+        let res = img.range_resolution_m;
+        if img.intensity.len() != img.n_ranges.saturating_mul(img.n_beams())
+            || !(res.is_finite() && res > 0.0)
+        {
+            self.malformed += 1;
+            return Ok(None);
+        }
+        let tilt_deg = need(self.c.tilt_deg.or(img.tilt_deg), "tilt", "tilt_deg")?;
         let spread_deg = need(
-            self.0.spread_deg.or(img.vertical_aperture_deg),
+            self.c.spread_deg.or(img.vertical_aperture_deg),
             "vertical opening",
             "spread_deg",
         )?;
         let nav = img.nav.as_ref();
         let altitude_m = need(
-            self.0.altitude_m.or(nav.and_then(|n| n.altitude_m)),
+            self.c.altitude_m.or(nav.and_then(|n| n.altitude_m)),
             "altitude",
             "altitude_m",
         )?;
@@ -103,6 +115,16 @@ impl Map for Areas {
             i_max: i_max.max(i_min),
             predicted_slope_deg: None,
         }))
+    }
+
+    fn finish(&mut self) -> Result<(), OpError> {
+        if self.malformed > 0 {
+            tracing::warn!(
+                "fls.areas: {} malformed image(s) skipped (samples not rows × beams, or no range resolution)",
+                self.malformed
+            );
+        }
+        Ok(())
     }
 }
 
@@ -236,6 +258,19 @@ impl Map for Edges {
                 "fls.edges needs images with navigation (FlsImage::nav) to place the points",
             ));
         };
+        let img = &a.image;
+        if img.intensity.len() != img.n_ranges.saturating_mul(img.n_beams())
+            || a.i_min > img.n_ranges
+        {
+            return Err(OpError::new(format!(
+                "fls.edges: image {} has {} samples for {} rows × {} beams and I_min {}: put fls.areas before it",
+                img.ping_number,
+                img.intensity.len(),
+                img.n_ranges,
+                img.n_beams(),
+                a.i_min
+            )));
+        }
         let g = Geometry {
             tilt_deg: a.tilt_deg,
             spread_deg: a.spread_deg,
@@ -426,6 +461,21 @@ mod tests {
             .map(|p| p.p[2])
             .fold(0.0, f64::max);
         assert!(top > 0.2 && top < 0.53, "highest object point {top} m");
+    }
+
+    #[test]
+    fn a_malformed_image_is_skipped_and_counted() {
+        use crate::sim::fls_ps::FlsPsSim;
+        use crate::sources::sim_fls_ps::SimFlsPs;
+        let mut img = SimFlsPs::on(FlsPsSim::tank(1, 1).unwrap()).fls_ping(0);
+        img.intensity.truncate(100);
+        let mut areas = map::<Areas>();
+        assert_eq!(areas.map(&img).unwrap(), None);
+        img.intensity.clear();
+        img.n_ranges = 0;
+        img.range_resolution_m = f64::NAN;
+        assert_eq!(areas.map(&img).unwrap(), None);
+        assert_eq!(areas.malformed, 2);
     }
 
     #[test]

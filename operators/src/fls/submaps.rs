@@ -173,6 +173,12 @@ impl Process for Submaps {
         if cloud.predicted_slope_deg.is_some() {
             self.predicted = cloud.predicted_slope_deg;
         }
+        if !cloud.vehicle_x_m.is_finite() {
+            return Err(OpError::new(format!(
+                "fls.submaps: a cloud's vehicle position is {} (not finite)",
+                cloud.vehicle_x_m
+            )));
+        }
         let target = if k == 0 { &mut self.fls } else { &mut self.ps };
         target.extend(
             cloud
