@@ -97,6 +97,14 @@ fn the_fused_cloud_corrects_the_front_slope_the_fls_leaves() {
         assert!(png.width() >= 1600 && png.height() > 300, "{name}");
     }
     assert!(out.join("exp2_objects.md").is_file());
+    let fig = image::open(out.join("exp2_objects.png")).unwrap();
+    // Two objects, a row each of four panels.
+    assert!(
+        fig.width() == 1600 && fig.height() > 600,
+        "{}x{}",
+        fig.width(),
+        fig.height()
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 

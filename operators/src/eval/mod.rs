@@ -2,6 +2,7 @@
 
 pub mod landmarks;
 pub mod objects;
+pub mod objects_figure;
 pub mod trajectory;
 pub mod trajectory_plot;
 

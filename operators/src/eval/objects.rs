@@ -28,6 +28,10 @@ pub struct Config {
     /// The tables (Markdown); none when absent.
     #[serde(default)]
     pub markdown_path: Option<String>,
+    /// The objects one by one (Fig. 17's views: each cloud from the side and from above),
+    /// PNG; none when absent.
+    #[serde(default)]
+    pub png_path: Option<String>,
     /// Names the run in the tables. Default: the node's id.
     #[serde(default)]
     pub title: Option<String>,
@@ -67,6 +71,7 @@ pub struct Results {
 pub struct EvalObjects {
     json: PathBuf,
     markdown: Option<PathBuf>,
+    png: Option<PathBuf>,
     title: String,
     truth: Option<SceneTruth>,
     clouds: [Vec<[f64; 3]>; 2],
@@ -91,6 +96,7 @@ impl Operator for EvalObjects {
         Ok(NodeImpl::Process(Box::new(EvalObjects {
             json: ctx.resolve_path(&c.json_path),
             markdown: c.markdown_path.map(|p| ctx.resolve_path(&p)),
+            png: c.png_path.map(|p| ctx.resolve_path(&p)),
             title: c.title.unwrap_or_else(|| ctx.node.clone()),
             truth: None,
             clouds: [Vec::new(), Vec::new()],
@@ -182,7 +188,7 @@ pub fn markdown(r: &Results, title: &str) -> String {
 impl Process for EvalObjects {
     async fn on_start(&mut self, _: &NodeInfo) -> Result<(), OpError> {
         crate::sinks::check_writable(&self.json)?;
-        if let Some(p) = &self.markdown {
+        for p in [&self.markdown, &self.png].into_iter().flatten() {
             crate::sinks::check_writable(p)?;
         }
         Ok(())
@@ -216,6 +222,11 @@ impl Process for EvalObjects {
         )?;
         if let Some(p) = &self.markdown {
             write_file(p, md)?;
+        }
+        if let Some(p) = &self.png {
+            let img =
+                super::objects_figure::render(truth, &self.clouds[0], &self.clouds[1], &self.title);
+            crate::sinks::save_png(img.into(), p)?;
         }
         Ok(())
     }

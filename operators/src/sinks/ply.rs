@@ -208,7 +208,9 @@ pub fn render(points: &[CloudPoint], truth: Option<&SceneTruth>, title: &str) ->
     RgbImage::from_raw(w, h, buf).expect("the buffer is w × h × 3")
 }
 
-fn draw_view(
+/// One view of `points` in a chart over `x` and `v` (across, or up with `side`), coloured by
+/// height, with the true objects' outlines.
+pub fn draw_view(
     area: &Area,
     title: &str,
     points: &[&CloudPoint],
