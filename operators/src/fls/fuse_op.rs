@@ -330,7 +330,7 @@ impl Fuse {
                     self.counts.below_seabed += 1;
                     continue;
                 }
-                if !(fls[i][0] >= sl.submap.own_x0_m && fls[i][0] < sl.submap.own_x1_m) {
+                if !sl.submap.owns(fls[i][0]) {
                     self.counts.outside_band += 1;
                     continue;
                 }
@@ -369,7 +369,7 @@ impl Fuse {
                 continue;
             }
             let x = p[0] + crit[0] - c_a[0];
-            if !(x >= sl.submap.own_x0_m && x < sl.submap.own_x1_m) {
+            if !sl.submap.owns(x) {
                 self.counts.outside_band += 1;
                 continue;
             }
@@ -386,7 +386,7 @@ impl Fuse {
     /// One submap's fused and single-sonar clouds.
     pub fn fuse(&mut self, sl: &SubmapLines) -> (Vec<CloudPoint>, Vec<CloudPoint>) {
         let s = &sl.submap;
-        let own = |x: f64| x >= s.own_x0_m && x < s.own_x1_m;
+        let own = |x: f64| s.owns(x);
         let seabed = (
             seabed_slope(sl.fls.iter().flat_map(|s| s.lines.iter())),
             seabed_slope(sl.ps.lines.iter()),

@@ -73,10 +73,7 @@ impl Map for Areas {
 
     /// A malformed image (from a peer or a damaged recording) is skipped and counted.
     fn map(&mut self, img: &FlsImage) -> Result<Option<FlsAreas>, OpError> {
-        let res = img.range_resolution_m;
-        if img.intensity.len() != img.n_ranges.saturating_mul(img.n_beams())
-            || !(res.is_finite() && res > 0.0)
-        {
+        if !img.is_consistent() {
             self.malformed += 1;
             return Ok(None);
         }
@@ -259,9 +256,7 @@ impl Map for Edges {
             ));
         };
         let img = &a.image;
-        if img.intensity.len() != img.n_ranges.saturating_mul(img.n_beams())
-            || a.i_min > img.n_ranges
-        {
+        if !img.is_consistent() || a.i_min > img.n_ranges {
             return Err(OpError::new(format!(
                 "fls.edges: image {} has {} samples for {} rows × {} beams and I_min {}: put fls.areas before it",
                 img.ping_number,

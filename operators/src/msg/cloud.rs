@@ -112,6 +112,13 @@ impl Message for Submap {
     const TYPE_NAME: &'static str = "Submap";
 }
 
+impl Submap {
+    /// Whether x lies in the band this submap answers for.
+    pub fn owns(&self, x: f64) -> bool {
+        x >= self.own_x0_m && x < self.own_x1_m
+    }
+}
+
 /// A line feature of a sectional profile (eq. 29) with its inliers and label.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct LineFeature {

@@ -59,6 +59,15 @@ impl FlsImage {
         self.start_range_m + self.n_ranges as f64 * self.range_resolution_m
     }
 
+    /// Whether the samples fill rows × beams and the range resolution is a positive number:
+    /// what indexing the image needs (a peer's or a damaged recording's may not).
+    pub fn is_consistent(&self) -> bool {
+        let res = self.range_resolution_m;
+        self.intensity.len() == self.n_ranges.saturating_mul(self.n_beams())
+            && res.is_finite()
+            && res > 0.0
+    }
+
     /// Sample of row `r`, beam `b`.
     pub fn at(&self, r: usize, b: usize) -> f32 {
         self.intensity[r * self.n_beams() + b]
