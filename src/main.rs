@@ -11,6 +11,7 @@ use std::sync::Arc;
 mod emulate;
 mod progress;
 mod sweep;
+mod train;
 
 #[derive(Parser)]
 #[command(
@@ -183,30 +184,7 @@ enum Train {
     /// C-SVC after libsvm: grid search over C (and gamma) with stratified k-fold
     /// cross-validation (libsvm grid.py's ranges by default), then a JSON model trained on all
     /// samples with the best setting.
-    Svm {
-        /// CSV samples: `label,feature1,feature2,...` per line (a header line is skipped).
-        data: PathBuf,
-        /// Where to write the model (JSON).
-        #[arg(long)]
-        out: PathBuf,
-        #[arg(long, value_enum, default_value_t = SvmKernel::Rbf)]
-        kernel: SvmKernel,
-        #[arg(long, default_value_t = 5)]
-        folds: usize,
-        /// Seed of the fold assignment.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Held-out CSV samples to report the model's accuracy on.
-        #[arg(long)]
-        test: Option<PathBuf>,
-    },
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum SvmKernel {
-    Linear,
-    Poly,
-    Rbf,
+    Svm(train::SvmArgs),
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -283,16 +261,8 @@ fn main() -> ExitCode {
         Command::Inspect { file, json } => inspect(&file, json),
         Command::Emulate { what } => emulate_command(what),
         Command::Train {
-            what:
-                Train::Svm {
-                    data,
-                    out,
-                    kernel,
-                    folds,
-                    seed,
-                    test,
-                },
-        } => train_svm(&data, &out, kernel, folds, seed, test.as_deref()),
+            what: Train::Svm(args),
+        } => train::svm(&args),
     }
 }
 
@@ -608,99 +578,4 @@ fn inspect(file: &std::path::Path, json: bool) -> ExitCode {
             ExitCode::from(2)
         }
     }
-}
-
-fn train_svm(
-    data: &std::path::Path,
-    out: &std::path::Path,
-    kernel: SvmKernel,
-    folds: usize,
-    seed: u64,
-    test: Option<&std::path::Path>,
-) -> ExitCode {
-    use sonarflow_operators::classify::grid::{grid_search, read_samples_csv, Grid, KernelFamily};
-    let read = |path: &std::path::Path| {
-        std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read `{}`: {e}", path.display()))
-            .and_then(|t| read_samples_csv(&t, &path.display().to_string()))
-    };
-    let (x, y) = match read(data) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let family = match kernel {
-        SvmKernel::Linear => KernelFamily::Linear,
-        SvmKernel::Poly => KernelFamily::Polynomial {
-            degree: 3,
-            coef0: 0.0,
-        },
-        SvmKernel::Rbf => KernelFamily::Rbf,
-    };
-    let grid = Grid {
-        folds,
-        seed,
-        ..Grid::default()
-    };
-    let (tried, model) = match grid_search(&x, &y, family, &grid) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {}: {e}", data.display());
-            return ExitCode::from(2);
-        }
-    };
-    let best = tried.iter().fold(
-        None::<&sonarflow_operators::classify::grid::GridPoint>,
-        |b, p| {
-            if b.is_none_or(|b| p.accuracy > b.accuracy) {
-                Some(p)
-            } else {
-                b
-            }
-        },
-    );
-    if let Some(b) = best {
-        let gamma = b
-            .gamma
-            .map(|g| format!(", gamma = 2^{:.0}", g.log2()))
-            .unwrap_or_default();
-        println!(
-            "{} samples, {} classes; best of {} settings: C = 2^{:.0}{gamma}, {}-fold accuracy {:.4}",
-            x.len(),
-            model.labels.len(),
-            tried.len(),
-            b.c.log2(),
-            folds,
-            b.accuracy
-        );
-    }
-    if let Some(t) = test {
-        match read(t) {
-            Ok((tx, ty)) => {
-                let right = tx
-                    .iter()
-                    .zip(&ty)
-                    .filter(|(p, l)| model.predict(p) == **l)
-                    .count();
-                println!(
-                    "held-out accuracy {:.4} ({right} of {})",
-                    right as f64 / tx.len() as f64,
-                    tx.len()
-                );
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        }
-    }
-    let json = serde_json::to_string_pretty(&model).unwrap_or_default();
-    if let Err(e) = std::fs::write(out, json) {
-        eprintln!("error: cannot write `{}`: {e}", out.display());
-        return ExitCode::from(1);
-    }
-    println!("wrote {}", out.display());
-    ExitCode::SUCCESS
 }

@@ -34,6 +34,7 @@ fn an_svm_trained_on_one_seed_separates_walls_on_another() {
         log2_gamma: vec![-3.0, 1.0],
         folds: 3,
         seed: 1,
+        ..Grid::default()
     };
     let subset: Vec<usize> = (0..x.len()).step_by(3).collect();
     let sx: Vec<Vec<f64>> = subset.iter().map(|&i| x[i].clone()).collect();

@@ -10,6 +10,7 @@ pub mod formats;
 pub mod geo;
 pub mod msg;
 pub mod msis;
+pub mod nav;
 pub mod rng;
 pub mod sim;
 pub mod simd;
@@ -30,4 +31,5 @@ pub fn register(reg: &mut Registry) {
     classify::register(reg);
     slam::register(reg);
     fls::register(reg);
+    nav::register(reg);
 }

@@ -43,7 +43,11 @@ pub fn chain(sim: &MsisSim, labeller: Labeller) -> ChainRun {
         let b = sim.beam(k);
         let t = Timestamp((b.time_s * 1e9).round() as i64);
         truth.push((t.0, b.pose));
-        let beam = beam_snr(&sonar_beam(b, t, sim.sonar.bin_m), NOISE_BASE, NOISE_PER_M);
+        let beam = beam_snr(
+            &sonar_beam(b, t, sim.sonar.bin_m, false),
+            NOISE_BASE,
+            NOISE_PER_M,
+        );
         let Some(c) = candidates.candidate(&beam) else {
             continue;
         };

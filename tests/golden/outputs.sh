@@ -33,6 +33,9 @@ run replay graphs/mcap_replay.toml --set replay.path="$out/record/sim_sidescan.m
 run sim_waterfall graphs/sim_waterfall.toml --set waterfall.path="$out/sim_waterfall/sim_waterfall.png"
 run topside graphs/sss_vehicle_topside.toml --set vars.out="$out/topside"
 run fls_ps graphs/fls_ps_tank.toml --set vars.out="$out/fls_ps"
+run msis_pier_usbl graphs/msis_pier_usbl.toml --set vars.out="$out/msis_pier_usbl"
+run msis_pier_dr graphs/msis_pier_dr.toml --set vars.out="$out/msis_pier_dr"
+run msis_pier_features graphs/msis_pier_features.toml --set vars.out="$out/msis_pier_features"
 if [ -d "$data" ]; then
   run sss_xtf graphs/sss_xtf.toml --set vars.out="$out/sss_xtf"
   run sss_humminbird graphs/sss_humminbird.toml --set vars.out="$out/sss_humminbird"

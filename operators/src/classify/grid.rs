@@ -7,7 +7,7 @@
 //! later tie only for a smaller C at the same γ, so on ties the two may pick different, equally
 //! accurate settings.
 
-use super::svm::{train, Kernel, Model, SvmError, TrainParams};
+use super::svm::{train, Kernel, Model, ScalingKind, SvmError, TrainParams};
 use crate::rng::Rng;
 use serde::Serialize;
 
@@ -44,6 +44,7 @@ pub struct Grid {
     pub log2_gamma: Vec<f64>,
     pub folds: usize,
     pub seed: u64,
+    pub scaling: ScalingKind,
 }
 
 impl Default for Grid {
@@ -54,6 +55,7 @@ impl Default for Grid {
             log2_gamma: (0..=9).map(|k| 3.0 - 2.0 * k as f64).collect(),
             folds: 5,
             seed: 1,
+            scaling: ScalingKind::MinMax,
         }
     }
 }
@@ -141,7 +143,8 @@ pub fn grid_search(
     for &lc in &grid.log2_c {
         for &g in &gammas {
             let c = lc.exp2();
-            let p = TrainParams::new(family.with_gamma(g.unwrap_or(1.0)), c);
+            let mut p = TrainParams::new(family.with_gamma(g.unwrap_or(1.0)), c);
+            p.scaling = grid.scaling;
             let accuracy = cross_validate(x, labels, &p, grid.folds, grid.seed)?;
             let point = GridPoint {
                 c,
@@ -155,7 +158,8 @@ pub fn grid_search(
         }
     }
     let best = best.ok_or_else(|| SvmError::BadData("an empty grid".into()))?;
-    let p = TrainParams::new(family.with_gamma(best.gamma.unwrap_or(1.0)), best.c);
+    let mut p = TrainParams::new(family.with_gamma(best.gamma.unwrap_or(1.0)), best.c);
+    p.scaling = grid.scaling;
     Ok((tried, train(x, labels, &p)?))
 }
 

@@ -13,8 +13,9 @@
 //!   exp(−γ‖x − y‖²); γ defaults to 1 / number of features.
 //! - More than two classes: one-vs-one, a binary machine per pair, the class with the most
 //!   votes wins (ties to the class seen first in the training data, as libsvm).
-//! - Features scaled like `svm-scale` to [−1, 1] from the training data's range; the scaling
-//!   is saved in the model and applied at prediction.
+//! - Features scaled like `svm-scale` to [−1, 1] from the training data's range, or as the
+//!   pillar paper does (mean and 2σ per dimension, [`ScalingKind::MeanTwoSd`]); the scaling is
+//!   saved in the model and applied at prediction.
 
 use serde::{Deserialize, Serialize};
 
@@ -58,6 +59,7 @@ pub struct TrainParams {
     pub eps: f64,
     /// Iteration limit (libsvm stops at max(10⁷, 100·l) as well).
     pub max_iter: usize,
+    pub scaling: ScalingKind,
 }
 
 impl TrainParams {
@@ -67,6 +69,7 @@ impl TrainParams {
             c,
             eps: 1e-3,
             max_iter: 10_000_000,
+            scaling: ScalingKind::MinMax,
         }
     }
 }
@@ -272,15 +275,36 @@ impl Smo<'_> {
     }
 }
 
-/// svm-scale: each feature mapped from the training range [min, max] to [−1, 1]; a feature
-/// constant in training is mapped to 0.
+/// How features are scaled before the kernel, fitted on the training data and saved in the
+/// model.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum ScalingKind {
+    /// svm-scale's [−1, 1] from the training range (the wall classifier).
+    #[default]
+    MinMax,
+    /// The pillar paper's (Section V-A): the first `dims` features less their training mean
+    /// and divided by twice their training standard deviation; the others as they are (the
+    /// feature has normalised them already).
+    MeanTwoSd { dims: usize },
+}
+
+/// The fitted scaling.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Scaling {
-    pub min: Vec<f64>,
-    pub max: Vec<f64>,
+#[serde(untagged)]
+pub enum Scaling {
+    /// svm-scale: each feature mapped from the training range [min, max] to [−1, 1]; a feature
+    /// constant in training is mapped to 0.
+    MinMax { min: Vec<f64>, max: Vec<f64> },
+    /// (v − mean) / (2σ) for the features that have a mean; the rest unscaled.
+    MeanTwoSd {
+        mean: Vec<f64>,
+        sd: Vec<f64>,
+        dims: usize,
+    },
 }
 
 impl Scaling {
+    /// svm-scale's fit.
     pub fn fit(x: &[Vec<f64>]) -> Scaling {
         let d = x.first().map_or(0, Vec::len);
         let mut min = vec![f64::INFINITY; d];
@@ -291,20 +315,56 @@ impl Scaling {
                 max[k] = max[k].max(*v);
             }
         }
-        Scaling { min, max }
+        Scaling::MinMax { min, max }
+    }
+
+    /// The fit of `kind`.
+    pub fn fit_kind(x: &[Vec<f64>], kind: ScalingKind) -> Scaling {
+        let ScalingKind::MeanTwoSd { dims } = kind else {
+            return Scaling::fit(x);
+        };
+        let d = x.first().map_or(0, Vec::len);
+        let n = x.len().max(1) as f64;
+        let mean: Vec<f64> = (0..d.min(dims))
+            .map(|k| x.iter().map(|r| r[k]).sum::<f64>() / n)
+            .collect();
+        let sd: Vec<f64> = (0..mean.len())
+            .map(|k| (x.iter().map(|r| (r[k] - mean[k]).powi(2)).sum::<f64>() / n).sqrt())
+            .collect();
+        Scaling::MeanTwoSd { mean, sd, dims: d }
+    }
+
+    /// Number of features the scaling takes.
+    pub fn dims(&self) -> usize {
+        match self {
+            Scaling::MinMax { min, .. } => min.len(),
+            Scaling::MeanTwoSd { dims, .. } => *dims,
+        }
     }
 
     pub fn apply(&self, x: &[f64]) -> Vec<f64> {
-        x.iter()
-            .zip(self.min.iter().zip(&self.max))
-            .map(|(v, (lo, hi))| {
-                if hi > lo {
-                    -1.0 + 2.0 * (v - lo) / (hi - lo)
-                } else {
-                    0.0
-                }
-            })
-            .collect()
+        match self {
+            Scaling::MinMax { min, max } => x
+                .iter()
+                .zip(min.iter().zip(max))
+                .map(|(v, (lo, hi))| {
+                    if hi > lo {
+                        -1.0 + 2.0 * (v - lo) / (hi - lo)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+            Scaling::MeanTwoSd { mean, sd, .. } => x
+                .iter()
+                .enumerate()
+                .map(|(k, v)| match (mean.get(k), sd.get(k)) {
+                    (Some(m), Some(s)) if *s > 0.0 => (v - m) / (2.0 * s),
+                    (Some(_), Some(_)) => 0.0,
+                    _ => *v,
+                })
+                .collect(),
+        }
     }
 }
 
@@ -364,7 +424,7 @@ pub fn train(x: &[Vec<f64>], labels: &[i32], p: &TrainParams) -> Result<Model, S
             "training needs two classes or more".into(),
         ));
     }
-    let scaling = Scaling::fit(x);
+    let scaling = Scaling::fit_kind(x, p.scaling);
     let xs: Vec<Vec<f64>> = x.iter().map(|r| scaling.apply(r)).collect();
     let mut used = vec![None::<usize>; xs.len()];
     let mut vectors = Vec::new();
@@ -555,6 +615,19 @@ mod tests {
         assert_eq!(s.apply(&[0.0, 5.0, 2.0]), vec![-1.0, 0.0, -1.0]);
         assert_eq!(s.apply(&[10.0, 9.0, 3.0]), vec![1.0, 0.0, 0.0]);
         assert_eq!(s.apply(&[15.0, 5.0, 4.0]), vec![2.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn the_pillar_scaling_centres_the_intensities_and_leaves_the_distances() {
+        let x = [vec![1.0, 0.5], vec![3.0, 1.0]];
+        let s = Scaling::fit_kind(&x, ScalingKind::MeanTwoSd { dims: 1 });
+        // Mean 2, σ 1: (v − 2) / 2; the second feature untouched.
+        assert_eq!(s.apply(&[4.0, 0.25]), vec![1.0, 0.25]);
+        assert_eq!(s.dims(), 2);
+        let back: Scaling = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        assert_eq!(back, s);
+        let old: Scaling = serde_json::from_str(r#"{"min":[0.0],"max":[1.0]}"#).unwrap();
+        assert_eq!(old, Scaling::fit(&[vec![0.0], vec![1.0]]));
     }
 
     #[test]

@@ -48,13 +48,13 @@ impl Map for SvmFilter {
                 format!("`{}` is not an SVM model: {e}", path.display()),
             )
         })?;
-        if model.scaling.min.len() != 9 {
+        if model.scaling.dims() != 9 {
             return Err(ConfigError::key(
                 "model",
                 format!(
                     "`{}` takes {} features; wall candidates have 9",
                     path.display(),
-                    model.scaling.min.len()
+                    model.scaling.dims()
                 ),
             ));
         }

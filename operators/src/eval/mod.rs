@@ -3,6 +3,9 @@
 pub mod landmarks;
 pub mod objects;
 pub mod objects_figure;
+pub mod pillars;
+pub mod pillars_figure;
+pub mod pillars_op;
 pub mod trajectory;
 pub mod trajectory_plot;
 
@@ -11,5 +14,6 @@ use sonarflow_runtime::Registry;
 pub fn register(reg: &mut Registry) {
     reg.register::<landmarks::EvalLandmarks>()
         .register::<objects::EvalObjects>()
-        .register::<trajectory::EvalTrajectory>();
+        .register::<trajectory::EvalTrajectory>()
+        .register::<pillars_op::EvalPillars>();
 }

@@ -9,6 +9,7 @@ mod landmark;
 mod map;
 mod msis;
 mod nav;
+mod pier;
 mod ping;
 
 pub use cloud::{
@@ -19,7 +20,12 @@ pub use fls::FlsImage;
 pub use landmark::{Landmark, LandmarkClass, LandmarkList};
 pub use map::{SonarMap, SwathPose};
 pub use msis::{
-    BeamTruth, MapPoint, ParticleCloud, PointMap, SonarBeam, WallCandidate, WallObservation,
+    BeamTruth, MapPoint, ParticleCloud, PointMap, SonarBeam, TargetTruth, WallCandidate,
+    WallObservation,
 };
 pub use nav::NavState;
+pub use pier::{
+    BeamHit, BeamHits, Candidate, CompassReading, DvlReading, MappedPillar, PierTruth, PillarMap,
+    PillarTruth, PoseCorrection, Scan, ScanPoint, UsblFix, NOTHING, PILLAR, WALL,
+};
 pub use ping::{EchoPing, SampleFormat, SidescanGeometry, SidescanPing};

@@ -20,10 +20,22 @@ pub struct SonarBeam {
 }
 
 /// What a simulated beam really saw.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct BeamTruth {
     /// Range of the wall or pillar the main lobe hits; None when none is within range.
     pub wall_range_m: Option<f64>,
+    /// Every target within the main lobe's width (a simulator with a finite lobe): range,
+    /// class label (1 wall, 2 pillar) and the pillar's index. Empty for a thin beam.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub targets: Vec<TargetTruth>,
+}
+
+/// A target a beam's lobe hit.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct TargetTruth {
+    pub range_m: f64,
+    pub label: i32,
+    pub pillar: Option<u32>,
 }
 
 impl Message for SonarBeam {

@@ -1,8 +1,15 @@
 //! Mechanically scanned imaging sonar (MSIS): the wall filter chain of
-//! *Sonar-based FastSLAM in an Underwater Environment Using Walls as Features*.
+//! *Sonar-based FastSLAM in an Underwater Environment Using Walls as Features*, and the
+//! feature extraction of *Underwater feature extraction and pillar mapping* (segmentation,
+//! scan buffer, RANSAC walls, Euclidean clusters, the 40-D feature).
 
 pub mod chain;
+pub mod clusters;
 pub mod features_csv;
+pub mod pillar_features;
+pub mod ransac;
+pub mod scan_buffer;
+pub mod segment;
 pub mod snr;
 pub mod wall_candidates;
 pub mod walls;
@@ -27,5 +34,11 @@ pub fn register(reg: &mut Registry) {
         .register::<MapNode<wall_candidates::WallCandidates>>()
         .register::<features_csv::FeaturesCsv>()
         .register::<walls::WallHeuristics>()
-        .register::<walls::Group>();
+        .register::<walls::Group>()
+        .register::<MapNode<segment::Segment>>()
+        .register::<scan_buffer::ScanBuffer>()
+        .register::<MapNode<ransac::RansacWalls>>()
+        .register::<MapNode<clusters::Clusters>>()
+        .register::<MapNode<pillar_features::PillarFeatures>>()
+        .register::<pillar_features::ScanFeaturesCsv>();
 }

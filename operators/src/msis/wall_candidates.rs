@@ -101,7 +101,7 @@ impl WallCandidates {
             bin: bin as u32,
             range_m,
             features: Some(features),
-            truth_is_wall: b.truth.map(|t| {
+            truth_is_wall: b.truth.as_ref().map(|t| {
                 t.wall_range_m
                     .is_some_and(|r| (r - range_m).abs() <= self.c.truth_tolerance_m)
             }),

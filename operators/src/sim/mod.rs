@@ -3,6 +3,7 @@
 pub mod fls_ps;
 pub mod msis;
 pub mod path;
+pub mod pier;
 pub mod seabed;
 pub mod shapes;
 pub mod sidescan;

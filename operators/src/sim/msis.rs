@@ -27,6 +27,14 @@ pub struct Pillar {
     pub radius_m: f64,
 }
 
+/// What a ray hit first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Target {
+    Wall,
+    /// The pillar's index in [`Basin::pillars`].
+    Pillar(u32),
+}
+
 /// The basin: wall polylines and pillars, metres north-east.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Basin {
@@ -94,15 +102,20 @@ impl Basin {
     /// Distance along the ray from `o` in direction `a` (clockwise from north) to the first
     /// wall or pillar, and the cosine of the incidence angle there.
     pub fn cast(&self, o: [f64; 2], a: f64) -> Option<(f64, f64)> {
+        self.cast_what(o, a).map(|(t, cos, _)| (t, cos))
+    }
+
+    /// [`Basin::cast`] with what was hit.
+    pub fn cast_what(&self, o: [f64; 2], a: f64) -> Option<(f64, f64, Target)> {
         let d = [a.cos(), a.sin()];
-        let mut best: Option<(f64, f64)> = None;
-        let mut take = |t: f64, normal: [f64; 2]| {
+        let mut best: Option<(f64, f64, Target)> = None;
+        let mut take = |t: f64, normal: [f64; 2], what: Target| {
             if t > 1e-6 && best.is_none_or(|b| t < b.0) {
                 let nl = (normal[0] * normal[0] + normal[1] * normal[1])
                     .sqrt()
                     .max(1e-12);
                 let cos = ((d[0] * normal[0] + d[1] * normal[1]) / nl).abs();
-                best = Some((t, cos));
+                best = Some((t, cos, what));
             }
         };
         for w in &self.walls {
@@ -117,18 +130,18 @@ impl Basin {
                 let t = (w0[0] * e[1] - w0[1] * e[0]) / den;
                 let u = (w0[0] * d[1] - w0[1] * d[0]) / den;
                 if (0.0..=1.0).contains(&u) {
-                    take(t, [-e[1], e[0]]);
+                    take(t, [-e[1], e[0]], Target::Wall);
                 }
             }
         }
-        for c in &self.pillars {
+        for (i, c) in self.pillars.iter().enumerate() {
             let f = [o[0] - c.center[0], o[1] - c.center[1]];
             let b = f[0] * d[0] + f[1] * d[1];
             let disc = b * b - (f[0] * f[0] + f[1] * f[1] - c.radius_m * c.radius_m);
             if disc >= 0.0 {
                 let t = -b - disc.sqrt();
                 let hit = [o[0] + t * d[0] - c.center[0], o[1] + t * d[1] - c.center[1]];
-                take(t, hit);
+                take(t, hit, Target::Pillar(i as u32));
             }
         }
         best
@@ -162,6 +175,13 @@ pub struct MsisSonar {
     /// Chance of a clutter echo per beam, and its SNR.
     pub clutter_per_beam: f64,
     pub clutter_snr: f64,
+    /// Horizontal opening of the main lobe (−3 dB, two-way), degrees, sampled by
+    /// `beam_rays` rays weighted by a Gaussian of that width; 1 ray: an infinitely thin beam.
+    pub beam_width_deg: f64,
+    pub beam_rays: usize,
+    /// A pillar's echo as a multiple of a wall's at the same incidence (a cylinder always
+    /// returns its specular point to the head).
+    pub pillar_gain: f64,
 }
 
 impl Default for MsisSonar {
@@ -183,6 +203,9 @@ impl Default for MsisSonar {
             side_lobe_gain: 0.2,
             clutter_per_beam: 0.2,
             clutter_snr: 10.0,
+            beam_width_deg: 0.0,
+            beam_rays: 1,
+            pillar_gain: 1.0,
         }
     }
 }
@@ -203,6 +226,8 @@ pub struct SimBeam {
     pub pose: [f64; 3],
     /// The true range of the wall or pillar the main lobe hits, within the sonar's range.
     pub wall_range_m: Option<f64>,
+    /// Range and target of every ray of the main lobe that hit something within range.
+    pub targets: Vec<(f64, Target)>,
 }
 
 /// A vehicle path: waypoints at constant speed, heading along the leg; at each waypoint the
@@ -213,6 +238,8 @@ pub struct Route {
     pub points: Vec<[f64; 2]>,
     pub speed_m_s: f64,
     pub turn_rate_deg_s: f64,
+    /// Time the vehicle holds still at each waypoint between legs (before it turns), s.
+    pub dwell_s: f64,
 }
 
 impl Route {
@@ -247,6 +274,10 @@ impl Route {
             }
             left -= drive;
             if let Some(&(_, _, _, next)) = legs.get(i + 1) {
+                if left <= self.dwell_s {
+                    return [b[0], b[1], heading];
+                }
+                left -= self.dwell_s;
                 let turn = self.turn_s(heading, next);
                 if left <= turn {
                     let d = (next - heading + PI).rem_euclid(TAU) - PI;
@@ -264,7 +295,7 @@ impl Route {
         let legs = self.legs();
         let drive: f64 = legs.iter().map(|l| l.2 / self.speed_m_s).sum();
         let turns: f64 = legs.windows(2).map(|w| self.turn_s(w[0].3, w[1].3)).sum();
-        drive + turns
+        drive + turns + self.dwell_s * legs.len().saturating_sub(1) as f64
     }
 }
 
@@ -288,6 +319,7 @@ impl MsisSim {
                 points,
                 speed_m_s: 0.3,
                 turn_rate_deg_s: 3.0,
+                dwell_s: 0.0,
             },
             sonar: MsisSonar::default(),
             seed,
@@ -321,6 +353,7 @@ impl MsisSim {
         let o = [pose[0], pose[1]];
         let world = pose[2] + bearing;
         let main = self.basin.cast(o, world).filter(|h| h.0 < s.range_m);
+        let rays = self.main_lobe(o, world);
         let lobe = s.side_lobe_deg.to_radians();
         let sides = [world - lobe, world + lobe].map(|a| self.basin.cast(o, a));
         let n = (s.range_m / s.bin_m).round() as usize;
@@ -336,8 +369,12 @@ impl MsisSim {
                 let echo = |range: f64, snr: f64| {
                     snr * noise * (-0.5 * ((r - range) / s.wall_spread_m).powi(2)).exp()
                 };
-                if let Some((range, cos)) = main {
-                    v += echo(range, s.wall_snr * (0.3 + 0.7 * cos)) * rng.rayleigh();
+                for &(range, cos, w, what) in &rays {
+                    let gain = match what {
+                        Target::Wall => 1.0,
+                        Target::Pillar(_) => s.pillar_gain,
+                    };
+                    v += echo(range, s.wall_snr * gain * w * (0.3 + 0.7 * cos)) * rng.rayleigh();
                 }
                 for (range, cos) in sides.iter().flatten() {
                     if main.is_none_or(|h| *range <= h.0 + s.wall_spread_m) {
@@ -360,7 +397,48 @@ impl MsisSim {
             bins,
             pose,
             wall_range_m: main.map(|h| h.0),
+            targets: rays.iter().map(|&(t, _, _, what)| (t, what)).collect(),
         }
+    }
+
+    /// The rays of the main lobe that hit within range: (range, incidence cosine, share of the
+    /// lobe's energy, target). One ray when the lobe has no width; otherwise `beam_rays`
+    /// across ±`beam_width_deg`, weighted by a Gaussian whose −3 dB width is the opening, the
+    /// weights normalised over the whole lobe (a pillar filling part of the beam returns that
+    /// part of a wall's echo).
+    fn main_lobe(&self, o: [f64; 2], world: f64) -> Vec<(f64, f64, f64, Target)> {
+        let s = &self.sonar;
+        let n = s.beam_rays.max(1);
+        let width = s.beam_width_deg.to_radians();
+        let sigma = width / 2.355;
+        let offsets: Vec<f64> = (0..n)
+            .map(|j| {
+                if n == 1 {
+                    0.0
+                } else {
+                    -width + 2.0 * width * j as f64 / (n - 1) as f64
+                }
+            })
+            .collect();
+        let weights: Vec<f64> = offsets
+            .iter()
+            .map(|d| {
+                if sigma > 0.0 {
+                    (-0.5 * (d / sigma).powi(2)).exp()
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let total: f64 = weights.iter().sum();
+        offsets
+            .iter()
+            .zip(&weights)
+            .filter_map(|(d, w)| {
+                let (t, cos, what) = self.basin.cast_what(o, world + d)?;
+                (t < s.range_m).then_some((t, cos, w / total, what))
+            })
+            .collect()
     }
 }
 
@@ -376,6 +454,7 @@ mod tests {
                 points: vec![[10.0, 10.0], [50.0, 10.0], [50.0, 30.0], [10.0, 30.0]],
                 speed_m_s: 0.3,
                 turn_rate_deg_s: 3.0,
+                dwell_s: 0.0,
             },
             sonar: MsisSonar::default(),
             seed: 5,
@@ -442,6 +521,7 @@ mod tests {
             points: vec![[0.0, 0.0], [3.0, 0.0], [3.0, 3.0]],
             speed_m_s: 1.0,
             turn_rate_deg_s: 9.0,
+            dwell_s: 0.0,
         };
         // 3 s north, then 10 s turning 90° to the east, then 3 s east.
         assert_eq!(r.duration_s(), 16.0);

@@ -1,8 +1,12 @@
 //! `source.sim.msis`: the scanning-sonar simulator (see `sim::msis`) as a source.
 
 use crate::geo::LocalFrame;
-use crate::msg::{BeamTruth, NavState, SonarBeam};
-use crate::sim::msis::{Basin, MsisSim, MsisSonar, Route, SimBeam};
+use crate::msg::{
+    BeamTruth, CompassReading, DvlReading, NavState, PierTruth, PillarTruth, SonarBeam,
+    TargetTruth, UsblFix, PILLAR, WALL,
+};
+use crate::sim::msis::{MsisSim, SimBeam, Target};
+use crate::sim::pier::{self, NavModel, PierPillar};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -19,16 +23,22 @@ pub struct Config {
     #[serde(default = "one")]
     pub seed: u64,
     /// "harbour" (default: an 80 × 40 m basin open to the north, a curved quay, corners, two
-    /// pillars) or
-    /// "one_wall" (a single straight wall along the route).
+    /// pillars), "one_wall" (a single straight wall along the route), or "pier" / "pier_b" (two
+    /// rows of pillars under a pier, a quay wall and the USBL pole, a Micron class head with a
+    /// 3° lobe, and the ROV's DVL, compass and USBL on the `dvl`, `compass` and `usbl` outputs;
+    /// "pier_b" is another layout, for held-out runs).
     #[serde(default = "harbour")]
     pub scenario: String,
-    /// Waypoints [north, east], metres. Default: a loop inside the harbour.
+    /// Radius of the pier's pillars, metres (the pier scenarios). Default 0.2.
+    #[serde(default = "radius")]
+    pub pillar_radius_m: f64,
+    /// Waypoints [north, east], metres. Default: the scenario's (a loop inside the harbour;
+    /// 15 m along the pier and back).
     #[serde(default)]
     pub route: Option<Vec<[f64; 2]>>,
-    /// Vehicle speed, m/s. Default 0.3.
-    #[serde(default = "speed")]
-    pub speed_m_s: f64,
+    /// Vehicle speed, m/s. Default: the scenario's (0.3; 0.2 under the pier).
+    #[serde(default)]
+    pub speed_m_s: Option<f64>,
     /// Turn rate at the waypoints (the vehicle turns in place), deg/s. Default 3.
     #[serde(default = "turn")]
     pub turn_rate_deg_s: f64,
@@ -44,8 +54,8 @@ fn one() -> u64 {
 fn harbour() -> String {
     "harbour".into()
 }
-fn speed() -> f64 {
-    0.3
+fn radius() -> f64 {
+    0.2
 }
 fn turn() -> f64 {
     3.0
@@ -58,13 +68,15 @@ pub struct SimMsis {
     sim: MsisSim,
     start_ns: i64,
     frame: LocalFrame,
+    /// The pier scenarios' navigation sensors and truth.
+    pier: Option<(NavModel, Vec<PierPillar>)>,
 }
 
 /// Where the basin's corner (north 0, east 0) lies.
 pub const ORIGIN_DEG: [f64; 2] = [53.8695, 10.7035];
 
 /// A simulated beam as the message the source sends.
-pub fn sonar_beam(b: SimBeam, time: Timestamp, bin_size_m: f64) -> SonarBeam {
+pub fn sonar_beam(b: SimBeam, time: Timestamp, bin_size_m: f64, wide: bool) -> SonarBeam {
     SonarBeam {
         time,
         bearing_rad: b.bearing_rad,
@@ -73,12 +85,36 @@ pub fn sonar_beam(b: SimBeam, time: Timestamp, bin_size_m: f64) -> SonarBeam {
         snr: false,
         truth: Some(BeamTruth {
             wall_range_m: b.wall_range_m,
+            // A thin beam's one ray is `wall_range_m` already.
+            targets: if wide {
+                b.targets
+                    .iter()
+                    .map(|&(range_m, what)| match what {
+                        Target::Wall => TargetTruth {
+                            range_m,
+                            label: WALL,
+                            pillar: None,
+                        },
+                        Target::Pillar(i) => TargetTruth {
+                            range_m,
+                            label: PILLAR,
+                            pillar: Some(i),
+                        },
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            },
         }),
     }
 }
 
 const BEAMS: Out<SonarBeam> = Out::new("beams", "one beam per 6° step, with the true wall range");
 const POSE: Out<NavState> = Out::new("pose", "the true pose at each beam (the GPS stand-in)");
+const DVL: Out<DvlReading> = Out::new("dvl", "DVL velocity through the water and depth (pier)");
+const COMPASS: Out<CompassReading> = Out::new("compass", "heading, roll and pitch (pier)");
+const USBL: Out<UsblFix> = Out::new("usbl", "USBL fixes at 1 Hz, some lost (pier)");
+const SCENE: Out<PierTruth> = Out::new("scene", "the pillars and walls, once (pier)");
 
 impl Operator for SimMsis {
     const NAME: &'static str = "source.sim.msis";
@@ -88,44 +124,132 @@ impl Operator for SimMsis {
     type Config = Config;
 
     fn outputs() -> Vec<PortSpec> {
-        vec![BEAMS.spec(), POSE.spec()]
+        vec![
+            BEAMS.spec(),
+            POSE.spec(),
+            DVL.spec(),
+            COMPASS.spec(),
+            USBL.spec(),
+            SCENE.spec(),
+        ]
     }
 
     fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
-        let Some((basin, default_route)) = Basin::scenario(&c.scenario) else {
-            return Err(ConfigError::key(
-                "scenario",
-                format!(
-                    "unknown scenario \"{}\": \"harbour\" or \"one_wall\"",
-                    c.scenario
-                ),
-            ));
+        check::positive("pillar_radius_m", c.pillar_radius_m)?;
+        check::in_range("pillar_radius_m", c.pillar_radius_m, 0.0, 0.7)?;
+        let layout = match c.scenario.as_str() {
+            "pier" => Some(pier::Layout::a(c.pillar_radius_m)),
+            "pier_b" => Some(pier::Layout::b(c.pillar_radius_m)),
+            _ => None,
         };
-        let points = c.route.unwrap_or(default_route);
-        check::count_in("route", points.len(), 2, 10_000)?;
-        if let Some(p) = points.iter().flatten().find(|v| !v.is_finite()) {
-            return Err(ConfigError::key(
-                "route",
-                format!("waypoints must be finite, got {p}"),
-            ));
+        let (mut sim, pillars) = match layout {
+            Some(l) => {
+                let (sim, pillars) = pier::sim(&l, c.seed);
+                (sim, Some(pillars))
+            }
+            None => {
+                let Some(sim) = MsisSim::named(&c.scenario, c.seed) else {
+                    return Err(ConfigError::key(
+                        "scenario",
+                        format!(
+                            "unknown scenario \"{}\": \"harbour\", \"one_wall\", \"pier\" or \"pier_b\"",
+                            c.scenario
+                        ),
+                    ));
+                };
+                (sim, None)
+            }
+        };
+        if let Some(points) = c.route {
+            check::count_in("route", points.len(), 2, 10_000)?;
+            if let Some(p) = points.iter().flatten().find(|v| !v.is_finite()) {
+                return Err(ConfigError::key(
+                    "route",
+                    format!("waypoints must be finite, got {p}"),
+                ));
+            }
+            sim.route.points = points;
         }
-        check::positive("speed_m_s", c.speed_m_s)?;
+        if let Some(v) = c.speed_m_s {
+            check::positive("speed_m_s", v)?;
+            sim.route.speed_m_s = v;
+        }
         check::positive("turn_rate_deg_s", c.turn_rate_deg_s)?;
+        sim.route.turn_rate_deg_s = c.turn_rate_deg_s;
         Ok(NodeImpl::Source(Box::new(SimMsis {
-            sim: MsisSim {
-                basin,
-                route: Route {
-                    points,
-                    speed_m_s: c.speed_m_s,
-                    turn_rate_deg_s: c.turn_rate_deg_s,
-                },
-                sonar: MsisSonar::default(),
-                seed: c.seed,
-            },
+            pier: pillars.map(|p| (NavModel::new(c.seed), p)),
+            sim,
             start_ns: c.start_unix_s * 1_000_000_000,
             // The basin's corner (0, 0) at the paper's test site, the Media docks in Lübeck.
             frame: LocalFrame::new(ORIGIN_DEG[0], ORIGIN_DEG[1]),
         })))
+    }
+}
+
+impl SimMsis {
+    fn at(&self, time_s: f64) -> Timestamp {
+        Timestamp(self.start_ns + (time_s * 1e9).round() as i64)
+    }
+
+    fn truth(&self, pillars: &[PierPillar], time: Timestamp) -> PierTruth {
+        PierTruth {
+            time,
+            pillars: pillars
+                .iter()
+                .map(|p| PillarTruth {
+                    north_m: p.pillar.center[0],
+                    east_m: p.pillar.center[1],
+                    radius_m: p.pillar.radius_m,
+                    grid: p.grid,
+                })
+                .collect(),
+            walls: self.sim.basin.walls.clone(),
+        }
+    }
+
+    /// The pier's navigation readings due up to `until` seconds, each sensor in its own
+    /// time order (`next` counts the readings sent of each).
+    async fn send_nav(&self, ctx: &mut SourceContext, until: f64, next: &mut [u64; 3]) {
+        let Some((m, _)) = &self.pier else {
+            return;
+        };
+        let route = &self.sim.route;
+        while next[0] as f64 / m.dvl_hz <= until {
+            let (time_s, velocity_m_s, depth_m) = pier::dvl(m, route, next[0]);
+            let time = self.at(time_s);
+            let r = DvlReading {
+                time,
+                velocity_m_s,
+                depth_m,
+            };
+            ctx.out.send(&DVL, time, r).await;
+            next[0] += 1;
+        }
+        while next[1] as f64 / m.compass_hz <= until {
+            let (time_s, heading, roll, pitch) = pier::compass(m, route, next[1]);
+            let time = self.at(time_s);
+            let r = CompassReading {
+                time,
+                heading_deg: heading,
+                roll_deg: Some(roll),
+                pitch_deg: Some(pitch),
+            };
+            ctx.out.send(&COMPASS, time, r).await;
+            next[1] += 1;
+        }
+        while next[2] as f64 / m.usbl_hz <= until {
+            if let Some((time_s, north_m, east_m, sigma_m)) = pier::usbl(m, route, next[2]) {
+                let time = self.at(time_s);
+                let fix = UsblFix {
+                    time,
+                    north_m,
+                    east_m,
+                    sigma_m,
+                };
+                ctx.out.send(&USBL, time, fix).await;
+            }
+            next[2] += 1;
+        }
     }
 }
 
@@ -135,12 +259,19 @@ impl Source for SimMsis {
         let n = self.sim.beams();
         ctx.set_length(n);
         let bin = self.sim.sonar.bin_m;
+        let wide = self.sim.sonar.beam_rays > 1;
+        let mut next = [0u64; 3];
+        if let Some((_, pillars)) = &self.pier {
+            let t = Timestamp(self.start_ns);
+            ctx.out.send(&SCENE, t, self.truth(pillars, t)).await;
+        }
         for k in 0..n {
             let b = self.sim.beam(k);
             let t = Timestamp(self.start_ns + (b.time_s * 1e9).round() as i64);
             if !ctx.pace(t).await {
                 break;
             }
+            self.send_nav(ctx, b.time_s, &mut next).await;
             let [north, east, heading] = b.pose;
             let (lat_deg, lon_deg, _) = self.frame.to_geodetic([north, east, 0.0]);
             let pose = NavState {
@@ -159,7 +290,7 @@ impl Source for SimMsis {
                 attitude_var_deg2: None,
             };
             ctx.out.send(&POSE, t, pose).await;
-            ctx.out.send(&BEAMS, t, sonar_beam(b, t, bin)).await;
+            ctx.out.send(&BEAMS, t, sonar_beam(b, t, bin, wide)).await;
             ctx.advance(1);
         }
         Ok(())

@@ -1,0 +1,164 @@
+//! The pillar-mapping suite (`graphs/msis_pier_*.toml`) end to end through the command line, on
+//! the held-out pier layout "b" and seeds the suite was not tuned on (it was tuned on pier "a",
+//! seeds 21-23, and its classifier trained on pier "a", seeds 1-4).
+
+use sonarflow_operators::classify::confusion::Confusion;
+use sonarflow_operators::classify::grid::read_samples_csv;
+use sonarflow_operators::classify::svm::Model;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn run(graph: &str, out: &Path, extra: &[&str]) -> std::process::Output {
+    let out_var = format!("vars.out={}", out.display());
+    let mut args = vec!["run", graph, "--quiet", "--set", &out_var];
+    for e in extra {
+        args.extend(["--set", e]);
+    }
+    Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(&args)
+        .output()
+        .unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("sonarflow-pier-{name}-{}", std::process::id()))
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn num(v: &serde_json::Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or(f64::NAN)
+}
+
+#[test]
+fn dead_reckoning_drifts_and_the_pillar_map_holds_it_to_the_pillars() {
+    let out = scratch("dr");
+    let r = run(
+        "graphs/msis_pier_dr.toml",
+        &out,
+        &["vars.scenario=pier_b", "vars.seed=42"],
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let dr = json(&out.join("dr_pier_b_seed42_kf_trajectory.json"));
+    let map = json(&out.join("dr_pier_b_seed42_r0.2_trajectory.json"));
+    let report = json(&out.join("dr_pier_b_seed42_r0.2.json"));
+    println!(
+        "dead reckoning: mean {:.2} m, max {:.2} m; with the pillar map: mean {:.2} m, max {:.2} m",
+        num(&dr, "mean_m"),
+        num(&dr, "max_m"),
+        num(&map, "mean_m"),
+        num(&map, "max_m")
+    );
+    // The current the water-track DVL cannot see: metres of drift over the run.
+    assert!(num(&dr, "max_m") > 4.0, "{dr}");
+    assert!(num(&map, "mean_m") < 0.3 * num(&dr, "mean_m"), "{map}");
+    assert!(num(&map, "max_m") < 2.0, "{map}");
+    assert!(report["mapped_true"].as_u64().unwrap() >= 7, "{report}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn the_usbl_variant_maps_the_pier_and_replays_exactly() {
+    let (a, b) = (scratch("usbl-a"), scratch("usbl-b"));
+    for out in [&a, &b] {
+        let r = run(
+            "graphs/msis_pier_usbl.toml",
+            out,
+            &["vars.scenario=pier_b", "vars.seed=42"],
+        );
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    for name in [
+        "usbl_pier_b_seed42_r0.2.json",
+        "usbl_pier_b_seed42_r0.2.md",
+        "usbl_pier_b_seed42_r0.2.png",
+        "usbl_pier_b_seed42_r0.2_trajectory.json",
+    ] {
+        let (x, y) = (std::fs::read(a.join(name)), std::fs::read(b.join(name)));
+        assert_eq!(x.unwrap(), y.unwrap(), "{name} differs between two runs");
+    }
+    let report = json(&a.join("usbl_pier_b_seed42_r0.2.json"));
+    let kf = json(&a.join("usbl_pier_b_seed42_kf_trajectory.json"));
+    let map = json(&a.join("usbl_pier_b_seed42_r0.2_trajectory.json"));
+    println!(
+        "{} of 9 pillars mapped, centre error {:.2} m; trajectory: filter {:.2} m, with the map {:.2} m (means)",
+        report["mapped_true"],
+        num(&report, "centre_error_m"),
+        num(&kf, "mean_m"),
+        num(&map, "mean_m")
+    );
+    assert!(report["mapped_true"].as_u64().unwrap() >= 6, "{report}");
+    assert_eq!(report["false_pillars"].as_u64(), Some(0), "{report}");
+    assert!(num(&report, "centre_error_m") < 0.6, "{report}");
+    // The stated bound: within 1.5 m of the truth over the whole run, on average no worse
+    // than the filter alone.
+    assert!(num(&map, "max_m") < 1.5, "{map}");
+    assert!(
+        num(&map, "mean_m") <= num(&kf, "mean_m") + 0.02,
+        "{map} {kf}"
+    );
+    let grid = &report["grid"];
+    assert!((num(grid, "width_m") - 2.0).abs() < 0.3, "{grid}");
+    let png = image::open(a.join("usbl_pier_b_seed42_r0.2.png")).unwrap();
+    assert!(png.width() == 1000 && png.height() > 400);
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+#[test]
+fn the_shipped_classifier_sorts_held_out_candidates_as_the_paper_does() {
+    let out = scratch("features");
+    let r = run(
+        "graphs/msis_pier_features.toml",
+        &out,
+        &["vars.scenario=pier_b", "vars.seed=43"],
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let csv = out.join("features_pier_b_seed43.csv");
+    let (x, y) = read_samples_csv(&std::fs::read_to_string(&csv).unwrap(), "csv").unwrap();
+    assert!(x.len() > 200 && x[0].len() == 40, "{} samples", x.len());
+    let model: Model =
+        serde_json::from_str(&std::fs::read_to_string("graphs/models/msis_pier.json").unwrap())
+            .unwrap();
+    let mut c = Confusion::new(&[0, 1, 2]);
+    for (f, l) in x.iter().zip(&y) {
+        c.add(*l, model.predict(f));
+    }
+    println!(
+        "{}",
+        c.markdown(|l| ["nothing", "wall", "pillar"][l as usize].into())
+    );
+    // The paper's RBF kernel: 0.89 over all classes (Table III).
+    assert!(c.accuracy() >= 0.89, "accuracy {}", c.accuracy());
+    for m in c.measures() {
+        assert!(m.recall > 0.7, "{m:?}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_bad_scenario_or_mode_is_a_clear_error() {
+    let out = scratch("bad");
+    let r = run("graphs/msis_pier_usbl.toml", &out, &["vars.scenario=wharf"]);
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("unknown scenario \"wharf\"") && err.contains("pier_b"),
+        "{err}"
+    );
+    let r = run(
+        "graphs/msis_pier_usbl.toml",
+        &out,
+        &["map.mode=\"relative\""],
+    );
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("unknown mode \"relative\""), "{err}");
+    let r = run("graphs/msis_pier_usbl.toml", &out, &["map.initial=0.95"]);
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("between ε_l"));
+    let _ = std::fs::remove_dir_all(&out);
+}
