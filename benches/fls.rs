@@ -17,7 +17,11 @@ use sonarflow_operators::sim::fls_ps::FlsPsSim;
 use sonarflow_operators::sources::sim_fls_ps::SimFlsPs;
 use sonarflow_runtime::{BuildContext, Map};
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+#[path = "common/timing.rs"]
+mod timing;
+use timing::median_time;
 
 fn map<M: Map>() -> M {
     let c: M::Config = serde_json::from_str("{}").expect("defaults");
@@ -74,18 +78,6 @@ fn basket_submap(src: &SimFlsPs, sim: &FlsPsSim) -> Submap {
     }
 }
 
-fn median(mut f: impl FnMut(), n: usize) -> f64 {
-    let mut t: Vec<f64> = (0..n)
-        .map(|_| {
-            let t0 = Instant::now();
-            f();
-            t0.elapsed().as_secs_f64()
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[n / 2]
-}
-
 fn main() {
     let sim = FlsPsSim::tank(2, 1).expect("experiment 2");
     let src = SimFlsPs::on(sim.clone());
@@ -121,25 +113,25 @@ fn main() {
     g.finish();
     c.final_summary();
 
-    let base = median(
+    let base = median_time(
         || {
             black_box(img.intensity.iter().map(|&v| v as f64).sum::<f64>());
         },
         201,
     );
-    let frame = median(
+    let frame = median_time(
         || {
             black_box(frame_points(&mut areas, &mut edges, &img));
         },
         101,
     );
-    let ps = median(
+    let ps = median_time(
         || {
             black_box(sweep_points(&mut profile, &sweep));
         },
         101,
     );
-    let sub = median(
+    let sub = median_time(
         || {
             let sl = lines.map(&submap).unwrap().unwrap();
             black_box(Fuse::new(fuse_config.clone()).fuse(&sl));

@@ -14,7 +14,7 @@ use sonarflow_operators::msg::{BeamHit, BeamHits, Candidate, Scan, SonarBeam, PI
 use sonarflow_operators::msis::chain::beam_snr;
 use sonarflow_operators::msis::clusters::{self, clusters};
 use sonarflow_operators::msis::pillar_features::features;
-use sonarflow_operators::msis::ransac::{self, majority, walls};
+use sonarflow_operators::msis::ransac::{self, candidate, walls};
 use sonarflow_operators::msis::scan_buffer::place;
 use sonarflow_operators::msis::segment::{self, segment};
 use sonarflow_operators::msis::{NOISE_BASE, NOISE_PER_M};
@@ -24,7 +24,11 @@ use sonarflow_operators::slam::pillar_map_op::measured_centre;
 use sonarflow_operators::sources::sim_msis::sonar_beam;
 use sonarflow_runtime::Timestamp;
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+#[path = "common/timing.rs"]
+mod timing;
+use timing::median_time;
 
 struct Revolution {
     beams: Vec<SonarBeam>,
@@ -99,34 +103,12 @@ fn extract(rev: &Revolution, model: &Model) -> Scan {
     }
 }
 
-fn candidate(points: Vec<sonarflow_operators::msg::ScanPoint>, line: bool) -> Candidate {
-    Candidate {
-        line,
-        truth: majority(&points),
-        points,
-        features: None,
-        class: None,
-    }
-}
-
 fn centres(scan: &Scan) -> Vec<[f64; 2]> {
     scan.candidates
         .iter()
         .filter(|c| c.class == Some(PILLAR))
         .filter_map(|c| measured_centre(c, 0.2))
         .collect()
-}
-
-fn median(mut f: impl FnMut(), n: usize) -> f64 {
-    let mut t: Vec<f64> = (0..n)
-        .map(|_| {
-            let t0 = Instant::now();
-            f();
-            t0.elapsed().as_secs_f64()
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[n / 2]
 }
 
 fn sum(rev: &Revolution) -> f64 {
@@ -171,13 +153,13 @@ fn main() {
     g.finish();
     c.final_summary();
 
-    let base = median(
+    let base = median_time(
         || {
             black_box(sum(&rev));
         },
         101,
     );
-    let work = median(
+    let work = median_time(
         || {
             let s = extract(&rev, &model);
             let mut m = mapper.clone();

@@ -9,8 +9,8 @@
 //! `min_points` or more than `max_points` are dropped (PCL's bounds), their points kept in the
 //! buffer.
 
-use super::ransac::majority;
-use crate::msg::{Candidate, Scan, ScanPoint};
+use super::ransac::candidate;
+use crate::msg::{Scan, ScanPoint};
 use kiddo::{KdTree, SquaredEuclidean};
 use schemars::JsonSchema;
 use serde::Deserialize;
@@ -124,16 +124,11 @@ impl Map for Clusters {
             points: rest.iter().map(|&i| s.points[i].clone()).collect(),
             candidates: s.candidates.clone(),
         };
-        scan.candidates.extend(found.into_iter().map(|idx| {
-            let points: Vec<ScanPoint> = idx.iter().map(|&i| s.points[i].clone()).collect();
-            Candidate {
-                line: false,
-                truth: majority(&points),
-                points,
-                features: None,
-                class: None,
-            }
-        }));
+        scan.candidates.extend(
+            found
+                .into_iter()
+                .map(|idx| candidate(idx.iter().map(|&i| s.points[i].clone()).collect(), false)),
+        );
         Ok(Some(scan))
     }
 }
@@ -141,8 +136,8 @@ impl Map for Clusters {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::msis::ransac::point;
     use crate::rng::Rng;
-    use sonarflow_runtime::Timestamp;
 
     #[test]
     fn blobs_become_clusters_and_strays_stay() {
@@ -156,19 +151,7 @@ mod tests {
         }
         pts.push((20.0, 20.0));
         pts.push((-20.0, 5.0));
-        let points: Vec<ScanPoint> = pts
-            .iter()
-            .map(|&(n, e)| ScanPoint {
-                north_m: n,
-                east_m: e,
-                intensity: 1.0,
-                range_m: 1.0,
-                time: Timestamp(0),
-                from: [0.0; 3],
-                truth: None,
-                truth_pillar: None,
-            })
-            .collect();
+        let points: Vec<ScanPoint> = pts.iter().map(|&(n, e)| point(n, e)).collect();
         let (found, rest) = clusters(&points, &Config::default());
         assert_eq!(found.len(), 3);
         for (k, f) in found.iter().enumerate() {

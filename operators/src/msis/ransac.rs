@@ -163,6 +163,32 @@ pub fn majority(points: &[ScanPoint]) -> Option<i32> {
         .map(|c| c.0)
 }
 
+/// A candidate of `points` (in scan order) with the label most of them carry.
+pub fn candidate(points: Vec<ScanPoint>, line: bool) -> Candidate {
+    Candidate {
+        line,
+        truth: majority(&points),
+        points,
+        features: None,
+        class: None,
+    }
+}
+
+/// A hit at (north, east) with no truth, for tests.
+#[cfg(test)]
+pub fn point(n: f64, e: f64) -> ScanPoint {
+    ScanPoint {
+        north_m: n,
+        east_m: e,
+        intensity: 1.0,
+        range_m: 1.0,
+        time: sonarflow_runtime::Timestamp(0),
+        from: [0.0; 3],
+        truth: None,
+        truth_pillar: None,
+    }
+}
+
 pub struct RansacWalls {
     c: Config,
 }
@@ -203,21 +229,6 @@ impl Map for RansacWalls {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sonarflow_runtime::Timestamp;
-
-    fn point(n: f64, e: f64) -> ScanPoint {
-        ScanPoint {
-            north_m: n,
-            east_m: e,
-            intensity: 1.0,
-            range_m: 1.0,
-            time: Timestamp(0),
-            from: [0.0; 3],
-            truth: None,
-            truth_pillar: None,
-        }
-    }
-
     #[test]
     fn two_walls_are_found_among_outliers_and_a_gap_splits_a_line() {
         let mut rng = Rng::new(4);
