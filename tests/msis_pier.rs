@@ -53,10 +53,10 @@ fn dead_reckoning_drifts_and_the_pillar_map_holds_it_to_the_pillars() {
         num(&map, "max_m")
     );
     // The current the water-track DVL cannot see: metres of drift over the run.
-    assert!(num(&dr, "max_m") > 4.0, "{dr}");
-    assert!(num(&map, "mean_m") < 0.3 * num(&dr, "mean_m"), "{map}");
+    assert!(num(&dr, "max_m") > 8.0, "{dr}");
+    assert!(num(&map, "mean_m") < 0.2 * num(&dr, "mean_m"), "{map}");
     assert!(num(&map, "max_m") < 2.0, "{map}");
-    assert!(report["mapped_true"].as_u64().unwrap() >= 7, "{report}");
+    assert!(report["mapped_true"].as_u64().unwrap() >= 8, "{report}");
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -90,9 +90,11 @@ fn the_usbl_variant_maps_the_pier_and_replays_exactly() {
         num(&kf, "mean_m"),
         num(&map, "mean_m")
     );
-    assert!(report["mapped_true"].as_u64().unwrap() >= 6, "{report}");
+    // Every pillar of the pier and the pole, none false; the centres within the paper's
+    // average RMS (Table IV's 0.44 m) of the truth.
+    assert_eq!(report["mapped_true"].as_u64(), Some(9), "{report}");
     assert_eq!(report["false_pillars"].as_u64(), Some(0), "{report}");
-    assert!(num(&report, "centre_error_m") < 0.6, "{report}");
+    assert!(num(&report, "centre_error_m") < 0.44, "{report}");
     // The stated bound: within 1.5 m of the truth over the whole run, on average no worse
     // than the filter alone.
     assert!(num(&map, "max_m") < 1.5, "{map}");

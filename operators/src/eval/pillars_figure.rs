@@ -42,7 +42,8 @@ fn ellipse(hits: &[[f64; 2]]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Renders the map. `path` is (north, east) of the ROV's estimate.
+/// Renders the map (the pillars the report took: the caller leaves the others out). `path` is
+/// (north, east) of the ROV's estimate.
 pub fn render(
     title: &str,
     map: &PillarMap,
@@ -113,8 +114,8 @@ fn draw(
         .y_desc("north (m)")
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
-    // The pillars the report takes (the map's confirmed ones).
-    let fixed = || map.pillars.iter().filter(|p| p.fixed || p.intensity >= 0.5);
+    // The map given holds the pillars the report takes.
+    let fixed = || map.pillars.iter();
     chart
         .draw_series(
             fixed()
@@ -155,7 +156,7 @@ fn draw(
         .legend(|(x, y)| Circle::new((x + 10, y), 4, CENTRE.filled()));
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))

@@ -183,7 +183,11 @@ impl Process for EvalPillars {
             write_file(p, &md)?;
         }
         if let Some(p) = &self.png {
-            let img = render(&self.title, map, Some(scene), &self.path, &report);
+            let mut kept = map.clone();
+            kept.pillars.retain(|p| {
+                (p.fixed || p.intensity >= self.min_intensity) && p.hits.len() >= self.min_hits
+            });
+            let img = render(&self.title, &kept, Some(scene), &self.path, &report);
             save_png(image::DynamicImage::ImageRgb8(img), p)?;
         }
         Ok(())

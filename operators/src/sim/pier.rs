@@ -9,7 +9,8 @@
 //!   `b`, for held-out runs, is narrower in spacing, wider across, turned by 12° and driven
 //!   further from the pillars.
 //! - The ROV drives about 15 m along the pier and back, stopping at waypoints for two
-//!   revolutions of the head (Section VI-B), at 0.2 m/s, turning in place at 3°/s.
+//!   revolutions of the head at each of three depths (Section VI-B; six revolutions here, the
+//!   depth not simulated), at 0.2 m/s, turning in place at 3°/s.
 //! - The DVL measures velocity through the water (a water-track DVL; the river's current,
 //!   which the ROV's autopilot fights, is invisible to it), so dead reckoning drifts with the
 //!   current. The compass has white noise and a slowly varying bias; the USBL fix comes at
@@ -122,8 +123,9 @@ pub fn scene(layout: &Layout) -> (Basin, Vec<PierPillar>) {
     (basin, pillars)
 }
 
-/// The route: from 2 m before the first pair to 15 m along the pier and back, parallel to it,
-/// with a stop every 3 m.
+/// The route: 15 m along the pier and back, parallel to it, with a stop every 3 m for six
+/// revolutions of the head (the paper's two scans at each of three depths; depth is not
+/// simulated).
 pub fn route(layout: &Layout) -> Route {
     let (along, _) = layout.axes();
     let at = |s: f64| [along[0] * s, along[1] * s];
@@ -133,7 +135,7 @@ pub fn route(layout: &Layout) -> Route {
         points,
         speed_m_s: 0.2,
         turn_rate_deg_s: 3.0,
-        dwell_s: 16.0,
+        dwell_s: 45.0,
     }
 }
 

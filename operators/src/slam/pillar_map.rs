@@ -202,6 +202,8 @@ pub struct Params {
     /// An alignment that would turn or move the scan further than these is refused.
     pub max_rotation_rad: f64,
     pub max_translation_m: f64,
+    /// Two map pillars closer than this are one (merged after each update).
+    pub merge_m: f64,
 }
 
 impl Default for Params {
@@ -223,6 +225,7 @@ impl Default for Params {
             rotation_pairs: 3,
             max_rotation_rad: 5f64.to_radians(),
             max_translation_m: 1.5,
+            merge_m: 0.6,
         }
     }
 }
@@ -384,6 +387,34 @@ impl PillarMapper {
                 });
             }
         }
+        self.merge();
+    }
+
+    /// Pillars closer than `merge_m` become one: the hits joined, the centre their mean, the
+    /// higher intensity, fixed if either was. (The paper is silent; without it a pillar first
+    /// seen from two places can stay two hypotheses that share its measurements.)
+    fn merge(&mut self) {
+        let d = self.params.merge_m;
+        let mut k = 0;
+        while k < self.pillars.len() {
+            let near = (k + 1..self.pillars.len())
+                .find(|&j| dist(self.pillars[k].centre, self.pillars[j].centre) < d);
+            let Some(j) = near else {
+                k += 1;
+                continue;
+            };
+            let other = self.pillars.swap_remove(j);
+            let m = &mut self.pillars[k];
+            m.hits.extend(other.hits);
+            m.intensity = m.intensity.max(other.intensity);
+            m.fixed |= other.fixed;
+            let n = m.hits.len() as f64;
+            let s = m
+                .hits
+                .iter()
+                .fold([0.0, 0.0], |a, h| [a[0] + h[0], a[1] + h[1]]);
+            m.centre = [s[0] / n, s[1] / n];
+        }
     }
 
     /// One scan's pillar measurements in the odometry frame (see [`Mode`]); `gain` is the share
@@ -502,6 +533,31 @@ mod tests {
             assert!(dist(*b, *t) < 1e-6, "{b:?} {t:?}");
         }
         assert_eq!(m.pillars.len(), 5);
+    }
+
+    #[test]
+    fn two_hypotheses_of_one_pillar_are_merged_and_a_pair_is_not() {
+        let mut m = PillarMapper::new(Params::default());
+        let at = |c: [f64; 2], hits: usize, intensity: f64| Pillar {
+            centre: c,
+            intensity,
+            fixed: false,
+            hits: vec![c; hits],
+        };
+        m.pillars = vec![
+            at([0.0, 0.0], 3, 0.4),
+            at([1.6, 0.0], 2, 0.6),
+            at([0.0, 0.5], 1, 0.7),
+        ];
+        m.update(&[]);
+        assert_eq!(m.pillars.len(), 2, "{:?}", m.pillars);
+        let p = &m.pillars[0];
+        assert_eq!(p.hits.len(), 4);
+        assert!(
+            (p.centre[1] - 0.125).abs() < 1e-12 && p.intensity == 0.7,
+            "{p:?}"
+        );
+        assert_eq!(m.pillars[1].centre, [1.6, 0.0]);
     }
 
     #[test]

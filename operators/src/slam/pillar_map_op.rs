@@ -99,6 +99,10 @@ pub struct Config {
     /// Largest move of a paired measurement by an alignment taken, metres. Default 1.5.
     #[serde(default = "max_translation")]
     pub max_translation_m: f64,
+    /// Two map pillars closer than this are merged, metres (below the closest real pillars'
+    /// spacing). Default 0.6.
+    #[serde(default = "merge")]
+    pub merge_m: f64,
     /// Where north 0, east 0 lies (latitude, longitude), degrees. Default the simulator's.
     #[serde(default = "origin")]
     pub origin_deg: [f64; 2],
@@ -157,6 +161,9 @@ fn max_rotation() -> f64 {
 }
 fn max_translation() -> f64 {
     1.5
+}
+fn merge() -> f64 {
+    0.6
 }
 fn origin() -> [f64; 2] {
     ORIGIN_DEG
@@ -224,6 +231,7 @@ impl Operator for PillarMapNode {
             ("icp_max_rms_m", c.icp_max_rms_m),
             ("max_rotation_deg", c.max_rotation_deg),
             ("max_translation_m", c.max_translation_m),
+            ("merge_m", c.merge_m),
         ] {
             check::positive(k, v)?;
         }
@@ -278,6 +286,7 @@ impl Operator for PillarMapNode {
             rotation_pairs: c.rotation_pairs,
             max_rotation_rad: c.max_rotation_deg.to_radians(),
             max_translation_m: c.max_translation_m,
+            merge_m: c.merge_m,
         };
         Ok(NodeImpl::Process(Box::new(PillarMapNode {
             mapper: PillarMapper::new(params),
