@@ -15,6 +15,7 @@ use kiddo::{KdTree, SquaredEuclidean};
 use schemars::JsonSchema;
 use serde::Deserialize;
 use sonarflow_runtime::{check, BuildContext, ConfigError, In, Map, OpError, Out};
+use std::collections::HashMap;
 
 /// Parameters of `msis.clusters`.
 #[derive(Clone, Debug, Deserialize, JsonSchema)]
@@ -48,15 +49,28 @@ impl Default for Config {
 }
 
 /// The clusters of `points` as index lists in scan order, and the indices left over.
+///
+/// Points at exactly the same place share one entry of the tree (a k-d tree's fixed leaves
+/// cannot split more than their size of identical points, and a recording can hold any number).
 pub fn clusters(points: &[ScanPoint], c: &Config) -> (Vec<Vec<usize>>, Vec<usize>) {
+    let mut places: Vec<Vec<usize>> = Vec::new();
+    let mut seen: HashMap<(u64, u64), usize> = HashMap::new();
     let mut tree: KdTree<f64, 2> = KdTree::new();
     for (i, p) in points.iter().enumerate() {
-        tree.add(&[p.north_m, p.east_m], i as u64);
+        let key = (p.north_m.to_bits(), p.east_m.to_bits());
+        match seen.get(&key) {
+            Some(&k) => places[k].push(i),
+            None => {
+                seen.insert(key, places.len());
+                tree.add(&[p.north_m, p.east_m], places.len() as u64);
+                places.push(vec![i]);
+            }
+        }
     }
     let r2 = c.tolerance_m * c.tolerance_m;
-    let mut processed = vec![false; points.len()];
+    let mut processed = vec![false; places.len()];
     let (mut out, mut rest) = (Vec::new(), Vec::new());
-    for seed in 0..points.len() {
+    for seed in 0..places.len() {
         if processed[seed] {
             continue;
         }
@@ -64,7 +78,7 @@ pub fn clusters(points: &[ScanPoint], c: &Config) -> (Vec<Vec<usize>>, Vec<usize
         let mut queue = vec![seed];
         let mut k = 0;
         while k < queue.len() {
-            let p = &points[queue[k]];
+            let p = &points[places[queue[k]][0]];
             for n in tree.within_unsorted::<SquaredEuclidean>(&[p.north_m, p.east_m], r2) {
                 let j = n.item as usize;
                 if !processed[j] {
@@ -74,11 +88,15 @@ pub fn clusters(points: &[ScanPoint], c: &Config) -> (Vec<Vec<usize>>, Vec<usize
             }
             k += 1;
         }
-        queue.sort_unstable();
-        if (c.min_points..=c.max_points).contains(&queue.len()) {
-            out.push(queue);
+        let mut members: Vec<usize> = queue
+            .iter()
+            .flat_map(|&q| places[q].iter().copied())
+            .collect();
+        members.sort_unstable();
+        if (c.min_points..=c.max_points).contains(&members.len()) {
+            out.push(members);
         } else {
-            rest.extend(queue);
+            rest.extend(members);
         }
     }
     rest.sort_unstable();
@@ -159,5 +177,20 @@ mod tests {
             assert!(f.iter().all(|&i| i / 30 == k), "cluster {k} mixes blobs");
         }
         assert_eq!(rest, [90, 91]);
+    }
+
+    #[test]
+    fn any_number_of_hits_at_one_place_is_one_cluster_not_a_panic() {
+        let mut points: Vec<ScanPoint> = (0..500).map(|_| point(1.0, 1.0)).collect();
+        points.push(point(1.2, 1.0));
+        let big = Config {
+            max_points: 1000,
+            ..Config::default()
+        };
+        let (found, rest) = clusters(&points, &big);
+        assert_eq!((found.len(), found[0].len(), rest.len()), (1, 501, 0));
+        // Over max_points: left in the buffer, whole.
+        let (found, rest) = clusters(&points, &Config::default());
+        assert!(found.is_empty() && rest.len() == 501);
     }
 }
