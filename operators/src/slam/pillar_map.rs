@@ -240,6 +240,15 @@ pub struct Pillar {
     pub hits: Vec<[f64; 2]>,
 }
 
+impl Pillar {
+    /// The centre is the mean of the hits.
+    fn recentre(&mut self) {
+        let n = self.hits.len().max(1) as f64;
+        let s = (self.hits.iter()).fold([0.0, 0.0], |a, h| [a[0] + h[0], a[1] + h[1]]);
+        self.centre = [s[0] / n, s[1] / n];
+    }
+}
+
 /// What one scan did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Step {
@@ -363,12 +372,7 @@ impl PillarMapper {
             m.intensity = (m.intensity + p.increase).min(1.0);
             m.fixed |= m.intensity > p.eps_high;
             m.hits.push(scan[i]);
-            let n = m.hits.len() as f64;
-            let s = m
-                .hits
-                .iter()
-                .fold([0.0, 0.0], |a, h| [a[0] + h[0], a[1] + h[1]]);
-            m.centre = [s[0] / n, s[1] / n];
+            m.recentre();
         }
         for (k, m) in self.pillars.iter_mut().enumerate() {
             let near = scan.iter().any(|q| dist(*q, m.centre) < p.unassoc_m);
@@ -408,12 +412,7 @@ impl PillarMapper {
             m.hits.extend(other.hits);
             m.intensity = m.intensity.max(other.intensity);
             m.fixed |= other.fixed;
-            let n = m.hits.len() as f64;
-            let s = m
-                .hits
-                .iter()
-                .fold([0.0, 0.0], |a, h| [a[0] + h[0], a[1] + h[1]]);
-            m.centre = [s[0] / n, s[1] / n];
+            m.recentre();
         }
     }
 
