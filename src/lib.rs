@@ -4,6 +4,8 @@
 
 pub use sonarflow_runtime as runtime;
 
+pub mod experiment;
+
 use sonarflow_runtime::Registry;
 
 /// Every operator of sonarflow: the generic `util.*` ones, the sonar operators and connectors.

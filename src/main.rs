@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 mod emulate;
+mod experiment_cli;
 mod progress;
 mod sweep;
 mod train;
@@ -91,6 +92,12 @@ enum Command {
         /// Draw the `series` ([time, error] pairs) of every result in one PNG.
         #[arg(long, value_name = "FILE")]
         series_png: Option<PathBuf>,
+    },
+    /// Scripted experiments: one graph over a grid of settings times seeds or logs, each run in
+    /// its own process, resumable and shardable, with a report of tables and figures.
+    Experiment {
+        #[command(subcommand)]
+        what: experiment_cli::Experiment,
     },
     /// Emulate a sonar on the network (serving recorded frames), for live sources without
     /// the device. Runs until Ctrl-C.
@@ -260,6 +267,7 @@ fn main() -> ExitCode {
         Command::Graph { graph, format, set } => draw_graph(&registry, graph, format, &set),
         Command::Inspect { file, json } => inspect(&file, json),
         Command::Emulate { what } => emulate_command(what),
+        Command::Experiment { what } => experiment_cli::command(&registry, what),
         Command::Train {
             what: Train::Svm(args),
         } => train::svm(&args),

@@ -59,6 +59,11 @@ impl SourceMap {
             .find(|f| f.base <= offset && offset <= f.base + f.text.len())
     }
 
+    /// Every text loaded, in the order loaded.
+    pub fn files(&self) -> &[SourceFile] {
+        &self.files
+    }
+
     pub fn file_by_path(&self, path: &Path) -> Option<&SourceFile> {
         self.files.iter().find(|f| f.path.as_deref() == Some(path))
     }

@@ -87,6 +87,24 @@ fn load_graph_inner(
         for (_, v) in rec.params.iter_mut() {
             substitute(v, &doc.vars, &mut diags);
         }
+        // `path = "${out}/run.mcap"`, as a node's path would be.
+        let mut path = Spanned::new(
+            rec.span.clone(),
+            DeValue::String(std::mem::take(&mut rec.path).into()),
+        );
+        substitute(&mut path, &doc.vars, &mut diags);
+        rec.path = match path.into_inner() {
+            DeValue::String(s) => s.into_owned(),
+            other => {
+                diags.push(
+                    Diagnostic::error("bad-value", "`record.path` must be a string").label(
+                        rec.span.clone(),
+                        format!("its variable is a {}", other.type_str()),
+                    ),
+                );
+                String::new()
+            }
+        };
     }
 
     if let Some(mut g) = doc.graph {
@@ -678,6 +696,15 @@ mod tests {
         .unwrap();
         assert!(matches!(param(&g, "a", "range_m"), DeValue::Float(f) if f.as_str() == "30.0"));
         assert!(matches!(param(&g, "a", "label"), DeValue::String(s) if s == "side-port-30.0"));
+    }
+
+    #[test]
+    fn the_record_path_takes_variables() {
+        let text = "[vars]\nout = \"runs/7\"\n[nodes.a]\noperator = \"x\"\n[record]\npath = \"${out}/r.mcap\"\n";
+        let g = load(text, &[]).unwrap();
+        assert_eq!(g.record.unwrap().path, "runs/7/r.mcap");
+        let g = load(text, &["vars.out=\"/tmp/x\""]).unwrap();
+        assert_eq!(g.record.unwrap().path, "/tmp/x/r.mcap");
     }
 
     #[test]
