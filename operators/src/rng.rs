@@ -20,20 +20,24 @@ impl Rng {
         r
     }
 
+    #[inline]
     pub fn next_u64(&mut self) -> u64 {
         self.0.next_u64()
     }
 
     /// Uniform in [0, 1).
+    #[inline]
     pub fn uniform(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
+    #[inline]
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.uniform()
     }
 
     /// Standard normal (Box-Muller).
+    #[inline]
     pub fn normal(&mut self) -> f64 {
         let u1 = self.uniform().max(1e-300);
         let u2 = self.uniform();
@@ -41,6 +45,7 @@ impl Rng {
     }
 
     /// Rayleigh amplitude with E[R²] = 1 (fully developed speckle).
+    #[inline]
     pub fn rayleigh(&mut self) -> f64 {
         (-(1.0 - self.uniform()).ln()).sqrt()
     }

@@ -17,6 +17,8 @@
 //! second, a vertical opening of 60° and a mounting angle of 25° (as in the authors' code),
 //! and a 1° horizontal opening.
 
+pub mod reference;
+
 use super::path::{Path, PathConfig};
 use super::seabed::{random_objects, Seabed, SeabedConfig, SeabedObject};
 use crate::geo::LocalFrame;
@@ -478,93 +480,154 @@ impl SideScanSim {
 
     /// One side of a ping: amplitudes of `bins` slant-range bins.
     fn side(&self, pose: &Transducer, starboard: bool, rng: &mut Rng) -> Vec<f32> {
-        let Transducer {
-            n,
-            e,
-            z_t,
-            roll,
-            heading,
-        } = *pose;
+        let energy = self.side_energy(pose, starboard);
+        self.speckle(&energy, rng)
+    }
+
+    /// The sonar's geometry for one side: (unit vector across track, axis depression, half
+    /// opening), all in radians.
+    fn side_geometry(&self, pose: &Transducer, starboard: bool) -> ((f64, f64), f64, f64) {
         let s = &self.cfg.sonar;
-        let bins = s.bins;
-        let bin = s.range_m / bins as f64;
         let sign = if starboard { 1.0 } else { -1.0 };
-        let dir = heading + sign * std::f64::consts::FRAC_PI_2;
-        let (un, ue) = (dir.cos(), dir.sin());
+        let dir = pose.heading + sign * std::f64::consts::FRAC_PI_2;
         // Axis depression for this side: roll tilts starboard down, port up (eq. 1's sign rule).
-        let axis = s.mounting_angle_deg.to_radians() + sign * roll;
+        let axis = s.mounting_angle_deg.to_radians() + sign * pose.roll;
         let half = (s.vertical_opening_deg / 2.0).to_radians();
+        ((dir.cos(), dir.sin()), axis, half)
+    }
+
+    /// The mean backscattered energy of each slant-range bin of one side, before speckle: the
+    /// seabed sampled every third of a bin along the ground line, each sample lit only if
+    /// nothing nearer rises above its line of sight.
+    fn side_energy(&self, pose: &Transducer, starboard: bool) -> Vec<f64> {
+        let s = &self.cfg.sonar;
+        let (bins, bin) = (s.bins, s.range_m / s.bins as f64);
+        let ((un, ue), axis, half) = self.side_geometry(pose, starboard);
         let dg = bin / 3.0;
-        let alpha = s.absorption_db_per_km / 1000.0;
+        let inv_bin = 1.0 / bin;
+        // 10^((tvg − loss)/10) with the two-way loss 40 log r + 2αr and the gain
+        // T log r + 2αr: the absorption cancels and r^((T − 40)/10) is left (T = 30: 1/r).
+        let exponent = (s.tvg_spreading_db - 40.0) / 10.0;
         let mut energy = vec![0.0f64; bins];
-        let mut min_depression = f64::INFINITY;
-        let h = 0.05;
+        let mut patches = super::seabed::PatchCache::default();
+        let mut cell = super::seabed::CellCache::default();
+        let mut depression = Depression::default();
+        let inv_half = 1.0 / half;
+        // The lowest line of sight so far, as the (dz, g) of its sample: none yet.
+        let (mut min_dz, mut min_g) = (1.0, 0.0);
         let mut g = dg * 0.5;
         loop {
-            let pn = n + g * un;
-            let pe = e + g * ue;
-            let z = self.seabed.depth(pn, pe);
-            let dz = z - z_t;
+            let (pn, pe) = (pose.n + g * un, pose.e + g * ue);
+            let (z, dzn, dze) = self.seabed.depth_and_slope(pn, pe, &mut cell);
+            let dz = z - pose.z_t;
             let r = (g * g + dz * dz).sqrt();
             if r >= s.range_m {
                 break;
             }
-            let depression = dz.atan2(g);
-            if depression <= min_depression {
-                min_depression = depression;
-                // Local normal (north, east, up) from the depth gradient.
-                let dzn =
-                    (self.seabed.depth(pn + h, pe) - self.seabed.depth(pn - h, pe)) / (2.0 * h);
-                let dze =
-                    (self.seabed.depth(pn, pe + h) - self.seabed.depth(pn, pe - h)) / (2.0 * h);
+            // The depression angle atan(dz/g) (g > 0): lit when no nearer sample rose above the
+            // line of sight, its tangent dz/g compared by cross-multiplying (atan is
+            // monotonic, and g > 0).
+            let angle = depression.next(dz, g);
+            if dz * min_g <= min_dz * g {
+                (min_dz, min_g) = (dz, g);
+                // Lambertian backscatter μ cos²(incidence), the incidence from the local normal
+                // (north, east, up) of the depth gradient and the unit vector to the sonar
+                // (−g·u/r, dz/r).
                 let nrm = (dzn * dzn + dze * dze + 1.0).sqrt();
-                let (vn, ve, vu) = (-g * un / r, -g * ue / r, dz / r);
-                let cos_inc = ((dzn * vn + dze * ve + vu) / nrm).max(0.0);
-                let backscatter = self.seabed.reflectivity(pn, pe) * cos_inc * cos_inc;
+                let inv_rn = 1.0 / (r * nrm);
+                let inv_r = inv_rn * nrm;
+                let cos_inc = ((dz - g * (dzn * un + dze * ue)) * inv_rn).max(0.0);
+                let backscatter =
+                    self.seabed.reflectivity_cached(pn, pe, &mut patches) * cos_inc * cos_inc;
                 // Two-way vertical beam pattern: half power at the edges of the opening,
                 // side lobes about 35 dB down towards nadir.
-                let off = (depression - axis) / half;
+                let off = (angle - axis) * inv_half;
                 let beam = 1.0 / (1.0 + off.powi(12)) + 3e-4;
-                // Two-way spreading r^-4 and absorption, less what the TVG gives back.
-                let loss_db = 40.0 * r.log10() + 2.0 * alpha * r;
-                let tvg_db = s.tvg_spreading_db * r.log10() + 2.0 * alpha * r;
-                let k = ((r / bin) as usize).min(bins - 1);
-                energy[k] += backscatter * beam * dg * 10f64.powf((tvg_db - loss_db) / 10.0);
+                let gain = if exponent == -1.0 {
+                    inv_r
+                } else {
+                    r.powf(exponent)
+                };
+                let k = ((r * inv_bin) as usize).min(bins - 1);
+                energy[k] += backscatter * beam * dg * gain;
             }
             g += dg;
         }
+        energy
+    }
+
+    /// Amplitudes from energies: multi-look speckle (the mean of `looks` exponential
+    /// intensities) and a Rayleigh noise floor, in 16-bit counts.
+    fn speckle(&self, energy: &[f64], rng: &mut Rng) -> Vec<f32> {
+        let s = &self.cfg.sonar;
+        let bin = s.range_m / s.bins as f64;
         // Reference level: a flat, unit-reflectivity seabed at 10 m gives about `gain`.
         let norm = 10f64.powf(s.tvg_spreading_db.mul_add(1.0, -40.0) / 10.0);
+        let looks = s.looks.max(1);
+        let (inv_looks, inv_level) = (1.0 / looks as f64, 1.0 / (bin * norm));
         energy
             .iter()
             .map(|&en| {
-                // Multi-look speckle: the mean of `looks` exponential intensities.
-                let n = s.looks.max(1);
-                let speckle =
-                    ((0..n).map(|_| rng.rayleigh().powi(2)).sum::<f64>() / n as f64).sqrt();
-                let a = (en / bin / norm).sqrt() * speckle + s.noise * rng.rayleigh();
-                (s.gain * a).round().clamp(0.0, 65535.0) as f32
+                // The sum of the looks' intensities −ln(1 − u) as the logarithm of their
+                // product, one logarithm per 16 looks (a product of 16 factors in (0, 1] stays
+                // above 2⁻⁸⁴⁸, far from underflow), in four partial products that multiply
+                // side by side. The same uniforms as one logarithm each.
+                let (mut sum, mut left) = (0.0, looks);
+                while left > 0 {
+                    let m = left.min(16);
+                    let (mut p0, mut p1, mut p2, mut p3) = (1.0f64, 1.0f64, 1.0f64, 1.0f64);
+                    for _ in 0..m / 4 {
+                        p0 *= 1.0 - rng.uniform();
+                        p1 *= 1.0 - rng.uniform();
+                        p2 *= 1.0 - rng.uniform();
+                        p3 *= 1.0 - rng.uniform();
+                    }
+                    for _ in 0..m % 4 {
+                        p0 *= 1.0 - rng.uniform();
+                    }
+                    sum -= (p0 * p1 * (p2 * p3)).ln();
+                    left -= m;
+                }
+                let speckle = (sum * inv_looks).sqrt();
+                let a = (en * inv_level).sqrt() * speckle + s.noise * rng.rayleigh();
+                round_count(s.gain * a)
             })
             .collect()
     }
 
     /// Ping `k` (pings must be asked for in order for the dead reckoning to integrate).
     pub fn ping(&mut self, k: u64) -> SimPing {
+        self.ping_with(k, |sim, pose, starboard, rng| {
+            sim.side(pose, starboard, rng)
+        })
+    }
+
+    /// Where the transducers are at ping `k`: pitch moves the swath along track.
+    fn transducer(&self, k: u64) -> Transducer {
         let (n, e, z_t, roll, pitch, heading) = self.pose(k);
-        let alt = self.cfg.vehicle.altitude_m;
-        // Pitch moves the swath along track.
-        let shift = alt * pitch.tan();
-        let (sn, se) = (n + shift * heading.cos(), e + shift * heading.sin());
-        let mut rng = Rng::derive(self.cfg.seed, k);
-        let pose = Transducer {
-            n: sn,
-            e: se,
+        let shift = self.cfg.vehicle.altitude_m * pitch.tan();
+        Transducer {
+            n: n + shift * heading.cos(),
+            e: e + shift * heading.sin(),
             z_t,
             roll,
             heading,
-        };
-        let port = self.side(&pose, false, &mut rng);
-        let starboard = self.side(&pose, true, &mut rng);
+        }
+    }
+
+    /// Ping `k` with `side` making each side's amplitudes (port first, then starboard, from one
+    /// generator).
+    fn ping_with(
+        &mut self,
+        k: u64,
+        side: impl Fn(&Self, &Transducer, bool, &mut Rng) -> Vec<f32>,
+    ) -> SimPing {
+        let (n, e, z_t, roll, pitch, heading) = self.pose(k);
+        let alt = self.cfg.vehicle.altitude_m;
+        let mut rng = Rng::derive(self.cfg.seed, k);
+        let pose = self.transducer(k);
+        let port = side(self, &pose, false, &mut rng);
+        let starboard = side(self, &pose, true, &mut rng);
         let time = self.ping_time(k);
         let speed = self.cfg.vehicle.speed_m_s;
         let frame = self.frame;
@@ -634,6 +697,46 @@ impl SideScanSim {
         let h = heading + d.heading_bias_deg.to_radians() + self.dr.walk;
         mk(self.dr.north, self.dr.east, h)
     }
+}
+
+/// The depression angles atan(dz/g) of consecutive samples along a swath, without an arctangent
+/// per sample: from the previous sample's (dz′, g′, a′) by tan(a − a′) = (dz g′ − dz′ g) /
+/// (g g′ + dz dz′), whose arctangent is taken by its series u − u³/3 + u⁵/5 while |u| < 10⁻³
+/// (the next term, u⁷/7, is below 10⁻²¹); exactly (`atan2`) after a jump (an object's face)
+/// and every 64th sample, so rounding does not accumulate.
+#[derive(Default)]
+struct Depression {
+    last: Option<(f64, f64, f64)>,
+    since_exact: u32,
+}
+
+impl Depression {
+    #[inline]
+    fn next(&mut self, dz: f64, g: f64) -> f64 {
+        if let Some((dz0, g0, a0)) = self.last {
+            let u = (dz * g0 - dz0 * g) / (g * g0 + dz * dz0);
+            if u.abs() < 1e-3 && self.since_exact < 64 {
+                let u2 = u * u;
+                let a = a0 + u * (1.0 - u2 * (1.0 / 3.0 - u2 * 0.2));
+                self.last = Some((dz, g, a));
+                self.since_exact += 1;
+                return a;
+            }
+        }
+        let a = dz.atan2(g);
+        self.last = Some((dz, g, a));
+        self.since_exact = 0;
+        a
+    }
+}
+
+/// `x.round().clamp(0, 65535)` (round half away from zero) without the library call of
+/// `f64::round`: the same count for every x.
+#[inline]
+fn round_count(x: f64) -> f32 {
+    let x = x.clamp(0.0, 65535.0);
+    let t = (x as u32) as f64;
+    (if x - t >= 0.5 { t + 1.0 } else { t }) as f32
 }
 
 fn path_extent(path: &Path) -> (f64, f64) {
