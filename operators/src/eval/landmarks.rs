@@ -61,6 +61,83 @@ pub struct LandmarkEvaluation {
     pub false_positive_list: Vec<FalsePositive>,
     /// Each true landmark no detection matched: (north m, east m, class).
     pub false_negative_list: Vec<(f64, f64, String)>,
+    /// The paper's count (its P = 183): every map on its own, an object seen in three
+    /// overlapping maps three positives. Present when the `maps` input is connected.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub per_map: Option<PerMap>,
+}
+
+/// Detection counted map by map: P is the true landmarks whose centre the map observed, TP the
+/// map's detections matched one to one (nearest first, within the gate) to those, FP the
+/// map's other detections.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct PerMap {
+    pub maps: usize,
+    pub positives: usize,
+    pub true_positives: usize,
+    pub false_positives: usize,
+    pub precision: f64,
+    pub recall: f64,
+}
+
+/// One map's share: the true landmarks it observed, and its detections.
+pub struct MapShare<'a> {
+    pub observed_truth: Vec<usize>,
+    pub detections: &'a [Landmark],
+}
+
+/// Sums the maps' own counts (see [`PerMap`]).
+pub fn per_map(truth: &[Landmark], maps: &[MapShare], gate_m: f64) -> PerMap {
+    let mut out = PerMap {
+        maps: maps.len(),
+        ..PerMap::default()
+    };
+    for m in maps {
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for &i in &m.observed_truth {
+            for (j, d) in m.detections.iter().enumerate() {
+                let e = dist(&truth[i], d);
+                if e <= gate_m {
+                    pairs.push((e, i, j));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (mut t_used, mut d_used) = (vec![false; truth.len()], vec![false; m.detections.len()]);
+        let mut tp = 0;
+        for (_, i, j) in pairs {
+            if !t_used[i] && !d_used[j] {
+                (t_used[i], d_used[j]) = (true, true);
+                tp += 1;
+            }
+        }
+        out.positives += m.observed_truth.len();
+        out.true_positives += tp;
+        out.false_positives += m.detections.len() - tp;
+    }
+    let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+    out.precision = ratio(out.true_positives, out.true_positives + out.false_positives);
+    out.recall = ratio(out.true_positives, out.positives);
+    out
+}
+
+/// The true landmarks whose centre lies in an observed cell (P(q) > 0) of `map`.
+pub fn observed_by(map: &crate::msg::SonarMap, truth: &[Landmark]) -> Vec<usize> {
+    let r = map.resolution_m;
+    truth
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| {
+            let row = (map.origin_north_m - t.north_m) / r;
+            let col = (t.east_m - map.origin_east_m) / r;
+            row >= 0.0
+                && col >= 0.0
+                && (row as usize) < map.rows
+                && (col as usize) < map.cols
+                && map.weight[map.index(row as usize, col as usize)] > 0.0
+        })
+        .map(|(i, _)| i)
+        .collect()
 }
 
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
@@ -200,6 +277,7 @@ pub fn evaluate(
             .filter(|(_, used)| !**used)
             .map(|(t, _)| (t.north_m, t.east_m, format!("{:?}", t.class).to_lowercase()))
             .collect(),
+        per_map: None,
     }
 }
 
@@ -214,9 +292,20 @@ impl LandmarkEvaluation {
         );
         let _ = writeln!(
             s,
-            "  precision {:.3}   recall {:.3}   (paper: 0.791, 0.705)",
+            "  precision {:.3}   recall {:.3}   (each object counted once, after merging the batches)",
             self.precision, self.recall
         );
+        let _ = writeln!(
+            s,
+            "  the paper's Table IV: precision 0.791, recall 0.705 on real Deep Vision data, annotations counted per map"
+        );
+        if let Some(m) = &self.per_map {
+            let _ = writeln!(
+                s,
+                "  counted per map as the paper does ({} maps): P {}   TP {}   FP {}   precision {:.3}   recall {:.3}",
+                m.maps, m.positives, m.true_positives, m.false_positives, m.precision, m.recall
+            );
+        }
         let _ = writeln!(s, "  confusion (columns: true elevated, true lowered)");
         let _ = writeln!(
             s,
@@ -245,10 +334,21 @@ pub struct EvalLandmarks {
     json: Option<PathBuf>,
     truth: Vec<Landmark>,
     detections: Vec<Landmark>,
+    /// Each batch's detections by the map's time, for the per-map count.
+    batches: Vec<(sonarflow_runtime::Timestamp, Vec<Landmark>)>,
+    /// Each map's time and the true landmarks it observed (taken as it arrives; the maps
+    /// themselves are not kept).
+    maps: Vec<(sonarflow_runtime::Timestamp, Vec<usize>)>,
+    /// Maps that arrived before the truth, so their share could not be taken.
+    maps_before_truth: usize,
 }
 
 const TRUTH: In<LandmarkList> = In::new("truth", "ground-truth landmarks");
 const DETECTIONS: In<LandmarkList> = In::new("detections", "detected landmarks (every batch)");
+const MAPS: In<crate::msg::SonarMap> = In::new(
+    "maps",
+    "the maps the detections came from, for the paper's per-map count (optional)",
+);
 
 impl Operator for EvalLandmarks {
     const NAME: &'static str = "eval.landmarks";
@@ -258,7 +358,7 @@ impl Operator for EvalLandmarks {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![TRUTH.spec(), DETECTIONS.spec()]
+        vec![TRUTH.spec(), DETECTIONS.spec(), MAPS.spec().optional()]
     }
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         check::positive("gate_m", c.gate_m)?;
@@ -269,6 +369,9 @@ impl Operator for EvalLandmarks {
             json,
             truth: Vec::new(),
             detections: Vec::new(),
+            batches: Vec::new(),
+            maps: Vec::new(),
+            maps_before_truth: 0,
         })))
     }
 }
@@ -286,20 +389,44 @@ impl Process for EvalLandmarks {
     async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
         if let Some(list) = msg.on(&TRUTH)? {
             self.truth.extend(list.landmarks.iter().cloned());
+        } else if let Some(map) = msg.on(&MAPS)? {
+            if self.truth.is_empty() {
+                self.maps_before_truth += 1;
+            } else {
+                self.maps.push((map.time, observed_by(&map, &self.truth)));
+            }
         } else {
             let list = msg.get(&DETECTIONS)?;
             self.detections.extend(list.landmarks.iter().cloned());
+            self.batches.push((list.time, list.landmarks.clone()));
         }
         Ok(())
     }
 
     async fn on_finish(&mut self, _: &mut Outputs) -> Result<(), OpError> {
-        let e = evaluate(
+        let mut e = evaluate(
             &self.truth,
             &self.detections,
             self.cfg.gate_m,
             self.cfg.merge_m,
         );
+        if !self.maps.is_empty() {
+            let shares: Vec<MapShare> = (self.maps.iter())
+                .map(|(time, observed)| MapShare {
+                    observed_truth: observed.clone(),
+                    detections: (self.batches.iter().find(|b| b.0 == *time))
+                        .map_or(&[][..], |b| &b.1[..]),
+                })
+                .collect();
+            e.per_map = Some(per_map(&self.truth, &shares, self.cfg.gate_m));
+        }
+        if self.maps_before_truth > 0 {
+            tracing::warn!(
+                "{}: {} maps arrived before the ground truth and are not in the per-map count",
+                Self::NAME,
+                self.maps_before_truth
+            );
+        }
         print!("{}", e.table());
         if self.truth.is_empty() {
             tracing::warn!(
@@ -366,5 +493,29 @@ mod tests {
         assert_eq!(e.confusion[0][0], 0.5);
         assert_eq!(e.confusion[1][1], 1.0);
         assert_eq!(e.detections_before_merging, 5);
+    }
+
+    #[test]
+    fn per_map_an_object_in_two_maps_is_two_positives() {
+        use LandmarkClass::*;
+        let truth = vec![lm(0.0, 0.0, Elevated, 0), lm(10.0, 0.0, Lowered, 0)];
+        let first = [lm(0.5, 0.0, Elevated, 5), lm(30.0, 0.0, Elevated, 5)];
+        let second = [lm(0.7, 0.1, Elevated, 5)];
+        let maps = [
+            MapShare {
+                observed_truth: vec![0, 1],
+                detections: &first,
+            },
+            MapShare {
+                observed_truth: vec![0],
+                detections: &second,
+            },
+        ];
+        let m = per_map(&truth, &maps, 2.0);
+        assert_eq!(
+            (m.maps, m.positives, m.true_positives, m.false_positives),
+            (2, 3, 2, 1)
+        );
+        assert!((m.recall - 2.0 / 3.0).abs() < 1e-12 && (m.precision - 2.0 / 3.0).abs() < 1e-12);
     }
 }
