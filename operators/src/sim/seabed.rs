@@ -347,6 +347,7 @@ pub fn random_objects(
     north: (f64, f64),
     east: (f64, f64),
     lowered_fraction: f64,
+    gap_factor: f64,
 ) -> Vec<SeabedObject> {
     let mut out: Vec<SeabedObject> = Vec::with_capacity(count);
     let mut attempts = 0;
@@ -376,7 +377,7 @@ pub fn random_objects(
         // Far enough apart that shadows of two objects do not merge into one.
         let clear = out.iter().all(|p| {
             ((p.north_m - o.north_m).powi(2) + (p.east_m - o.east_m).powi(2)).sqrt()
-                > 4.0 * (p.radius_m + o.radius_m)
+                > gap_factor * (p.radius_m + o.radius_m)
         });
         if clear {
             out.push(o);

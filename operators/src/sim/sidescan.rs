@@ -162,6 +162,10 @@ pub struct ObjectsConfig {
     pub lowered_fraction: f64,
     /// Objects at given places (in addition to the random ones).
     pub list: Vec<SeabedObject>,
+    /// Random objects lie at least this many times the sum of their radii apart, centre to
+    /// centre. Default 4 (shadows of two objects do not merge); 1.5 puts pairs close enough
+    /// that their echoes and shadows touch.
+    pub gap_factor: f64,
 }
 
 impl Default for ObjectsConfig {
@@ -171,6 +175,7 @@ impl Default for ObjectsConfig {
             density_per_1000_m2: None,
             lowered_fraction: 0.25,
             list: Vec::new(),
+            gap_factor: 4.0,
         }
     }
 }
@@ -245,6 +250,7 @@ fn check_config(cfg: &SimConfig) -> Result<(), ConfigError> {
     if let Some(d) = cfg.objects.density_per_1000_m2 {
         check::in_range("objects.density_per_1000_m2", d, 0.0, 100.0)?;
     }
+    check::in_range("objects.gap_factor", cfg.objects.gap_factor, 1.0, 100.0)?;
     check::in_range(
         "objects.lowered_fraction",
         cfg.objects.lowered_fraction,
@@ -368,6 +374,7 @@ impl SideScanSim {
                 (-g_max, path_extent(&path).0 + g_max),
                 (-g_max, path_extent(&path).1 + g_max),
                 cfg.objects.lowered_fraction,
+                cfg.objects.gap_factor,
             );
             for o in candidates {
                 if objects.len() >= cfg.objects.list.len() + count {
@@ -377,7 +384,7 @@ impl SideScanSim {
                 let inside = d > g_min + 3.0 + o.radius_m && d < g_max - 4.0 - o.radius_m;
                 let apart = objects.iter().all(|p: &SeabedObject| {
                     ((p.north_m - o.north_m).powi(2) + (p.east_m - o.east_m).powi(2)).sqrt()
-                        > 4.0 * (p.radius_m + o.radius_m)
+                        > cfg.objects.gap_factor * (p.radius_m + o.radius_m)
                 });
                 if inside && apart {
                     objects.push(o);
