@@ -211,7 +211,10 @@ fn check_page(root: &Path, page: &Path, text: &str, bin: &Path) -> Vec<String> {
 /// Subcommands that take a second word (`train svm`, `emulate oculus`).
 fn subcommand(args: &[String]) -> Vec<String> {
     let mut sub: Vec<String> = args.iter().take(1).cloned().collect();
-    if sub.first().is_some_and(|s| s == "train" || s == "emulate") {
+    if sub
+        .first()
+        .is_some_and(|s| s == "train" || s == "emulate" || s == "experiment")
+    {
         sub.extend(args.get(1).cloned());
     }
     sub

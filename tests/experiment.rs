@@ -244,3 +244,88 @@ fn a_bad_experiment_file_is_pointed_at() {
     assert!(log.contains("bad.toml:4:") && log.contains("`x`"), "{log}");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+fn shipped() -> Vec<(PathBuf, toml::Table)> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir("experiments")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 7, "{files:?}");
+    files
+        .into_iter()
+        .map(|f| {
+            let t: toml::Table = toml::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+            (f, t)
+        })
+        .collect()
+}
+
+#[test]
+fn the_shipped_experiments_run_quick() {
+    for (file, _) in shipped() {
+        let out = scratch(&format!(
+            "quick-{}",
+            file.file_stem().unwrap().to_string_lossy()
+        ));
+        let (code, log) = sonarflow(&[
+            "experiment",
+            "run",
+            file.to_str().unwrap(),
+            "--quick",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{}: {log}", file.display());
+        let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+        assert!(
+            md.contains(" 0 failed, 0 not run"),
+            "{}: {md}",
+            file.display()
+        );
+        let _ = std::fs::remove_dir_all(out);
+    }
+}
+
+/// The reports in docs/results are what `experiment report` makes of their own runs.json: not
+/// typed by hand, and not stale (a changed graph file or setting gives new run ids, whose
+/// results the published runs.json does not have).
+#[test]
+fn the_published_reports_are_the_experiments_reports() {
+    for (file, t) in shipped() {
+        let report = t["experiment"]["report"]
+            .as_str()
+            .expect("a published report folder");
+        let published = file.parent().unwrap().join(report);
+        let out = scratch(&format!(
+            "published-{}",
+            file.file_stem().unwrap().to_string_lossy()
+        ));
+        let (code, log) = sonarflow(&[
+            "experiment",
+            "report",
+            file.to_str().unwrap(),
+            "--results",
+            published.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{}: {log}", file.display());
+        for f in std::fs::read_dir(&out).unwrap().flatten() {
+            let name = f.file_name();
+            let want = std::fs::read(published.join(&name)).unwrap_or_default();
+            assert!(
+                std::fs::read(f.path()).unwrap() == want,
+                "{}: {} differs from the published one; `sonarflow experiment run {}` regenerates it",
+                file.display(),
+                name.to_string_lossy(),
+                file.display()
+            );
+        }
+        let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+        assert!(md.contains(" 0 not run"), "{}: stale: {md}", file.display());
+        let _ = std::fs::remove_dir_all(out);
+    }
+}

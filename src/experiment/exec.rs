@@ -291,7 +291,7 @@ fn run_one(e: &Experiment, run: &Run, o: &Options) -> Outcome {
                 Default::default(),
             )
         }
-        Ok(_) => match collect(e, &dir) {
+        Ok(_) => match collect(e, run, &dir) {
             Ok(values) => result(None, values),
             Err(m) => result(Some(m), Default::default()),
         },
@@ -341,11 +341,12 @@ fn log_tail(path: &Path) -> String {
 /// Every number of the run's collected files and metrics, by dotted name.
 fn collect(
     e: &Experiment,
+    run: &Run,
     dir: &Path,
 ) -> Result<serde_json::Map<String, serde_json::Value>, String> {
     let mut values = serde_json::Map::new();
     for (name, template) in &e.collect {
-        let path = template.replace("${out}", &dir.display().to_string());
+        let path = fill(e, run, template, dir);
         let text = std::fs::read_to_string(&path)
             .map_err(|err| format!("the run wrote no `{template}` ({err})"))?;
         let json: serde_json::Value = serde_json::from_str(&text).map_err(|err| {
@@ -368,7 +369,20 @@ fn collect(
     Ok(values)
 }
 
-/// Numbers of nested objects under `prefix.key.key`; arrays (series, lists) are left out.
+/// A collect path with `${out}` (the run's folder) and `${NAME}` (the run's variables: the
+/// settings without a dot) filled in, as the graph fills its own.
+fn fill(e: &Experiment, run: &Run, template: &str, dir: &Path) -> String {
+    let mut path = template.replace("${out}", &dir.display().to_string());
+    for (k, v) in e.fixed.iter().chain(&run.settings) {
+        if !k.contains('.') {
+            path = path.replace(&format!("${{{k}}}"), &super::plan::show(v));
+        }
+    }
+    path
+}
+
+/// Numbers of nested objects under `prefix.key.key`, and of short arrays (a confusion matrix)
+/// under `prefix.0.1`; longer arrays (series, lists of detections) are left out.
 pub fn flatten(
     prefix: &str,
     v: &serde_json::Value,
@@ -384,9 +398,17 @@ pub fn flatten(
                 flatten(&format!("{prefix}.{k}"), v, out, depth + 1);
             }
         }
+        serde_json::Value::Array(a) if depth < 6 && a.len() <= SHORT_ARRAY => {
+            for (i, v) in a.iter().enumerate() {
+                flatten(&format!("{prefix}.{i}"), v, out, depth + 1);
+            }
+        }
         _ => {}
     }
 }
+
+/// Arrays up to this long are collected element by element.
+pub const SHORT_ARRAY: usize = 16;
 
 const COUNTS: &[&str] = &[
     "messages_in",
@@ -449,7 +471,7 @@ mod tests {
     #[test]
     fn nested_numbers_are_flattened_and_arrays_left_out() {
         let v: serde_json::Value = serde_json::from_str(
-            r#"{"precision": 0.5, "per_class": {"rock": {"n": 3}}, "series": [[0, 1]], "name": "x"}"#,
+            r#"{"precision": 0.5, "per_class": {"rock": {"n": 3}}, "c": [[1, 2]], "series": [[0, 1], [1, 1], [2, 1], [3, 1], [4, 1], [5, 1], [6, 1], [7, 1], [8, 1], [9, 1], [10, 1], [11, 1], [12, 1], [13, 1], [14, 1], [15, 1], [16, 1]], "name": "x"}"#,
         )
         .unwrap();
         let mut out = serde_json::Map::new();

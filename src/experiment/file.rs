@@ -21,8 +21,13 @@ pub struct Experiment {
     pub file: PathBuf,
     /// The graph every run runs, resolved against the experiment file's folder.
     pub graph: PathBuf,
+    /// The graph as the file writes it (what the report shows, the same from any folder).
+    pub graph_written: String,
     /// Where the runs and the report go.
     pub out: PathBuf,
+    /// Where the full experiment's report goes (`report`: the published one in `docs/`);
+    /// `out` when absent, and always `out` with `--quick`.
+    pub report: PathBuf,
     /// A run still going after this long is stopped and recorded as failed, seconds.
     pub time_limit_s: f64,
     /// Settings every run takes.
@@ -99,8 +104,8 @@ impl Stat {
     }
 }
 
-/// A table of the report: one row per value of `rows`, one column per value of `columns` (or
-/// one column per value name when `columns` is absent).
+/// A table of the report: one row per value of `rows` (one row of all runs when empty), one
+/// column per value of `columns` (or one column per value name when `columns` is absent).
 #[derive(Debug, Clone)]
 pub struct Table {
     pub title: Option<String>,
@@ -157,6 +162,7 @@ struct RawHeader {
     #[serde(default)]
     repeat: toml::Table,
     out: Option<String>,
+    report: Option<String>,
     time_limit_s: Option<f64>,
 }
 
@@ -174,7 +180,7 @@ struct RawReport {
 #[serde(deny_unknown_fields)]
 struct RawTable {
     title: Option<String>,
-    rows: String,
+    rows: Option<String>,
     columns: Option<String>,
     value: Option<OneOrMany>,
     values: Option<Vec<String>>,
@@ -353,9 +359,11 @@ fn build(raw: RawFile, path: &Path, quick: bool, err: &ErrFn) -> Result<Experime
     let known: Vec<&str> = (case_keys.iter().map(String::as_str))
         .chain(repeat.iter().map(|r| r.0.as_str()))
         .collect();
-    let named = (tables
-        .iter()
-        .flat_map(|t| std::iter::once(&t.rows).chain(&t.columns)))
+    let named = (tables.iter().flat_map(|t| {
+        std::iter::once(&t.rows)
+            .filter(|r| !r.is_empty())
+            .chain(&t.columns)
+    }))
     .chain(
         plots
             .iter()
@@ -383,6 +391,12 @@ fn build(raw: RawFile, path: &Path, quick: bool, err: &ErrFn) -> Result<Experime
         description: h.description.clone(),
         file: path.to_path_buf(),
         graph: tidy(&dir.join(&h.graph)),
+        graph_written: h.graph.clone(),
+        report: match (&h.report, quick) {
+            (Some(r), false) => tidy(&dir.join(r)),
+            _ if quick => out.join("quick"),
+            _ => out.clone(),
+        },
         out: if quick { out.join("quick") } else { out },
         time_limit_s,
         fixed,
@@ -557,7 +571,7 @@ fn report(r: &RawReport, err: &ErrFn) -> Result<(Vec<Table>, Vec<Plot>), String>
         }
         tables.push(Table {
             title: t.title.clone(),
-            rows: t.rows.clone(),
+            rows: t.rows.clone().unwrap_or_default(),
             columns: t.columns.clone(),
             values,
             stat,

@@ -47,6 +47,7 @@ fn prepare(
 ) -> Result<(file::Experiment, Vec<plan::Run>), Failure> {
     let mut e = file::load(file, quick).map_err(fail(2))?;
     if let Some(o) = out {
+        e.report = o.clone();
         e.out = o;
     }
     let runs = plan::plan(&e, registry).map_err(fail(2))?;
@@ -66,9 +67,16 @@ pub fn run(registry: &Registry, a: RunArgs) -> Result<(), Failure> {
         }
         None => runs.clone(),
     };
-    let exe = std::env::current_exe()
-        .map_err(|err| format!("cannot find the sonarflow executable: {err}"))
-        .map_err(fail(1))?;
+    // On Linux the running executable itself, even when a rebuild has replaced the file
+    // meanwhile: every run of one experiment runs the same program.
+    let proc_exe = PathBuf::from("/proc/self/exe");
+    let exe = if cfg!(target_os = "linux") && proc_exe.exists() {
+        proc_exe
+    } else {
+        std::env::current_exe()
+            .map_err(|err| format!("cannot find the sonarflow executable: {err}"))
+            .map_err(fail(1))?
+    };
     let options = exec::Options {
         jobs: a.jobs,
         force: a.force,
@@ -79,8 +87,8 @@ pub fn run(registry: &Registry, a: RunArgs) -> Result<(), Failure> {
     let results = report::gather(&runs, std::slice::from_ref(&e.out));
     let missing = results.iter().filter(|r| r.1.is_none()).count();
     if missing == 0 {
-        report::write(&e, &results, &e.out).map_err(fail(1))?;
-        eprintln!("report: `{}`", e.out.join("report.md").display());
+        report::write(&e, &results, &e.report).map_err(fail(1))?;
+        eprintln!("report: `{}`", e.report.join("report.md").display());
     } else {
         eprintln!(
             "{missing} runs of other shards have no result here; `sonarflow experiment report {}` merges the shards' folders (`--results`)",
@@ -108,7 +116,7 @@ pub fn run(registry: &Registry, a: RunArgs) -> Result<(), Failure> {
 }
 
 /// Writes the report from the results in `results` (default: the experiment's folder) into
-/// `out` (default: the experiment's folder).
+/// `out` (default: the experiment's `report` folder).
 pub fn report(
     registry: &Registry,
     file: &std::path::Path,
@@ -123,7 +131,7 @@ pub fn report(
         results
     };
     let gathered = report::gather(&runs, &dirs);
-    let out = out.unwrap_or_else(|| e.out.clone());
+    let out = out.unwrap_or_else(|| e.report.clone());
     let md = report::write(&e, &gathered, &out).map_err(fail(1))?;
     eprintln!("report: `{}`", out.join("report.md").display());
     Ok(md)

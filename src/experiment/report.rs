@@ -12,11 +12,45 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Results of the planned runs, read from the first of `dirs` that has each.
+/// A folder is a run folder (`runs/ID/result.json`) or a report's (`runs.json`, as in
+/// `docs/results/`), so a published report can be rebuilt from its own results.
 pub fn gather(runs: &[Run], dirs: &[PathBuf]) -> Vec<(Run, Option<RunResult>)> {
+    let published: Vec<Vec<RunResult>> = dirs.iter().map(|d| published(d)).collect();
     runs.iter()
         .map(|r| {
-            let res = dirs.iter().find_map(|d| read_result(d, r));
+            let res = dirs.iter().zip(&published).find_map(|(d, p)| {
+                read_result(d, r).or_else(|| p.iter().find(|x| x.id == r.id).cloned())
+            });
             (r.clone(), res)
+        })
+        .collect()
+}
+
+/// The results of a report's `runs.json` (none when there is none).
+fn published(dir: &Path) -> Vec<RunResult> {
+    let Ok(text) = std::fs::read_to_string(dir.join("runs.json")) else {
+        return Vec::new();
+    };
+    let Ok(doc) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return Vec::new();
+    };
+    let runs = doc
+        .get("runs")
+        .and_then(|r| r.as_array())
+        .cloned()
+        .unwrap_or_default();
+    runs.iter()
+        .filter(|r| r.get("status").and_then(|s| s.as_str()) != Some("not run"))
+        .filter_map(|r| {
+            Some(RunResult {
+                id: r.get("id")?.as_str()?.to_string(),
+                index: r.get("run")?.as_u64()?.checked_sub(1)? as usize,
+                settings: r.get("settings")?.as_object()?.clone(),
+                status: r.get("status")?.as_str()?.to_string(),
+                error: r.get("error").and_then(|e| e.as_str()).map(String::from),
+                values: r.get("values")?.as_object()?.clone(),
+                seconds: 0.0,
+            })
         })
         .collect()
 }
@@ -48,7 +82,7 @@ pub fn write(
         .collect();
     let doc = serde_json::json!({
         "experiment": e.name,
-        "graph": e.graph.display().to_string(),
+        "graph": e.graph_written,
         "runs": runs,
         "tables": tables,
     });
@@ -178,20 +212,31 @@ fn run_json(r: &Run, res: Option<&RunResult>) -> serde_json::Value {
 
 /// (row label, column label, stats) of every cell of a table.
 fn cells(t: &Table, results: &[(Run, Option<RunResult>)]) -> Vec<(String, String, Option<Stats>)> {
-    let rows = levels(&t.rows, results);
+    // No `rows`: one row of every run.
+    let rows: Vec<Option<toml::Value>> = if t.rows.is_empty() {
+        vec![None]
+    } else {
+        levels(&t.rows, results).into_iter().map(Some).collect()
+    };
     let mut out = Vec::new();
     for r in &rows {
+        let mut at: Vec<(&str, &toml::Value)> = Vec::new();
+        if let Some(r) = r {
+            at.push((&t.rows, r));
+        }
+        let label = r.as_ref().map_or("all runs".into(), show);
         match &t.columns {
             Some(ck) => {
                 for c in &levels(ck, results) {
-                    let x = cell(results, &[(&t.rows, r), (ck, c)], &t.values[0]);
-                    out.push((show(r), show(c), Stats::of(&x)));
+                    let mut at = at.clone();
+                    at.push((ck, c));
+                    let x = cell(results, &at, &t.values[0]);
+                    out.push((label.clone(), show(c), Stats::of(&x)));
                 }
             }
             None => {
                 for v in &t.values {
-                    let x = cell(results, &[(&t.rows, r)], v);
-                    out.push((show(r), v.clone(), Stats::of(&x)));
+                    out.push((label.clone(), v.clone(), Stats::of(&cell(results, &at, v))));
                 }
             }
         }
@@ -223,13 +268,16 @@ fn markdown(e: &Experiment, results: &[(Run, Option<RunResult>)]) -> String {
     if !e.description.is_empty() {
         let _ = writeln!(md, "{}\n", e.description.trim());
     }
+    let plural =
+        |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
     let _ = writeln!(
         md,
-        "Graph `{}`, {} runs ({} cases × {} of the repeat): {ok} ok, {failed} failed, {missing} not run.\n",
-        e.graph.display(),
-        results.len(),
-        e.cases.len(),
-        results.len() / e.cases.len().max(1),
+        "Graph `{}` (from the experiment file `{}`), {} ({} × {} each): {ok} ok, {failed} failed, {missing} not run.\n",
+        e.graph_written,
+        e.file.file_name().map(|f| f.to_string_lossy()).unwrap_or_default(),
+        plural(results.len(), "run", "runs"),
+        plural(e.cases.len(), "case", "cases"),
+        plural(results.len() / e.cases.len().max(1), "repeat", "repeats"),
     );
     if missing > 0 {
         let _ = writeln!(
@@ -262,20 +310,17 @@ fn counts(results: &[(Run, Option<RunResult>)]) -> (usize, usize, usize) {
 
 fn table_md(i: usize, t: &Table, results: &[(Run, Option<RunResult>)]) -> String {
     let mut md = String::new();
+    let by = if t.rows.is_empty() {
+        "over all runs".to_string()
+    } else {
+        format!("by `{}`", t.rows)
+    };
     let what = match &t.columns {
-        Some(c) => format!(
-            "`{}` by `{}` (rows) and `{c}` (columns)",
-            t.values[0], t.rows
-        ),
-        None => format!(
-            "{} by `{}`",
-            t.values
-                .iter()
-                .map(|v| format!("`{v}`"))
-                .collect::<Vec<_>>()
-                .join(", "),
-            t.rows
-        ),
+        Some(c) => format!("`{}` {by} (rows) and `{c}` (columns)", t.values[0]),
+        None => {
+            let values: Vec<String> = t.values.iter().map(|v| format!("`{v}`")).collect();
+            format!("{} {by}", values.join(", "))
+        }
     };
     let title = t.title.clone().unwrap_or_else(|| what.clone());
     let _ = writeln!(
@@ -294,9 +339,10 @@ fn table_md(i: usize, t: &Table, results: &[(Run, Option<RunResult>)]) -> String
         }
         c
     };
+    let rows = if t.rows.is_empty() { "runs" } else { &t.rows };
     let head = match &t.columns {
-        Some(ck) => format!("{} \\ {ck}", t.rows),
-        None => t.rows.clone(),
+        Some(ck) => format!("{rows} \\ {ck}"),
+        None => rows.to_string(),
     };
     let _ = writeln!(md, "| {head} | {} |", columns.join(" | "));
     let _ = writeln!(md, "|---|{}", "---:|".repeat(columns.len()));
@@ -310,8 +356,7 @@ fn table_md(i: usize, t: &Table, results: &[(Run, Option<RunResult>)]) -> String
     let _ = writeln!(md, "\nEach cell over its runs:\n");
     let _ = writeln!(
         md,
-        "| {} | {} | n | mean | sd | min | max | 95 % interval of the mean |",
-        t.rows,
+        "| {rows} | {} | n | mean | sd | min | max | 95 % interval of the mean |",
         t.columns.as_deref().unwrap_or("value")
     );
     let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|");

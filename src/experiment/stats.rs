@@ -90,13 +90,18 @@ pub fn t975(df: usize) -> f64 {
     }
 }
 
-/// A number for people: integers as integers, the rest to four significant figures.
+/// A number for people: integers as integers, the rest to four significant figures (below
+/// 10⁻⁴ in scientific notation).
 pub fn num(x: f64) -> String {
     if !x.is_finite() {
         return x.to_string();
     }
     if x == x.round() && x.abs() < 1e12 {
         return format!("{x:.0}");
+    }
+    if x.abs() < 1e-4 {
+        // Rounding residue (a spread of 7e-15) or a small quantity: not zeros.
+        return format!("{x:.3e}");
     }
     let magnitude = x.abs().log10().floor() as i32;
     let decimals = (3 - magnitude).clamp(0, 8) as usize;
@@ -160,5 +165,6 @@ mod tests {
         assert_eq!(num(6.703), "6.703");
         assert_eq!(num(123.456), "123.5");
         assert_eq!(num(-0.0123456), "-0.01235");
+        assert_eq!(num(7.105e-15), "7.105e-15");
     }
 }
