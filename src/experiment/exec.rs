@@ -479,7 +479,12 @@ mod tests {
         let keys: Vec<&str> = out.keys().map(String::as_str).collect();
         assert_eq!(
             keys,
-            ["evaluation.per_class.rock.n", "evaluation.precision"]
+            [
+                "evaluation.c.0.0",
+                "evaluation.c.0.1",
+                "evaluation.per_class.rock.n",
+                "evaluation.precision"
+            ]
         );
     }
 

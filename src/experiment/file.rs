@@ -451,16 +451,7 @@ fn cases(
                 )
             })?;
             keys.push(k.clone());
-            cases = cases
-                .into_iter()
-                .flat_map(|c| {
-                    values.iter().map(move |v| {
-                        let mut c = c.clone();
-                        c.push((k.clone(), v.clone()));
-                        c
-                    })
-                })
-                .collect();
+            cases = times(cases, k, &values);
         }
     } else if !list.is_empty() {
         cases = list
@@ -476,6 +467,20 @@ fn cases(
         }
     }
     Ok((cases, keys))
+}
+
+/// Every combination of `combos` with every value of `key` (the last axis varying fastest).
+pub fn times(combos: Vec<Vec<Setting>>, key: &str, values: &[toml::Value]) -> Vec<Vec<Setting>> {
+    combos
+        .into_iter()
+        .flat_map(|c| {
+            values.iter().map(move |v| {
+                let mut c = c.clone();
+                c.push((key.to_string(), v.clone()));
+                c
+            })
+        })
+        .collect()
 }
 
 /// A grid or repeat axis: a list of values, or `"A..B"` (integers, both ends included).

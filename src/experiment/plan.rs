@@ -53,16 +53,7 @@ pub fn set_arg(key: &str, value: &toml::Value) -> String {
 pub fn plan(e: &Experiment, registry: &Registry) -> Result<Vec<Run>, String> {
     let mut combos: Vec<Vec<Setting>> = vec![Vec::new()];
     for (k, values) in &e.repeat {
-        combos = combos
-            .into_iter()
-            .flat_map(|c| {
-                values.iter().map(move |v| {
-                    let mut c = c.clone();
-                    c.push((k.clone(), v.clone()));
-                    c
-                })
-            })
-            .collect();
+        combos = super::file::times(combos, k, values);
     }
     let mut graph_hash = None;
     let mut runs = Vec::new();
