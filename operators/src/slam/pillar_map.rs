@@ -236,11 +236,25 @@ pub struct Pillar {
     pub centre: [f64; 2],
     pub intensity: f64,
     pub fixed: bool,
-    /// Every measurement the pillar took, map frame.
+    /// The measurements the pillar took, map frame: all of them up to [`MAX_HITS`], then the
+    /// most recent (between `MAX_HITS` and twice that), so a long live run keeps each pillar's
+    /// memory and its update bounded. A pier does not move: recent hits are as good as old.
     pub hits: Vec<[f64; 2]>,
 }
 
+/// Hits a pillar keeps at least; at twice this many the oldest half goes.
+pub const MAX_HITS: usize = 4096;
+
 impl Pillar {
+    /// Adds hits, dropping the oldest beyond the bound (see [`Pillar::hits`]).
+    fn add_hits(&mut self, new: impl IntoIterator<Item = [f64; 2]>) {
+        self.hits.extend(new);
+        if self.hits.len() >= 2 * MAX_HITS {
+            let excess = self.hits.len() - MAX_HITS;
+            self.hits.drain(..excess);
+        }
+    }
+
     /// The centre is the mean of the hits.
     fn recentre(&mut self) {
         let n = self.hits.len().max(1) as f64;
@@ -371,7 +385,7 @@ impl PillarMapper {
             let m = &mut self.pillars[k];
             m.intensity = (m.intensity + p.increase).min(1.0);
             m.fixed |= m.intensity > p.eps_high;
-            m.hits.push(scan[i]);
+            m.add_hits([scan[i]]);
             m.recentre();
         }
         for (k, m) in self.pillars.iter_mut().enumerate() {
@@ -409,7 +423,7 @@ impl PillarMapper {
             };
             let other = self.pillars.swap_remove(j);
             let m = &mut self.pillars[k];
-            m.hits.extend(other.hits);
+            m.add_hits(other.hits);
             m.intensity = m.intensity.max(other.intensity);
             m.fixed |= other.fixed;
             m.recentre();
@@ -557,6 +571,24 @@ mod tests {
             "{p:?}"
         );
         assert_eq!(m.pillars[1].centre, [1.6, 0.0]);
+    }
+
+    #[test]
+    fn a_pillar_seen_for_hours_keeps_a_bounded_number_of_hits() {
+        let mut m = PillarMapper::new(Params::default());
+        // 20 000 scans of one pillar, its early hits 0.1 m off: the centre follows the kept ones.
+        for k in 0..20_000 {
+            let q = if k < 1000 { [0.1, 0.0] } else { [0.0, 0.0] };
+            m.update(&[q]);
+        }
+        assert_eq!(m.pillars.len(), 1);
+        let p = &m.pillars[0];
+        assert!(
+            (MAX_HITS..2 * MAX_HITS).contains(&p.hits.len()),
+            "{}",
+            p.hits.len()
+        );
+        assert!(p.centre[0].abs() < 1e-12, "{:?}", p.centre);
     }
 
     #[test]
