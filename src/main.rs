@@ -8,6 +8,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 
+mod cascade_cli;
+mod cascade_eval;
 mod emulate;
 mod experiment_cli;
 mod progress;
@@ -68,6 +70,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a trained side-scan object cascade over image folders; labelled folders are
+    /// evaluated (precision, recall, PR curve, per-layer window rates).
+    Detect(cascade_cli::DetectArgs),
     /// Train a model.
     Train {
         #[command(subcommand)]
@@ -192,6 +197,9 @@ enum Train {
     /// cross-validation (libsvm grid.py's ranges by default), then a JSON model trained on all
     /// samples with the best setting.
     Svm(train::SvmArgs),
+    /// The side-scan object cascade of the cascade paper (001): Discrete AdaBoost layers with
+    /// Table I's targets, bootstrapped negatives, augmented positives; deterministic for a seed.
+    Cascade(cascade_cli::CascadeArgs),
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -271,6 +279,10 @@ fn main() -> ExitCode {
         Command::Train {
             what: Train::Svm(args),
         } => train::svm(&args),
+        Command::Detect(args) => cascade_cli::detect(&args),
+        Command::Train {
+            what: Train::Cascade(args),
+        } => cascade_cli::train_cascade(&args),
     }
 }
 

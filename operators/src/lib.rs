@@ -1,6 +1,7 @@
 //! The sonar domain of sonarflow: message types, log readers and operators, grouped by sensor
 //! and stage.
 
+pub mod cascade;
 pub mod classify;
 pub mod emulate;
 pub mod eval;
@@ -26,6 +27,7 @@ pub fn register(reg: &mut Registry) {
     sources::register(reg);
     sinks::register(reg);
     sss::register(reg);
+    cascade::register(reg);
     eval::register(reg);
     msis::register(reg);
     classify::register(reg);

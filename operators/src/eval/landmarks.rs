@@ -459,6 +459,7 @@ mod tests {
             extent_m: 1.0,
             area_m2: 1.0,
             observing_swaths: swaths,
+            score: None,
         }
     }
 

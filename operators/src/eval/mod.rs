@@ -1,5 +1,7 @@
 //! Evaluation against simulator ground truth.
 
+pub mod detections;
+pub mod detections_figure;
 pub mod landmarks;
 pub mod objects;
 pub mod objects_figure;

@@ -10,6 +10,7 @@ pub mod detect;
 pub mod humminbird;
 pub mod imagenex852;
 pub mod inspect;
+pub mod labelled;
 pub mod oculus;
 pub mod ping;
 pub mod sl2;

@@ -29,6 +29,9 @@ pub struct Landmark {
     pub area_m2: f64,
     /// How many swaths observed it (0 for ground truth).
     pub observing_swaths: u32,
+    /// The detector's confidence where it gives one (`sss.cascade`: its last layer's margin).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub score: Option<f64>,
 }
 
 /// A set of landmarks at one time (a batch of detections, or the ground truth).

@@ -407,6 +407,7 @@ impl SideScanSim {
                     extent_m: 2.0 * o.radius_m,
                     area_m2: std::f64::consts::PI * o.radius_m * o.radius_m,
                     observing_swaths: 0,
+                    score: None,
                 }
             })
             .collect();

@@ -671,6 +671,7 @@ mod tests {
             extent_m: 1.0,
             area_m2: 1.0,
             observing_swaths: 0,
+            score: None,
         }];
         let img = canvas.render_at(&placed, 0.6, 1.4, &[], &truth);
         assert_eq!(img.dimensions(), (400, 200));

@@ -371,6 +371,7 @@ pub fn detect(map: &SonarMap, p: &DetectorParams, next_id: &mut u64) -> Vec<Land
             extent_m: ((r1 - r0 + 1).max(c1 - c0 + 1)) as f64 * res,
             area_m2: area,
             observing_swaths: n as u32,
+            score: None,
         });
         *next_id += 1;
     }
