@@ -169,7 +169,17 @@ fn the_emulator_answers_a_fire_message_with_the_captures_pings() {
     for (k, p) in got.iter().enumerate() {
         assert_eq!(p.version, 2);
         assert_eq!(p.image, frames[k % 3].image, "ping {k}");
-        assert_eq!(p.bearings_deg, frames[k % 3].bearings_deg);
+        // The protocol carries bearings as int16 hundredths of a degree: simulated frames'
+        // bearings arrive rounded to that (a capture's already are).
+        let hundredths = |b: &[f64]| {
+            b.iter()
+                .map(|v| (v * 100.0).round() as i64)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            hundredths(&p.bearings_deg),
+            hundredths(&frames[k % 3].bearings_deg)
+        );
         assert_eq!(p.range_resolution_m, frames[k % 3].range_resolution_m);
         if k > 0 {
             assert!(p.ping_id > got[k - 1].ping_id);
