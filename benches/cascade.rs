@@ -6,16 +6,15 @@
 //! Reported: windows per second, the ratio to the baseline, and pings per second (both sides)
 //! against a 10 Hz side-scan.
 //!
-//! The cascade is trained here on the synthetic tiles (`cascade::synthetic`, seconds), so
-//! its depth (how early it rejects a window) is that model's, not a model trained on real
-//! images: the figure is the scan's cost per layer evaluated, not a promise for every model.
+//! The cascade is the shipped model (`graphs/models/cascade_sss.json`, trained on the real
+//! MILCO and SDVDs images); the tile is synthetic speckle with six echo-and-shadow objects,
+//! so how early the model rejects a window is that of this tile, not of every seabed.
 
 use criterion::Criterion;
 use sonarflow_operators::cascade::image::Gray;
 use sonarflow_operators::cascade::model::ScanParams;
-use sonarflow_operators::cascade::synthetic::tiles;
+use sonarflow_operators::cascade::op::read_model;
 use sonarflow_operators::cascade::template::Template;
-use sonarflow_operators::cascade::train::{train, TrainParams};
 use sonarflow_operators::rng::Rng;
 use std::hint::black_box;
 use std::time::Duration;
@@ -43,15 +42,8 @@ fn tile() -> Gray {
 }
 
 fn main() {
-    let p = TrainParams {
-        detection: vec![0.995; 4],
-        false_positive: vec![0.3; 4],
-        features: vec![2, 4, 8, 12],
-        augment: 1,
-        max_draws: 400_000,
-        ..TrainParams::default()
-    };
-    let (model, _) = train(tiles(30, 1), &p, &|_| ());
+    let model = read_model(std::path::Path::new("graphs/models/cascade_sss.json"))
+        .unwrap_or_else(|e| panic!("the shipped model: {e}"));
     let img = tile();
     let scan = ScanParams::default();
     let template = Template::new(model.window_w, model.window_h);

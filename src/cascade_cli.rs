@@ -2,7 +2,8 @@
 //! trained on labelled side-scan images, and run over images with or without labels.
 
 use clap::Args;
-use sonarflow_operators::cascade::train::{train, ThresholdOn, TrainParams};
+use sonarflow_operators::cascade::features::FeatureSet;
+use sonarflow_operators::cascade::train::{split, train, ThresholdOn, TrainParams};
 use sonarflow_operators::formats::labelled::{load, LoadReport, Tile};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -40,6 +41,16 @@ pub struct CascadeArgs {
     /// as OpenCV's traincascade) or `validation` (the held-out fifth).
     #[arg(long, value_enum, default_value_t = On::Training)]
     threshold_on: On,
+    /// The features to choose from: `paper` (two-region along range and centroid distances)
+    /// or `along-track` (those and the along-track edge and band features).
+    #[arg(long, value_enum, default_value_t = Set::AlongTrack)]
+    features: Set,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Set {
+    Paper,
+    AlongTrack,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -90,6 +101,10 @@ pub fn train_cascade(a: &CascadeArgs) -> ExitCode {
         seed: a.seed,
         augment: a.augment,
         max_features: a.max_features,
+        features_set: match a.features {
+            Set::Paper => FeatureSet::Paper,
+            Set::AlongTrack => FeatureSet::AlongTrack,
+        },
         threshold_on: match a.threshold_on {
             On::Training => ThresholdOn::Training,
             On::Validation => ThresholdOn::Validation,
@@ -164,10 +179,13 @@ pub struct DetectArgs {
     /// `evaluation.json` with `pr.png`.
     #[arg(long)]
     out: PathBuf,
-    /// Labelled sets to tune the matched-template baseline's threshold on (its best F1 at
-    /// IoU ≥ 0.3); the baseline is run beside the cascade on every labelled set.
+    /// The model's training sets: the operating points of the cascade (its last layer's
+    /// threshold and the fewest windows a detection needs) and of the matched-template
+    /// baseline are tuned for F1 at IoU ≥ 0.3 on their validation fifth (the images the
+    /// training held out, by the model's seed), the template is run beside the cascade on
+    /// every labelled set, and `model.tuned.json` is written to `--out`.
     #[arg(long, num_args = 1..)]
-    baseline_train: Vec<PathBuf>,
+    tune_on: Vec<PathBuf>,
     /// Do not write annotated images.
     #[arg(long)]
     no_images: bool,
@@ -185,15 +203,46 @@ pub fn detect(a: &DetectArgs) -> ExitCode {
 
 fn detect_all(a: &DetectArgs) -> Result<(), String> {
     let model = sonarflow_operators::cascade::op::read_model(&a.model)?;
-    let baseline = if a.baseline_train.is_empty() {
+    let tuned = if a.tune_on.is_empty() {
         None
     } else {
-        let (tiles, _) = load_sets(&a.baseline_train)?;
-        let t = crate::cascade_eval::tune_template(&model, &tiles);
+        let (tiles, _) = load_sets(&a.tune_on)?;
+        let params = &model.training["params"];
+        let seed = params["seed"]
+            .as_u64()
+            .unwrap_or(TrainParams::default().seed);
+        let fraction = params["validation"]
+            .as_f64()
+            .unwrap_or(TrainParams::default().validation);
+        let labelled: Vec<Tile> = tiles.into_iter().filter(|t| t.labelled).collect();
+        let (_, val) = split(labelled, fraction, seed);
+        let t = crate::cascade_eval::tune_on(&model, &val);
         println!(
-            "template baseline: threshold {t:.3} (best F1 at IoU >= 0.3 on {:?})",
-            a.baseline_train
+            "tuned on the validation fifth of {:?} ({} tiles, seed {seed}): cascade last-layer threshold {:+.3}, {} windows, F1 {:.3}; template threshold {:.3}, {} windows, F1 {:.3}",
+            a.tune_on,
+            val.len(),
+            t.cascade.threshold,
+            t.cascade.min_hits,
+            t.cascade.tuned_f1.unwrap_or(0.0),
+            t.template.threshold,
+            t.template.min_hits,
+            t.template.tuned_f1.unwrap_or(0.0),
         );
+        std::fs::create_dir_all(&a.out)
+            .map_err(|e| format!("cannot create `{}`: {e}", a.out.display()))?;
+        let mut m = crate::cascade_eval::at_point(&model, &t.cascade);
+        m.training["tuned"] = serde_json::json!({
+            "sets": a.tune_on.iter().map(|s| s.display().to_string()).collect::<Vec<_>>(),
+            "validation_tiles": val.len(),
+            "last_layer_threshold_offset": t.cascade.threshold,
+            "min_hits": t.cascade.min_hits,
+            "f1_iou_0_3": t.cascade.tuned_f1,
+        });
+        let path = a.out.join("model.tuned.json");
+        let json = serde_json::to_vec_pretty(&m).map_err(|e| e.to_string())?;
+        std::fs::write(&path, json)
+            .map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+        println!("wrote {}", path.display());
         Some(t)
     };
     for set in &a.sets {
@@ -202,7 +251,7 @@ fn detect_all(a: &DetectArgs) -> Result<(), String> {
         let dir = a.out.join(&name);
         std::fs::create_dir_all(&dir)
             .map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
-        let ev = crate::cascade_eval::evaluate(&model, &tiles, baseline, &name);
+        let ev = crate::cascade_eval::evaluate(&model, &tiles, tuned.as_ref(), &name);
         crate::cascade_eval::write_outputs(&dir, &tiles, &ev, !a.no_images, &rep)?;
         println!("{}", crate::cascade_eval::summary(&ev));
     }

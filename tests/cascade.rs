@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{run_graph_text, shared_data};
+use common::{run_graph_text, shared_data, sonarflow_ok};
 use sonarflow_operators::cascade::synthetic::tiles;
 use sonarflow_operators::cascade::train::{train, TrainParams};
 use sonarflow_operators::formats::labelled::{load, Side};
@@ -127,5 +127,58 @@ fn a_model_file_that_is_not_a_cascade_is_a_clear_error() {
     std::fs::write(&bad, "[]").unwrap();
     let err = sonarflow_operators::cascade::op::read_model(&bad).unwrap_err();
     assert!(err.contains("is not a cascade model"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The shipped model over the Iver2 log (`graphs/sss_cascade_xtf.toml`) marks the Scotsman
+/// wreck: the hull and its shadow lie at north 19-43 m, east −18 to 2 m of the graph's local
+/// frame (read off the map mosaic of `graphs/sss_xtf.toml`, 0.1 m cells).
+#[test]
+fn the_shipped_cascade_marks_the_wreck_in_the_iver2_log() {
+    if shared_data("xtf/scotsman-iver2.xtf").is_none() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("sonarflow-cascade-xtf-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    sonarflow_ok([
+        "run".to_string(),
+        "graphs/sss_cascade_xtf.toml".into(),
+        "--quiet".into(),
+        "--set".into(),
+        format!("vars.out={}", dir.display()),
+    ]);
+    let g: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("detections.geojson")).unwrap())
+            .unwrap();
+    let at: Vec<(f64, f64)> = g["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            let p = &f["properties"];
+            (
+                p["north_m"].as_f64().unwrap(),
+                p["east_m"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    let on_wreck = at
+        .iter()
+        .filter(|(n, e)| (19.0..=43.0).contains(n) && (-18.0..=2.0).contains(e))
+        .count();
+    println!(
+        "{} detections, {on_wreck} on the wreck, {} elsewhere",
+        at.len(),
+        at.len() - on_wreck
+    );
+    assert!(on_wreck >= 1, "no detection on the wreck among {at:?}");
+    // Each carries the cascade's score.
+    assert!(g["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|f| f["properties"]["score"].as_f64().is_some()));
+    assert!(dir.join("mosaic.png").exists());
     std::fs::remove_dir_all(&dir).ok();
 }

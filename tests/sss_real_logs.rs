@@ -91,18 +91,15 @@ fn run_graph(graph: &str, tag: &str) -> (serde_json::Value, std::path::PathBuf) 
     let _ = std::fs::remove_dir_all(&dir);
     let metrics = dir.join("metrics.json");
     std::fs::create_dir_all(&dir).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
-        .args(["run", graph, "--quiet", "--set"])
-        .arg(format!("vars.out={}", dir.display()))
-        .arg("--metrics-json")
-        .arg(&metrics)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{graph}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::sonarflow_ok([
+        "run".to_string(),
+        graph.into(),
+        "--quiet".into(),
+        "--set".into(),
+        format!("vars.out={}", dir.display()),
+        "--metrics-json".into(),
+        metrics.display().to_string(),
+    ]);
     let m = serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
     (m, dir)
 }

@@ -51,6 +51,25 @@ pub fn run_graph_text(text: &str) -> sonarflow::runtime::RunReport {
         .block_on(sonarflow::runtime::run(plan, Default::default()))
 }
 
+/// Runs the `sonarflow` command with `args` and returns its output; panics with its error
+/// output when it fails.
+pub fn sonarflow_ok<I, S>(args: I) -> std::process::Output
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<std::ffi::OsStr>,
+{
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
+        .args(args)
+        .output()
+        .expect("the sonarflow binary runs");
+    assert!(
+        out.status.success(),
+        "sonarflow failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// A number of node `node` in the metrics a run wrote with `--metrics-json`.
 pub fn node_metric(metrics: &serde_json::Value, node: &str, field: &str) -> u64 {
     let n = metrics["nodes"]

@@ -7,6 +7,13 @@
 //!   (Viola-Jones's variance normalisation, from the squared integral image). Ours are means
 //!   rather than the paper's plain sums: with a stump the two differ only by the weighting of
 //!   the two parts, and means make a feature's value independent of its size.
+//! - **Along-track features** (ours, not the paper's; Viola and Jones's vertical two- and
+//!   three-rectangle features): an `Edge`, the upper half's mean less the lower half's, and a
+//!   `Band`, the mean of two flanks above and below less the mean of the band between them
+//!   (positive for a dark band: a shadow that ends along the track). The paper's features all
+//!   run along range, so a window of seabed whose echo falls off with range, or the band of
+//!   first returns beside the nadir, looks to them like an object; an object's echo and
+//!   shadow end along the track and those bands do not. Measured in `docs/pipelines/sss-cascade.md`.
 //! - **Boundary-to-centroid distance** (after the paper's [24]): the window is thresholded
 //!   into bright (above mean + 1 σ) and dark (below mean − 0.5 σ) pixels; for the largest
 //!   4-connected component of each, the distances from its boundary pixels to its centroid,
@@ -52,14 +59,91 @@ pub enum Feature {
         dark_w: u8,
         h: u8,
     },
+    /// Rows `[y, y + h/2)` less rows `[y + h/2, y + h)`, columns `[x, x + w)`.
+    Edge {
+        x: u8,
+        y: u8,
+        w: u8,
+        h: u8,
+    },
+    /// Flanks `[y, y + flank)` and `[y + flank + band, y + 2 flank + band)` less the band
+    /// between them, columns `[x, x + w)`.
+    Band {
+        x: u8,
+        y: u8,
+        w: u8,
+        flank: u8,
+        band: u8,
+    },
     Centroid {
         region: Region,
         stat: Statistic,
     },
 }
 
+impl Feature {
+    /// Whether the feature lies inside a `w × h` window and has no empty part.
+    pub fn fits(&self, w: usize, h: usize) -> bool {
+        let (x, y, fw, fh, parts_ok) = match *self {
+            Feature::TwoRegion {
+                x,
+                y,
+                bright_w,
+                dark_w,
+                h,
+            } => (
+                x,
+                y,
+                bright_w as usize + dark_w as usize,
+                h as usize,
+                bright_w > 0 && dark_w > 0 && h > 0,
+            ),
+            Feature::Edge { x, y, w, h } => (x, y, w as usize, h as usize, w > 0 && h >= 2),
+            Feature::Band {
+                x,
+                y,
+                w,
+                flank,
+                band,
+            } => (
+                x,
+                y,
+                w as usize,
+                2 * flank as usize + band as usize,
+                w > 0 && flank > 0 && band > 0,
+            ),
+            Feature::Centroid { .. } => return true,
+        };
+        parts_ok && x as usize + fw <= w && y as usize + fh <= h
+    }
+}
+
+/// Which features training may choose from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeatureSet {
+    /// The paper's: two-region features along range and the centroid distances.
+    Paper,
+    /// The paper's and the along-track `Edge` and `Band` features.
+    #[default]
+    AlongTrack,
+}
+
+/// The features of `set` for a `w × h` window.
+pub fn pool_of(set: FeatureSet, w: usize, h: usize) -> Vec<Feature> {
+    let all = pool(w, h);
+    match set {
+        FeatureSet::AlongTrack => all,
+        FeatureSet::Paper => all
+            .into_iter()
+            .filter(|f| !matches!(f, Feature::Edge { .. } | Feature::Band { .. }))
+            .collect(),
+    }
+}
+
 /// Every feature of a `w × h` window: the two-region features at every position and size
-/// (heights and rows in steps of 2 pixels) and the four centroid-distance features.
+/// (heights and rows in steps of 2 pixels), the along-track features (widths and columns in
+/// steps of 2 pixels, flanks of 1-4 rows) and the four centroid-distance features.
 pub fn pool(w: usize, h: usize) -> Vec<Feature> {
     let mut out = Vec::new();
     for total in 3..=w {
@@ -81,6 +165,33 @@ pub fn pool(w: usize, h: usize) -> Vec<Feature> {
                             bright_w: b as u8,
                             dark_w: d as u8,
                             h: fh as u8,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    for fw in (2..=w).step_by(2) {
+        for x in (0..=w - fw).step_by(2) {
+            for fh in (2..=h).step_by(2) {
+                for y in 0..=h - fh {
+                    out.push(Feature::Edge {
+                        x: x as u8,
+                        y: y as u8,
+                        w: fw as u8,
+                        h: fh as u8,
+                    });
+                }
+            }
+            for flank in 1..=4usize {
+                for band in (2..=h.saturating_sub(2 * flank)).step_by(2) {
+                    for y in 0..=h - 2 * flank - band {
+                        out.push(Feature::Band {
+                            x: x as u8,
+                            y: y as u8,
+                            w: fw as u8,
+                            flank: flank as u8,
+                            band: band as u8,
                         });
                     }
                 }
@@ -159,6 +270,32 @@ impl<'a> Window<'a> {
                 let bright = self.ii.rect(x, y, b, h) / (b * h) as f64;
                 let dark = self.ii.rect(x + b, y, d, h) / (d * h) as f64;
                 ((bright - dark) * self.inv_sigma) as f32
+            }
+            Feature::Edge { x, y, w, h } => {
+                let (x, y, w, half) = (x as usize, y as usize, w as usize, h as usize / 2);
+                let n = (w * half) as f64;
+                let top = self.rect(x, y, w, half) / n;
+                let bottom = self.rect(x, y + half, w, half) / n;
+                ((top - bottom) * self.inv_sigma) as f32
+            }
+            Feature::Band {
+                x,
+                y,
+                w,
+                flank,
+                band,
+            } => {
+                let (x, y, w, f, b) = (
+                    x as usize,
+                    y as usize,
+                    w as usize,
+                    flank as usize,
+                    band as usize,
+                );
+                let flanks =
+                    (self.rect(x, y, w, f) + self.rect(x, y + f + b, w, f)) / (2 * w * f) as f64;
+                let centre = self.rect(x, y + f, w, b) / (w * b) as f64;
+                ((flanks - centre) * self.inv_sigma) as f32
             }
             Feature::Centroid { region, stat } => {
                 let s = self.shape.get_or_init(|| self.shape_features());
@@ -343,8 +480,53 @@ mod tests {
     }
 
     #[test]
+    fn along_track_features_on_a_hand_made_window() {
+        let img = echo_and_shadow();
+        let ii = Integral::new(&img);
+        let win = Window::new(&img, &ii, 0, 0, 24, 12);
+        let (_, sigma) = win.mean_sigma();
+        // Flanks rows 0-1 and 10-11 (grey 100) around the shadow's rows 2-9 (20).
+        let band = Feature::Band {
+            x: 8,
+            y: 0,
+            w: 12,
+            flank: 2,
+            band: 8,
+        };
+        let want = (80.0 / sigma) as f32;
+        assert!(
+            (win.value(&band) - want).abs() < 1e-4,
+            "{}",
+            win.value(&band)
+        );
+        // Rows 0-1 (100) over rows 2-3 (shadow, 20) in the shadow's columns; the echo's
+        // columns 4-5 give 100 over 200.
+        let edge = Feature::Edge {
+            x: 8,
+            y: 0,
+            w: 12,
+            h: 4,
+        };
+        assert!((win.value(&edge) - want).abs() < 1e-4);
+        let echo = Feature::Edge {
+            x: 4,
+            y: 0,
+            w: 2,
+            h: 4,
+        };
+        assert!((win.value(&echo) + (100.0 / sigma) as f32).abs() < 1e-4);
+        assert!(band.fits(24, 12) && !band.fits(24, 11));
+        let paper = pool_of(FeatureSet::Paper, 24, 12);
+        assert!(paper
+            .iter()
+            .all(|f| !matches!(f, Feature::Edge { .. } | Feature::Band { .. })));
+        assert!(pool(24, 12).len() > paper.len() + 5_000);
+    }
+
+    #[test]
     fn the_pool_holds_every_proportion_inside_the_window() {
         let p = pool(24, 12);
+        assert!(p.iter().all(|f| f.fits(24, 12)));
         assert!(p.len() > 20_000, "{}", p.len());
         for f in &p {
             if let Feature::TwoRegion {

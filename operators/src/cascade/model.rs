@@ -24,7 +24,12 @@ pub struct Cascade {
     /// Base window height (along track), pixels.
     pub window_h: usize,
     pub stages: Vec<Stage>,
-    /// How it was trained (sets, seed, per-layer rates): kept for the record.
+    /// The fewest accepted windows a detection needs, when tuned (`sonarflow detect
+    /// --tune-on` sets it with the last layer's threshold); scans use it unless their
+    /// parameters give one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_hits: Option<usize>,
+    /// How it was trained (sets, seed, per-layer rates) and tuned: kept for the record.
     #[serde(default)]
     pub training: serde_json::Value,
 }
@@ -121,8 +126,9 @@ pub struct ScanParams {
     pub step_px: usize,
     /// Accepted windows overlapping by at least this IoU are one detection. Default 0.3.
     pub group_iou: f64,
-    /// Fewest accepted windows a detection needs (Viola-Jones's "minimum neighbours"). Default 2.
-    pub min_hits: usize,
+    /// Fewest accepted windows a detection needs (Viola-Jones's "minimum neighbours").
+    /// Default: the model's tuned value, or 2 for a model without one.
+    pub min_hits: Option<usize>,
 }
 
 impl Default for ScanParams {
@@ -133,7 +139,7 @@ impl Default for ScanParams {
             scale_step: 1.25,
             step_px: 2,
             group_iou: 0.3,
-            min_hits: 2,
+            min_hits: None,
         }
     }
 }
@@ -251,7 +257,12 @@ impl Cascade {
     /// Scan and group.
     pub fn detect(&self, img: &Gray, p: &ScanParams) -> (Vec<Detection>, ScanStats) {
         let (hits, stats) = self.scan(img, p);
-        (group(hits, p.group_iou, p.min_hits), stats)
+        (group(hits, p.group_iou, self.min_hits_for(p)), stats)
+    }
+
+    /// The fewest windows a detection needs under `p`: its own, the model's, or 2.
+    pub fn min_hits_for(&self, p: &ScanParams) -> usize {
+        p.min_hits.or(self.min_hits).unwrap_or(2)
     }
 
     /// The cascade without its last `drop` layers.
@@ -263,24 +274,19 @@ impl Cascade {
     }
 }
 
-/// Groups windows that overlap by `iou` or more (transitively), keeps groups of at least
-/// `min_hits`, and reports each as the mean of its boxes with its best score, best first.
+/// Groups accepted windows greedily, best score first: the best window not yet grouped
+/// takes every ungrouped window overlapping it by `iou` or more. Groups of at least
+/// `min_hits` are kept, each reported as the mean of its boxes with its best score, best
+/// first. Not transitive (as OpenCV's `groupRectangles` is): on a busy image chains of
+/// overlapping windows would otherwise join objects and background into one huge box.
 pub fn group(hits: Vec<Detection>, iou: f64, min_hits: usize) -> Vec<Detection> {
     let n = hits.len();
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn root(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
-        }
-        i
-    }
     // Windows overlapping by IoU ≥ `iou` differ in width by less than a factor 1/iou, and
     // their centres lie less than the larger's size apart. Hashed by size class (factor 1.25)
     // and by centre in cells of their class's size, each window looks in the neighbouring
-    // cells of every class within reach: the smaller of a pair always finds the larger.
+    // cells of every class within reach: the smaller of a pair always finds the larger, and
+    // the larger looks in the smaller's cells of its own size, which hold its neighbours.
     let class = |r: &Rect| (r.w.max(1e-9).ln() / 1.25f64.ln()).floor() as i64;
-    let mut cells: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = Default::default();
     let cell_of = |r: &Rect, c: i64| {
         let size_w = 1.25f64.powi(c as i32);
         let size_h = size_w * r.h / r.w.max(1e-9);
@@ -290,58 +296,59 @@ pub fn group(hits: Vec<Detection>, iou: f64, min_hits: usize) -> Vec<Detection> 
             (cy / size_h.max(1e-9)).floor() as i64,
         )
     };
+    let mut cells: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = Default::default();
     for (i, d) in hits.iter().enumerate() {
         let c = class(&d.rect);
         let (x, y) = cell_of(&d.rect, c);
         cells.entry((c, x, y)).or_default().push(i);
     }
     let reach = ((1.0 / iou.max(0.05)).ln() / 1.25f64.ln()).ceil() as i64;
-    for (i, d) in hits.iter().enumerate() {
-        let c = class(&d.rect);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| hits[b].score.total_cmp(&hits[a].score).then(a.cmp(&b)));
+    let mut taken = vec![false; n];
+    let mut out = Vec::new();
+    for &i in &order {
+        if taken[i] {
+            continue;
+        }
+        taken[i] = true;
+        let seed = hits[i].rect;
+        let mut members = vec![i];
+        let c = class(&seed);
         for c2 in c - reach..=c + reach {
-            let (x, y) = cell_of(&d.rect, c2);
-            for dx in -1..=1 {
-                for dy in -1..=1 {
+            // Cells of class c2 are sized for c2: look far enough to cover the seed's reach.
+            let span = (1.25f64.powi((c - c2).max(0) as i32)).ceil() as i64 + 1;
+            let (x, y) = cell_of(&seed, c2);
+            for dx in -span..=span {
+                for dy in -span..=span {
                     let Some(list) = cells.get(&(c2, x + dx, y + dy)) else {
                         continue;
                     };
                     for &j in list {
-                        if j != i && d.rect.iou(&hits[j].rect) >= iou {
-                            let (a, b) = (root(&mut parent, i), root(&mut parent, j));
-                            parent[a.max(b)] = a.min(b);
+                        if !taken[j] && seed.iou(&hits[j].rect) >= iou {
+                            taken[j] = true;
+                            members.push(j);
                         }
                     }
                 }
             }
         }
+        if members.len() < min_hits.max(1) {
+            continue;
+        }
+        let k = members.len() as f64;
+        let mean = |f: fn(&Rect) -> f64| members.iter().map(|&m| f(&hits[m].rect)).sum::<f64>() / k;
+        out.push(Detection {
+            rect: Rect {
+                x: mean(|r| r.x),
+                y: mean(|r| r.y),
+                w: mean(|r| r.w),
+                h: mean(|r| r.h),
+            },
+            score: hits[i].score,
+            hits: members.len(),
+        });
     }
-    let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
-    for i in 0..n {
-        let r = root(&mut parent, i);
-        groups.entry(r).or_default().push(i);
-    }
-    let mut out: Vec<Detection> = groups
-        .into_values()
-        .filter(|g| g.len() >= min_hits.max(1))
-        .map(|g| {
-            let k = g.len() as f64;
-            let mean = |f: fn(&Rect) -> f64| g.iter().map(|&i| f(&hits[i].rect)).sum::<f64>() / k;
-            Detection {
-                rect: Rect {
-                    x: mean(|r| r.x),
-                    y: mean(|r| r.y),
-                    w: mean(|r| r.w),
-                    h: mean(|r| r.h),
-                },
-                score: g
-                    .iter()
-                    .map(|&i| hits[i].score)
-                    .fold(f64::NEG_INFINITY, f64::max),
-                hits: g.len(),
-            }
-        })
-        .collect();
-    out.sort_by(|a, b| b.score.total_cmp(&a.score));
     out
 }
 
@@ -371,6 +378,40 @@ mod tests {
         assert_eq!(g[0].score, 3.0);
         assert!((g[0].rect.x - 1.0).abs() < 1e-12);
         assert_eq!(group(vec![d(50.0, 5.0)], 0.3, 1).len(), 1);
+        // A chain of windows each overlapping the next does not become one box: the best
+        // takes its neighbours, the rest start groups of their own.
+        let chain: Vec<Detection> = (0..12)
+            .map(|k| d(k as f64 * 4.0, 12.0 - k as f64))
+            .collect();
+        let g = group(chain, 0.3, 1);
+        assert!(g.len() >= 3, "{}", g.len());
+        assert!(g.iter().all(|x| (x.rect.w - 10.0).abs() < 1e-12));
+        assert!(g.windows(2).all(|p| p[0].score >= p[1].score));
+    }
+
+    #[test]
+    fn grouping_finds_neighbours_across_sizes() {
+        // Windows of widths 10 to 30 around the same centre, IoU ≥ 0.33 with the 10 px one
+        // only at the smaller sizes; the same set shuffled gives the same groups.
+        let sq = |w: f64, s: f64| Detection {
+            rect: Rect {
+                x: 100.0 - w / 2.0,
+                y: 100.0 - w / 2.0,
+                w,
+                h: w,
+            },
+            score: s,
+            hits: 1,
+        };
+        let hits: Vec<Detection> = [10.0, 11.0, 12.5, 14.0, 16.0, 30.0]
+            .iter()
+            .enumerate()
+            .map(|(k, &w)| sq(w, 6.0 - k as f64))
+            .collect();
+        let g = group(hits, 0.3, 1);
+        // IoU with the 10 px seed is (10/w)^2: ≥ 0.3 up to w = 18.
+        assert_eq!(g[0].hits, 5);
+        assert_eq!(g.len(), 2);
     }
 
     #[test]

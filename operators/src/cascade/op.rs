@@ -60,7 +60,7 @@ const LANDMARKS: Out<LandmarkList> = Out::new(
 );
 
 pub struct CascadeOp {
-    model: Cascade,
+    model: std::sync::Arc<Cascade>,
     c: Config,
     buf: Vec<SidescanPing>,
     /// Whether a tile has been scanned (later tiles claim from their first quarter on).
@@ -68,6 +68,8 @@ pub struct CascadeOp {
     next_id: u64,
     windows: u64,
     unplaced: u64,
+    /// Detections whose echo lay in the water column, dropped.
+    in_water: u64,
     tiles: u64,
 }
 
@@ -99,13 +101,14 @@ impl Operator for CascadeOp {
         let path = ctx.resolve_path(&c.model);
         let model = read_model(&path).map_err(|e| ConfigError::key("model", e))?;
         Ok(NodeImpl::Process(Box::new(CascadeOp {
-            model,
+            model: std::sync::Arc::new(model),
             c,
             buf: Vec::new(),
             scanned: false,
             next_id: 0,
             windows: 0,
             unplaced: 0,
+            in_water: 0,
             tiles: 0,
         })))
     }
@@ -135,28 +138,14 @@ pub fn read_model(path: &std::path::Path) -> Result<Cascade, String> {
     }
     for (k, s) in c.stages.iter().enumerate() {
         for st in &s.stumps {
-            if let super::features::Feature::TwoRegion {
-                x,
-                y,
-                bright_w,
-                dark_w,
-                h,
-            } = st.feature
-            {
-                let fits = x as usize + bright_w as usize + dark_w as usize <= c.window_w
-                    && y as usize + h as usize <= c.window_h
-                    && bright_w > 0
-                    && dark_w > 0
-                    && h > 0;
-                if !fits {
-                    return Err(format!(
-                        "`{}`: layer {} has a feature outside the {} x {} window",
-                        path.display(),
-                        k + 1,
-                        c.window_w,
-                        c.window_h
-                    ));
-                }
+            if !st.feature.fits(c.window_w, c.window_h) {
+                return Err(format!(
+                    "`{}`: layer {} has a feature outside the {} x {} window",
+                    path.display(),
+                    k + 1,
+                    c.window_w,
+                    c.window_h
+                ));
             }
         }
     }
@@ -235,18 +224,32 @@ fn auto_step(pings: &[SidescanPing]) -> usize {
     ((d[d.len() / 2] / bin).round() as usize).clamp(1, 64)
 }
 
+/// Where a detection ends up.
+enum Placed {
+    At(Landmark),
+    NoNavigation,
+    WaterColumn,
+}
+
 impl CascadeOp {
     /// Scans the buffered tile; keeps the detections whose centre row is in `rows`.
-    fn scan(&mut self, rows: std::ops::Range<usize>) -> Vec<Landmark> {
+    async fn scan(&mut self, rows: std::ops::Range<usize>) -> Result<Vec<Landmark>, OpError> {
         let step = match self.c.range_step {
             0 => auto_step(&self.buf),
             s => s,
         };
-        let sides = [false, true].map(|starboard| side_image(&self.buf, starboard, step));
-        let (a, b) = rayon::join(
-            || self.model.detect(&sides[0], &self.c.scan),
-            || self.model.detect(&sides[1], &self.c.scan),
-        );
+        let [port, starboard] = [false, true].map(|sb| side_image(&self.buf, sb, step));
+        let (model, scan) = (std::sync::Arc::clone(&self.model), self.c.scan);
+        // A tile takes a second or more on 2 cores: off the runtime's threads, both sides at
+        // once on rayon's.
+        let (a, b) = tokio::task::spawn_blocking(move || {
+            rayon::join(
+                || model.detect(&port, &scan),
+                || model.detect(&starboard, &scan),
+            )
+        })
+        .await
+        .map_err(|e| OpError::new(format!("the scan of a tile failed: {e}")))?;
         self.windows += a.1.windows + b.1.windows;
         self.tiles += 1;
         let mut out = Vec::new();
@@ -257,27 +260,33 @@ impl CascadeOp {
                     continue;
                 }
                 match self.place(&d, row.min(self.buf.len() - 1), starboard, step) {
-                    Some(l) => out.push(l),
-                    None => self.unplaced += 1,
+                    Placed::At(l) => out.push(l),
+                    Placed::NoNavigation => self.unplaced += 1,
+                    Placed::WaterColumn => self.in_water += 1,
                 }
             }
         }
-        out
+        Ok(out)
     }
 
-    fn place(
-        &mut self,
-        d: &Detection,
-        row: usize,
-        starboard: bool,
-        step: usize,
-    ) -> Option<Landmark> {
+    fn place(&mut self, d: &Detection, row: usize, starboard: bool, step: usize) -> Placed {
         let ping = &self.buf[row];
-        let nav = ping.nav.as_ref()?;
-        let heading = nav.heading_deg?;
+        let Some((nav, heading)) = ping
+            .nav
+            .as_ref()
+            .and_then(|n| n.heading_deg.map(|h| (n, h)))
+        else {
+            return Placed::NoNavigation;
+        };
         let alt = nav.altitude_m.unwrap_or(0.0).max(0.0);
+        let slant = |px: f64| (px * step as f64 + 0.5) * ping.bin_size_m;
+        // The echo nearer than the seabed's first return is in the water column: the
+        // transmit pulse or the surface, not an object on the seabed.
+        if slant(d.rect.x + 0.1 * d.rect.w) < alt {
+            return Placed::WaterColumn;
+        }
         let ground = |px: f64| {
-            let r = (px * step as f64 + 0.5) * ping.bin_size_m;
+            let r = slant(px);
             (r * r - alt * alt).max(0.0).sqrt()
         };
         let g_echo = ground(d.rect.x + 0.1 * d.rect.w);
@@ -293,7 +302,7 @@ impl CascadeOp {
             0.0
         };
         self.next_id += 1;
-        Some(Landmark {
+        Placed::At(Landmark {
             id: self.next_id,
             north_m: nav.north_m + dn,
             east_m: nav.east_m + de,
@@ -319,17 +328,22 @@ impl CascadeOp {
         }
     }
 
-    async fn emit(&mut self, rows: std::ops::Range<usize>, out: &mut Outputs) {
-        let landmarks = self.scan(rows.clone());
+    async fn emit(
+        &mut self,
+        rows: std::ops::Range<usize>,
+        out: &mut Outputs,
+    ) -> Result<(), OpError> {
+        let landmarks = self.scan(rows.clone()).await?;
         let Some(last) = self
             .buf
             .get(rows.end.saturating_sub(1).min(self.buf.len() - 1))
         else {
-            return;
+            return Ok(());
         };
         let time = last.time;
         out.send(&LANDMARKS, time, LandmarkList { time, landmarks })
             .await;
+        Ok(())
     }
 }
 
@@ -341,7 +355,7 @@ impl Process for CascadeOp {
         let t = self.c.tile_pings;
         if self.buf.len() >= t {
             let from = if self.scanned { t / 4 } else { 0 };
-            self.emit(from..3 * t / 4, out).await;
+            self.emit(from..3 * t / 4, out).await?;
             self.scanned = true;
             self.buf.drain(..t / 2);
         }
@@ -352,13 +366,14 @@ impl Process for CascadeOp {
         let t = self.c.tile_pings;
         let from = if self.scanned { t / 4 } else { 0 };
         if self.buf.len() > from && self.buf.len() >= self.model.window_h {
-            self.emit(from..self.buf.len(), out).await;
+            self.emit(from..self.buf.len(), out).await?;
         }
         tracing::info!(
-            "{} tiles, {} windows scanned; {} detections on pings without navigation not placed",
+            "{} tiles, {} windows scanned; {} detections on pings without navigation not placed, {} with their echo in the water column (nearer than the altitude) dropped",
             self.tiles,
             self.windows,
-            self.unplaced
+            self.unplaced,
+            self.in_water
         );
         Ok(())
     }
@@ -373,13 +388,14 @@ mod tests {
 
     fn op() -> CascadeOp {
         CascadeOp {
-            model: Cascade {
+            model: Arc::new(Cascade {
                 format: super::super::model::FORMAT.into(),
                 window_w: 24,
                 window_h: 14,
                 stages: vec![],
+                min_hits: None,
                 training: serde_json::Value::Null,
-            },
+            }),
             c: Config {
                 model: String::new(),
                 tile_pings: 64,
@@ -392,6 +408,7 @@ mod tests {
             next_id: 0,
             windows: 0,
             unplaced: 0,
+            in_water: 0,
             tiles: 0,
         }
     }
@@ -442,7 +459,9 @@ mod tests {
             score: 1.5,
             hits: 3,
         };
-        let l = o.place(&d, 24, true, 4).expect("placed");
+        let Placed::At(l) = o.place(&d, 24, true, 4) else {
+            panic!("not placed")
+        };
         // Echo at pixel 41: slant (41 · 4 + 0.5) · 0.05 = 8.225 m, ground √(8.225² − 5²).
         let g = (8.225f64.powi(2) - 25.0).sqrt();
         // Heading east: starboard is south.
@@ -450,10 +469,18 @@ mod tests {
         assert!((l.east_m - 0.2 * 24.0).abs() < 1e-9, "{}", l.east_m);
         assert_eq!(l.score, Some(1.5));
         assert!(l.height_m > 0.0 && l.height_m < 5.0, "{}", l.height_m);
-        let p = o.place(&d, 24, false, 4).unwrap();
+        let Placed::At(p) = o.place(&d, 24, false, 4) else {
+            panic!("not placed")
+        };
         assert!((p.north_m - g).abs() < 1e-9, "port is north");
+        // An echo at pixel 20 (slant 4.0 m) is nearer than the 5 m altitude.
+        let near = Detection {
+            rect: super::super::model::Rect { x: 20.0, ..d.rect },
+            ..d.clone()
+        };
+        assert!(matches!(o.place(&near, 24, true, 4), Placed::WaterColumn));
         o.buf[24].nav = None;
-        assert!(o.place(&d, 24, true, 4).is_none());
+        assert!(matches!(o.place(&d, 24, true, 4), Placed::NoNavigation));
     }
 
     #[test]

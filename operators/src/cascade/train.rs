@@ -19,7 +19,7 @@
 //! the image or box, and results are gathered in image order, whatever the thread count.
 
 use super::boost::{threshold_for, Booster, Matrix, Stage, Stump};
-use super::features::{pool, Feature, Window};
+use super::features::{pool_of, Feature, FeatureSet, Window};
 use super::image::{Gray, Integral};
 use super::model::{level, scales, Cascade, Rect, ScanParams, FORMAT};
 use crate::formats::labelled::Tile;
@@ -50,6 +50,8 @@ pub enum ThresholdOn {
 pub struct TrainParams {
     pub window_w: usize,
     pub window_h: usize,
+    /// The features layers choose from.
+    pub features_set: FeatureSet,
     pub detection: Vec<f64>,
     pub false_positive: Vec<f64>,
     pub features: Vec<usize>,
@@ -74,6 +76,7 @@ impl Default for TrainParams {
         TrainParams {
             window_w: 24,
             window_h: 14,
+            features_set: FeatureSet::default(),
             detection: DETECTION.to_vec(),
             false_positive: FALSE_POSITIVE.to_vec(),
             features: FEATURES.to_vec(),
@@ -254,7 +257,9 @@ pub fn mine(
 pub fn split(tiles: Vec<Tile>, fraction: f64, seed: u64) -> (Vec<Tile>, Vec<Tile>) {
     let (mut train, mut val) = (Vec::new(), Vec::new());
     for t in tiles {
-        let h = crate::rng::Rng::derive(seed, fnv(t.path.to_string_lossy().as_bytes())).uniform();
+        // By file name, so that the split does not depend on how the folder was named.
+        let name = t.path.file_name().unwrap_or(t.path.as_os_str());
+        let h = crate::rng::Rng::derive(seed, fnv(name.to_string_lossy().as_bytes())).uniform();
         if h < fraction {
             val.push(t);
         } else {
@@ -287,12 +292,13 @@ pub fn train(
         val_tiles.len(),
         val_pos.len()
     ));
-    let features = pool(p.window_w, p.window_h);
+    let features = pool_of(p.features_set, p.window_w, p.window_h);
     let mut cascade = Cascade {
         format: FORMAT.to_string(),
         window_w: p.window_w,
         window_h: p.window_h,
         stages: Vec::new(),
+        min_hits: None,
         training: serde_json::Value::Null,
     };
     let mut logs = Vec::new();

@@ -65,7 +65,7 @@ fn geojson(landmarks: &[Merged]) -> serde_json::Value {
                     })
                 })
                 .collect();
-            serde_json::json!({
+            let mut f = serde_json::json!({
                 "type": "Feature",
                 "geometry": {"type": "Point", "coordinates": [l.lon_deg, l.lat_deg]},
                 "properties": {
@@ -75,7 +75,12 @@ fn geojson(landmarks: &[Merged]) -> serde_json::Value {
                     "north_m": l.north_m, "east_m": l.east_m, "time_utc": m.time,
                     "sightings": sightings,
                 }
-            })
+            });
+            // A detector's confidence (the cascade's margin), where it gives one.
+            if let Some(score) = l.score {
+                f["properties"]["score"] = serde_json::json!(score);
+            }
+            f
         })
         .collect();
     serde_json::json!({"type": "FeatureCollection", "features": features})
