@@ -421,3 +421,45 @@ fn a_flipped_bit_in_a_chunk_stops_the_replay_at_that_chunk() {
         "{err}"
     );
 }
+
+/// Recording the pier graph (a time-ordered merge of 14 edges, one path held back a
+/// revolution, its neighbours spilling) from four processes at once on two cores: the load
+/// makes the producers clear and the recorder set the spill flag in every order. A wake-up
+/// lost between them left a producer asleep with spilling allowed (most such runs hung).
+#[test]
+fn recording_the_pier_graph_from_four_processes_at_once_finishes() {
+    let dir = tmp("parallel");
+    std::fs::create_dir_all(&dir).unwrap();
+    for round in 0..3 {
+        let mut children: Vec<_> = (0..4)
+            .map(|k| {
+                Command::new(bin())
+                    .args(["run", "--quiet", "graphs/msis_pier_dr.toml", "--record"])
+                    .arg(dir.join(format!("{k}.mcap")))
+                    .arg("--set")
+                    .arg(format!(
+                        "vars.out=\"{}\"",
+                        dir.join(k.to_string()).display()
+                    ))
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::null())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        let t0 = std::time::Instant::now();
+        while children.iter_mut().any(|c| c.try_wait().unwrap().is_none()) {
+            if t0.elapsed() > std::time::Duration::from_secs(120) {
+                for c in &mut children {
+                    let _ = c.kill();
+                }
+                panic!("round {round}: a recording did not finish in 120 s (alone: 1 s)");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        for (k, c) in children.iter_mut().enumerate() {
+            let status = c.wait().unwrap();
+            assert!(status.success(), "round {round}, run {k}: {status}");
+        }
+    }
+}

@@ -382,15 +382,25 @@ impl EdgeReceiver {
         self.shared.watermark.load(Acquire)
     }
 
-    /// Lets the producer spill past a full queue while this consumer's merge waits on another
-    /// input (`true`), or ends that (`false`).
+    /// Lets the producers of every input of this consumer spill past a full queue while its
+    /// merge waits on another input (`true`), or ends that (`false`). The flag is shared by
+    /// the consumer's inputs: set it once, then [`EdgeReceiver::wake_producer`] each input.
+    /// (Set once per input instead, a producer that cleared it between two of those stores,
+    /// and a producer that saw it cleared and went to wait, left it set with that producer
+    /// asleep: the consumer then saw spilling allowed and woke no one, a deadlock under load.)
     pub fn allow_spill(&self, allow: bool) {
-        // The flag is the consumer's, shared by its inputs: set once, each producer woken.
-        self.shared.may_spill.store(allow, Release);
-        if allow {
-            // A producer already waiting for room may now spill.
-            self.shared.space.notify_one();
-        }
+        self.shared.may_spill.store(allow, SeqCst);
+    }
+
+    /// Wakes this edge's producer if it waits for room (it may spill now). A wake it does not
+    /// need is a retry, no more.
+    pub fn wake_producer(&self) {
+        self.shared.space.notify_one();
+    }
+
+    /// Whether this edge's producer has said it waits for room.
+    pub fn producer_waits(&self) -> bool {
+        self.shared.producer_waiting.load(SeqCst)
     }
 
     /// Whether the consumer's producers may spill now (a producer may have ended it).

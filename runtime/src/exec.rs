@@ -214,24 +214,37 @@ impl Inputs {
     fn start_spilling(&mut self) {
         // Still spilling unless a producer ended it (a message into an empty queue).
         let still = self.spilling && self.queues.first().is_some_and(|q| q.rx.spill_allowed());
-        if self.merge != Merge::Time || still {
+        if self.merge != Merge::Time {
+            return;
+        }
+        if still {
+            // A producer that saw the flag cleared for a moment may have gone to wait.
+            for q in self.queues.iter().filter(|q| q.rx.producer_waits()) {
+                q.rx.wake_producer();
+            }
             return;
         }
         // Every queue may spill: one that is empty now may fill while the merge waits, and
         // its producer must not wait either (the inputs waited on are empty, so they do not).
+        let Some(first) = self.queues.first() else {
+            return;
+        };
         if !self.queues.iter().any(|q| q.head.is_some()) {
             return;
         }
+        // The flag is shared by the inputs: set once, then every producer woken, so that
+        // whichever comes last (this store or a producer's clearing) is seen by all.
+        first.rx.allow_spill(true);
         for q in &self.queues {
-            q.rx.allow_spill(true);
+            q.rx.wake_producer();
         }
         self.spilling = true;
     }
 
     fn stop_spilling(&mut self) {
         if self.spilling {
-            for q in &self.queues {
-                q.rx.allow_spill(false);
+            if let Some(first) = self.queues.first() {
+                first.rx.allow_spill(false);
             }
             self.spilling = false;
         }
