@@ -343,8 +343,11 @@ fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
         .unwrap();
     let csv = out.join("landmarks.csv");
     let t0 = std::time::Instant::now();
-    // Two landmark rows (and the header) are enough; the survey has about 24 landmarks.
-    while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < 3 {
+    // Two landmark rows (and the header) and the first map's image are enough; the survey
+    // has about 24 landmarks and 50 maps.
+    let first_map = out.join("map_000.png");
+    while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < 3 || !first_map.exists()
+    {
         assert!(
             t0.elapsed().as_secs() < 120,
             "no landmark rows in {}",
@@ -370,7 +373,7 @@ fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
     assert_eq!(v["type"], "FeatureCollection");
     assert!(v["features"].as_array().is_some());
     // The first batch's map image was written when its map came, not at the end.
-    let first = image::open(out.join("map_000.png")).expect("map_000.png written part way");
+    let first = image::open(&first_map).expect("map_000.png written part way");
     assert!(first.width() > 100 && first.height() > 100);
 }
 

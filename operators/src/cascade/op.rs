@@ -341,8 +341,16 @@ impl CascadeOp {
             return Ok(());
         };
         let time = last.time;
-        out.send(&LANDMARKS, time, LandmarkList { time, landmarks })
-            .await;
+        out.send(
+            &LANDMARKS,
+            time,
+            LandmarkList {
+                time,
+                landmarks,
+                stages: None,
+            },
+        )
+        .await;
         Ok(())
     }
 }

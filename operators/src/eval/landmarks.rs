@@ -6,7 +6,7 @@
 //! precision TP/(TP+FP), recall TP/P, the confusion matrix of classes normalised per true class
 //! (columns sum to 1, as Table V), and position and height errors of the matches.
 
-use crate::msg::{Landmark, LandmarkClass, LandmarkList};
+use crate::msg::{Landmark, LandmarkClass, LandmarkList, StageCounts};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -65,6 +65,10 @@ pub struct LandmarkEvaluation {
     /// overlapping maps three positives. Present when the `maps` input is connected.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub per_map: Option<PerMap>,
+    /// The detector's candidates stage by stage, summed over the batches that carried them
+    /// (`sss.landmarks` does): where the objects it missed were lost.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stages: Option<StageCounts>,
 }
 
 /// Detection counted map by map: P is the true landmarks whose centre the map observed, TP the
@@ -278,6 +282,7 @@ pub fn evaluate(
             .map(|(t, _)| (t.north_m, t.east_m, format!("{:?}", t.class).to_lowercase()))
             .collect(),
         per_map: None,
+        stages: None,
     }
 }
 
@@ -304,6 +309,15 @@ impl LandmarkEvaluation {
                 s,
                 "  counted per map as the paper does ({} maps): P {}   TP {}   FP {}   precision {:.3}   recall {:.3}",
                 m.maps, m.positives, m.true_positives, m.false_positives, m.precision, m.recall
+            );
+        }
+        if let Some(n) = &self.stages {
+            let _ = writeln!(
+                s,
+                "  detector stages (every batch): {} components below t_i,h: {} too small, {} too large, {} too sparse, {} without a t_i,l core, {} touching unobserved cells, {} too bright, {} without a class vote, {} too low, {} landmarks ({} components below t_i,l, {} of them kept)",
+                n.high_components, n.too_small, n.too_large, n.too_sparse, n.no_low_core,
+                n.touches_unobserved, n.too_bright, n.no_class_vote, n.too_low, n.landmarks,
+                n.low_components, n.low_kept
             );
         }
         let _ = writeln!(s, "  confusion (columns: true elevated, true lowered)");
@@ -341,6 +355,7 @@ pub struct EvalLandmarks {
     maps: Vec<(sonarflow_runtime::Timestamp, Vec<usize>)>,
     /// Maps that arrived before the truth, so their share could not be taken.
     maps_before_truth: usize,
+    stages: Option<StageCounts>,
 }
 
 const TRUTH: In<LandmarkList> = In::new("truth", "ground-truth landmarks");
@@ -372,6 +387,7 @@ impl Operator for EvalLandmarks {
             batches: Vec::new(),
             maps: Vec::new(),
             maps_before_truth: 0,
+            stages: None,
         })))
     }
 }
@@ -397,6 +413,9 @@ impl Process for EvalLandmarks {
             }
         } else {
             let list = msg.get(&DETECTIONS)?;
+            if let Some(n) = &list.stages {
+                self.stages.get_or_insert_with(StageCounts::default).add(n);
+            }
             self.detections.extend(list.landmarks.iter().cloned());
             self.batches.push((list.time, list.landmarks.clone()));
         }
@@ -420,6 +439,7 @@ impl Process for EvalLandmarks {
                 .collect();
             e.per_map = Some(per_map(&self.truth, &shares, self.cfg.gate_m));
         }
+        e.stages = self.stages;
         if self.maps_before_truth > 0 {
             tracing::warn!(
                 "{}: {} maps arrived before the ground truth and are not in the per-map count",

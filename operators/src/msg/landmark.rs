@@ -39,6 +39,90 @@ pub struct Landmark {
 pub struct LandmarkList {
     pub time: Timestamp,
     pub landmarks: Vec<Landmark>,
+    /// What became of the detector's candidates in the map these came from (`sss.landmarks`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stages: Option<StageCounts>,
+}
+
+/// The shadow detector's candidates in one map (or summed over maps), stage by stage: every
+/// candidate (a component of the `t_i,h` mask, or a darker part of a split one) is either
+/// split or ends in exactly one of the counts from `too_small` to `landmarks`, in the order
+/// the detector tests them: `split` + those = `high_components` + `parts`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub struct StageCounts {
+    /// Components of the `t_i,l` mask, and those of them passing the geometric filter.
+    pub low_components: u64,
+    pub low_kept: u64,
+    /// Components of the `t_i,h` mask.
+    pub high_components: u64,
+    /// Candidates too large for `t_A,h` searched for darker parts, and the parts found.
+    pub split: u64,
+    pub parts: u64,
+    /// Area below `t_A,l`.
+    pub too_small: u64,
+    /// Area above `t_A,h` (and not split further).
+    pub too_large: u64,
+    /// Bounding-box fill ratio below `t_ρbb`.
+    pub too_sparse: u64,
+    /// Sharing no cell with a kept `t_i,l` component.
+    pub no_low_core: u64,
+    /// Touching an unobserved cell (the map's edge, a gap, the blind zone).
+    pub touches_unobserved: u64,
+    /// Darkest tenth not below `max_shadow_intensity`.
+    pub too_bright: u64,
+    /// No swath's profile long enough for the class fit.
+    pub no_class_vote: u64,
+    /// Height below `t_h`.
+    pub too_low: u64,
+    pub landmarks: u64,
+}
+
+impl StageCounts {
+    /// Adds another map's counts (saturating: the counts may come from a peer).
+    pub fn add(&mut self, o: &StageCounts) {
+        for (a, b) in self.fields_mut().into_iter().zip(o.fields()) {
+            *a = a.saturating_add(b.1);
+        }
+    }
+
+    /// The counts with their names, in the detector's order.
+    pub fn fields(&self) -> [(&'static str, u64); 14] {
+        [
+            ("low_components", self.low_components),
+            ("low_kept", self.low_kept),
+            ("high_components", self.high_components),
+            ("split", self.split),
+            ("parts", self.parts),
+            ("too_small", self.too_small),
+            ("too_large", self.too_large),
+            ("too_sparse", self.too_sparse),
+            ("no_low_core", self.no_low_core),
+            ("touches_unobserved", self.touches_unobserved),
+            ("too_bright", self.too_bright),
+            ("no_class_vote", self.no_class_vote),
+            ("too_low", self.too_low),
+            ("landmarks", self.landmarks),
+        ]
+    }
+
+    fn fields_mut(&mut self) -> [&mut u64; 14] {
+        [
+            &mut self.low_components,
+            &mut self.low_kept,
+            &mut self.high_components,
+            &mut self.split,
+            &mut self.parts,
+            &mut self.too_small,
+            &mut self.too_large,
+            &mut self.too_sparse,
+            &mut self.no_low_core,
+            &mut self.touches_unobserved,
+            &mut self.too_bright,
+            &mut self.no_class_vote,
+            &mut self.too_low,
+            &mut self.landmarks,
+        ]
+    }
 }
 
 impl Message for LandmarkList {

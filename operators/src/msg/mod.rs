@@ -17,7 +17,7 @@ pub use cloud::{
     Shape, SliceLines, Submap, SubmapLines,
 };
 pub use fls::FlsImage;
-pub use landmark::{Landmark, LandmarkClass, LandmarkList};
+pub use landmark::{Landmark, LandmarkClass, LandmarkList, StageCounts};
 pub use map::{SonarMap, SwathPose};
 pub use msis::{
     BeamTruth, MapPoint, ParticleCloud, PointMap, SonarBeam, TargetTruth, WallCandidate,

@@ -455,6 +455,7 @@ impl SideScanSim {
         LandmarkList {
             time: self.start,
             landmarks: self.truth.clone(),
+            stages: None,
         }
     }
 

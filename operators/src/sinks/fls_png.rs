@@ -136,11 +136,8 @@ impl Process for FlsPng {
             .map_err(|e| OpError::new(format!("ping {}: {e}", img.ping_number)))?;
         let grey = image::DynamicImage::ImageRgb8(fig);
         let path = self.path_for(img.ping_number);
-        if self.path.contains("{n}") {
-            super::save_png(grey, &path)?;
-        } else {
-            super::replace_whole(&path, |tmp| super::save_png(grey, tmp))?;
-        }
+        // Written whole (a temporary file renamed): the live view's reader never sees half.
+        super::save_png(grey, &path)?;
         self.written += 1;
         Ok(())
     }

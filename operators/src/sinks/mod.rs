@@ -60,11 +60,14 @@ pub fn replace_whole(
         .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
 }
 
-/// Writes an image as PNG, creating its folder.
+/// Writes an image as PNG, creating its folder, whole (see [`replace_whole`]): a run killed
+/// while it writes leaves the previous file or none, never a truncated one.
 pub fn save_png(img: image::DynamicImage, path: &Path) -> Result<(), OpError> {
     create_parent(path)?;
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
+    replace_whole(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| OpError::new(format!("cannot write `{}`: {e}", path.display())))
+    })
 }
 
 pub fn register(reg: &mut Registry) {

@@ -565,7 +565,7 @@ impl WaterfallSink {
                 image::DynamicImage::ImageRgb8(f.render(&self.waterfall, self.every)).to_luma8(),
             ),
         };
-        super::replace_whole(&self.path, |tmp| super::save_png(img, tmp))?;
+        super::save_png(img, &self.path)?;
         self.last_save = std::time::Instant::now();
         self.unsaved = false;
         Ok(())

@@ -21,6 +21,9 @@
 //!    fitted with the Gaussian derivative of eq. (9) twice, from a < 0 and from a > 0; the two
 //!    agree or the one with the smaller squared error wins; a < 0 (echo before shadow) votes
 //!    elevated.
+//!    Every `t_i,h` component is counted at the test it fails ([`StageCounts`], carried on
+//!    the landmark list and summed by `eval.landmarks`), so the stage that loses an object
+//!    is visible.
 //! 4. Height from the shadow's nearest and farthest ground range `g1, g2` seen from the middle
 //!    swath at transducer altitude `H`: `h = H (g2 − g1) / g2` (similar triangles); kept if at
 //!    least `t_h`. Position: the shadow cell nearest the middle swath for elevated landmarks,
@@ -28,7 +31,7 @@
 
 use super::fit::{fit_gaussian_derivative, Bounds};
 use crate::geo::LocalFrame;
-use crate::msg::{Landmark, LandmarkClass, SonarMap};
+use crate::msg::{Landmark, LandmarkClass, SonarMap, StageCounts};
 
 /// Parameters of the detector and of `sss.landmarks` (Table I of the paper).
 #[derive(Clone, Debug, serde::Deserialize, schemars::JsonSchema)]
@@ -52,6 +55,12 @@ pub struct DetectorParams {
     /// cells must lie below this normalised intensity (see the module documentation).
     /// Default 0.5; 1 or more turns it off.
     pub max_shadow_intensity: f64,
+    /// Splitting of candidates too large for `t_A,h` (ours, not the paper's): such a
+    /// component is searched for darker parts at thresholds this far apart below `t_i,h`,
+    /// down to `max_shadow_intensity`, each part judged as a candidate in turn. A shadow that
+    /// runs into a dark stripe of seabed (a ripple trough, a sediment edge) separates from it
+    /// at a lower threshold. Default 0.1; 0 turns it off (as does `max_shadow_intensity` ≥ 1).
+    pub split_step: f64,
     /// Spacing of the profile samples the class fit takes, metres: the swath's ground-range
     /// resolution (the paper's sonar: 30 m in 1000 bins, 0.03 m), so that σ_lc counts the
     /// same samples as the paper's fit on the raw swath. Default 0.03.
@@ -69,6 +78,7 @@ impl Default for DetectorParams {
             sigma_lc: 10.0,
             min_height_m: 0.15,
             max_shadow_intensity: 0.5,
+            split_step: 0.1,
             profile_step_m: 0.03,
         }
     }
@@ -147,7 +157,16 @@ pub fn components(mask: &[bool], rows: usize, cols: usize) -> Vec<Vec<usize>> {
     out
 }
 
-fn geometry_ok(cells: &[usize], cols: usize, res: f64, p: &DetectorParams) -> bool {
+/// Why a component fails the geometric filter, if it does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Geometry {
+    Ok,
+    Small,
+    Large,
+    Sparse,
+}
+
+fn geometry(cells: &[usize], cols: usize, res: f64, p: &DetectorParams) -> Geometry {
     let area = cells.len() as f64 * res * res;
     let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
     for &k in cells {
@@ -158,7 +177,15 @@ fn geometry_ok(cells: &[usize], cols: usize, res: f64, p: &DetectorParams) -> bo
         c1 = c1.max(c);
     }
     let side = ((r1 - r0 + 1).max(c1 - c0 + 1)) as f64 * res;
-    area >= p.min_area_m2 && area <= p.max_area_m2 && area / (side * side) >= p.min_fill_ratio
+    if area < p.min_area_m2 {
+        Geometry::Small
+    } else if area > p.max_area_m2 {
+        Geometry::Large
+    } else if area / (side * side) < p.min_fill_ratio {
+        Geometry::Sparse
+    } else {
+        Geometry::Ok
+    }
 }
 
 fn gaussian_smooth(y: &[f64], sigma: f64) -> Vec<f64> {
@@ -256,14 +283,51 @@ fn dark_enough(map: &SonarMap, comp: &[usize], max: f64) -> bool {
     (*tenth as f64) < max
 }
 
-/// Landmarks of one map, with ids from `next_id`.
-pub fn detect(map: &SonarMap, p: &DetectorParams, next_id: &mut u64) -> Vec<Landmark> {
+/// The parts of `comp` darker than `t`, cleaned by the masks' opening and closing (within
+/// the component's bounding box, and kept inside the component).
+fn parts_below(map: &SonarMap, comp: &[usize], t: f64) -> Vec<Vec<usize>> {
+    let cols = map.cols;
+    let (r0, c0) = comp.iter().fold((usize::MAX, usize::MAX), |(r, c), &k| {
+        (r.min(k / cols), c.min(k % cols))
+    });
+    let (r1, c1) = comp
+        .iter()
+        .fold((0, 0), |(r, c), &k| (r.max(k / cols), c.max(k % cols)));
+    let (h, w) = (r1 - r0 + 1, c1 - c0 + 1);
+    let local = |k: usize| (k / cols - r0) * w + (k % cols - c0);
+    let (mut inside, mut dark) = (vec![false; h * w], vec![false; h * w]);
+    for &k in comp {
+        inside[local(k)] = true;
+        dark[local(k)] = (map.intensity[k] as f64) < t;
+    }
+    let cleaned: Vec<bool> = (open_close(&dark, h, w).into_iter().zip(&inside))
+        .map(|(d, &i)| d && i)
+        .collect();
+    components(&cleaned, h, w)
+        .into_iter()
+        .map(|part| {
+            part.into_iter()
+                .map(|l| (l / w + r0) * cols + l % w + c0)
+                .collect()
+        })
+        .collect()
+}
+
+/// Landmarks of one map, with ids from `next_id`, and what became of the candidates.
+pub fn detect(
+    map: &SonarMap,
+    p: &DetectorParams,
+    next_id: &mut u64,
+) -> (Vec<Landmark>, StageCounts) {
     let (rows, cols, res) = (map.rows, map.cols, map.resolution_m);
+    let mut n = StageCounts::default();
     let low = open_close(&threshold(map, p.low_threshold), rows, cols);
     let high = open_close(&threshold(map, p.high_threshold), rows, cols);
     let mut low_keep = vec![false; low.len()];
     for comp in components(&low, rows, cols) {
-        if geometry_ok(&comp, cols, res, p) {
+        n.low_components += 1;
+        if geometry(&comp, cols, res, p) == Geometry::Ok {
+            n.low_kept += 1;
             for k in comp {
                 low_keep[k] = true;
             }
@@ -281,101 +345,146 @@ pub fn detect(map: &SonarMap, p: &DetectorParams, next_id: &mut u64) -> Vec<Land
         })
     };
     let mut out = Vec::new();
-    for comp in components(&high, rows, cols) {
-        if !geometry_ok(&comp, cols, res, p)
-            || !comp.iter().any(|&k| low_keep[k])
-            || comp.iter().any(|&k| unobserved(k))
-            || !dark_enough(map, &comp, p.max_shadow_intensity)
-        {
+    // Candidates and the threshold that cut them out.
+    let mut work: Vec<(Vec<usize>, f64)> = (components(&high, rows, cols).into_iter())
+        .map(|c| (c, p.high_threshold))
+        .collect();
+    n.high_components = work.len() as u64;
+    while let Some((comp, t)) = work.pop() {
+        let shape = geometry(&comp, cols, res, p);
+        let darker = t - p.split_step;
+        let splits = matches!(shape, Geometry::Large | Geometry::Sparse);
+        if splits && p.split_step > 0.0 && darker >= p.max_shadow_intensity {
+            let parts = parts_below(map, &comp, darker);
+            n.split += 1;
+            n.parts += parts.len() as u64;
+            work.extend(parts.into_iter().map(|c| (c, darker)));
             continue;
         }
-        let mut swaths: Vec<u32> = comp
-            .iter()
-            .flat_map(|&k| map.observers_of(k).iter().copied())
-            .collect();
-        swaths.sort_unstable();
-        swaths.dedup();
-        if swaths.is_empty() {
-            continue;
-        }
-        // Middle half of the observing swaths (by time), one more if the count is even.
-        let n = swaths.len();
-        let (mut a, b) = (n / 4, n - n / 4);
-        let mut middle: Vec<u32> = swaths[a..b.max(a + 1)].to_vec();
-        if middle.len().is_multiple_of(2) && a > 0 {
-            a -= 1;
-            middle.insert(0, swaths[a]);
-        }
-        let votes: Vec<bool> = middle
-            .iter()
-            .filter_map(|&s| vote(map, &comp, s as usize, p))
-            .collect();
-        if votes.is_empty() {
-            continue;
-        }
-        let elevated = votes.iter().filter(|&&v| v).count() * 2 > votes.len();
-        let class = if elevated {
-            LandmarkClass::Elevated
-        } else {
-            LandmarkClass::Lowered
+        // A part cut out below t_i,l is its own low-threshold core.
+        let cored = t <= p.low_threshold || comp.iter().any(|&k| low_keep[k]);
+        let count = match shape {
+            Geometry::Small => Some(&mut n.too_small),
+            Geometry::Large => Some(&mut n.too_large),
+            Geometry::Sparse => Some(&mut n.too_sparse),
+            Geometry::Ok if !cored => Some(&mut n.no_low_core),
+            Geometry::Ok if comp.iter().any(|&k| unobserved(k)) => Some(&mut n.touches_unobserved),
+            Geometry::Ok if !dark_enough(map, &comp, p.max_shadow_intensity) => {
+                Some(&mut n.too_bright)
+            }
+            Geometry::Ok => None,
         };
-        // Height and position from the middle swath.
-        let centre = swaths[n / 2] as usize;
-        let s = &map.swaths[centre];
-        let seen: Vec<usize> = comp
-            .iter()
-            .copied()
-            .filter(|&k| map.observers_of(k).contains(&(centre as u32)))
-            .collect();
-        let cells = if seen.is_empty() { &comp } else { &seen };
-        let range = |k: usize| {
-            let (nn, ee) = map.cell_centre(k / cols, k % cols);
-            ((nn - s.north_m).powi(2) + (ee - s.east_m).powi(2)).sqrt()
-        };
-        let near = *cells
-            .iter()
-            .min_by(|&&x, &&y| range(x).total_cmp(&range(y)))
-            .expect("non-empty");
-        let far = *cells
-            .iter()
-            .max_by(|&&x, &&y| range(x).total_cmp(&range(y)))
-            .expect("non-empty");
-        let (g1, g2) = (range(near), range(far));
-        let height = s.altitude_m * (g2 - g1) / g2.max(1e-9);
-        if height < p.min_height_m {
+        if let Some(count) = count {
+            *count += 1;
             continue;
         }
-        let at = if elevated { near } else { far };
-        let (north, east) = map.cell_centre(at / cols, at % cols);
-        let (lat, lon, _) = LocalFrame::new(s.lat_deg, s.lon_deg).to_geodetic([
-            north - s.north_m,
-            east - s.east_m,
-            0.0,
-        ]);
-        let area = comp.len() as f64 * res * res;
-        let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
-        for &k in &comp {
-            r0 = r0.min(k / cols);
-            r1 = r1.max(k / cols);
-            c0 = c0.min(k % cols);
-            c1 = c1.max(k % cols);
+        match landmark(map, &comp, p, *next_id) {
+            Judged::Landmark(l) => {
+                n.landmarks += 1;
+                *next_id += 1;
+                out.push(l);
+            }
+            Judged::NoVote => n.no_class_vote += 1,
+            Judged::TooLow => n.too_low += 1,
         }
-        out.push(Landmark {
-            id: *next_id,
-            north_m: north,
-            east_m: east,
-            lat_deg: lat,
-            lon_deg: lon,
-            class,
-            height_m: height,
-            extent_m: ((r1 - r0 + 1).max(c1 - c0 + 1)) as f64 * res,
-            area_m2: area,
-            observing_swaths: n as u32,
-            score: None,
-        });
-        *next_id += 1;
     }
-    out
+    (out, n)
+}
+
+/// A candidate past the masks' tests: a landmark, or why not.
+enum Judged {
+    Landmark(Landmark),
+    NoVote,
+    TooLow,
+}
+
+/// Steps 3 and 4 on one candidate: class by the swaths' vote, height and position.
+fn landmark(map: &SonarMap, comp: &[usize], p: &DetectorParams, id: u64) -> Judged {
+    let (cols, res) = (map.cols, map.resolution_m);
+    let mut swaths: Vec<u32> = comp
+        .iter()
+        .flat_map(|&k| map.observers_of(k).iter().copied())
+        .collect();
+    swaths.sort_unstable();
+    swaths.dedup();
+    if swaths.is_empty() {
+        return Judged::NoVote;
+    }
+    // Middle half of the observing swaths (by time), one more if the count is even.
+    let n = swaths.len();
+    let (mut a, b) = (n / 4, n - n / 4);
+    let mut middle: Vec<u32> = swaths[a..b.max(a + 1)].to_vec();
+    if middle.len().is_multiple_of(2) && a > 0 {
+        a -= 1;
+        middle.insert(0, swaths[a]);
+    }
+    let votes: Vec<bool> = middle
+        .iter()
+        .filter_map(|&s| vote(map, comp, s as usize, p))
+        .collect();
+    if votes.is_empty() {
+        return Judged::NoVote;
+    }
+    let elevated = votes.iter().filter(|&&v| v).count() * 2 > votes.len();
+    let class = if elevated {
+        LandmarkClass::Elevated
+    } else {
+        LandmarkClass::Lowered
+    };
+    // Height and position from the middle swath.
+    let centre = swaths[n / 2] as usize;
+    let s = &map.swaths[centre];
+    let seen: Vec<usize> = comp
+        .iter()
+        .copied()
+        .filter(|&k| map.observers_of(k).contains(&(centre as u32)))
+        .collect();
+    let cells = if seen.is_empty() { comp } else { &seen };
+    let range = |k: usize| {
+        let (nn, ee) = map.cell_centre(k / cols, k % cols);
+        ((nn - s.north_m).powi(2) + (ee - s.east_m).powi(2)).sqrt()
+    };
+    let near = *cells
+        .iter()
+        .min_by(|&&x, &&y| range(x).total_cmp(&range(y)))
+        .expect("non-empty");
+    let far = *cells
+        .iter()
+        .max_by(|&&x, &&y| range(x).total_cmp(&range(y)))
+        .expect("non-empty");
+    let (g1, g2) = (range(near), range(far));
+    let height = s.altitude_m * (g2 - g1) / g2.max(1e-9);
+    if height < p.min_height_m {
+        return Judged::TooLow;
+    }
+    let at = if elevated { near } else { far };
+    let (north, east) = map.cell_centre(at / cols, at % cols);
+    let (lat, lon, _) = LocalFrame::new(s.lat_deg, s.lon_deg).to_geodetic([
+        north - s.north_m,
+        east - s.east_m,
+        0.0,
+    ]);
+    let area = comp.len() as f64 * res * res;
+    let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
+    for &k in comp {
+        r0 = r0.min(k / cols);
+        r1 = r1.max(k / cols);
+        c0 = c0.min(k % cols);
+        c1 = c1.max(k % cols);
+    }
+    Judged::Landmark(Landmark {
+        id,
+        north_m: north,
+        east_m: east,
+        lat_deg: lat,
+        lon_deg: lon,
+        class,
+        height_m: height,
+        extent_m: ((r1 - r0 + 1).max(c1 - c0 + 1)) as f64 * res,
+        area_m2: area,
+        observing_swaths: n as u32,
+        score: None,
+    })
 }
 
 #[cfg(test)]
@@ -441,8 +550,19 @@ mod tests {
     fn a_boulder_is_found_and_a_slightly_darker_patch_is_not() {
         let map = scene();
         let mut id = 0;
-        let found = detect(&map, &DetectorParams::default(), &mut id);
+        let (found, n) = detect(&map, &DetectorParams::default(), &mut id);
         assert_eq!(found.len(), 1, "{found:?}");
+        // Both masks hold the shadow and the patch; the patch is too bright to be a shadow.
+        assert_eq!(
+            (n.high_components, n.too_bright, n.landmarks),
+            (2, 1, 1),
+            "{n:?}"
+        );
+        let ended: u64 = n.fields()[5..].iter().map(|f| f.1).sum();
+        assert_eq!(
+            ended, n.high_components,
+            "every candidate counted once: {n:?}"
+        );
         let b = &found[0];
         assert_eq!(b.class, LandmarkClass::Elevated);
         // Elevated: at the shadow's nearest cell; height from the shadow's ground extent,
@@ -461,9 +581,49 @@ mod tests {
             max_shadow_intensity: 1.0,
             ..DetectorParams::default()
         };
-        let found = detect(&map, &paper_only, &mut id);
+        let (found, n) = detect(&map, &paper_only, &mut id);
         assert_eq!(found.len(), 2, "{found:?}");
+        assert_eq!((n.too_bright, n.landmarks), (0, 2), "{n:?}");
         assert!(found.iter().any(|l| (l.east_m - 22.0).abs() < 2.1));
+    }
+
+    /// A ripple trough along the track, 0.9 of the seabed and 1.5 m wide, runs through the
+    /// boulder's shadow from one end of the map to the other: one component of 17 m² below
+    /// t_i,h, too large for t_A,h. At 0.88 the shadow is a part of its own.
+    #[test]
+    fn a_shadow_running_into_a_dark_stripe_is_split_from_it() {
+        let mut map = scene();
+        let cols = map.cols;
+        for r in 0..map.rows {
+            for c in 160..175 {
+                let v = &mut map.intensity[r * cols + c];
+                *v = v.min(0.9);
+            }
+        }
+        let (found, n) = detect(&map, &DetectorParams::default(), &mut 0);
+        assert_eq!(found.len(), 1, "{found:?} {n:?}");
+        assert_eq!((n.split, n.parts, n.too_large), (1, 1, 0), "{n:?}");
+        assert!(
+            (found[0].east_m - 15.05).abs() < 0.11,
+            "{}",
+            found[0].east_m
+        );
+        let h = 10.0 * (16.55 - 15.05) / 16.55;
+        assert!(
+            (found[0].height_m - h).abs() < 0.05,
+            "{}",
+            found[0].height_m
+        );
+        let ended: u64 = n.fields()[5..].iter().map(|f| f.1).sum();
+        assert_eq!(ended + n.split, n.high_components + n.parts, "{n:?}");
+        // Without the split the stripe hides the boulder.
+        let whole = DetectorParams {
+            split_step: 0.0,
+            ..DetectorParams::default()
+        };
+        let (found, n) = detect(&map, &whole, &mut 0);
+        assert!(found.is_empty(), "{found:?}");
+        assert_eq!(n.too_large, 1, "{n:?}");
     }
 
     #[test]
@@ -479,7 +639,7 @@ mod tests {
                 map.intensity[r * cols + c] = 1.8;
             }
         }
-        let found = detect(&map, &DetectorParams::default(), &mut 0);
+        let (found, _) = detect(&map, &DetectorParams::default(), &mut 0);
         assert_eq!(found.len(), 1, "{found:?}");
         assert_eq!(found[0].class, LandmarkClass::Lowered);
         // Lowered: at the shadow's farthest cell.

@@ -45,6 +45,7 @@ impl Operator for Landmarks {
         check::positive("sigma_lc", c.sigma_lc)?;
         check::finite("min_height_m", c.min_height_m)?;
         check::finite("max_shadow_intensity", c.max_shadow_intensity)?;
+        check::non_negative("split_step", c.split_step)?;
         check::positive("profile_step_m", c.profile_step_m)?;
         Ok(NodeImpl::Process(Box::new(Landmarks {
             params: c,
@@ -57,10 +58,11 @@ impl Operator for Landmarks {
 impl Process for Landmarks {
     async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
         let map = msg.get(&MAPS)?;
-        let landmarks = detect(&map, &self.params, &mut self.next_id);
+        let (landmarks, stages) = detect(&map, &self.params, &mut self.next_id);
         let list = LandmarkList {
             time: map.time,
             landmarks,
+            stages: Some(stages),
         };
         out.send(&LANDMARKS, msg.time(), list).await;
         Ok(())
