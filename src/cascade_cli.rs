@@ -216,6 +216,13 @@ fn detect_all(a: &DetectArgs) -> Result<(), String> {
             .unwrap_or(TrainParams::default().validation);
         let labelled: Vec<Tile> = tiles.into_iter().filter(|t| t.labelled).collect();
         let (_, val) = split(labelled, fraction, seed);
+        if val.iter().all(|t| t.boxes.is_empty()) {
+            return Err(format!(
+                "--tune-on: no labelled boxes in the validation fifth of {:?} ({} tiles): nothing to tune on",
+                a.tune_on,
+                val.len()
+            ));
+        }
         let t = crate::cascade_eval::tune_on(&model, &val);
         println!(
             "tuned on the validation fifth of {:?} ({} tiles, seed {seed}): cascade last-layer threshold {:+.3}, {} windows, F1 {:.3}; template threshold {:.3}, {} windows, F1 {:.3}",

@@ -59,7 +59,7 @@ pub struct DetectorParams {
     /// component is searched for darker parts at thresholds this far apart below `t_i,h`,
     /// down to `max_shadow_intensity`, each part judged as a candidate in turn. A shadow that
     /// runs into a dark stripe of seabed (a ripple trough, a sediment edge) separates from it
-    /// at a lower threshold. Default 0.1; 0 turns it off (as does `max_shadow_intensity` ≥ 1).
+    /// at a lower threshold. 0 (off, as is `max_shadow_intensity` ≥ 1) or 0.01-1; default 0.1.
     pub split_step: f64,
     /// Spacing of the profile samples the class fit takes, metres: the swath's ground-range
     /// resolution (the paper's sonar: 30 m in 1000 bins, 0.03 m), so that σ_lc counts the

@@ -45,7 +45,10 @@ impl Operator for Landmarks {
         check::positive("sigma_lc", c.sigma_lc)?;
         check::finite("min_height_m", c.min_height_m)?;
         check::finite("max_shadow_intensity", c.max_shadow_intensity)?;
-        check::non_negative("split_step", c.split_step)?;
+        // 0 turns the split off; a step too fine would cut a component hundreds of times.
+        if c.split_step != 0.0 {
+            check::in_range("split_step", c.split_step, 0.01, 1.0)?;
+        }
         check::positive("profile_step_m", c.profile_step_m)?;
         Ok(NodeImpl::Process(Box::new(Landmarks {
             params: c,
@@ -66,5 +69,29 @@ impl Process for Landmarks {
         };
         out.send(&LANDMARKS, msg.time(), list).await;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_split_step_too_fine_is_refused_and_zero_turns_it_off() {
+        let ctx = BuildContext::new("test", ".");
+        let with = |split_step| {
+            Landmarks::build(
+                DetectorParams {
+                    split_step,
+                    ..DetectorParams::default()
+                },
+                &ctx,
+            )
+        };
+        let Err(e) = with(1e-9) else {
+            panic!("a split step of 1e-9 was accepted")
+        };
+        assert!(e.to_string().contains("split_step"), "{e}");
+        assert!(with(0.0).is_ok() && with(0.1).is_ok());
     }
 }
