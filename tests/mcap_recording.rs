@@ -290,6 +290,10 @@ fn record_flag_records_every_shipped_graph() {
         if text.contains("operator = \"source.sim.sidescan\"") {
             cmd.args(["--set", "sim.duration_s=20"]);
         }
+        // A Foxglove server on a free port (8765 may be taken).
+        if text.contains("foxglove_port") {
+            cmd.args(["--set", "vars.foxglove_port=0"]);
+        }
         // A second of the FLS tank: its images are 200 kB each, three copies a ping.
         if text.contains("operator = \"source.sim.fls_ps\"") {
             cmd.args(["--set", "sim.x_start_m=5", "--set", "sim.x_end_m=6.5"]);

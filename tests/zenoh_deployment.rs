@@ -118,7 +118,15 @@ fn two_hosts_reproduce_the_single_process_outputs() {
     let graph = "graphs/sss_vehicle_topside.toml";
     let single = dir.join("single");
     let two = dir.join("two");
-    let set = |out: &Path| vec!["--set".to_string(), format!("vars.out={}", out.display())];
+    // The topside's Foxglove server on a free port: other tests may hold 8765.
+    let set = |out: &Path| {
+        vec![
+            "--set".to_string(),
+            format!("vars.out={}", out.display()),
+            "--set".to_string(),
+            "vars.foxglove_port=0".to_string(),
+        ]
+    };
 
     let s = set(&single);
     let s: Vec<&str> = s.iter().map(String::as_str).collect();

@@ -597,3 +597,15 @@ pub(crate) fn decode<T: DeserializeOwned>(bytes: &[u8]) -> std::result::Result<T
 
 #[cfg(test)]
 mod tests;
+
+/// How a recording names a message's encoding and schema, so every writer of recordings
+/// (`sink.mcap`, `sink.mcap_view`) and their reader (`source.mcap`) agree: CBOR messages, the
+/// type's JSON Schema, and two channel metadata keys.
+pub mod recording {
+    pub const MESSAGE_ENCODING: &str = "cbor";
+    pub const SCHEMA_ENCODING: &str = "jsonschema";
+    /// The sonarflow type name of a channel's messages.
+    pub const META_TYPE: &str = "sonarflow.type";
+    /// [`crate::MsgType::fingerprint`] in hex.
+    pub const META_FINGERPRINT: &str = "sonarflow.fingerprint";
+}

@@ -9,7 +9,7 @@ use crate::error::OpError;
 use crate::graph::Plan;
 use crate::io::{Outputs, Progress, SourceContext, StopSignal};
 use crate::message::Packet;
-use crate::metrics::{EdgeReport, NodeCounters, NodeFailure, NodeReport, RunReport};
+use crate::metrics::{EdgeMetrics, EdgeReport, NodeCounters, NodeFailure, NodeReport, RunReport};
 use crate::operator::{InputEdge, NodeImpl, NodeInfo};
 use crate::ports::Received;
 use crate::time::Timestamp;
@@ -286,15 +286,28 @@ pub async fn run(mut plan: Plan, opts: RunOptions) -> RunReport {
         mut senders,
         mut receivers,
         infos,
+        live,
         links,
         edges,
         watched,
     } = wire(&plan);
-    let mut node_counters = Vec::new();
+    let node_counters: Vec<(String, &'static str, Arc<NodeCounters>)> = (plan.nodes.iter())
+        .map(|nd| {
+            (
+                nd.id.clone(),
+                nd.spec.name,
+                Arc::new(NodeCounters::default()),
+            )
+        })
+        .collect();
+    // Every counter exists before any node runs, so a node reading them sees them all.
+    live.fill(node_counters.clone(), edges.clone());
     let mut handles = Vec::new();
-    for ((nd, link), info) in plan.nodes.into_iter().zip(links).zip(infos) {
-        let counters = Arc::new(NodeCounters::default());
-        node_counters.push((nd.id.clone(), nd.spec.name, counters.clone()));
+    let nodes_and_counters = plan.nodes.into_iter().zip(node_counters.iter());
+    for ((nd, (_, _, counters)), (link, info)) in
+        nodes_and_counters.zip(links.into_iter().zip(infos))
+    {
+        let counters = counters.clone();
         let outputs = Outputs::new(
             senders.next().unwrap_or_default(),
             nd.outputs.iter().map(|p| p.name).collect(),
@@ -449,21 +462,12 @@ async fn prepare(plan: &mut Plan, stop: &StopSignal) -> Vec<NodeFailure> {
     prepared.into_iter().flatten().collect()
 }
 
-/// One edge's metrics: from, to, type, policy, capacity and its counters.
-type EdgeMetrics = (
-    String,
-    String,
-    &'static str,
-    crate::channel::Policy,
-    usize,
-    Arc<EdgeCounters>,
-);
-
 /// The queues of a plan: each node's output senders and input queues, in node order.
 struct Wiring {
     senders: std::vec::IntoIter<Vec<Vec<crate::channel::EdgeSender>>>,
     receivers: std::vec::IntoIter<Vec<InQueue>>,
     infos: Vec<NodeInfo>,
+    live: crate::metrics::LiveMetrics,
     links: Vec<EdgeLinks>,
     edges: Vec<EdgeMetrics>,
     watched: Watched,
@@ -485,10 +489,12 @@ fn wire(plan: &Plan) -> Wiring {
         edges: Vec::new(),
         inputs: vec![Vec::new(); n],
     };
+    let live = crate::metrics::LiveMetrics::default();
     let mut infos: Vec<NodeInfo> = (plan.nodes.iter())
         .map(|nd| NodeInfo {
             id: nd.id.clone(),
             inputs: Vec::new(),
+            metrics: live.clone(),
         })
         .collect();
     for e in &plan.edges {
@@ -533,6 +539,7 @@ fn wire(plan: &Plan) -> Wiring {
         senders: senders.into_iter(),
         receivers: receivers.into_iter(),
         infos,
+        live,
         links,
         edges,
         watched,

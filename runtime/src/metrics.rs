@@ -4,6 +4,7 @@ use crate::channel::{EdgeCounters, Policy};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 /// Counters of one node.
@@ -113,6 +114,58 @@ impl EdgeReport {
             spilled: c.spilled.load(Relaxed),
             peak_overflow: c.peak_overflow.load(Relaxed),
         }
+    }
+}
+
+/// One edge's metrics: from, to, type, policy, capacity and its counters.
+pub(crate) type EdgeMetrics = (
+    String,
+    String,
+    &'static str,
+    Policy,
+    usize,
+    Arc<EdgeCounters>,
+);
+
+/// The counters of a running graph, for a node that reports them while the graph runs
+/// (`sink.foxglove`'s metrics channel). Filled once every node's counters exist, before any
+/// node starts; [`LiveMetrics::snapshot`] reads them without stopping anyone.
+#[derive(Clone, Default)]
+pub struct LiveMetrics(Arc<OnceLock<LiveCounters>>);
+
+struct LiveCounters {
+    nodes: Vec<(String, &'static str, Arc<NodeCounters>)>,
+    edges: Vec<EdgeMetrics>,
+}
+
+impl std::fmt::Debug for LiveMetrics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("LiveMetrics")
+    }
+}
+
+impl LiveMetrics {
+    pub(crate) fn fill(
+        &self,
+        nodes: Vec<(String, &'static str, Arc<NodeCounters>)>,
+        edges: Vec<EdgeMetrics>,
+    ) {
+        let _ = self.0.set(LiveCounters { nodes, edges });
+    }
+
+    /// The counters now, as the end-of-run report gives them (wall time and failures aside);
+    /// None outside a running graph.
+    pub fn snapshot(&self) -> Option<(Vec<NodeReport>, Vec<EdgeReport>)> {
+        let c = self.0.get()?;
+        let nodes = (c.nodes.iter())
+            .map(|(id, op, n)| NodeReport::from_counters(id.clone(), op, n))
+            .collect();
+        let edges = (c.edges.iter())
+            .map(|(from, to, ty, policy, capacity, e)| {
+                EdgeReport::from_counters(from.clone(), to.clone(), ty, *policy, *capacity, e)
+            })
+            .collect();
+        Some((nodes, edges))
     }
 }
 

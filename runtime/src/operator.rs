@@ -167,6 +167,8 @@ pub struct InputEdge {
 pub struct NodeInfo {
     pub id: String,
     pub inputs: Vec<InputEdge>,
+    /// Every node's and edge's counters while the graph runs.
+    pub metrics: crate::metrics::LiveMetrics,
 }
 
 /// A built node, ready to run.

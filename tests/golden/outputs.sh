@@ -31,7 +31,7 @@ run record graphs/sim_sidescan_record.toml --set record.path="$out/record/sim_si
 run replay graphs/mcap_replay.toml --set replay.path="$out/record/sim_sidescan.mcap" \
   --set waterfall.path="$out/replay/replay_waterfall.png"
 run sim_waterfall graphs/sim_waterfall.toml --set waterfall.path="$out/sim_waterfall/sim_waterfall.png"
-run topside graphs/sss_vehicle_topside.toml --set vars.out="$out/topside"
+run topside graphs/sss_vehicle_topside.toml --set vars.out="$out/topside" --set vars.foxglove_port=0
 run fls_ps graphs/fls_ps_tank.toml --set vars.out="$out/fls_ps"
 run msis_pier_usbl graphs/msis_pier_usbl.toml --set vars.out="$out/msis_pier_usbl"
 run msis_pier_dr graphs/msis_pier_dr.toml --set vars.out="$out/msis_pier_dr"

@@ -13,7 +13,6 @@ pub mod inspect;
 pub mod sink;
 pub mod source;
 
-pub const MESSAGE_ENCODING: &str = "cbor";
-pub const SCHEMA_ENCODING: &str = "jsonschema";
-pub const META_TYPE: &str = "sonarflow.type";
-pub const META_FINGERPRINT: &str = "sonarflow.fingerprint";
+pub use sonarflow_runtime::cbor::recording::{
+    MESSAGE_ENCODING, META_FINGERPRINT, META_TYPE, SCHEMA_ENCODING,
+};

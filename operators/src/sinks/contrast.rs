@@ -68,7 +68,14 @@ impl Stretch {
     pub fn grey(&self, v: f32, (lo, hi): (f32, f32)) -> u8 {
         if v.is_finite() {
             let t = ((v - lo) / (hi - lo)).clamp(0.0, 1.0) as f64;
-            (t.powf(self.gamma) * 255.0).round() as u8
+            // t¹ is t exactly: no power for the usual gamma (a power per pixel was most of a
+            // waterfall row's cost).
+            let t = if self.gamma == 1.0 {
+                t
+            } else {
+                t.powf(self.gamma)
+            };
+            (t * 255.0).round() as u8
         } else {
             0
         }

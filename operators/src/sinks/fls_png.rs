@@ -278,6 +278,23 @@ impl Fan {
     }
 }
 
+/// The image as a fan of greys, `width_px` wide, row 0 the farthest forward: (width, height,
+/// greys row-major, and whether each pixel lies inside the fan). The same resampling and
+/// stretch as [`render`], without the axes (`sink.foxglove` sends it as a `RawImage`).
+pub fn fan_greys(
+    img: &FlsImage,
+    width_px: usize,
+    stretch: &Stretch,
+) -> Result<(usize, usize, Vec<u8>, Vec<bool>), String> {
+    validate(img)?;
+    let fan = Fan::of(img, width_px, stretch);
+    let bounds = stretch.bounds(fan.values.iter().copied());
+    let greys = (fan.values.iter().zip(&fan.inside))
+        .map(|(&v, &inside)| if inside { stretch.grey(v, bounds) } else { 0 })
+        .collect();
+    Ok((fan.width, fan.height, greys, fan.inside))
+}
+
 /// The figure of one image.
 pub fn render(
     img: &FlsImage,

@@ -1,8 +1,9 @@
-//! Sink operators: files and images.
+//! Sink operators: files, images, and the Foxglove viewer (live and recorded).
 
 pub mod contrast;
 pub mod figure;
 pub mod fls_png;
+pub mod foxglove;
 pub mod georef;
 pub mod landmark_files;
 pub mod map_png;
@@ -77,4 +78,5 @@ pub fn register(reg: &mut Registry) {
         .register::<ply::PlySink>()
         .register::<landmark_files::GeoJsonSink>()
         .register::<landmark_files::CsvSink>();
+    foxglove::register(reg);
 }
