@@ -172,6 +172,17 @@ fn python_json(py: &str, args: &[&str], out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
 }
 
+/// A live client of the run's server, until the server closes: its summary.
+fn live_client(py: &str, run: &mut Run, dir: &Path) -> serde_json::Value {
+    let port = run.port(dir);
+    let out = dir.join("live.json");
+    let url = format!("ws://127.0.0.1:{port}");
+    let args = ["live", &url, out.to_str().unwrap(), "--timeout", "300"];
+    let live = python_json(py, &args, &out);
+    run.finish(Duration::from_secs(120));
+    live
+}
+
 /// The checks both a live client and the view file must pass; `native` is the view file's
 /// native channels (what the pipeline sent), the reference.
 fn check_view(what: &str, s: &serde_json::Value, native: &serde_json::Value) {
@@ -269,21 +280,7 @@ fn a_live_client_and_the_view_recording_decode_as_the_pipeline_sent() {
     let dir = scratch("live");
     let g = graph(&dir, 60.0, 120.0);
     let mut run = Run::start(&dir, &g);
-    let port = run.port(&dir);
-    let live_json = dir.join("live.json");
-    let url = format!("ws://127.0.0.1:{port}");
-    let live = python_json(
-        &py,
-        &[
-            "live",
-            &url,
-            live_json.to_str().unwrap(),
-            "--timeout",
-            "300",
-        ],
-        &live_json,
-    );
-    run.finish(Duration::from_secs(120));
+    let live = live_client(&py, &mut run, &dir);
     let mcap_json = dir.join("mcap.json");
     let view = python_json(
         &py,
@@ -403,3 +400,63 @@ inputs.landmarks = "replay.landmarks.landmarks"
 }
 
 mod common;
+
+/// The README's live demo: the shipped vehicle/topside graph (in one process) serves a viewer
+/// the waterfall, the scenes, the fix, and precision and recall so far, whose last value is
+/// the evaluation's own.
+#[test]
+fn the_shipped_topside_graph_serves_the_live_view() {
+    let Some(py) = python() else { return };
+    let dir = scratch("demo");
+    let log = dir.join("run.log");
+    let port_file = dir.join("port.txt");
+    let mut run = Run {
+        child: Command::new(bin())
+            .args(["run", "graphs/sss_vehicle_topside.toml"])
+            .args([
+                "--set",
+                &format!("vars.out=\"{}\"", dir.join("out").display()),
+            ])
+            .args([
+                "--set",
+                "vars.foxglove_port=0",
+                "--set",
+                "vars.wait_for_viewer_s=120",
+            ])
+            .args([
+                "--set",
+                &format!("foxglove.port_file=\"{}\"", port_file.display()),
+            ])
+            .args(["--set", "sim.duration_s=90"])
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&log).unwrap())
+            .spawn()
+            .unwrap(),
+        log,
+    };
+    let live = live_client(&py, &mut run, &dir);
+    let topics = &live["topics"];
+    for topic in [
+        "/normalize.pings/waterfall",
+        "/sim.nav/fix",
+        "/map.maps/grid",
+        "/landmarks.landmarks/scene",
+        "/sim.truth/scene",
+        "/sonarflow/metrics",
+    ] {
+        assert!(
+            topics[topic]["count"].as_u64().unwrap_or(0) > 0,
+            "{topic}: {topics}"
+        );
+    }
+    let truth = &live["scenes"]["/sim.truth/scene"][0]["entities"];
+    assert!(truth.as_array().unwrap().len() > 10, "{truth}");
+    let scores = live["json"]["/evaluation.scores"].as_array().unwrap();
+    let last = scores.last().unwrap();
+    let eval: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/evaluation.json")).unwrap())
+            .unwrap();
+    assert_eq!(last["true_positives"], eval["true_positives"], "{last}");
+    assert_eq!(last["false_positives"], eval["false_positives"]);
+    assert!((last["recall"].as_f64().unwrap() - eval["recall"].as_f64().unwrap()).abs() < 1e-12);
+}

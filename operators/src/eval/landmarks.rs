@@ -6,13 +6,13 @@
 //! precision TP/(TP+FP), recall TP/P, the confusion matrix of classes normalised per true class
 //! (columns sum to 1, as Table V), and position and height errors of the matches.
 
-use crate::msg::{Landmark, LandmarkClass, LandmarkList, StageCounts};
+use crate::msg::{Landmark, LandmarkClass, LandmarkList, RunningScore, StageCounts};
 use async_trait::async_trait;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use sonarflow_runtime::{
-    check, BuildContext, ConfigError, In, Kind, NodeImpl, NodeInfo, OpError, Operator, Outputs,
-    PortSpec, Process, Received,
+    check, BuildContext, ConfigError, In, Kind, NodeImpl, NodeInfo, OpError, Operator, Out,
+    Outputs, PortSpec, Process, Received,
 };
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -152,6 +152,15 @@ pub struct FalsePositive {
     pub nearest_truth_m: f64,
     /// Where the nearest true landmark is and its class.
     pub nearest_truth: Option<(f64, f64, String)>,
+}
+
+/// a / b, NaN when b is 0.
+fn ratio(a: usize, b: usize) -> f64 {
+    if b == 0 {
+        f64::NAN
+    } else {
+        a as f64 / b as f64
+    }
 }
 
 fn idx(c: LandmarkClass) -> usize {
@@ -360,6 +369,10 @@ pub struct EvalLandmarks {
 
 const TRUTH: In<LandmarkList> = In::new("truth", "ground-truth landmarks");
 const DETECTIONS: In<LandmarkList> = In::new("detections", "detected landmarks (every batch)");
+const SCORES: Out<RunningScore> = Out::new(
+    "scores",
+    "precision and recall so far, after each detection batch (a live plot)",
+);
 const MAPS: In<crate::msg::SonarMap> = In::new(
     "maps",
     "the maps the detections came from, for the paper's per-map count (optional)",
@@ -374,6 +387,10 @@ impl Operator for EvalLandmarks {
 
     fn inputs() -> Vec<PortSpec> {
         vec![TRUTH.spec(), DETECTIONS.spec(), MAPS.spec().optional()]
+    }
+
+    fn outputs() -> Vec<PortSpec> {
+        vec![SCORES.spec()]
     }
     fn build(c: Config, ctx: &BuildContext) -> Result<NodeImpl, ConfigError> {
         check::positive("gate_m", c.gate_m)?;
@@ -402,7 +419,7 @@ impl Process for EvalLandmarks {
         }
     }
 
-    async fn on_message(&mut self, msg: Received, _: &mut Outputs) -> Result<(), OpError> {
+    async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
         if let Some(list) = msg.on(&TRUTH)? {
             self.truth.extend(list.landmarks.iter().cloned());
         } else if let Some(map) = msg.on(&MAPS)? {
@@ -418,6 +435,22 @@ impl Process for EvalLandmarks {
             }
             self.detections.extend(list.landmarks.iter().cloned());
             self.batches.push((list.time, list.landmarks.clone()));
+            let e = evaluate(
+                &self.truth,
+                &self.detections,
+                self.cfg.gate_m,
+                self.cfg.merge_m,
+            );
+            let score = RunningScore {
+                time: list.time,
+                batches: self.batches.len() as u64,
+                true_positives: e.true_positives as u64,
+                false_positives: e.false_positives as u64,
+                false_negatives: e.false_negatives as u64,
+                precision: ratio(e.true_positives, e.true_positives + e.false_positives),
+                recall: ratio(e.true_positives, e.positives),
+            };
+            out.send(&SCORES, list.time, score).await;
         }
         Ok(())
     }

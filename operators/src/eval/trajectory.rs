@@ -54,6 +54,60 @@ pub struct TrajectoryError {
     pub max_m: f64,
     /// (time s since the first estimate, error m) of every estimate.
     pub series: Vec<[f64; 2]>,
+    /// The consistency of the estimates that carry a position covariance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nees: Option<Nees>,
+}
+
+/// The normalised estimation error squared of the position, e = (x̂ − x)ᵀ P⁻¹ (x̂ − x), over
+/// the estimates that give P: a consistent filter's e follows χ² with 2 degrees of freedom,
+/// so 95 % of them fall within [χ²₂(0.025), χ²₂(0.975)] = [0.051, 7.38].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Nees {
+    pub poses: usize,
+    pub mean: f64,
+    /// The two-sided 95 % bounds of a single pose's NEES.
+    pub bounds: [f64; 2],
+    /// Fractions of the poses within the bounds, and above the upper one (over-confident).
+    pub within: f64,
+    pub above: f64,
+    /// (time s, NEES) of every estimate with a covariance.
+    pub series: Vec<[f64; 2]>,
+}
+
+/// The NEES summary of (time, NEES) pairs; None when there are none.
+pub fn summarise_nees(series: Vec<[f64; 2]>) -> Option<Nees> {
+    if series.is_empty() {
+        return None;
+    }
+    let bounds = [
+        crate::slam::chi2::quantile(0.025, 2),
+        crate::slam::chi2::quantile(0.975, 2),
+    ];
+    let n = series.len() as f64;
+    let within = series
+        .iter()
+        .filter(|s| s[1] >= bounds[0] && s[1] <= bounds[1])
+        .count() as f64;
+    let above = series.iter().filter(|s| s[1] > bounds[1]).count() as f64;
+    Some(Nees {
+        poses: series.len(),
+        mean: series.iter().map(|s| s[1]).sum::<f64>() / n,
+        bounds,
+        within: within / n,
+        above: above / n,
+        series,
+    })
+}
+
+/// The NEES of an estimate against the truth, where the estimate gives its covariance (and
+/// the covariance is positive definite).
+pub fn nees(est: &NavState, truth: &NavState) -> Option<f64> {
+    let [nn, ne, en, ee] = est.position_cov_m2?;
+    let c = nalgebra::Matrix2::new(nn, ne, en, ee);
+    let e = nalgebra::Vector2::new(est.north_m - truth.north_m, est.east_m - truth.east_m);
+    let ch = c.cholesky()?;
+    Some(e.dot(&ch.solve(&e)))
 }
 
 /// Summary of position errors over time.
@@ -79,6 +133,7 @@ pub fn summarise(series: Vec<[f64; 2]>) -> TrajectoryError {
         p95_m: q(0.95),
         max_m: e.last().copied().unwrap_or(0.0),
         series,
+        nees: None,
     }
 }
 
@@ -105,6 +160,7 @@ pub struct EvalTrajectory {
     map: Vec<MapPoint>,
     truth: Option<NavState>,
     series: Vec<[f64; 2]>,
+    nees: Vec<[f64; 2]>,
     t0: Option<i64>,
     text: [String; 2],
 }
@@ -137,6 +193,7 @@ impl Operator for EvalTrajectory {
             map: Vec::new(),
             truth: None,
             series: Vec::new(),
+            nees: Vec::new(),
             t0: None,
             text: [String::new(), String::new()],
         })))
@@ -176,7 +233,11 @@ impl Process for EvalTrajectory {
         };
         let t0 = *self.t0.get_or_insert(n.time.0);
         let err = ((n.north_m - t.north_m).powi(2) + (n.east_m - t.east_m).powi(2)).sqrt();
-        self.series.push([(n.time.0 - t0) as f64 * 1e-9, err]);
+        let at = (n.time.0 - t0) as f64 * 1e-9;
+        self.series.push([at, err]);
+        if let Some(e) = nees(n, t) {
+            self.nees.push([at, e]);
+        }
         self.paths[0].push([n.north_m, n.east_m]);
         self.paths[1].push([t.north_m, t.east_m]);
         tum_line(&mut self.text[0], n);
@@ -196,11 +257,23 @@ impl Process for EvalTrajectory {
             });
             save_png(img.into(), path)?;
         }
-        let s = summarise(std::mem::take(&mut self.series));
+        let mut s = summarise(std::mem::take(&mut self.series));
+        s.nees = summarise_nees(std::mem::take(&mut self.nees));
         eprintln!(
             "trajectory error over {} poses: mean {:.2} m, median {:.2} m, 90% {:.2} m, 95% {:.2} m, max {:.2} m",
             s.poses, s.mean_m, s.median_m, s.p90_m, s.p95_m, s.max_m
         );
+        if let Some(n) = &s.nees {
+            eprintln!(
+                "position NEES over {} poses: mean {:.2} (2 for a consistent filter), {:.0} % within the 95 % bounds [{:.3}, {:.2}], {:.0} % above",
+                n.poses,
+                n.mean,
+                100.0 * n.within,
+                n.bounds[0],
+                n.bounds[1],
+                100.0 * n.above
+            );
+        }
         let json = serde_json::to_string_pretty(&s).unwrap_or_default();
         write_file(&self.json, json)?;
         for (path, text) in self.tum.iter().zip(&self.text) {
@@ -226,6 +299,19 @@ mod tests {
         assert_eq!(s.max_m, 10.0);
         let empty = summarise(Vec::new());
         assert_eq!((empty.poses, empty.max_m), (0, 0.0));
+    }
+
+    #[test]
+    fn the_nees_of_an_error_of_one_sigma_on_each_axis_is_two() {
+        let t = NavState::at(sonarflow_runtime::Timestamp(0), 0.0, 0.0, 0.0, 0.0);
+        let mut e = NavState::at(sonarflow_runtime::Timestamp(0), 0.0, 0.0, 2.0, -3.0);
+        e.position_cov_m2 = Some([4.0, 0.0, 0.0, 9.0]);
+        assert!((nees(&e, &t).unwrap() - 2.0).abs() < 1e-12);
+        e.position_cov_m2 = None;
+        assert!(nees(&e, &t).is_none());
+        let s = summarise_nees(vec![[0.0, 0.01], [1.0, 1.0], [2.0, 2.0], [3.0, 100.0]]).unwrap();
+        assert_eq!((s.within, s.above), (0.5, 0.25));
+        assert!((s.bounds[1] - 7.378).abs() < 1e-3);
     }
 
     #[test]

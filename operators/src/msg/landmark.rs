@@ -128,3 +128,24 @@ impl StageCounts {
 impl Message for LandmarkList {
     const TYPE_NAME: &'static str = "Landmarks";
 }
+
+/// The evaluation so far (`eval.landmarks`' `scores`): the detections that arrived until
+/// `time`, merged and matched to the whole ground truth as at the end of a run. Recall grows
+/// as the survey covers more of the truth; at the last batch both equal the final report's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RunningScore {
+    pub time: Timestamp,
+    /// Detection batches so far.
+    pub batches: u64,
+    pub true_positives: u64,
+    pub false_positives: u64,
+    pub false_negatives: u64,
+    /// TP / (TP + FP); NaN (null in JSON) before any detection.
+    pub precision: f64,
+    /// TP / P; NaN without ground truth.
+    pub recall: f64,
+}
+
+impl Message for RunningScore {
+    const TYPE_NAME: &'static str = "RunningScore";
+}

@@ -11,13 +11,14 @@ mod msis;
 mod nav;
 mod pier;
 mod ping;
+mod slam;
 
 pub use cloud::{
     Cloud, CloudPoint, FlsAreas, LineFeature, ObjectTruth, PointSource, ProfileBeam, SceneTruth,
     Shape, SliceLines, Submap, SubmapLines,
 };
 pub use fls::FlsImage;
-pub use landmark::{Landmark, LandmarkClass, LandmarkList, StageCounts};
+pub use landmark::{Landmark, LandmarkClass, LandmarkList, RunningScore, StageCounts};
 pub use map::{SonarMap, SwathPose};
 pub use msis::{
     BeamTruth, MapPoint, ParticleCloud, PointMap, SonarBeam, TargetTruth, WallCandidate,
@@ -29,3 +30,4 @@ pub use pier::{
     PillarTruth, PoseCorrection, Scan, ScanPoint, UsblFix, NOTHING, PILLAR, WALL,
 };
 pub use ping::{EchoPing, SampleFormat, SidescanGeometry, SidescanPing};
+pub use slam::{AssociationLog, AssociationRecord, Pairing, SubmapInfo, SubmapList};

@@ -15,6 +15,7 @@ pub mod mapper;
 pub mod nav_smooth;
 pub mod normalize;
 pub mod spline;
+pub mod spurious;
 pub mod tvg;
 
 use sonarflow_runtime::{MapNode, Registry};
@@ -25,5 +26,6 @@ pub fn register(reg: &mut Registry) {
         .register::<map::MapOp>()
         .register::<landmarks::Landmarks>()
         .register::<nav_smooth::NavSmooth>()
+        .register::<spurious::Spurious>()
         .register::<MapNode<tvg::Tvg>>();
 }

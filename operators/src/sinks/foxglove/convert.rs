@@ -128,7 +128,7 @@ pub fn frame_transform(n: &NavState, child: &str) -> FrameTransform {
 /// The last pings of a side-scan as a scrolling image, newest on top: port on the left (its far
 /// range at the left edge), starboard on the right, each side averaged down so the image is at
 /// most `max_width` pixels wide. Greys stretch between the 1st and 99th percentile of each
-/// ping, smoothed over pings (a running mean with weight 1/20) so the image does not flicker.
+/// ping (of every fourth pixel), smoothed over pings (a running mean with weight 1/20) so the image does not flicker.
 /// A ping whose bin count differs from the first one's is resampled to the same widths.
 pub struct Waterfall {
     max_rows: usize,
@@ -171,7 +171,8 @@ impl Waterfall {
         let port = average_down(&ping.port, wp);
         self.scratch.extend(port.iter().rev());
         self.scratch.extend(average_down(&ping.starboard, ws));
-        let (lo, hi) = self.stretch.bounds(self.scratch.iter().copied());
+        // The percentiles of every fourth pixel: enough for a display's contrast.
+        let (lo, hi) = self.stretch.bounds(self.scratch.iter().step_by(4).copied());
         let bounds = match self.bounds {
             Some((l, h)) => (l + (lo - l) / 20.0, h + (hi - h) / 20.0),
             None => (lo, hi),
@@ -220,24 +221,33 @@ impl Waterfall {
 /// of a cell's mean, a cell of only NaN is NaN (drawn black).
 fn average_down(values: &[f32], n: usize) -> Vec<f32> {
     let len = values.len();
-    let mut out = Vec::with_capacity(n);
-    for j in 0..n {
-        let a = j * len / n;
-        let b = ((j + 1) * len / n).max(a + 1).min(len);
-        let (mut sum, mut count) = (0.0f32, 0u32);
-        for &v in values.get(a..b).unwrap_or(&[]) {
-            if v.is_finite() {
-                sum += v;
-                count += 1;
-            }
-        }
-        out.push(if count == 0 {
-            f32::NAN
-        } else {
-            sum / count as f32
-        });
+    // The usual case, a whole number of bins a cell: no division per cell.
+    if n > 0 && len >= n && len.is_multiple_of(n) {
+        return values.chunks_exact(len / n).map(finite_mean).collect();
     }
-    out
+    (0..n)
+        .map(|j| {
+            let a = j * len / n;
+            let b = ((j + 1) * len / n).max(a + 1).min(len);
+            finite_mean(values.get(a..b).unwrap_or(&[]))
+        })
+        .collect()
+}
+
+/// The mean of the finite values, NaN without any.
+fn finite_mean(cell: &[f32]) -> f32 {
+    let (mut sum, mut count) = (0.0f32, 0u32);
+    for &v in cell {
+        if v.is_finite() {
+            sum += v;
+            count += 1;
+        }
+    }
+    if count == 0 {
+        f32::NAN
+    } else {
+        sum / count as f32
+    }
 }
 
 fn field(name: &str, offset: u32, ty: NumericType) -> PackedElementField {
@@ -249,7 +259,7 @@ fn field(name: &str, offset: u32, ty: NumericType) -> PackedElementField {
 }
 
 /// A probabilistic map batch as a `Grid` in `map`: one cell per map cell, grey (red, green,
-/// blue) from M(q) stretched between its 1st and 99th percentile, alpha 0 where unobserved,
+/// blue) from M(q) stretched between its 1st and 99th percentile (of every fourth cell), alpha 0 where unobserved,
 /// and the value itself as `intensity` (float32, NaN where unobserved). Grid row 0 is the
 /// southern edge (the grid grows along +y = north), so map rows are taken from the last.
 pub fn grid(map: &SonarMap) -> Grid {
@@ -259,22 +269,26 @@ pub fn grid(map: &SonarMap) -> Grid {
         log: false,
         gamma: 1.0,
     };
-    let bounds = stretch.bounds(map.intensity.iter().copied());
+    // The percentiles of every fourth cell: enough for a display's contrast.
+    let bounds = stretch.bounds(map.intensity.iter().step_by(4).copied());
     let (rows, cols) = (map.rows, map.cols);
     const STRIDE: usize = 8;
     let mut data = vec![0u8; rows * cols * STRIDE];
-    for j in 0..rows {
+    let (lo, scale) = (bounds.0, 255.0 / (bounds.1 - bounds.0));
+    for (j, out_row) in data.chunks_exact_mut(cols * STRIDE).enumerate() {
         let row = rows - 1 - j;
-        for c in 0..cols {
-            let v = map
-                .intensity
-                .get(map.index(row, c))
-                .copied()
-                .unwrap_or(f32::NAN);
-            let cell = &mut data[(j * cols + c) * STRIDE..][..STRIDE];
-            let g = stretch.grey(v, bounds);
-            cell[..3].fill(g);
-            cell[3] = if v.is_finite() { 255 } else { 0 };
+        let values = map
+            .intensity
+            .get(row * cols..(row + 1) * cols)
+            .unwrap_or(&[]);
+        for (cell, &v) in out_row.chunks_exact_mut(STRIDE).zip(values) {
+            // The stretch's grey with gamma 1 (as in `Waterfall::push`), alpha 0 unobserved.
+            let (g, a) = if v.is_finite() {
+                (((v - lo) * scale).clamp(0.0, 255.0).add(0.5) as u8, 255)
+            } else {
+                (0, 0)
+            };
+            cell[..4].copy_from_slice(&[g, g, g, a]);
             cell[4..].copy_from_slice(&v.to_le_bytes());
         }
     }
