@@ -252,16 +252,10 @@ pub fn evaluate(
         true_positives: tp,
         false_positives: merged.len() - tp,
         false_negatives: truth.len() - tp,
-        precision: if merged.is_empty() {
-            0.0
-        } else {
-            tp as f64 / merged.len() as f64
-        },
-        recall: if truth.is_empty() {
-            0.0
-        } else {
-            tp as f64 / truth.len() as f64
-        },
+        // Undefined (NaN, null in JSON) without detections or without truth, as the warning
+        // for a missing truth says.
+        precision: ratio(tp, merged.len()),
+        recall: ratio(tp, truth.len()),
         confusion,
         confusion_counts: counts,
         position_error_mean_m: mean(&errors),
