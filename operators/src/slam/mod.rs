@@ -11,7 +11,9 @@ pub mod landmark_map;
 pub mod observation;
 pub mod pillar_map;
 pub mod pillar_map_op;
+pub mod pose2;
 pub mod ssj;
+pub mod ssj_local;
 pub mod ssj_op;
 
 use sonarflow_runtime::Registry;

@@ -21,6 +21,7 @@
 //! `image_period_s` of sensor time; everything else as it comes.
 
 pub mod convert;
+pub mod images;
 pub mod mcap_view;
 pub mod server;
 
@@ -83,7 +84,7 @@ impl ViewConfig {
 enum View {
     Waterfall {
         image: Channel<RawImage>,
-        waterfall: Box<convert::Waterfall>,
+        waterfall: Box<images::Waterfall>,
     },
     Grid(Channel<Grid>),
     Nav {
@@ -149,7 +150,7 @@ impl Publisher {
             let view = if is::<SidescanPing>(&ty) {
                 View::Waterfall {
                     image: ch("waterfall").build(),
-                    waterfall: Box::new(convert::Waterfall::new(
+                    waterfall: Box::new(images::Waterfall::new(
                         config.waterfall_pings,
                         config.waterfall_width_px,
                     )),
@@ -273,7 +274,7 @@ impl Publisher {
             View::Cloud(c) => c.log_with_meta(&convert::cloud(p.as_ref::<Cloud>()?), meta),
             View::Fan(c) => {
                 if c.has_sinks() && image_due(e.last_image) {
-                    match convert::fls_fan(p.as_ref::<FlsImage>()?, fls_width, &e.from) {
+                    match images::fls_fan(p.as_ref::<FlsImage>()?, fls_width, &e.from) {
                         Ok(img) => {
                             c.log_with_meta(&img, meta);
                             e.last_image = Some(t);
