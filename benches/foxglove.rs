@@ -19,7 +19,7 @@ use sonarflow_operators::sss::blind_zone::remove_blind_zone;
 use sonarflow_operators::sss::detector::{detect, DetectorParams};
 use sonarflow_operators::sss::map::Config as MapConfig;
 use sonarflow_operators::sss::mapper::{map_batch_in, Method, Workspace};
-use sonarflow_operators::sss::normalize::normalize_side;
+use sonarflow_operators::sss::normalize::{normalize_side, RobustFit};
 use sonarflow_runtime::{InputEdge, MsgType, Packet};
 use std::io::Cursor;
 use std::time::Duration;
@@ -58,8 +58,8 @@ fn pipeline(
         .map(|p| {
             let mut p = p.clone();
             remove_blind_zone(&mut p);
-            normalize_side(&mut p.port, 6e-6);
-            normalize_side(&mut p.starboard, 6e-6);
+            normalize_side(&mut p.port, 6e-6, &RobustFit::default());
+            normalize_side(&mut p.starboard, 6e-6, &RobustFit::default());
             p
         })
         .collect();

@@ -25,7 +25,7 @@ use sonarflow_operators::sss::map::Config as MapConfig;
 use sonarflow_operators::sss::mapper::{
     map_batch_in, map_batch_on, EquationCounts, Grid, Method, Workspace,
 };
-use sonarflow_operators::sss::normalize::normalize_side;
+use sonarflow_operators::sss::normalize::{normalize_side, RobustFit};
 use std::time::{Duration, Instant};
 
 fn swaths(n: usize) -> Vec<SidescanPing> {
@@ -40,8 +40,8 @@ fn swaths(n: usize) -> Vec<SidescanPing> {
         .map(|k| {
             let mut p = sim.ping(k).ping;
             remove_blind_zone(&mut p);
-            normalize_side(&mut p.port, 6e-6);
-            normalize_side(&mut p.starboard, 6e-6);
+            normalize_side(&mut p.port, 6e-6, &RobustFit::default());
+            normalize_side(&mut p.starboard, 6e-6, &RobustFit::default());
             p
         })
         .collect()

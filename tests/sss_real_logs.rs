@@ -14,7 +14,7 @@ use sonarflow_operators::sss::blind_zone::remove_blind_zone;
 use sonarflow_operators::sss::map::Config as MapConfig;
 use sonarflow_operators::sss::mapper::map_batch;
 use sonarflow_operators::sss::nav_smooth::smoothed;
-use sonarflow_operators::sss::normalize::normalize_side;
+use sonarflow_operators::sss::normalize::{normalize_side, RobustFit};
 use std::sync::Arc;
 
 /// The Iver2 geometry of `graphs/sss_xtf.toml`.
@@ -45,8 +45,8 @@ fn thin_gaps(map: &SonarMap) -> usize {
 fn map_of(mut pings: Vec<SidescanPing>) -> SonarMap {
     for p in &mut pings {
         remove_blind_zone(p);
-        normalize_side(&mut p.port, 6e-6);
-        normalize_side(&mut p.starboard, 6e-6);
+        normalize_side(&mut p.port, 6e-6, &RobustFit::default());
+        normalize_side(&mut p.starboard, 6e-6, &RobustFit::default());
     }
     let params = MapConfig::default();
     let refs: Vec<&SidescanPing> = pings.iter().collect();

@@ -8,6 +8,7 @@ use super::plan::{show, Run};
 use super::stats::{cell, levels, Stats};
 use image::RgbImage;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 const WIDTH: u32 = 900;
 const HEIGHT: u32 = 520;
@@ -103,6 +104,67 @@ fn as_f64(v: &toml::Value) -> Option<f64> {
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
+/// The corner for the legend: the upper right unless the plotted lines pass there and another
+/// corner holds less of them (a corner: the outer 40 % of the plot each way; each line
+/// sampled at 16 points a segment).
+fn legend_corner(lines: &[Line], x: (f64, f64), y: (f64, f64)) -> SeriesLabelPosition {
+    let unit = |v: f64, (a, b): (f64, f64)| if b > a { (v - a) / (b - a) } else { 0.5 };
+    let mut count = [0usize; 4]; // upper right, upper left, lower right, lower left
+    let mut tally = |px: f64, py: f64| {
+        let (u, v) = (unit(px, x), unit(py, y));
+        let (right, left, top, bottom) = (u > 0.6, u < 0.4, v > 0.6, v < 0.4);
+        for (k, inside) in [right && top, left && top, right && bottom, left && bottom]
+            .into_iter()
+            .enumerate()
+        {
+            count[k] += inside as usize;
+        }
+    };
+    for l in lines {
+        if let [only] = &l.points[..] {
+            tally(only.0, only.1);
+        }
+        for w in l.points.windows(2) {
+            for k in 0..16 {
+                let t = k as f64 / 16.0;
+                tally(
+                    w[0].0 + t * (w[1].0 - w[0].0),
+                    w[0].1 + t * (w[1].1 - w[0].1),
+                );
+            }
+        }
+        if let Some(last) = l.points.last() {
+            tally(last.0, last.1);
+        }
+    }
+    let corners = [
+        SeriesLabelPosition::UpperRight,
+        SeriesLabelPosition::UpperLeft,
+        SeriesLabelPosition::LowerRight,
+        SeriesLabelPosition::LowerLeft,
+    ];
+    let best = (0..4).min_by_key(|&k| (count[k], k)).unwrap_or(0);
+    corners[if count[0] == 0 { 0 } else { best }].clone()
+}
+
+/// Whether category names that would overlap side by side (about 7 px a character at 12 px)
+/// are written upright, and the height of the x label area that takes them.
+fn name_layout(names: Option<&Vec<String>>) -> (bool, u32) {
+    let longest = names.map_or(0, |n| {
+        n.iter().map(|s| s.chars().count()).max().unwrap_or(0)
+    });
+    let upright = names.is_some_and(|n| {
+        let total: usize = n.iter().map(|s| s.chars().count() + 2).sum();
+        total * 7 > WIDTH as usize - 120
+    });
+    let area = if upright {
+        (longest as u32 * 7 + 30).min(HEIGHT / 3)
+    } else {
+        44
+    };
+    (upright, area)
+}
+
 fn draw(
     area: &Area,
     p: &Plot,
@@ -120,10 +182,11 @@ fn draw(
     let xpad = if x1 > x0 { (x1 - x0) * 0.06 } else { 0.5 };
     let ypad = ((y1 - y0) * 0.08).max(1e-3 * y1.abs().max(1.0));
     let title = p.title.clone().unwrap_or_else(|| p.y.join(", "));
+    let (upright, label_area) = name_layout(names);
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 20))
         .margin(14)
-        .x_label_area_size(44)
+        .x_label_area_size(label_area)
         .y_label_area_size(70)
         .build_cartesian_2d(x0 - xpad..x1 + xpad, y0 - ypad..y1 + ypad)?;
     let x_label = p.x_label.clone().unwrap_or_else(|| p.x.clone());
@@ -145,7 +208,21 @@ fn draw(
     if let Some(n) = names {
         mesh.x_label_formatter(&formatter).x_labels(n.len() * 2 + 1);
     }
+    if upright {
+        // Written below, upright: the mesh draws no names of its own.
+        mesh.x_label_formatter(&|_: &f64| String::new());
+    }
     mesh.draw()?;
+    if let (true, Some(n)) = (upright, names) {
+        // A quarter turn clockwise, each name starting just below its tick and running down.
+        let style = TextStyle::from(("sans-serif", 12).into_font())
+            .transform(FontTransform::Rotate90)
+            .pos(Pos::new(HPos::Left, VPos::Center));
+        for (i, name) in n.iter().enumerate() {
+            let (px, py) = chart.backend_coord(&(i as f64, y0 - ypad));
+            area.draw(&Text::new(name.clone(), (px, py + 6), style.clone()))?;
+        }
+    }
     for (k, line) in lines.iter().enumerate() {
         let c = PALETTE[k % PALETTE.len()];
         if p.band != Band::None && line.points.len() > 1 {
@@ -190,7 +267,7 @@ fn draw(
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(legend_corner(lines, (x0, x1), (y0, y1)))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))

@@ -5,6 +5,17 @@
 //! one to one, nearest pairs first, within `gate_m`. Reported: P (truth landmarks), TP, FP, FN,
 //! precision TP/(TP+FP), recall TP/P, the confusion matrix of classes normalised per true class
 //! (columns sum to 1, as Table V), and position and height errors of the matches.
+//!
+//! **The detector apart from the navigation.** Detections are placed with the navigation the
+//! pings carry; with dead reckoning that drifts, and scoring against the true positions mixes
+//! the two. With `nav_truth` (true navigation) and `nav` (the navigation the pings carried, at
+//! the same times) connected, each true landmark is also carried into the navigation's frame:
+//! its offset from the true vehicle pose at the closest approach of the true track, along and
+//! across the heading, laid off from the carried pose at that time. Detections scored against
+//! those positions (`in_navigation_frame`) measure the detector alone; the distance each true
+//! landmark moved is the navigation's error where it was seen (`navigation_error_*`). An
+//! approximation: an object seen on several passes is carried with one pass's error (the
+//! closest), so detections from the other passes may fall outside the gate.
 
 use crate::msg::{Landmark, LandmarkClass, LandmarkList, RunningScore, StageCounts};
 use async_trait::async_trait;
@@ -69,6 +80,29 @@ pub struct LandmarkEvaluation {
     /// (`sss.landmarks` does): where the objects it missed were lost.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stages: Option<StageCounts>,
+    /// The detector scored in the navigation's own frame (see the module documentation).
+    /// Present when `nav_truth` and `nav` are connected.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub in_navigation_frame: Option<NavigationFrame>,
+}
+
+/// The detector alone: detections against the true landmarks carried into the frame of the
+/// navigation the pings carried, and how far that navigation had drifted at each landmark.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct NavigationFrame {
+    pub positives: usize,
+    pub true_positives: usize,
+    pub false_positives: usize,
+    pub precision: f64,
+    pub recall: f64,
+    pub position_error_mean_m: f64,
+    /// |carried − true| position of the true landmarks, metres: the navigation's error
+    /// at the closest approach.
+    pub navigation_error_mean_m: f64,
+    pub navigation_error_max_m: f64,
+    /// True landmarks left out: no navigation state (with a heading) at their closest
+    /// approach's time in both streams.
+    pub truth_without_navigation: usize,
 }
 
 /// Detection counted map by map: P is the true landmarks whose centre the map observed, TP the
@@ -286,6 +320,93 @@ pub fn evaluate(
             .collect(),
         per_map: None,
         stages: None,
+        in_navigation_frame: None,
+    }
+}
+
+/// A navigation state as the frame change needs it: time (ns), north, east, heading (rad).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    pub time: i64,
+    pub north_m: f64,
+    pub east_m: f64,
+    pub heading_rad: f64,
+}
+
+impl Pose {
+    fn of(s: &crate::msg::NavState) -> Option<Pose> {
+        let h = s.heading_deg?;
+        let p = Pose {
+            time: s.time.0,
+            north_m: s.north_m,
+            east_m: s.east_m,
+            heading_rad: h.to_radians(),
+        };
+        (p.north_m.is_finite() && p.east_m.is_finite() && p.heading_rad.is_finite()).then_some(p)
+    }
+}
+
+/// The true landmarks in the frame of `carried` (see the module documentation), each with
+/// how far it moved; `None` for a landmark without a carried pose at its closest approach's
+/// time (exactly equal times: both streams come from the same pings). `truth_poses` and
+/// `carried` in time order.
+pub fn to_navigation_frame(
+    truth: &[Landmark],
+    truth_poses: &[Pose],
+    carried: &[Pose],
+) -> Vec<Option<(Landmark, f64)>> {
+    truth
+        .iter()
+        .map(|l| {
+            let d2 = |p: &Pose| (p.north_m - l.north_m).powi(2) + (p.east_m - l.east_m).powi(2);
+            let t = truth_poses.iter().min_by(|a, b| d2(a).total_cmp(&d2(b)))?;
+            let c = &carried[carried.binary_search_by_key(&t.time, |p| p.time).ok()?];
+            if c == t {
+                return Some((l.clone(), 0.0)); // the pings carried the truth
+            }
+            // Offset along (forward) and across (starboard) the true heading, clockwise from
+            // north: forward (cos ψ, sin ψ), starboard (−sin ψ, cos ψ) in (north, east).
+            let (dn, de) = (l.north_m - t.north_m, l.east_m - t.east_m);
+            let (s, co) = t.heading_rad.sin_cos();
+            let (along, across) = (dn * co + de * s, -dn * s + de * co);
+            let (s, co) = c.heading_rad.sin_cos();
+            let mut m = l.clone();
+            m.north_m = c.north_m + along * co - across * s;
+            m.east_m = c.east_m + along * s + across * co;
+            let moved = dist(&m, l);
+            Some((m, moved))
+        })
+        .collect()
+}
+
+/// [`NavigationFrame`] of `detections`.
+pub fn navigation_frame(
+    truth: &[Landmark],
+    detections: &[Landmark],
+    truth_poses: &[Pose],
+    carried: &[Pose],
+    gate_m: f64,
+    merge_m: f64,
+) -> NavigationFrame {
+    let moved = to_navigation_frame(truth, truth_poses, carried);
+    let missing = moved.iter().filter(|m| m.is_none()).count();
+    let (carried_truth, errors): (Vec<Landmark>, Vec<f64>) = moved.into_iter().flatten().unzip();
+    let e = evaluate(&carried_truth, detections, gate_m, merge_m);
+    let n = errors.len();
+    NavigationFrame {
+        positives: e.positives,
+        true_positives: e.true_positives,
+        false_positives: e.false_positives,
+        precision: e.precision,
+        recall: e.recall,
+        position_error_mean_m: e.position_error_mean_m,
+        navigation_error_mean_m: if n == 0 {
+            f64::NAN
+        } else {
+            errors.iter().sum::<f64>() / n as f64
+        },
+        navigation_error_max_m: errors.iter().copied().fold(f64::NAN, f64::max),
+        truth_without_navigation: missing,
     }
 }
 
@@ -317,11 +438,28 @@ impl LandmarkEvaluation {
         if let Some(n) = &self.stages {
             let _ = writeln!(
                 s,
-                "  detector stages (every batch): {} components below t_i,h: {} too small, {} too large, {} too sparse, {} without a t_i,l core, {} touching unobserved cells, {} too bright, {} without a class vote, {} too low, {} landmarks ({} components below t_i,l, {} of them kept)",
+                "  detector stages (every batch): {} components below t_i,h: {} too small, {} too large, {} too sparse, {} without a t_i,l core, {} touching unobserved cells, {} too bright, {} ripple texture, {} without a class vote, {} too low, {} landmarks ({} components below t_i,l, {} of them kept)",
                 n.high_components, n.too_small, n.too_large, n.too_sparse, n.no_low_core,
-                n.touches_unobserved, n.too_bright, n.no_class_vote, n.too_low, n.landmarks,
+                n.touches_unobserved, n.too_bright, n.texture, n.no_class_vote, n.too_low, n.landmarks,
                 n.low_components, n.low_kept
             );
+        }
+        match &self.in_navigation_frame {
+            Some(f) if f.navigation_error_max_m == 0.0 && f.truth_without_navigation == 0 => {
+                let _ = writeln!(
+                    s,
+                    "  the pings carried the true navigation: the detector alone scores as above"
+                );
+            }
+            Some(f) => {
+                let _ = writeln!(
+                    s,
+                    "  in the navigation's frame (the detector alone): TP {}   FP {}   precision {:.3}   recall {:.3}   position error {:.3} m; the navigation's error at the landmarks {:.3} m mean, {:.3} m max ({} landmarks without navigation)",
+                    f.true_positives, f.false_positives, f.precision, f.recall, f.position_error_mean_m,
+                    f.navigation_error_mean_m, f.navigation_error_max_m, f.truth_without_navigation
+                );
+            }
+            None => {}
         }
         let _ = writeln!(s, "  confusion (columns: true elevated, true lowered)");
         let _ = writeln!(
@@ -359,6 +497,11 @@ pub struct EvalLandmarks {
     /// Maps that arrived before the truth, so their share could not be taken.
     maps_before_truth: usize,
     stages: Option<StageCounts>,
+    /// True and carried navigation (time order), when connected; states without a heading
+    /// or a finite position are skipped and counted.
+    nav_truth: Vec<Pose>,
+    nav: Vec<Pose>,
+    nav_skipped: u64,
 }
 
 const TRUTH: In<LandmarkList> = In::new("truth", "ground-truth landmarks");
@@ -366,6 +509,14 @@ const DETECTIONS: In<LandmarkList> = In::new("detections", "detected landmarks (
 const SCORES: Out<RunningScore> = Out::new(
     "scores",
     "precision and recall so far, after each detection batch (a live plot)",
+);
+const NAV_TRUTH: In<crate::msg::NavState> = In::new(
+    "nav_truth",
+    "true navigation (optional; with `nav`, the detector is also scored in the navigation's frame)",
+);
+const NAV: In<crate::msg::NavState> = In::new(
+    "nav",
+    "the navigation the pings carried, at the same times as `nav_truth` (optional)",
 );
 const MAPS: In<crate::msg::SonarMap> = In::new(
     "maps",
@@ -380,7 +531,13 @@ impl Operator for EvalLandmarks {
     type Config = Config;
 
     fn inputs() -> Vec<PortSpec> {
-        vec![TRUTH.spec(), DETECTIONS.spec(), MAPS.spec().optional()]
+        vec![
+            TRUTH.spec(),
+            DETECTIONS.spec(),
+            MAPS.spec().optional(),
+            NAV_TRUTH.spec().optional(),
+            NAV.spec().optional(),
+        ]
     }
 
     fn outputs() -> Vec<PortSpec> {
@@ -399,6 +556,9 @@ impl Operator for EvalLandmarks {
             maps: Vec::new(),
             maps_before_truth: 0,
             stages: None,
+            nav_truth: Vec::new(),
+            nav: Vec::new(),
+            nav_skipped: 0,
         })))
     }
 }
@@ -416,6 +576,10 @@ impl Process for EvalLandmarks {
     async fn on_message(&mut self, msg: Received, out: &mut Outputs) -> Result<(), OpError> {
         if let Some(list) = msg.on(&TRUTH)? {
             self.truth.extend(list.landmarks.iter().cloned());
+        } else if let Some(s) = msg.on(&NAV_TRUTH)? {
+            push_pose(&mut self.nav_truth, &s, &mut self.nav_skipped);
+        } else if let Some(s) = msg.on(&NAV)? {
+            push_pose(&mut self.nav, &s, &mut self.nav_skipped);
         } else if let Some(map) = msg.on(&MAPS)? {
             if self.truth.is_empty() {
                 self.maps_before_truth += 1;
@@ -467,6 +631,23 @@ impl Process for EvalLandmarks {
             e.per_map = Some(per_map(&self.truth, &shares, self.cfg.gate_m));
         }
         e.stages = self.stages;
+        if !self.nav_truth.is_empty() && !self.nav.is_empty() {
+            e.in_navigation_frame = Some(navigation_frame(
+                &self.truth,
+                &self.detections,
+                &self.nav_truth,
+                &self.nav,
+                self.cfg.gate_m,
+                self.cfg.merge_m,
+            ));
+        }
+        if self.nav_skipped > 0 {
+            tracing::warn!(
+                "{}: {} navigation states without a finite position and heading, or out of time order, skipped",
+                Self::NAME,
+                self.nav_skipped
+            );
+        }
         if self.maps_before_truth > 0 {
             tracing::warn!(
                 "{}: {} maps arrived before the ground truth and are not in the per-map count",
@@ -487,6 +668,15 @@ impl Process for EvalLandmarks {
             crate::sinks::write_file(path, text)?;
         }
         Ok(())
+    }
+}
+
+/// Appends a state in time order; one without a finite position and heading, or not later
+/// than the last, is counted in `skipped`.
+fn push_pose(v: &mut Vec<Pose>, s: &crate::msg::NavState, skipped: &mut u64) {
+    match Pose::of(s) {
+        Some(p) if v.last().is_none_or(|l| l.time < p.time) => v.push(p),
+        _ => *skipped += 1,
     }
 }
 
@@ -565,5 +755,67 @@ mod tests {
             (2, 3, 2, 1)
         );
         assert!((m.recall - 2.0 / 3.0).abs() < 1e-12 && (m.precision - 2.0 / 3.0).abs() < 1e-12);
+    }
+
+    fn pose(time: i64, n: f64, e: f64, heading_deg: f64) -> Pose {
+        Pose {
+            time,
+            north_m: n,
+            east_m: e,
+            heading_rad: heading_deg.to_radians(),
+        }
+    }
+
+    #[test]
+    fn in_the_navigation_frame_a_drifted_detection_is_the_detector_right() {
+        use LandmarkClass::*;
+        // The vehicle drives north along east = 0; its dead reckoning has drifted 3 m east
+        // and turned 90° by the time it passes the object 10 m to starboard at north 20.
+        let truth = vec![lm(20.0, 10.0, Elevated, 0), lm(60.0, 10.0, Elevated, 0)];
+        let true_poses: Vec<Pose> = (0..=30).map(|k| pose(k, k as f64, 0.0, 0.0)).collect();
+        let carried: Vec<Pose> = (0..=30).map(|k| pose(k, k as f64, 3.0, 90.0)).collect();
+        let moved = to_navigation_frame(&truth, &true_poses, &carried);
+        // Heading 90° (east): starboard is south, so 10 m to starboard lies at north 10.
+        let (m, err) = moved[0].clone().expect("carried");
+        assert!(
+            (m.north_m - 10.0).abs() < 1e-9 && (m.east_m - 3.0).abs() < 1e-9,
+            "{m:?}"
+        );
+        assert!((err - (10.0f64.powi(2) + 7.0f64.powi(2)).sqrt()).abs() < 1e-9);
+        // The second object's closest approach is the last state, 30, which both have.
+        assert!(moved[1].is_some());
+        // A detection where the drifted navigation put the first object: wrong against the
+        // truth, right in the navigation's frame.
+        let dets = vec![lm(10.3, 3.0, Elevated, 5)];
+        assert_eq!(evaluate(&truth, &dets, 2.0, 1.5).true_positives, 0);
+        let f = navigation_frame(&truth, &dets, &true_poses, &carried, 2.0, 1.5);
+        assert_eq!(
+            (f.positives, f.true_positives, f.false_positives),
+            (2, 1, 0)
+        );
+        assert!((f.position_error_mean_m - 0.3).abs() < 1e-9);
+        assert_eq!(f.truth_without_navigation, 0);
+        // Without the carried state at the closest approach's time, the landmark is left out
+        // and counted.
+        let gappy: Vec<Pose> = carried.iter().copied().filter(|p| p.time != 20).collect();
+        let f = navigation_frame(&truth, &dets, &true_poses, &gappy, 2.0, 1.5);
+        assert_eq!((f.positives, f.truth_without_navigation), (1, 1));
+    }
+
+    #[test]
+    fn with_the_truth_carried_the_navigation_frame_changes_nothing() {
+        use LandmarkClass::*;
+        let truth = vec![lm(20.0, 10.0, Elevated, 0)];
+        let poses: Vec<Pose> = (0..=30).map(|k| pose(k, k as f64, 0.0, 3.0)).collect();
+        let f = navigation_frame(
+            &truth,
+            &[lm(20.5, 10.0, Elevated, 1)],
+            &poses,
+            &poses,
+            2.0,
+            1.5,
+        );
+        assert_eq!((f.true_positives, f.navigation_error_max_m), (1, 0.0));
+        assert_eq!(f.position_error_mean_m, 0.5);
     }
 }

@@ -70,6 +70,9 @@ pub struct StageCounts {
     pub touches_unobserved: u64,
     /// Darkest tenth not below `max_shadow_intensity`.
     pub too_bright: u64,
+    /// One dark run among several alike along the middle swath's ray (ripple texture).
+    #[serde(default)]
+    pub texture: u64,
     /// No swath's profile long enough for the class fit.
     pub no_class_vote: u64,
     /// Height below `t_h`.
@@ -86,7 +89,7 @@ impl StageCounts {
     }
 
     /// The counts with their names, in the detector's order.
-    pub fn fields(&self) -> [(&'static str, u64); 14] {
+    pub fn fields(&self) -> [(&'static str, u64); 15] {
         [
             ("low_components", self.low_components),
             ("low_kept", self.low_kept),
@@ -99,13 +102,14 @@ impl StageCounts {
             ("no_low_core", self.no_low_core),
             ("touches_unobserved", self.touches_unobserved),
             ("too_bright", self.too_bright),
+            ("texture", self.texture),
             ("no_class_vote", self.no_class_vote),
             ("too_low", self.too_low),
             ("landmarks", self.landmarks),
         ]
     }
 
-    fn fields_mut(&mut self) -> [&mut u64; 14] {
+    fn fields_mut(&mut self) -> [&mut u64; 15] {
         [
             &mut self.low_components,
             &mut self.low_kept,
@@ -118,6 +122,7 @@ impl StageCounts {
             &mut self.no_low_core,
             &mut self.touches_unobserved,
             &mut self.too_bright,
+            &mut self.texture,
             &mut self.no_class_vote,
             &mut self.too_low,
             &mut self.landmarks,

@@ -14,7 +14,14 @@
 //!    than average (sediment patches, speckle): their darkest tenth lay at 0.73-0.90, true
 //!    shadows' at 0.03-0.11 (seed 1; one shallow hole at 0.78). Precision went from 0.22 to
 //!    the figure in docs/pipelines/sss-landmarks.md.
-//! 3. Class by the vote of the middle half of the swaths that observed it (first and last
+//!    Also ours: a candidate too large or too sparse is split into its darker parts, at
+//!    thresholds `split_step` apart down to `split_floor`, each part judged in turn.
+//! 3. Ours, not the paper's: the shadow's body, the candidate's largest part below
+//!    `max_shadow_intensity` (the candidate itself when it has none), stands for it in what
+//!    follows; seabed just under `t_i,h` that touches a shadow would otherwise move its far end
+//!    (area and extent stay the candidate's). A body that is one dark run among several alike
+//!    along the middle swath's ray is seabed texture, the lee sides of ripples ([`texture`]).
+//! 4. Class by the vote of the middle half of the swaths that observed it (first and last
 //!    quarters by time dropped; one more middle swath when the count is even): along each
 //!    swath's across-track line through the landmark, the profile (here sampled from the map
 //!    the swaths made, an approximation of fitting the raw swath), smoothed with σ_lc, is
@@ -24,9 +31,9 @@
 //!    Every `t_i,h` component is counted at the test it fails ([`StageCounts`], carried on
 //!    the landmark list and summed by `eval.landmarks`), so the stage that loses an object
 //!    is visible.
-//! 4. Height from the shadow's nearest and farthest ground range `g1, g2` seen from the middle
+//! 5. Height from the body's nearest and farthest ground range `g1, g2` seen from the middle
 //!    swath at transducer altitude `H`: `h = H (g2 − g1) / g2` (similar triangles); kept if at
-//!    least `t_h`. Position: the shadow cell nearest the middle swath for elevated landmarks,
+//!    least `t_h`. Position: the body's cell nearest the middle swath for elevated landmarks,
 //!    the farthest for lowered ones.
 
 use super::fit::{fit_gaussian_derivative, Bounds};
@@ -57,14 +64,28 @@ pub struct DetectorParams {
     pub max_shadow_intensity: f64,
     /// Splitting of candidates too large for `t_A,h` (ours, not the paper's): such a
     /// component is searched for darker parts at thresholds this far apart below `t_i,h`,
-    /// down to `max_shadow_intensity`, each part judged as a candidate in turn. A shadow that
-    /// runs into a dark stripe of seabed (a ripple trough, a sediment edge) separates from it
-    /// at a lower threshold. 0 (off, as is `max_shadow_intensity` ≥ 1) or 0.01-1; default 0.1.
+    /// down to `split_floor`, each part judged as a candidate in turn. A shadow that runs into
+    /// a dark stripe of seabed (a ripple trough, a sediment edge) separates from it at a lower
+    /// threshold. 0 (off, as is `max_shadow_intensity` ≥ 1) or 0.01-1; default 0.1.
     pub split_step: f64,
+    /// The lowest threshold the split goes down to, in [0, 1]. Default 0.2: below the lee
+    /// sides of steep ripples (about 0.14 of the seabed for 1.5 m ripples of 6 cm), which a
+    /// shadow touching them only leaves at such a threshold.
+    pub split_floor: f64,
     /// Spacing of the profile samples the class fit takes, metres: the swath's ground-range
     /// resolution (the paper's sonar: 30 m in 1000 bins, 0.03 m), so that σ_lc counts the
     /// same samples as the paper's fit on the raw swath. Default 0.03.
     pub profile_step_m: f64,
+    /// Seabed texture (ours, not the paper's): along the middle swath's ray, within this many
+    /// metres of the candidate, the dark runs (below `max_shadow_intensity`) at least
+    /// `texture_run_ratio` times as long as the candidate's own are counted; at
+    /// `texture_runs` or more the candidate is the lee side of ripples, not a shadow. Default
+    /// 5 m; 0 turns the test off.
+    pub texture_window_m: f64,
+    /// See `texture_window_m`. Default 0.7.
+    pub texture_run_ratio: f64,
+    /// See `texture_window_m`. Default 2.
+    pub texture_runs: usize,
 }
 
 impl Default for DetectorParams {
@@ -79,7 +100,11 @@ impl Default for DetectorParams {
             min_height_m: 0.15,
             max_shadow_intensity: 0.5,
             split_step: 0.1,
+            split_floor: 0.2,
             profile_step_m: 0.03,
+            texture_window_m: 5.0,
+            texture_run_ratio: 0.7,
+            texture_runs: 2,
         }
     }
 }
@@ -211,6 +236,19 @@ fn gaussian_smooth(y: &[f64], sigma: f64) -> Vec<f64> {
         .collect()
 }
 
+/// The map's intensity `g` metres from `from` (north, east) along bearing `dir` (radians
+/// clockwise from north); NaN outside the map or in an unobserved cell.
+fn on_ray(map: &SonarMap, from: (f64, f64), dir: f64, g: f64) -> f64 {
+    let (n, e) = (from.0 + g * dir.cos(), from.1 + g * dir.sin());
+    let r = ((map.origin_north_m - n) / map.resolution_m).floor();
+    let c = ((e - map.origin_east_m) / map.resolution_m).floor();
+    if r >= 0.0 && c >= 0.0 && (r as usize) < map.rows && (c as usize) < map.cols {
+        map.intensity[r as usize * map.cols + c as usize] as f64
+    } else {
+        f64::NAN
+    }
+}
+
 /// The class vote of one swath, or None when its profile is too short.
 fn vote(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> Option<bool> {
     let s = &map.swaths[swath];
@@ -238,15 +276,10 @@ fn vote(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> Op
     let mut y = Vec::new();
     let mut g = from;
     while g <= to {
-        let (n, e) = (sn + g * dir.cos(), se + g * dir.sin());
-        let r = ((map.origin_north_m - n) / map.resolution_m).floor();
-        let c = ((e - map.origin_east_m) / map.resolution_m).floor();
-        if r >= 0.0 && c >= 0.0 && (r as usize) < map.rows && (c as usize) < map.cols {
-            let v = map.intensity[r as usize * map.cols + c as usize];
-            if v.is_finite() {
-                x.push(g);
-                y.push(v as f64);
-            }
+        let v = on_ray(map, (sn, se), dir, g);
+        if v.is_finite() {
+            x.push(g);
+            y.push(v);
         }
         g += step;
     }
@@ -271,6 +304,74 @@ fn vote(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> Op
     Some(a < 0.0) // a < 0: echo before shadow: elevated
 }
 
+/// Whether the candidate is one dark run among several alike along the middle swath's ray: the
+/// lee sides of sand ripples steep enough to lie nearly unlit (a 1 m ripple of 5 cm amplitude
+/// slopes at 17°) are dark runs as long as a small object's shadow, repeated every
+/// wavelength; an object's shadow is the one long run on its ray. The ray through the
+/// candidate's centroid is sampled every `profile_step_m` from `texture_window_m` before its
+/// nearest cell to as far beyond its farthest; a run is a stretch of samples below
+/// `max_shadow_intensity` (unobserved samples end a run). The candidate's run is the longest
+/// one within its ground ranges.
+fn texture(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> bool {
+    if p.texture_window_m <= 0.0 || p.texture_runs == 0 || cells.is_empty() {
+        return false;
+    }
+    let s = &map.swaths[swath];
+    let (sn, se) = (s.north_m, s.east_m);
+    let (mut g1, mut g2, mut cn, mut ce) = (f64::INFINITY, 0.0f64, 0.0, 0.0);
+    for &k in cells {
+        let (n, e) = map.cell_centre(k / map.cols, k % map.cols);
+        let g = ((n - sn).powi(2) + (e - se).powi(2)).sqrt();
+        g1 = g1.min(g);
+        g2 = g2.max(g);
+        cn += n;
+        ce += e;
+    }
+    let len = cells.len().max(1) as f64;
+    let dir = (ce / len - se).atan2(cn / len - sn);
+    // Dark: below halfway between the seabed (1) and the candidate's median.
+    let mut own_levels: Vec<f32> = cells.iter().map(|&k| map.intensity[k]).collect();
+    let mid = own_levels.len() / 2;
+    let (_, median, _) = own_levels.select_nth_unstable_by(mid, f32::total_cmp);
+    let level = 0.5 * (1.0 + *median as f64);
+    let step = p.profile_step_m;
+    let from = (g1 - p.texture_window_m).max(0.0);
+    let samples = ((g2 + p.texture_window_m - from) / step).ceil() as usize + 1;
+    // Runs as (first, last) ground range.
+    let mut runs: Vec<(f64, f64)> = Vec::new();
+    let mut open: Option<f64> = None;
+    for i in 0..samples {
+        let g = from + i as f64 * step;
+        let dark = on_ray(map, (sn, se), dir, g) < level; // false for NaN
+        match (dark, open) {
+            (true, None) => open = Some(g),
+            (false, Some(a)) => {
+                runs.push((a, g - step));
+                open = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(a) = open {
+        runs.push((a, from + (samples - 1) as f64 * step));
+    }
+    let length = |r: &(f64, f64)| r.1 - r.0 + step;
+    let within = |r: &(f64, f64)| r.1 >= g1 && r.0 <= g2;
+    let own = runs
+        .iter()
+        .filter(|r| within(r))
+        .map(length)
+        .fold(0.0, f64::max);
+    if own <= 0.0 {
+        return false;
+    }
+    let alike = runs
+        .iter()
+        .filter(|r| !within(r) && length(r) >= p.texture_run_ratio * own)
+        .count();
+    alike >= p.texture_runs
+}
+
 /// Whether the darkest tenth of the component's cells lies below `max` (a shadow is the
 /// absence of an echo, not a slightly darker seabed).
 fn dark_enough(map: &SonarMap, comp: &[usize], max: f64) -> bool {
@@ -293,8 +394,11 @@ fn parts_below(map: &SonarMap, comp: &[usize], t: f64) -> Vec<Vec<usize>> {
     let (r1, c1) = comp
         .iter()
         .fold((0, 0), |(r, c), &k| (r.max(k / cols), c.max(k % cols)));
-    let (h, w) = (r1 - r0 + 1, c1 - c0 + 1);
-    let local = |k: usize| (k / cols - r0) * w + (k % cols - c0);
+    // The box with a margin of two cells, so that the opening and closing see the part's
+    // edge as the seabed around it, not as the box's end (which would erode it by a cell).
+    const PAD: usize = 2;
+    let (h, w) = (r1 - r0 + 1 + 2 * PAD, c1 - c0 + 1 + 2 * PAD);
+    let local = |k: usize| (k / cols + PAD - r0) * w + (k % cols + PAD - c0);
     let (mut inside, mut dark) = (vec![false; h * w], vec![false; h * w]);
     for &k in comp {
         inside[local(k)] = true;
@@ -307,7 +411,7 @@ fn parts_below(map: &SonarMap, comp: &[usize], t: f64) -> Vec<Vec<usize>> {
         .into_iter()
         .map(|part| {
             part.into_iter()
-                .map(|l| (l / w + r0) * cols + l % w + c0)
+                .map(|l| (l / w + r0 - PAD) * cols + l % w + c0 - PAD)
                 .collect()
         })
         .collect()
@@ -354,7 +458,8 @@ pub fn detect(
         let shape = geometry(&comp, cols, res, p);
         let darker = t - p.split_step;
         let splits = matches!(shape, Geometry::Large | Geometry::Sparse);
-        if splits && p.split_step > 0.0 && darker >= p.max_shadow_intensity {
+        let may_split = p.split_step > 0.0 && p.max_shadow_intensity < 1.0;
+        if splits && may_split && darker >= p.split_floor - 1e-9 {
             let parts = parts_below(map, &comp, darker);
             n.split += 1;
             n.parts += parts.len() as u64;
@@ -385,6 +490,7 @@ pub fn detect(
                 out.push(l);
             }
             Judged::NoVote => n.no_class_vote += 1,
+            Judged::Texture => n.texture += 1,
             Judged::TooLow => n.too_low += 1,
         }
     }
@@ -396,6 +502,7 @@ enum Judged {
     Landmark(Landmark),
     NoVote,
     TooLow,
+    Texture,
 }
 
 /// Steps 3 and 4 on one candidate: class by the swaths' vote, height and position.
@@ -410,6 +517,17 @@ fn landmark(map: &SonarMap, comp: &[usize], p: &DetectorParams, id: u64) -> Judg
     if swaths.is_empty() {
         return Judged::NoVote;
     }
+    // The shadow's body: the largest part of the candidate below `max_shadow_intensity`.
+    let parts = if p.max_shadow_intensity < 1.0 {
+        parts_below(map, comp, p.max_shadow_intensity)
+    } else {
+        Vec::new()
+    };
+    let core = parts
+        .iter()
+        .max_by_key(|c| c.len())
+        .filter(|c| !c.is_empty());
+    let body: &[usize] = core.map_or(comp, |c| c.as_slice());
     // Middle half of the observing swaths (by time), one more if the count is even.
     let n = swaths.len();
     let (mut a, b) = (n / 4, n - n / 4);
@@ -418,9 +536,13 @@ fn landmark(map: &SonarMap, comp: &[usize], p: &DetectorParams, id: u64) -> Judg
         a -= 1;
         middle.insert(0, swaths[a]);
     }
+    let centre = swaths[n / 2] as usize;
+    if texture(map, body, centre, p) {
+        return Judged::Texture;
+    }
     let votes: Vec<bool> = middle
         .iter()
-        .filter_map(|&s| vote(map, comp, s as usize, p))
+        .filter_map(|&s| vote(map, body, s as usize, p))
         .collect();
     if votes.is_empty() {
         return Judged::NoVote;
@@ -432,14 +554,13 @@ fn landmark(map: &SonarMap, comp: &[usize], p: &DetectorParams, id: u64) -> Judg
         LandmarkClass::Lowered
     };
     // Height and position from the middle swath.
-    let centre = swaths[n / 2] as usize;
     let s = &map.swaths[centre];
-    let seen: Vec<usize> = comp
+    let seen: Vec<usize> = body
         .iter()
         .copied()
         .filter(|&k| map.observers_of(k).contains(&(centre as u32)))
         .collect();
-    let cells = if seen.is_empty() { comp } else { &seen };
+    let cells = if seen.is_empty() { body } else { &seen };
     let range = |k: usize| {
         let (nn, ee) = map.cell_centre(k / cols, k % cols);
         ((nn - s.north_m).powi(2) + (ee - s.east_m).powi(2)).sqrt()
@@ -648,5 +769,78 @@ mod tests {
             "{}",
             found[0].east_m
         );
+    }
+
+    /// The lee sides of steep ripples: dark bands 0.5 m wide every metre along the ray
+    /// (2 m along the track each, rows 30-50: 1 m², fill ratio 0.25, height 0.26-0.28 m by
+    /// the shadow rule), beyond the boulder's 1.6 m shadow (rows 40-60).
+    fn rippled_scene() -> SonarMap {
+        let mut map = scene();
+        let cols = map.cols;
+        for r in 70..90 {
+            for band in 0..4 {
+                for c in 180 + band * 10..185 + band * 10 {
+                    map.intensity[r * cols + c] = 0.1;
+                }
+            }
+        }
+        map
+    }
+
+    #[test]
+    fn ripple_lee_sides_are_texture_and_the_boulder_among_them_is_not() {
+        let map = rippled_scene();
+        let (found, n) = detect(&map, &DetectorParams::default(), &mut 0);
+        // Each band is one dark run among three alike on its ray: texture.
+        assert_eq!((n.texture, n.landmarks), (4, 1), "{n:?}");
+        assert!((found[0].east_m - 15.05).abs() < 0.11, "{found:?}");
+        let ended: u64 = n.fields()[5..].iter().map(|f| f.1).sum();
+        assert_eq!(ended + n.split, n.high_components + n.parts, "{n:?}");
+        // Without the test every band is a landmark of its own.
+        let off = DetectorParams {
+            texture_window_m: 0.0,
+            ..DetectorParams::default()
+        };
+        let (found, n) = detect(&map, &off, &mut 0);
+        assert_eq!((n.texture, found.len()), (0, 5), "{n:?}");
+    }
+
+    #[test]
+    fn a_boulder_with_one_neighbour_on_its_ray_is_not_texture() {
+        // Two of the bands only: one other run on each band's ray, fewer than texture_runs.
+        let mut map = rippled_scene();
+        let cols = map.cols;
+        for r in 70..90 {
+            for c in 200..220 {
+                map.intensity[r * cols + c] = 1.0;
+            }
+        }
+        let (found, n) = detect(&map, &DetectorParams::default(), &mut 0);
+        assert_eq!((n.texture, found.len()), (0, 3), "{n:?}");
+    }
+
+    #[test]
+    fn class_height_and_position_come_from_the_shadow_body_not_the_seabed_it_touches() {
+        // Seabed just under t_i,h (0.97) joins the shadow for 1.5 m beyond its far end, as
+        // the seabed after a shadow does once the luminance fit no longer lifts it: the
+        // candidate's far end moves, the shadow body's does not.
+        let mut map = scene();
+        let cols = map.cols;
+        for r in 45..55 {
+            for c in 166..181 {
+                map.intensity[r * cols + c] = 0.97;
+            }
+        }
+        let (found, _) = detect(&map, &DetectorParams::default(), &mut 0);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert_eq!(found[0].class, LandmarkClass::Elevated);
+        let h = 10.0 * (16.55 - 15.05) / 16.55;
+        assert!(
+            (found[0].height_m - h).abs() < 0.05,
+            "{}",
+            found[0].height_m
+        );
+        // The candidate itself is the larger: shadow plus seabed.
+        assert!(found[0].area_m2 > 3.2 + 1.0, "{}", found[0].area_m2);
     }
 }

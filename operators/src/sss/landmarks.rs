@@ -49,7 +49,12 @@ impl Operator for Landmarks {
         if c.split_step != 0.0 {
             check::in_range("split_step", c.split_step, 0.01, 1.0)?;
         }
+        check::in_range("split_floor", c.split_floor, 0.0, 1.0)?;
         check::positive("profile_step_m", c.profile_step_m)?;
+        // The ray is sampled every profile_step_m over the window: bound the samples.
+        check::in_range("texture_window_m", c.texture_window_m, 0.0, 50.0)?;
+        check::in_left_open_range("texture_run_ratio", c.texture_run_ratio, 0.0, 10.0)?;
+        check::count_in("texture_runs", c.texture_runs, 0, 1000)?;
         Ok(NodeImpl::Process(Box::new(Landmarks {
             params: c,
             next_id: 0,

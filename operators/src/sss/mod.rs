@@ -10,6 +10,7 @@ pub mod geometry;
 pub mod grid;
 pub mod knn_map;
 pub mod landmarks;
+pub mod luminance;
 pub mod map;
 pub mod mapper;
 pub mod nav_smooth;

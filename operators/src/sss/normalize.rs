@@ -1,9 +1,8 @@
-//! `sss.normalize`: intensity normalisation by a smoothing cubic spline (*Side-scan sonar based
-//! landmark detection for underwater vehicles*, Section III). Each side is `I(r_s) = L(r_s)
-//! R(r_s)`; the luminance `L̂` is a smoothing spline through the side's valid bins (csaps
-//! convention, x the bin index, [`super::spline`]) and the output is `I / L̂`, centred on 1.
+//! `sss.normalize`: intensity normalisation by a smoothing cubic spline fit of each side's
+//! luminance (*Side-scan sonar based landmark detection for underwater vehicles*, Section III),
+//! refitted without shadows and echoes by default ([`super::luminance`]).
 
-pub use super::spline::normalize_side;
+pub use super::luminance::{normalize_side, RobustFit};
 use crate::msg::SidescanPing;
 use sonarflow_runtime::{check, BuildContext, ConfigError, In, Map, OpError, Out};
 
@@ -13,11 +12,14 @@ use sonarflow_runtime::{check, BuildContext, ConfigError, In, Map, OpError, Out}
 pub struct Normalize {
     /// Smoothing parameter p (csaps convention, x in bins), in (0, 1]. Table I: 6e-6.
     pub p: f64,
+    /// The robust refit (ours): `robust.enabled = false` is the paper's single fit.
+    pub robust: RobustFit,
 }
 
 impl Default for Normalize {
     fn default() -> Self {
-        Normalize { p: 6.0e-6 }
+        let robust = RobustFit::default();
+        Normalize { p: 6.0e-6, robust }
     }
 }
 
@@ -32,13 +34,14 @@ impl Map for Normalize {
 
     fn new(c: Self, _: &BuildContext) -> Result<Self, ConfigError> {
         check::in_left_open_range("p", c.p, 0.0, 1.0)?;
+        c.robust.check()?;
         Ok(c)
     }
 
     fn map(&mut self, ping: &SidescanPing) -> Result<Option<SidescanPing>, OpError> {
         let mut ping = ping.clone();
-        normalize_side(&mut ping.port, self.p);
-        normalize_side(&mut ping.starboard, self.p);
+        normalize_side(&mut ping.port, self.p, &self.robust);
+        normalize_side(&mut ping.starboard, self.p, &self.robust);
         Ok(Some(ping))
     }
 }
@@ -48,32 +51,33 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_side_of_constant_reflectance_under_a_smooth_luminance_becomes_one() {
-        // Luminance falling linearly with range, reflectance 1: a spline reproduces a line
-        // exactly, so every bin comes out at 1.
-        let mut side: Vec<f32> = (0..200).map(|i| 2.0 - i as f32 * 0.005).collect();
-        side[..20].fill(f32::NAN); // the blind zone stays NaN and is not fitted
-        normalize_side(&mut side, 6e-6);
-        assert!(side[..20].iter().all(|v| v.is_nan()));
-        assert!(
-            side[20..].iter().all(|v| (v - 1.0).abs() < 1e-4),
-            "{side:?}"
-        );
-    }
-
-    #[test]
-    fn a_bright_echo_stands_out_of_the_fit() {
-        let mut side = vec![1.0f32; 300];
-        side[150] = 3.0;
-        normalize_side(&mut side, 6e-6);
-        assert!(side[150] > 2.0 && (side[10] - 1.0).abs() < 0.05);
-    }
-
-    #[test]
-    fn p_outside_its_range_is_refused_by_key() {
+    fn parameters_outside_their_range_are_refused_by_key() {
         let ctx = BuildContext::new("test", ".");
-        let e = Normalize::new(Normalize { p: 0.0 }, &ctx).unwrap_err();
-        assert_eq!(e.key.as_deref(), Some("p"));
+        let robust = |f: fn(&mut RobustFit)| {
+            let mut r = RobustFit::default();
+            f(&mut r);
+            Normalize {
+                robust: r,
+                ..Normalize::default()
+            }
+        };
+        let bad = [
+            (
+                "p",
+                Normalize {
+                    p: 0.0,
+                    ..Normalize::default()
+                },
+            ),
+            ("robust.dark_ratio", robust(|r| r.dark_ratio = 1.0)),
+            ("robust.bright_ratio", robust(|r| r.bright_ratio = 0.9)),
+            ("robust.window_bins", robust(|r| r.window_bins = 0)),
+            ("robust.iterations", robust(|r| r.iterations = 1000)),
+        ];
+        for (key, c) in bad {
+            let e = Normalize::new(c, &ctx).unwrap_err();
+            assert_eq!(e.key.as_deref(), Some(key));
+        }
         assert!(Normalize::new(Normalize::default(), &ctx).is_ok());
     }
 }

@@ -8,13 +8,70 @@
 //! (Reinsch's algorithm). The system is pentadiagonal, symmetric and positive definite; it is
 //! solved by a banded LDLᵀ factorisation, so the cost is linear in the number of points.
 
+/// A fitted smoothing spline: its knots, its values there and its second derivatives there
+/// (zero at both ends: a natural spline).
+#[derive(Clone, Debug)]
+pub struct Spline {
+    x: Vec<f64>,
+    g: Vec<f64>,
+    gamma: Vec<f64>,
+}
+
+impl Spline {
+    /// The fitted values at the knots (the data points).
+    pub fn values(&self) -> &[f64] {
+        &self.g
+    }
+
+    /// The spline at `xq`. Within the knots, the natural cubic through the values and second
+    /// derivatives (Green & Silverman, *Nonparametric Regression and Generalized Linear Models*,
+    /// eq. 2.5); beyond them, the end value (constant, not the natural spline's straight line,
+    /// so a luminance cannot be extrapolated below zero). `hint` is the interval index to start
+    /// the search from, updated: queries in increasing order cost O(1) each.
+    pub fn eval(&self, xq: f64, hint: &mut usize) -> f64 {
+        let n = self.x.len();
+        if n == 0 {
+            return f64::NAN;
+        }
+        if n == 1 || xq <= self.x[0] {
+            return self.g[0];
+        }
+        if xq >= self.x[n - 1] {
+            return self.g[n - 1];
+        }
+        let mut i = (*hint).min(n - 2);
+        if self.x[i] > xq {
+            i = 0;
+        }
+        while self.x[i + 1] < xq {
+            i += 1;
+        }
+        *hint = i;
+        let h = self.x[i + 1] - self.x[i];
+        let (a, b) = (xq - self.x[i], self.x[i + 1] - xq);
+        (b * self.g[i] + a * self.g[i + 1]) / h
+            - a * b / 6.0 * ((1.0 + a / h) * self.gamma[i + 1] + (1.0 + b / h) * self.gamma[i])
+    }
+}
+
 /// Values of the smoothing spline at the data points `x` (strictly increasing), unit weights.
 pub fn smooth(x: &[f64], y: &[f64], p: f64) -> Vec<f64> {
+    fit(x, y, p).g
+}
+
+/// The smoothing spline through `(x, y)` (`x` strictly increasing), unit weights, `p` in
+/// (0, 1]: p = 1 interpolates.
+pub fn fit(x: &[f64], y: &[f64], p: f64) -> Spline {
     let n = x.len();
     assert_eq!(n, y.len(), "x and y must have the same length");
-    if n < 3 || p >= 1.0 {
-        return y.to_vec();
+    if n < 3 {
+        return Spline {
+            x: x.to_vec(),
+            g: y.to_vec(),
+            gamma: vec![0.0; n],
+        };
     }
+    let p = p.min(1.0);
     let m = n - 2;
     let h: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
     // Rows of Qᵀ: (c0 at column i, c1 at i + 1, c2 at i + 2).
@@ -43,7 +100,7 @@ pub fn smooth(x: &[f64], y: &[f64], p: f64) -> Vec<f64> {
         .collect();
     solve_pentadiagonal(&mut a0, &mut a1, &mut a2, &mut u);
     // f = y − s1 Q u.
-    (0..n)
+    let g = (0..n)
         .map(|k| {
             let mut d2 = 0.0;
             if k < m {
@@ -57,7 +114,18 @@ pub fn smooth(x: &[f64], y: &[f64], p: f64) -> Vec<f64> {
             }
             y[k] - s1 * d2
         })
-        .collect()
+        .collect();
+    // The second derivatives at the interior knots are γ = 6 p u (Reinsch's γ with
+    // α = (1 − p) / p, both sides of his system multiplied by 6 p); zero at the ends.
+    let mut gamma = vec![0.0; n];
+    for (i, ui) in u.iter().enumerate() {
+        gamma[i + 1] = 6.0 * p * ui;
+    }
+    Spline {
+        x: x.to_vec(),
+        g,
+        gamma,
+    }
 }
 
 /// Solves a symmetric positive-definite pentadiagonal system in place by LDLᵀ: `d` the
@@ -107,23 +175,6 @@ fn solve_pentadiagonal(d: &mut [f64], e: &mut [f64], f: &mut [f64], b: &mut [f64
         }
         if i + 2 < m {
             b[i] -= f[i] * b[i + 2];
-        }
-    }
-}
-
-/// Divides the valid bins of one side by the fitted luminance; a bin whose fit is not positive
-/// becomes NaN (it cannot be normalised).
-pub fn normalize_side(samples: &mut [f32], p: f64) {
-    let valid = samples.iter().enumerate().filter(|(_, v)| v.is_finite());
-    let (x, y): (Vec<f64>, Vec<f64>) = valid.map(|(i, v)| (i as f64, *v as f64)).unzip();
-    if x.len() >= 3 {
-        for (&xi, f) in x.iter().zip(smooth(&x, &y, p)) {
-            let v = &mut samples[xi as usize];
-            *v = if f > 1e-9 {
-                (*v as f64 / f) as f32
-            } else {
-                f32::NAN
-            };
         }
     }
 }
@@ -193,6 +244,42 @@ mod oracle {
                 worst <= 1e-9 * scale.max(1.0),
                 "p = {p}: differs by {worst}"
             );
+        }
+    }
+
+    #[test]
+    fn evaluates_between_the_knots_as_csaps_does() {
+        // Knots with gaps (bins left out, as the robust normaliser leaves shadows out), the
+        // spline evaluated at every bin inside the knots' span.
+        let mut r = crate::rng::Rng::new(4);
+        let x: Vec<f64> = (0..400)
+            .filter(|i| !(120..190).contains(i) && i % 7 != 3)
+            .map(|i| i as f64)
+            .collect();
+        let y: Vec<f64> = x
+            .iter()
+            .map(|&i| 500.0 + 300.0 * (i / 60.0).sin() * r.rayleigh())
+            .collect();
+        let all: Vec<f64> = (0..400).map(|i| i as f64).collect();
+        for p in [6.0e-6, 1e-2, 1.0] {
+            let s = super::fit(&x, &y, p);
+            let mut hint = 0;
+            let ours: Vec<f64> = all.iter().map(|&q| s.eval(q, &mut hint)).collect();
+            let xs = Array1::from(x.clone());
+            let ys = Array1::from(y.clone());
+            let spline = csaps::CubicSmoothingSpline::new(&xs, &ys)
+                .with_smooth(p)
+                .make()
+                .expect("csaps spline");
+            let theirs = spline
+                .evaluate(&Array1::from(all.clone()))
+                .expect("evaluate");
+            for (q, (a, b)) in all.iter().zip(ours.iter().zip(theirs.iter())) {
+                assert!(
+                    (a - b).abs() < 1e-7 * b.abs().max(1.0),
+                    "p {p}, x {q}: {a} vs {b}"
+                );
+            }
         }
     }
 }
