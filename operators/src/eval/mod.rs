@@ -3,6 +3,7 @@
 pub mod detections;
 pub mod detections_figure;
 pub mod landmarks;
+pub mod nav_frame;
 pub mod objects;
 pub mod objects_figure;
 pub mod pillars;

@@ -20,7 +20,8 @@
 //!    `max_shadow_intensity` (the candidate itself when it has none), stands for it in what
 //!    follows; seabed just under `t_i,h` that touches a shadow would otherwise move its far end
 //!    (area and extent stay the candidate's). A body that is one dark run among several alike
-//!    along the middle swath's ray is seabed texture, the lee sides of ripples ([`texture`]).
+//!    along the middle swath's ray is seabed texture, the lee sides of ripples
+//!    ([`super::ray::Texture`]).
 //! 4. Class by the vote of the middle half of the swaths that observed it (first and last
 //!    quarters by time dropped; one more middle swath when the count is even): along each
 //!    swath's across-track line through the landmark, the profile (here sampled from the map
@@ -37,6 +38,7 @@
 //!    the farthest for lowered ones.
 
 use super::fit::{fit_gaussian_derivative, Bounds};
+use super::ray::{on_ray, seen_from, Texture};
 use crate::geo::LocalFrame;
 use crate::msg::{Landmark, LandmarkClass, SonarMap, StageCounts};
 
@@ -236,39 +238,12 @@ fn gaussian_smooth(y: &[f64], sigma: f64) -> Vec<f64> {
         .collect()
 }
 
-/// The map's intensity `g` metres from `from` (north, east) along bearing `dir` (radians
-/// clockwise from north); NaN outside the map or in an unobserved cell.
-fn on_ray(map: &SonarMap, from: (f64, f64), dir: f64, g: f64) -> f64 {
-    let (n, e) = (from.0 + g * dir.cos(), from.1 + g * dir.sin());
-    let r = ((map.origin_north_m - n) / map.resolution_m).floor();
-    let c = ((e - map.origin_east_m) / map.resolution_m).floor();
-    if r >= 0.0 && c >= 0.0 && (r as usize) < map.rows && (c as usize) < map.cols {
-        map.intensity[r as usize * map.cols + c as usize] as f64
-    } else {
-        f64::NAN
-    }
-}
-
 /// The class vote of one swath, or None when its profile is too short.
 fn vote(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> Option<bool> {
     let s = &map.swaths[swath];
     let (sn, se) = (s.north_m, s.east_m);
     // Ground ranges of the landmark's cells from this swath, and which side it is on.
-    let mut gs: Vec<f64> = cells
-        .iter()
-        .map(|&k| {
-            let (n, e) = map.cell_centre(k / map.cols, k % map.cols);
-            ((n - sn).powi(2) + (e - se).powi(2)).sqrt()
-        })
-        .collect();
-    gs.sort_by(f64::total_cmp);
-    let (g1, g2) = (*gs.first()?, *gs.last()?);
-    let (cn, ce) = cells.iter().fold((0.0, 0.0), |acc, &k| {
-        let (n, e) = map.cell_centre(k / map.cols, k % map.cols);
-        (acc.0 + n, acc.1 + e)
-    });
-    let (cn, ce) = (cn / cells.len() as f64, ce / cells.len() as f64);
-    let dir = (ce - se).atan2(cn - sn);
+    let (g1, g2, dir) = seen_from(map, cells, swath)?;
     let extent = (g2 - g1).max(map.resolution_m);
     let (from, to) = ((g1 - 2.0 * extent).max(0.0), g2 + 2.0 * extent);
     let step = p.profile_step_m;
@@ -302,74 +277,6 @@ fn vote(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> Op
     let agree = pn[0].signum() == pp[0].signum();
     let a = if agree || en <= ep { pn[0] } else { pp[0] };
     Some(a < 0.0) // a < 0: echo before shadow: elevated
-}
-
-/// Whether the candidate is one dark run among several alike along the middle swath's ray: the
-/// lee sides of sand ripples steep enough to lie nearly unlit (a 1 m ripple of 5 cm amplitude
-/// slopes at 17°) are dark runs as long as a small object's shadow, repeated every
-/// wavelength; an object's shadow is the one long run on its ray. The ray through the
-/// candidate's centroid is sampled every `profile_step_m` from `texture_window_m` before its
-/// nearest cell to as far beyond its farthest; a run is a stretch of samples below
-/// `max_shadow_intensity` (unobserved samples end a run). The candidate's run is the longest
-/// one within its ground ranges.
-fn texture(map: &SonarMap, cells: &[usize], swath: usize, p: &DetectorParams) -> bool {
-    if p.texture_window_m <= 0.0 || p.texture_runs == 0 || cells.is_empty() {
-        return false;
-    }
-    let s = &map.swaths[swath];
-    let (sn, se) = (s.north_m, s.east_m);
-    let (mut g1, mut g2, mut cn, mut ce) = (f64::INFINITY, 0.0f64, 0.0, 0.0);
-    for &k in cells {
-        let (n, e) = map.cell_centre(k / map.cols, k % map.cols);
-        let g = ((n - sn).powi(2) + (e - se).powi(2)).sqrt();
-        g1 = g1.min(g);
-        g2 = g2.max(g);
-        cn += n;
-        ce += e;
-    }
-    let len = cells.len().max(1) as f64;
-    let dir = (ce / len - se).atan2(cn / len - sn);
-    // Dark: below halfway between the seabed (1) and the candidate's median.
-    let mut own_levels: Vec<f32> = cells.iter().map(|&k| map.intensity[k]).collect();
-    let mid = own_levels.len() / 2;
-    let (_, median, _) = own_levels.select_nth_unstable_by(mid, f32::total_cmp);
-    let level = 0.5 * (1.0 + *median as f64);
-    let step = p.profile_step_m;
-    let from = (g1 - p.texture_window_m).max(0.0);
-    let samples = ((g2 + p.texture_window_m - from) / step).ceil() as usize + 1;
-    // Runs as (first, last) ground range.
-    let mut runs: Vec<(f64, f64)> = Vec::new();
-    let mut open: Option<f64> = None;
-    for i in 0..samples {
-        let g = from + i as f64 * step;
-        let dark = on_ray(map, (sn, se), dir, g) < level; // false for NaN
-        match (dark, open) {
-            (true, None) => open = Some(g),
-            (false, Some(a)) => {
-                runs.push((a, g - step));
-                open = None;
-            }
-            _ => {}
-        }
-    }
-    if let Some(a) = open {
-        runs.push((a, from + (samples - 1) as f64 * step));
-    }
-    let length = |r: &(f64, f64)| r.1 - r.0 + step;
-    let within = |r: &(f64, f64)| r.1 >= g1 && r.0 <= g2;
-    let own = runs
-        .iter()
-        .filter(|r| within(r))
-        .map(length)
-        .fold(0.0, f64::max);
-    if own <= 0.0 {
-        return false;
-    }
-    let alike = runs
-        .iter()
-        .filter(|r| !within(r) && length(r) >= p.texture_run_ratio * own)
-        .count();
-    alike >= p.texture_runs
 }
 
 /// Whether the darkest tenth of the component's cells lies below `max` (a shadow is the
@@ -537,7 +444,13 @@ fn landmark(map: &SonarMap, comp: &[usize], p: &DetectorParams, id: u64) -> Judg
         middle.insert(0, swaths[a]);
     }
     let centre = swaths[n / 2] as usize;
-    if texture(map, body, centre, p) {
+    let test = Texture {
+        window_m: p.texture_window_m,
+        run_ratio: p.texture_run_ratio,
+        runs: p.texture_runs,
+        step_m: p.profile_step_m,
+    };
+    if test.applies(map, body, centre) {
         return Judged::Texture;
     }
     let votes: Vec<bool> = middle

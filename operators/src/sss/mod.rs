@@ -15,6 +15,7 @@ pub mod map;
 pub mod mapper;
 pub mod nav_smooth;
 pub mod normalize;
+pub mod ray;
 pub mod spline;
 pub mod spurious;
 pub mod tvg;
