@@ -115,7 +115,7 @@ pub fn ping360(
     faults: sonarflow_operators::emulate::ping360::Faults,
 ) -> ExitCode {
     use sonarflow_operators::emulate::ping360::Emulator;
-    let Some(sim) = sonarflow_operators::sim::msis::MsisSim::named(scenario, seed) else {
+    let Some(sim) = sonarflow_operators::emulate::ping360::simulator(scenario, seed) else {
         eprintln!("error: unknown scenario `{scenario}`: \"harbour\" or \"one_wall\"");
         return ExitCode::from(2);
     };

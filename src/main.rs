@@ -188,6 +188,9 @@ enum Emulate {
         /// Fault: answer nothing after N beams.
         #[arg(long, default_value_t = 0, value_name = "N")]
         silent_after: u64,
+        /// Answer each beam at once, not after its listening time (faster than the device).
+        #[arg(long)]
+        instant: bool,
     },
 }
 
@@ -328,11 +331,13 @@ fn emulate_command(what: Emulate) -> ExitCode {
             garbage_every,
             bad_checksum_every,
             silent_after,
+            instant,
         } => {
             let faults = sonarflow_operators::emulate::ping360::Faults {
                 garbage_every,
                 bad_checksum_every,
                 silent_after,
+                instant,
             };
             emulate::ping360(addr, pty, &scenario, seed, faults)
         }

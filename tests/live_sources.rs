@@ -367,13 +367,103 @@ fn no_status_message_is_an_error_naming_the_port() {
 
 mod ping360 {
     use super::*;
-    use sonarflow_operators::emulate::ping360::{Emulator, Faults};
-    use sonarflow_operators::sim::msis::MsisSim;
+    use sonarflow_operators::emulate::ping360::{simulator, Emulator, Faults};
 
     fn start(rt: &tokio::runtime::Runtime, addr: &str, faults: Faults) -> Emulator {
-        let sim = MsisSim::named("harbour", 1).unwrap();
+        let sim = simulator("harbour", 1).unwrap();
         rt.block_on(Emulator::start(sim, addr.parse().unwrap(), faults))
             .unwrap()
+    }
+
+    /// Beams as fast as they are asked for: for the tests where the pace does not matter.
+    const INSTANT: Faults = Faults {
+        garbage_every: 0,
+        bad_checksum_every: 0,
+        silent_after: 0,
+        instant: true,
+    };
+
+    /// `sonarflow run` of a shipped graph with `sets`; its stderr, after checking it succeeded.
+    fn run_shipped(graph: &str, sets: &[String]) -> String {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_sonarflow"));
+        cmd.arg("run").arg(graph).arg("--quiet");
+        for s in sets {
+            cmd.arg("--set").arg(s);
+        }
+        let out = cmd
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{graph}: {err}");
+        err
+    }
+
+    /// A TUM trajectory's poses (x y z qx qy qz qw, as written) with their times since the
+    /// first, in microseconds.
+    fn poses(path: &std::path::Path) -> Vec<(i64, String)> {
+        let text = std::fs::read_to_string(path).unwrap();
+        let lines: Vec<(f64, String)> = text
+            .lines()
+            .map(|l| {
+                let (t, pose) = l.split_once(' ').unwrap();
+                (t.parse().unwrap(), pose.to_string())
+            })
+            .collect();
+        let t0 = lines.first().map_or(0.0, |l| l.0);
+        lines
+            .into_iter()
+            .map(|(t, pose)| (((t - t0) * 1e6).round() as i64, pose))
+            .collect()
+    }
+
+    /// The acceptance of the live sources: the FastSLAM suite on a Ping360 (the emulator: the
+    /// simulated harbour behind the protocol, the head's clock stamping the beams) gives the
+    /// trajectory the simulator graph gives for the same seed, pose for pose, to the TUM
+    /// file's last digit.
+    #[test]
+    fn a_live_ping360_gives_the_simulator_graphs_trajectory() {
+        let rt = tokio::runtime::Runtime::new().unwrap();
+        let emu = start(&rt, "127.0.0.1:0", INSTANT);
+        let dir = std::env::temp_dir().join(format!("sonarflow-p360-slam-{}", std::process::id()));
+        let beams = simulator("harbour", 1).unwrap().beams();
+        let out = |name: &str| format!("vars.out={}", dir.join(name).display());
+        let err = run_shipped(
+            "graphs/ping360_fastslam.toml",
+            &[
+                format!("sonar.address={}", emu.addr),
+                "sonar.time=head".into(),
+                format!("sonar.max_beams={beams}"),
+                "vars.particles=300".into(),
+                out("live"),
+            ],
+        );
+        assert!(
+            err.contains(&format!("{beams} beam(s); 0 request(s) repeated")),
+            "{err}"
+        );
+        run_shipped(
+            "graphs/msis_fastslam.toml",
+            &[
+                "sim.head=ping360".into(),
+                "slam.step_deg=5.4".into(),
+                "vars.particles=300".into(),
+                out("sim"),
+            ],
+        );
+        let live = poses(&dir.join("live/estimate.tum"));
+        let sim = poses(&dir.join("sim/estimate_seed1.tum"));
+        assert!(sim.len() > 100, "{} poses", sim.len());
+        assert_eq!(live.len(), sim.len());
+        for (i, (a, b)) in live.iter().zip(&sim).enumerate() {
+            assert_eq!(a, b, "pose {i} of {}", sim.len());
+        }
+        // No truth in the live graph: the trajectory alone, said so.
+        let json = std::fs::read_to_string(dir.join("live/trajectory.json")).unwrap();
+        let json: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(json["poses"], live.len());
+        assert_eq!(json["truth"], false);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     fn run(graph: &str) -> (Option<i32>, String, serde_json::Value) {
@@ -391,7 +481,7 @@ mod ping360 {
     #[test]
     fn the_wall_chain_runs_on_a_ping360() {
         let rt = tokio::runtime::Runtime::new().unwrap();
-        let emu = start(&rt, "127.0.0.1:0", Faults::default());
+        let emu = start(&rt, "127.0.0.1:0", INSTANT);
         let graph = source(emu.addr, "max_beams = 67")
             + "[nodes.snr]\noperator = \"msis.snr\"\ninputs.beams = \"sonar.beams\"\n\
                [nodes.candidates]\noperator = \"msis.wall_candidates\"\ninputs.beams = \"snr.beams\"\n\
@@ -413,7 +503,7 @@ mod ping360 {
     #[test]
     fn a_ping360_on_a_serial_line() {
         let rt = tokio::runtime::Runtime::new().unwrap();
-        let sim = MsisSim::named("harbour", 1).unwrap();
+        let sim = simulator("harbour", 1).unwrap();
         let emu = rt
             .block_on(async {
                 sonarflow_operators::emulate::ping360::SerialEmulator::start(sim, Faults::default())
@@ -441,7 +531,7 @@ mod ping360 {
     #[test]
     fn a_recorded_ping360_session_replays_to_the_same_features() {
         let rt = tokio::runtime::Runtime::new().unwrap();
-        let emu = start(&rt, "127.0.0.1:0", Faults::default());
+        let emu = start(&rt, "127.0.0.1:0", INSTANT);
         let dir =
             std::env::temp_dir().join(format!("sonarflow-p360-replay-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -494,7 +584,7 @@ mod ping360 {
         let faults = Faults {
             garbage_every: 3,
             bad_checksum_every: 4,
-            ..Faults::default()
+            ..INSTANT
         };
         let emu = start(&rt, "127.0.0.1:0", faults);
         let graph = source(emu.addr, "max_beams = 12\nrange_m = 10")
@@ -548,7 +638,7 @@ mod ping360 {
             std::env::temp_dir().join(format!("sonarflow-p360-restart-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let g = dir.join("g.toml");
-        // 67 ms a beam at 50 m: 40 beams take about 2.7 s.
+        // 0.12 s a beam (the simulated head's period): 40 beams take about 4.8 s.
         std::fs::write(
             &g,
             source(addr, "max_beams = 40\nreply_timeout_s = 0.2")

@@ -240,12 +240,16 @@ fn live_device(
         return Some((rt, Box::new(emu)));
     }
     if text.contains("operator = \"source.ping360\"") {
-        let sim = sonarflow_operators::sim::msis::MsisSim::named("harbour", 1).unwrap();
+        let sim = ping360::simulator("harbour", 1).unwrap();
+        let faults = ping360::Faults {
+            instant: true,
+            ..ping360::Faults::default()
+        };
         let emu = rt
             .block_on(ping360::Emulator::start(
                 sim,
                 "127.0.0.1:0".parse().unwrap(),
-                ping360::Faults::default(),
+                faults,
             ))
             .unwrap();
         cmd.args(["--set", &format!("sonar.address=\"{}\"", emu.addr)]);

@@ -8,11 +8,17 @@
 //! On UDP it also takes `auto_transmit` and sweeps by itself, sending `auto_device_data`
 //! beam after beam (back to the start angle past the stop angle) until any other command.
 //! A beam is answered after its listening time (samples × sample period) plus 2 ms, as the
-//! device takes at least that.
+//! device takes at least that, and no sooner than the simulated head's period (0.12 s a
+//! 6-gradian step) after the beam before, so the beams come at the simulator's pace whatever
+//! step is asked for; or at once (`Faults::instant`).
 //! Faults can be injected for tests.
+//!
+//! The simulator behind it is [`simulator`]'s: the scenario with a Ping360's head
+//! ([`MsisSonar::ping360`]: whole-gradian steps, 8-bit samples, the device's sample size), so
+//! beam k is the one a simulator graph with `head = "ping360"` makes at the same step.
 
 use crate::formats::ping::{self, id, DeviceData, Frame, Splitter};
-use crate::sim::msis::MsisSim;
+use crate::sim::msis::{ping360_sample, MsisSim, MsisSonar};
 use std::net::SocketAddr;
 use tokio::net::UdpSocket;
 
@@ -28,6 +34,17 @@ pub struct Faults {
     pub bad_checksum_every: u64,
     /// Answer nothing after n beams (a device that stops answering).
     pub silent_after: u64,
+    /// Not a fault: answer each beam at once instead of after its listening time (a device
+    /// faster than life, for tests and quick runs).
+    pub instant: bool,
+}
+
+/// The simulator an emulator serves: the named scenario ("harbour" or "one_wall") with a
+/// Ping360's head.
+pub fn simulator(scenario: &str, seed: u64) -> Option<MsisSim> {
+    let mut sim = MsisSim::named(scenario, seed)?;
+    sim.sonar = MsisSonar::ping360();
+    Some(sim)
 }
 
 pub struct Emulator {
@@ -67,23 +84,44 @@ pub fn device_data(sim: &MsisSim, k: u64, head: &ping::HeadSettings) -> DeviceDa
         .map(|i| {
             let r = head.sample_range_m(i, SOUND_SPEED_M_S);
             let j = (r / bin) as usize;
-            beam.bins
-                .get(j)
-                .map_or(0, |&v| v.clamp(0.0, 255.0).round() as u8)
+            beam.bins.get(j).map_or(0, |&v| ping360_sample(v))
         })
         .collect();
     DeviceData { head: *head, data }
 }
 
-/// The device's state between commands: beams taken, replies sent.
+/// The device's state between commands: beams taken, replies sent, when the last beam was.
 struct Device {
     sim: MsisSim,
     faults: Faults,
     beams: u64,
     replies: u64,
+    last: Option<tokio::time::Instant>,
 }
 
 impl Device {
+    fn new(sim: MsisSim, faults: Faults) -> Device {
+        Device {
+            sim,
+            faults,
+            beams: 0,
+            replies: 0,
+            last: None,
+        }
+    }
+
+    /// When a beam asked for now with `head` (and `delay_s` between beams) is ready: after its
+    /// listening time (the echo's two-way travel time over the range) plus 2 ms, and a head's
+    /// period after the beam before.
+    fn due(&self, head: &ping::HeadSettings, delay_s: f64) -> tokio::time::Instant {
+        let listen = head.number_of_samples as f64 * head.sample_period_25ns as f64 * 25e-9;
+        let now = tokio::time::Instant::now();
+        let after_listen = now + std::time::Duration::from_secs_f64(listen + 0.002 + delay_s);
+        let period = std::time::Duration::from_secs_f64(self.sim.beam_period_s() + delay_s);
+        self.last
+            .map_or(after_listen, |l| (l + period).max(after_listen))
+    }
+
     /// The bytes to answer `frame` with (after the beam's listening time), if any.
     async fn answer(&mut self, frame: &Frame) -> Option<Vec<u8>> {
         let reply = match frame.message_id {
@@ -99,10 +137,11 @@ impl Device {
                     if self.faults.silent_after > 0 && self.beams >= self.faults.silent_after {
                         return None;
                     }
-                    // The echo takes its two-way travel time over the range.
-                    let listen =
-                        head.number_of_samples as f64 * head.sample_period_25ns as f64 * 25e-9;
-                    tokio::time::sleep(std::time::Duration::from_secs_f64(listen + 0.002)).await;
+                    if !self.faults.instant {
+                        let due = self.due(&head, 0.0);
+                        tokio::time::sleep_until(due).await;
+                        self.last = Some(due);
+                    }
                     let d = device_data(&self.sim, self.beams, &head);
                     self.beams += 1;
                     ping::encode_device_data(&d)
@@ -160,12 +199,7 @@ impl Device {
 }
 
 async fn serve(sim: MsisSim, sock: UdpSocket, faults: Faults) {
-    let mut device = Device {
-        sim,
-        faults,
-        beams: 0,
-        replies: 0,
-    };
+    let mut device = Device::new(sim, faults);
     let mut buf = vec![0u8; 65_536];
     let mut split = Splitter::new(4096);
     let mut sweep: Option<Sweep> = None;
@@ -192,12 +226,14 @@ async fn serve(sim: MsisSim, sock: UdpSocket, faults: Faults) {
             }
             _ = auto_due, if sweep.is_some() => {
                 let s = sweep.as_mut().expect("a sweep is on");
-                let h = &s.auto.head;
-                // The beam's listening time, the sweep's delay, and 2 ms.
-                let wait = h.number_of_samples as f64 * h.sample_period_25ns as f64 * 25e-9
-                    + s.auto.delay_ms as f64 * 1e-3
-                    + 0.002;
-                next_auto += std::time::Duration::from_secs_f64(wait);
+                // The next beam after this one's listening time, the sweep's delay and 2 ms,
+                // and a head's period after the last.
+                if device.faults.instant {
+                    next_auto = tokio::time::Instant::now();
+                } else {
+                    device.last = Some(next_auto);
+                    next_auto = device.due(&s.auto.head, s.auto.delay_ms as f64 * 1e-3);
+                }
                 if let Some(out) = device.auto_beam(s) {
                     let _ = sock.send_to(&out, s.peer).await;
                 }
@@ -223,12 +259,7 @@ impl SerialEmulator {
     pub fn start(sim: MsisSim, faults: Faults) -> std::io::Result<SerialEmulator> {
         let (line, path) = crate::sources::serial::pty()?;
         let task = tokio::spawn(async move {
-            let mut device = Device {
-                sim,
-                faults,
-                beams: 0,
-                replies: 0,
-            };
+            let mut device = Device::new(sim, faults);
             let mut buf = vec![0u8; 4096];
             let mut split = Splitter::new(4096);
             loop {

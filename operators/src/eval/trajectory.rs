@@ -5,7 +5,9 @@
 //! SLAM evaluation tools read.
 //!
 //! Each estimate is compared with the latest true pose at or before its time (inputs are
-//! merged in sensor-time order, truth first on ties).
+//! merged in sensor-time order, truth first on ties). Without a `truth` input (a live run)
+//! the estimate alone is written: its TUM file, the figure's path and map, and the number of
+//! poses in the JSON, with no errors.
 
 use super::trajectory_plot::{render, Plot};
 use crate::msg::{MapPoint, NavState, PointMap};
@@ -159,13 +161,19 @@ pub struct EvalTrajectory {
     paths: [Vec<[f64; 2]>; 2],
     map: Vec<MapPoint>,
     truth: Option<NavState>,
+    /// A `truth` input is connected.
+    judged: bool,
     series: Vec<[f64; 2]>,
     nees: Vec<[f64; 2]>,
     t0: Option<i64>,
     text: [String; 2],
 }
 
-const TRUTH: In<NavState> = In::new("truth", "the true poses");
+const TRUTH: In<NavState> = In::new(
+    "truth",
+    "the true poses (optional: without, the estimate alone)",
+)
+.optional();
 const ESTIMATE: In<NavState> = In::new("estimate", "the estimated poses");
 const MAP: In<PointMap> = In::new("map", "a landmark map to draw").optional();
 
@@ -192,6 +200,7 @@ impl Operator for EvalTrajectory {
             paths: [Vec::new(), Vec::new()],
             map: Vec::new(),
             truth: None,
+            judged: true,
             series: Vec::new(),
             nees: Vec::new(),
             t0: None,
@@ -203,7 +212,8 @@ impl Operator for EvalTrajectory {
 #[async_trait]
 impl Process for EvalTrajectory {
     /// A bad output path fails the run before the survey, not after it.
-    async fn on_start(&mut self, _: &NodeInfo) -> Result<(), OpError> {
+    async fn on_start(&mut self, info: &NodeInfo) -> Result<(), OpError> {
+        self.judged = info.inputs.iter().any(|e| e.port == 0);
         {
             let files = [
                 Some(&self.json),
@@ -228,6 +238,11 @@ impl Process for EvalTrajectory {
             return Ok(());
         }
         let n = msg.as_ref(&ESTIMATE)?;
+        if !self.judged {
+            self.paths[0].push([n.north_m, n.east_m]);
+            tum_line(&mut self.text[0], n);
+            return Ok(());
+        }
         let Some(t) = &self.truth else {
             return Ok(());
         };
@@ -256,6 +271,16 @@ impl Process for EvalTrajectory {
                 errors: std::slice::from_ref(&self.series),
             });
             save_png(img.into(), path)?;
+        }
+        if !self.judged {
+            let poses = self.paths[0].len();
+            eprintln!("trajectory of {poses} poses written; no truth to measure its error against");
+            let json = serde_json::json!({ "poses": poses, "truth": false });
+            write_file(&self.json, format!("{json:#}"))?;
+            if let Some(p) = &self.tum[0] {
+                write_file(p, &self.text[0])?;
+            }
+            return Ok(());
         }
         let mut s = summarise(std::mem::take(&mut self.series));
         s.nees = summarise_nees(std::mem::take(&mut self.nees));

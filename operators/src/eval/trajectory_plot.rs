@@ -70,7 +70,11 @@ pub fn render(p: &Plot) -> RgbImage {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         let (upper, lower) = root.split_vertically(map_h);
         let _ = draw_map(&upper, p, (e0, e1), (n0, n1));
-        let _ = draw_errors(&lower, p.errors, "position error over time");
+        let title = match p.truth.is_empty() {
+            true => "position error over time: no truth to measure it against",
+            false => "position error over time",
+        };
+        let _ = draw_errors(&lower, p.errors, title);
         let _ = root.present();
     }
     RgbImage::from_raw(w, h, buf).expect("the buffer is w × h × 3")

@@ -173,7 +173,7 @@ impl HeadSettings {
 
     /// Range per sample, metres: sample period × sound speed / 2.
     pub fn sample_m(&self, sound_speed_m_s: f64) -> f64 {
-        self.sample_period_25ns as f64 * 25e-9 * sound_speed_m_s / 2.0
+        sample_m(self.sample_period_25ns, sound_speed_m_s)
     }
 
     fn put(&self, out: &mut Vec<u8>) {
@@ -363,6 +363,18 @@ pub fn parse_auto_device_data(f: &Frame) -> Result<DeviceData, String> {
         head,
         data: f.payload[20..].to_vec(),
     })
+}
+
+/// The sample period (25 ns units, within the device's 80-40 000) at which `samples` samples
+/// span `range_m`: the two-way travel time of the range over the samples.
+pub fn sample_period_25ns(range_m: f64, samples: u16, sound_speed_m_s: f64) -> u16 {
+    let period = (2.0 * range_m / (samples as f64 * sound_speed_m_s) / 25e-9).round();
+    period.clamp(80.0, 40_000.0) as u16
+}
+
+/// Range per sample at a sample period (25 ns units), metres: period × sound speed / 2.
+pub fn sample_m(sample_period_25ns: u16, sound_speed_m_s: f64) -> f64 {
+    sample_period_25ns as f64 * 25e-9 * sound_speed_m_s / 2.0
 }
 
 /// Gradians (400 a turn) to radians in (−π, π].

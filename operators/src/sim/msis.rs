@@ -182,6 +182,38 @@ pub struct MsisSonar {
     /// A pillar's echo as a multiple of a wall's at the same incidence (a cylinder always
     /// returns its specular point to the head).
     pub pillar_gain: f64,
+    /// The head steps in whole gradians (400 a turn), as a Ping360's does: beam k looks at
+    /// (k × step) mod 400 gradians and `step_deg` is not used. None: `step_deg`.
+    pub step_grad: Option<u16>,
+    /// Samples as a Ping360 sends them: whole numbers 0-255 ([`ping360_sample`]).
+    pub samples_u8: bool,
+}
+
+/// A sample as a Ping360 sends it: rounded and clipped to 0-255, not rescaled (so the known
+/// noise levels of `msis.snr` still hold for the values under 255).
+pub fn ping360_sample(v: f32) -> u8 {
+    v.clamp(0.0, 255.0).round() as u8
+}
+
+impl MsisSonar {
+    /// The default head as a Blue Robotics Ping360 with `source.ping360`'s defaults takes it:
+    /// 6-gradian steps (5.4°; 6° is not a whole number of gradians), 8-bit samples, and 250
+    /// samples over 50 m at a sample period the device can be set to (a whole number of 25 ns
+    /// at 1500 m/s: 0.20000625 m). The same revolution time (8 s), so 0.12 s a beam. The
+    /// Ping360 emulator serves this head; a simulator graph with it gives the beams a live
+    /// graph gets from the emulator, value for value.
+    pub fn ping360() -> MsisSonar {
+        let d = MsisSonar::default();
+        let samples = (d.range_m / d.bin_m).round() as u16;
+        let period = crate::formats::ping::sample_period_25ns(d.range_m, samples, 1500.0);
+        MsisSonar {
+            bin_m: crate::formats::ping::sample_m(period, 1500.0),
+            step_deg: 5.4,
+            step_grad: Some(6),
+            samples_u8: true,
+            ..d
+        }
+    }
 }
 
 impl Default for MsisSonar {
@@ -206,6 +238,8 @@ impl Default for MsisSonar {
             beam_width_deg: 0.0,
             beam_rays: 1,
             pillar_gain: 1.0,
+            step_grad: None,
+            samples_u8: false,
         }
     }
 }
@@ -328,7 +362,10 @@ impl MsisSim {
 
     /// Seconds between beams.
     pub fn beam_period_s(&self) -> f64 {
-        self.sonar.revolution_s * self.sonar.step_deg / 360.0
+        match self.sonar.step_grad {
+            Some(g) => self.sonar.revolution_s * g as f64 / 400.0,
+            None => self.sonar.revolution_s * self.sonar.step_deg / 360.0,
+        }
     }
 
     /// Number of beams over the route.
@@ -338,8 +375,17 @@ impl MsisSim {
 
     /// Beam `k` (deterministic: its own random stream), at the k-th step of the head.
     pub fn beam(&self, k: u64) -> SimBeam {
-        let bearing = (k as f64 * self.sonar.step_deg).to_radians();
-        self.beam_at(k, bearing)
+        let Some(step) = self.sonar.step_grad else {
+            let bearing = (k as f64 * self.sonar.step_deg).to_radians();
+            return self.beam_at(k, bearing);
+        };
+        // A Ping360's head: the angle in whole gradians, reported as the device reports it.
+        let angle = ((k % 400) * step as u64 % 400) as u16;
+        let bearing = crate::formats::ping::grad_to_rad(angle);
+        SimBeam {
+            bearing_rad: bearing,
+            ..self.beam_at(k, bearing)
+        }
     }
 
     /// Beam `k`'s time and random stream, the head at `bearing` (radians clockwise from the
@@ -388,7 +434,10 @@ impl MsisSim {
                 if let Some(c) = clutter {
                     v += echo(c, s.clutter_snr) * rng.rayleigh();
                 }
-                v as f32
+                match s.samples_u8 {
+                    true => ping360_sample(v as f32) as f32,
+                    false => v as f32,
+                }
             })
             .collect();
         SimBeam {
@@ -459,6 +508,36 @@ mod tests {
             sonar: MsisSonar::default(),
             seed: 5,
         }
+    }
+
+    /// A Ping360's head: whole-gradian steps that carry on round the circle (6 does not
+    /// divide 400), 0.12 s a beam, 8-bit samples of the device's size, and otherwise the
+    /// default head's beams (the echo where it was, at the same time on the route).
+    #[test]
+    fn a_ping360_head_steps_in_gradians_and_samples_8_bits() {
+        let mut p = sim();
+        p.sonar = MsisSonar::ping360();
+        assert_eq!(p.beam_period_s(), 0.12);
+        assert_eq!(p.sonar.bin_m, 10_667.0 * 25e-9 * 750.0);
+        for (k, grad) in [(0u64, 0u16), (1, 6), (66, 396), (67, 2), (400, 0), (401, 6)] {
+            let b = p.beam(k);
+            assert_eq!(
+                b.bearing_rad,
+                crate::formats::ping::grad_to_rad(grad),
+                "beam {k}"
+            );
+            assert_eq!(b.time_s, k as f64 * 0.12);
+        }
+        // Beam 17 at 102 gradians: to starboard, across the basin.
+        let (b, d) = (p.beam(17), sim().beam_at(17, (102.0f64 * 0.9).to_radians()));
+        assert_eq!(b.bins.len(), 250);
+        assert!(b
+            .bins
+            .iter()
+            .all(|v| v.fract() == 0.0 && (0.0..=255.0).contains(v)));
+        // 0.23 s later on the route at 0.3 m/s, 7 cm further north.
+        let (rb, rd) = (b.wall_range_m.unwrap(), d.wall_range_m.unwrap());
+        assert!((rb - rd).abs() < 0.07, "{rb} {rd}");
     }
 
     #[test]

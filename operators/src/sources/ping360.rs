@@ -24,6 +24,7 @@ use sonarflow_runtime::{
     check, BuildContext, ConfigError, Kind, NodeImpl, OpError, Operator, Out, PortSpec, Source,
     SourceContext, Timestamp,
 };
+use std::fmt::Write as _;
 use std::net::SocketAddr;
 use std::time::Duration;
 
@@ -83,6 +84,21 @@ pub struct Config {
     /// of steering it beam by beam (`transducer`). Needs firmware that has it. Default false.
     #[serde(default)]
     pub auto: bool,
+    /// Each beam's sensor time: "reception" (default), the host's UTC clock when the beam
+    /// arrived; or "head", the first beam's reception time plus `beam_period_s` per beam since
+    /// (a head whose step takes a known, steady time, as the emulator's simulated head does:
+    /// the ping protocol carries no time stamp). With "head" the largest difference between
+    /// the two clocks is reported at the end, and warned about past one second.
+    #[serde(default = "default_time")]
+    pub time: String,
+    /// Seconds per beam of the head, for `time = "head"` (required then). The emulator's head
+    /// takes 0.12 s (8 s a revolution in 6-gradian steps).
+    #[serde(default)]
+    pub beam_period_s: Option<f64>,
+}
+
+fn default_time() -> String {
+    "reception".into()
 }
 
 fn default_address() -> String {
@@ -122,6 +138,8 @@ pub struct Ping360Source {
     cfg: Config,
     addr: SocketAddr,
     head: HeadSettings,
+    /// Seconds per beam when beams are stamped by the head's clock (`time = "head"`).
+    head_period_s: Option<f64>,
 }
 
 impl Operator for Ping360Source {
@@ -135,6 +153,13 @@ impl Operator for Ping360Source {
     }
 
     fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
+        Ok(NodeImpl::Source(Box::new(Ping360Source::new(c)?)))
+    }
+}
+
+impl Ping360Source {
+    /// The source of checked parameters.
+    fn new(c: Config) -> Result<Ping360Source, ConfigError> {
         let addr: SocketAddr = c.address.parse().map_err(|_| {
             ConfigError::key(
                 "address",
@@ -169,14 +194,26 @@ impl Operator for Ping360Source {
         check::in_range("sound_speed_m_s", c.sound_speed_m_s, 1300.0, 1700.0)?;
         check::positive("reply_timeout_s", c.reply_timeout_s)?;
         check::positive("timeout_s", c.timeout_s)?;
-        // Sample period (25 ns units) for `samples` samples over the range: the two-way
-        // travel time of the range over the samples.
-        let period = (2.0 * c.range_m / (c.samples as f64 * c.sound_speed_m_s) / 25e-9).round();
-        let sample_period_25ns = period.clamp(80.0, 40_000.0) as u16;
+        let sample_period_25ns = ping::sample_period_25ns(c.range_m, c.samples, c.sound_speed_m_s);
         let duration = c.transmit_duration_us.unwrap_or_else(|| {
             ((8000.0 * c.range_m / c.sound_speed_m_s).round() as u16).clamp(5, 500)
         });
         check::in_range("transmit_duration_us", duration as f64, 1.0, 1000.0)?;
+        let head_period_s = match (c.time.as_str(), c.beam_period_s) {
+            ("reception", _) => None,
+            ("head", Some(p)) => {
+                check::in_range("beam_period_s", p, 1e-3, 60.0)?;
+                Some(p)
+            }
+            ("head", None) => {
+                let why = "is required with `time = \"head\"`: the head's seconds per beam";
+                return Err(ConfigError::key("beam_period_s", why));
+            }
+            (other, _) => {
+                let why = format!("is \"reception\" or \"head\", got \"{other}\"");
+                return Err(ConfigError::key("time", why));
+            }
+        };
         let head = HeadSettings {
             mode: 1,
             gain_setting: c.gain_setting,
@@ -186,11 +223,12 @@ impl Operator for Ping360Source {
             transmit_frequency_khz: c.transmit_frequency_khz,
             number_of_samples: c.samples,
         };
-        Ok(NodeImpl::Source(Box::new(Ping360Source {
+        Ok(Ping360Source {
             cfg: c,
             addr,
             head,
-        })))
+            head_period_s,
+        })
     }
 }
 
@@ -224,6 +262,45 @@ struct Counts {
     bad_checksums: u64,
     bad_replies: u64,
     other_messages: u64,
+}
+
+/// The beams' sensor times: their reception, or the head's own clock (`time = "head"`: the
+/// first beam's reception plus `period_s` a beam), with the largest difference between the
+/// two, ns.
+struct HeadClock {
+    period_s: Option<f64>,
+    first: Option<Timestamp>,
+    drift_ns: i64,
+}
+
+impl HeadClock {
+    /// The time of beam `n` (0 the first), received at `received`.
+    fn stamp(&mut self, n: u64, received: Timestamp) -> Timestamp {
+        let t0 = *self.first.get_or_insert(received);
+        let Some(p) = self.period_s else {
+            return received;
+        };
+        let t = Timestamp(t0.0 + (n as f64 * p * 1e9).round() as i64);
+        if (t.0 - received.0).abs() > self.drift_ns.abs() {
+            self.drift_ns = t.0 - received.0;
+        }
+        t
+    }
+
+    /// Adds the clocks' difference to `summary`, and warns past a second.
+    fn report(&self, summary: &mut String, node: &str) {
+        let Some(p) = self.period_s else {
+            return;
+        };
+        let drift_s = self.drift_ns as f64 * 1e-9;
+        let _ = write!(
+            summary,
+            "; beams stamped by the head's clock, at most {drift_s:+.3} s from their reception"
+        );
+        if drift_s.abs() > 1.0 {
+            tracing::warn!(node = %node, "the head's clock (`beam_period_s` {p} s a beam) ran {drift_s:+.1} s from the beams' reception: the head does not take that long a beam");
+        }
+    }
 }
 
 /// The beam at angle `want` (any angle, from an automatic sweep, for None) from the frames
@@ -271,35 +348,9 @@ fn take_beam(
 }
 
 impl Ping360Source {
-    /// The `auto_transmit` of this source's sector and head settings.
-    fn auto_transmit(&self) -> ping::AutoTransmit {
-        ping::AutoTransmit {
-            head: self.head,
-            start_grad: self.cfg.start_grad,
-            stop_grad: self.cfg.stop_grad,
-            num_steps: self.cfg.step_grad.min(255) as u8,
-            delay_ms: 0,
-        }
-    }
-
-    /// The angles of one sweep of the sector.
-    fn sweep(&self) -> Vec<u16> {
-        let (a, b, s) = (self.cfg.start_grad, self.cfg.stop_grad, self.cfg.step_grad);
-        let span = (b + 400 - a) % 400;
-        (0..=span / s).map(|i| (a + i * s) % 400).collect()
-    }
-}
-
-#[async_trait]
-impl Source for Ping360Source {
-    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
-        if ctx.clock.mode() != sonarflow_runtime::ClockMode::Live {
-            tracing::warn!(node = %ctx.node, "a live source in a replay graph: its beams carry the host's UTC time (set `[graph] clock = \"live\"`)");
-        }
-        if let Some(m) = self.cfg.max_beams {
-            ctx.set_length(m);
-        }
-        let (sock, at) = match &self.cfg.serial {
+    /// The link to the device, and how to name it in messages.
+    async fn open(&self) -> Result<(Link, String), OpError> {
+        let link = match &self.cfg.serial {
             Some(path) => {
                 let line = super::serial::Serial::open(path, self.cfg.baud).map_err(|e| {
                     OpError::new(format!("cannot open the Ping360's serial line {path}: {e}"))
@@ -319,21 +370,65 @@ impl Source for Ping360Source {
                 (Link::Udp(sock), self.addr.to_string())
             }
         };
+        Ok(link)
+    }
+
+    /// The `auto_transmit` of this source's sector and head settings.
+    fn auto_transmit(&self) -> ping::AutoTransmit {
+        ping::AutoTransmit {
+            head: self.head,
+            start_grad: self.cfg.start_grad,
+            stop_grad: self.cfg.stop_grad,
+            num_steps: self.cfg.step_grad.min(255) as u8,
+            delay_ms: 0,
+        }
+    }
+
+    /// The angle of the k-th beam. A sector is swept from its start angle to its stop angle,
+    /// and again from the start. The whole circle (the stop angle just before the start) is
+    /// stepped round and round, as the head turns: with a step that does not divide 400, each
+    /// turn starts where the last one's step took it.
+    fn angle(&self, k: u64) -> u16 {
+        let (a, b) = (self.cfg.start_grad as u64, self.cfg.stop_grad as u64);
+        let s = self.cfg.step_grad as u64;
+        let span = (b + 400 - a) % 400;
+        let i = match span {
+            399 => (k % 400) * s % 400,
+            _ => k % (span / s + 1) * s,
+        };
+        ((a + i) % 400) as u16
+    }
+}
+
+#[async_trait]
+impl Source for Ping360Source {
+    async fn run(&mut self, ctx: &mut SourceContext) -> Result<(), OpError> {
+        if ctx.clock.mode() != sonarflow_runtime::ClockMode::Live {
+            tracing::warn!(node = %ctx.node, "a live source in a replay graph: its beams carry the host's UTC time (set `[graph] clock = \"live\"`)");
+        }
+        if let Some(m) = self.cfg.max_beams {
+            ctx.set_length(m);
+        }
+        let (sock, at) = self.open().await?;
         let bin_m = self.head.sample_m(self.cfg.sound_speed_m_s);
-        let sweep = self.sweep();
         let reply_timeout = Duration::from_secs_f64(self.cfg.reply_timeout_s);
         let timeout = Duration::from_secs_f64(self.cfg.timeout_s);
         let mut last_beam = tokio::time::Instant::now();
         let mut split = Splitter::new(4096);
         let mut buf = vec![0u8; 65_536];
         let mut c = Counts::default();
-        let mut k = 0usize;
+        let mut k = 0u64;
+        let mut clock = HeadClock {
+            period_s: self.head_period_s,
+            first: None,
+            drift_ns: 0,
+        };
         let mut asked_at_retries = u64::MAX;
         let result = 'run: loop {
             if ctx.stop.is_stopped() || self.cfg.max_beams.is_some_and(|m| c.beams >= m) {
                 break Ok(());
             }
-            let angle = sweep[k % sweep.len()];
+            let angle = self.angle(k);
             let head = HeadSettings {
                 angle_grad: angle,
                 ..self.head
@@ -378,7 +473,7 @@ impl Source for Ping360Source {
                 let want = (!self.cfg.auto).then_some(angle);
                 if let Some(d) = take_beam(&mut split, &mut c, want, &ctx.node) {
                     let angle = d.head.angle_grad;
-                    let t = Timestamp::now_utc();
+                    let t = clock.stamp(c.beams, Timestamp::now_utc());
                     last_beam = tokio::time::Instant::now();
                     let beam = SonarBeam {
                         time: t,
@@ -401,15 +496,87 @@ impl Source for Ping360Source {
                 .send(&ping::Frame::new(id::MOTOR_OFF, Vec::new()).encode())
                 .await;
         }
-        let summary = format!(
+        let mut summary = format!(
             "Ping360 at {at}: {} beam(s); {} request(s) repeated, {} bad checksum(s), {} byte(s) of garbage, {} bad reply(ies), {} other message(s) skipped",
             c.beams, c.retries, c.bad_checksums, c.garbage_bytes, c.bad_replies, c.other_messages
         );
+        clock.report(&mut summary, &ctx.node);
         if c.retries + c.bad_checksums + c.garbage_bytes + c.bad_replies > 0 {
             tracing::warn!(node = %ctx.node, "{summary}");
         } else {
             tracing::info!(node = %ctx.node, "{summary}");
         }
         result
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn build(params: &str) -> Result<Ping360Source, ConfigError> {
+        let c: Config = serde_json::from_str(params).expect("the parameters parse");
+        Ping360Source::new(c)
+    }
+
+    fn angles(params: &str, n: u64) -> Vec<u16> {
+        let s = build(params).unwrap();
+        (0..n).map(|k| s.angle(k)).collect()
+    }
+
+    /// The whole circle is stepped round and round; a sector from its start again.
+    #[test]
+    fn the_head_turns_on_round_the_circle_and_sweeps_a_sector_again() {
+        let full = angles(r#"{"step_grad": 6}"#, 70);
+        assert_eq!(&full[64..70], &[384, 390, 396, 2, 8, 14]);
+        assert_eq!(angles(r#"{"step_grad": 100}"#, 5), [0, 100, 200, 300, 0]);
+        let sector = angles(
+            r#"{"step_grad": 10, "start_grad": 380, "stop_grad": 20}"#,
+            7,
+        );
+        assert_eq!(sector, [380, 390, 0, 10, 20, 380, 390]);
+    }
+
+    /// The head's clock counts periods from the first beam's reception and keeps the largest
+    /// difference from the receptions; without a period the reception is the time.
+    #[test]
+    fn the_head_clock_counts_periods_from_the_first_reception() {
+        let mut head = HeadClock {
+            period_s: Some(0.12),
+            first: None,
+            drift_ns: 0,
+        };
+        let received = [1_000_000_000i64, 1_070_000_000, 1_300_000_000];
+        let t: Vec<i64> = (0..3)
+            .map(|n| head.stamp(n, Timestamp(received[n as usize])).0)
+            .collect();
+        assert_eq!(t, [1_000_000_000, 1_120_000_000, 1_240_000_000]);
+        assert_eq!(head.drift_ns, -60_000_000);
+        let mut summary = String::new();
+        head.report(&mut summary, "sonar");
+        assert!(
+            summary.contains("at most -0.060 s from their reception"),
+            "{summary}"
+        );
+        let mut host = HeadClock {
+            period_s: None,
+            ..head
+        };
+        assert_eq!(host.stamp(7, Timestamp(5)), Timestamp(5));
+    }
+
+    #[test]
+    fn the_head_clock_needs_its_period_and_the_time_mode_is_checked() {
+        let key = |p: &str| build(p).err().and_then(|e| e.key);
+        assert_eq!(key(r#"{"time": "head"}"#).as_deref(), Some("beam_period_s"));
+        assert_eq!(key(r#"{"time": "gps"}"#).as_deref(), Some("time"));
+        let bad_period = r#"{"time": "head", "beam_period_s": 0.0}"#;
+        assert_eq!(key(bad_period).as_deref(), Some("beam_period_s"));
+        let s = build(r#"{"time": "head", "beam_period_s": 0.12}"#).unwrap();
+        assert_eq!(s.head_period_s, Some(0.12));
+        assert_eq!(
+            build(r#"{"beam_period_s": 0.12}"#).unwrap().head_period_s,
+            None
+        );
     }
 }

@@ -42,6 +42,12 @@ pub struct Config {
     /// Turn rate at the waypoints (the vehicle turns in place), deg/s. Default 3.
     #[serde(default = "turn")]
     pub turn_rate_deg_s: f64,
+    /// The sonar head: "imagenex" (default: the paper's Imagenex 852 class, 6° steps, 0.2 m
+    /// bins) or "ping360" (a Blue Robotics Ping360 at `source.ping360`'s defaults: 6-gradian
+    /// steps of 5.4°, 8-bit samples, 0.20000625 m samples; the beams the Ping360 emulator
+    /// serves for the same scenario and seed). The pier scenarios have their Micron head.
+    #[serde(default)]
+    pub head: Option<String>,
     /// Seconds of sensor time since the Unix epoch at the first beam. Default 1717243200
     /// (2024-06-01).
     #[serde(default = "epoch")]
@@ -160,6 +166,18 @@ impl Operator for SimMsis {
                 (sim, None)
             }
         };
+        match (c.head.as_deref(), pillars.is_some()) {
+            (None, _) | (Some("imagenex"), false) => {}
+            (Some("ping360"), false) => sim.sonar = crate::sim::msis::MsisSonar::ping360(),
+            (Some(_), true) => {
+                let why = "the pier scenarios have their own head (a Micron); leave it unset";
+                return Err(ConfigError::key("head", why));
+            }
+            (Some(h), false) => {
+                let why = format!("unknown head \"{h}\": \"imagenex\" or \"ping360\"");
+                return Err(ConfigError::key("head", why));
+            }
+        }
         if let Some(points) = c.route {
             check::count_in("route", points.len(), 2, 10_000)?;
             if let Some(p) = points.iter().flatten().find(|v| !v.is_finite()) {
