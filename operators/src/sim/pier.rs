@@ -8,7 +8,8 @@
 //!   pair's width (1.6 m) is Table VI's fitted width, the radius 0.2 m its best model. Layout
 //!   `b`, for held-out runs, is narrower in spacing, wider across, turned by 12° and driven
 //!   further from the pillars.
-//! - The ROV drives about 15 m along the pier and back, stopping at waypoints for two
+//! - The ROV drives 15-18 m along the pier (until its last pair is at most 6 m ahead) and
+//!   back, stopping at waypoints for two
 //!   revolutions of the head at each of three depths (Section VI-B; six revolutions here, the
 //!   depth not simulated), at 0.2 m/s, turning in place at 3°/s.
 //! - The DVL measures velocity through the water (a water-track DVL; the river's current,
@@ -74,7 +75,7 @@ impl Layout {
     /// Centre of the pillar in pair `i`, row `j` (0 near the route, 1 far).
     pub fn centre(&self, i: usize, j: usize) -> [f64; 2] {
         let (along, across) = self.axes();
-        let s = -1.5 + i as f64 * self.spacing_m;
+        let s = FIRST_PAIR_M + i as f64 * self.spacing_m;
         let c = self.offset_m + j as f64 * self.width_m;
         [along[0] * s + across[0] * c, along[1] * s + across[1] * c]
     }
@@ -123,14 +124,21 @@ pub fn scene(layout: &Layout) -> (Basin, Vec<PierPillar>) {
     (basin, pillars)
 }
 
-/// The route: 15 m along the pier and back, parallel to it, with a stop every 3 m for six
+/// Where the first pair stands along the pier from the route's start, metres.
+const FIRST_PAIR_M: f64 = -1.5;
+
+/// The route: along the pier and back, parallel to it, with a stop every 3 m for six
 /// revolutions of the head (the paper's two scans at each of three depths; depth is not
-/// simulated).
+/// simulated), on until the last pair is at most 6 m ahead: 18 m under pier "a", 15 m under
+/// pier "b" (the paper's ROV went about 15 m and saw all four pairs; a last pair 9 m ahead
+/// gives two hits a revolution, too few for a cluster).
 pub fn route(layout: &Layout) -> Route {
     let (along, _) = layout.axes();
     let at = |s: f64| [along[0] * s, along[1] * s];
-    let mut points: Vec<[f64; 2]> = (0..=5).map(|k| at(3.0 * k as f64)).collect();
-    points.extend((0..5).rev().map(|k| at(3.0 * k as f64)));
+    let last = FIRST_PAIR_M + (layout.pairs.max(1) - 1) as f64 * layout.spacing_m;
+    let stops = ((last - 6.0) / 3.0 - 1e-9).ceil().max(1.0) as usize;
+    let mut points: Vec<[f64; 2]> = (0..=stops).map(|k| at(3.0 * k as f64)).collect();
+    points.extend((0..stops).rev().map(|k| at(3.0 * k as f64)));
     Route {
         points,
         speed_m_s: 0.2,
@@ -342,6 +350,22 @@ mod tests {
         let b = Layout::b(0.2);
         let (_, pb) = scene(&b);
         assert!((d(pb[0].pillar.center, pb[1].pillar.center) - 2.0).abs() < 1e-9);
+    }
+
+    /// The route goes on in 3 m stops until the last pair is at most 6 m ahead, and back.
+    #[test]
+    fn the_route_reaches_within_6_m_of_the_last_pair() {
+        for (layout, end) in [(Layout::a(0.2), 18.0), (Layout::b(0.2), 15.0)] {
+            let r = route(&layout);
+            let along = |p: &[f64; 2]| {
+                let (a, _) = layout.axes();
+                p[0] * a[0] + p[1] * a[1]
+            };
+            let far = r.points.iter().map(along).fold(0.0, f64::max);
+            assert!((far - end).abs() < 1e-9, "{far}");
+            assert_eq!(r.points.len(), 2 * (end / 3.0) as usize + 1);
+            assert!(along(r.points.last().unwrap()).abs() < 1e-9);
+        }
     }
 
     #[test]

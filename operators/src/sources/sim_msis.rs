@@ -33,7 +33,8 @@ pub struct Config {
     #[serde(default = "radius")]
     pub pillar_radius_m: f64,
     /// Waypoints [north, east], metres. Default: the scenario's (a loop inside the harbour;
-    /// 15 m along the pier and back).
+    /// along the pier until its last pair is at most 6 m ahead, 18 m under "pier" and 15 m
+    /// under "pier_b", and back).
     #[serde(default)]
     pub route: Option<Vec<[f64; 2]>>,
     /// Vehicle speed, m/s. Default: the scenario's (0.3; 0.2 under the pier).
