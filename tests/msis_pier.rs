@@ -164,3 +164,54 @@ fn a_bad_scenario_or_mode_is_a_clear_error() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("between ε_l"));
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Tables V-VI's conclusion on held-out seeds: with the USBL the map's centres are nearest the
+/// truth when the radius model assumes the true 0.2 m (the paper's grid measures are flat under
+/// the filter's noise, see the page); with the DVL, whose map is consistent, the grid fit's
+/// RMS (the paper's measure, which needs no truth) is least there.
+#[test]
+fn the_radius_sweep_is_least_at_the_true_radius() {
+    let out = scratch("radius");
+    let mean = |graph: &str,
+                prefix: &str,
+                radius: &str,
+                seeds: &[u32],
+                key: &dyn Fn(&serde_json::Value) -> f64| {
+        let total: f64 = seeds
+            .iter()
+            .map(|s| {
+                let seed = format!("vars.seed={s}");
+                let r = format!("vars.radius={radius}");
+                let o = run(graph, &out, &["vars.scenario=pier_b", &seed, &r]);
+                assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+                key(&json(
+                    &out.join(format!("{prefix}_pier_b_seed{s}_r{radius}.json")),
+                ))
+            })
+            .sum();
+        total / seeds.len() as f64
+    };
+    let centre = |v: &serde_json::Value| num(v, "centre_error_m");
+    let usbl = |r| {
+        mean(
+            "graphs/msis_pier_usbl.toml",
+            "usbl",
+            r,
+            &[56, 57, 58],
+            &centre,
+        )
+    };
+    let (u0, u2, u4) = (usbl("0.0"), usbl("0.2"), usbl("0.4"));
+    assert!(
+        u2 < u0 && u2 < u4,
+        "USBL centre error {u0:.3} / {u2:.3} / {u4:.3} m"
+    );
+    let grid = |v: &serde_json::Value| num(&v["grid"], "rms_m");
+    let dvl = |r| mean("graphs/msis_pier_dr.toml", "dr", r, &[56, 57, 58], &grid);
+    let (d0, d2, d4) = (dvl("0.0"), dvl("0.2"), dvl("0.4"));
+    assert!(
+        d2 < d0 && d2 < d4,
+        "DVL grid RMS {d0:.3} / {d2:.3} / {d4:.3} m"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
