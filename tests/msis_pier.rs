@@ -215,3 +215,18 @@ fn the_radius_sweep_is_least_at_the_true_radius() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The graph's defaults (pier "a", the paper's, seed 21: the tuning layout, so a regression
+/// guard rather than a result): the route reaches the last pair and every pillar is mapped
+/// once, the pole included.
+#[test]
+fn the_default_run_maps_every_pillar_of_the_papers_pier() {
+    let out = scratch("default");
+    let r = run("graphs/msis_pier_usbl.toml", &out, &[]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report = json(&out.join("usbl_pier_seed21_r0.2.json"));
+    assert_eq!(report["true_pillars"], 9);
+    assert_eq!(report["mapped_true"], 9, "{report}");
+    assert_eq!(report["false_pillars"], 0, "{report}");
+    let _ = std::fs::remove_dir_all(&out);
+}

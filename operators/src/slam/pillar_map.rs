@@ -225,7 +225,7 @@ impl Default for Params {
             rotation_pairs: 3,
             max_rotation_rad: 5f64.to_radians(),
             max_translation_m: 1.5,
-            merge_m: 0.6,
+            merge_m: 1.0,
         }
     }
 }

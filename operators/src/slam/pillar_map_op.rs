@@ -100,7 +100,7 @@ pub struct Config {
     #[serde(default = "max_translation")]
     pub max_translation_m: f64,
     /// Two map pillars closer than this are merged, metres (below the closest real pillars'
-    /// spacing). Default 0.6.
+    /// spacing, 1.6 m, by more than the map's noise). Default 1.0.
     #[serde(default = "merge")]
     pub merge_m: f64,
     /// Where north 0, east 0 lies (latitude, longitude), degrees. Default the simulator's.
@@ -163,7 +163,7 @@ fn max_translation() -> f64 {
     1.5
 }
 fn merge() -> f64 {
-    0.6
+    1.0
 }
 fn origin() -> [f64; 2] {
     ORIGIN_DEG
