@@ -162,6 +162,13 @@ fn a_bad_scenario_or_mode_is_a_clear_error() {
     let r = run("graphs/msis_pier_usbl.toml", &out, &["map.initial=0.95"]);
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("between ε_l"));
+    // The walls' 9-feature model on the scans: classify.svm names the input it would take.
+    let walls = ["svm.model=\"models/msis_walls.json\""];
+    let r = run("graphs/msis_pier_usbl.toml", &out, &walls);
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    let why = "takes 9 features, so it classifies `candidates`: leave `scans` unconnected";
+    assert!(err.contains(why), "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
 

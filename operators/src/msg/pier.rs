@@ -102,7 +102,7 @@ pub struct Candidate {
     pub points: Vec<ScanPoint>,
     /// The 40-D vector of eq. 42 (`msis.pillar_features`).
     pub features: Option<Vec<f64>>,
-    /// The classifier's label (`classify.svm_scan`).
+    /// The classifier's label (`classify.svm`).
     pub class: Option<i32>,
     /// Simulator truth: the label most of its hits carry.
     pub truth: Option<i32>,
