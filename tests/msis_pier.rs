@@ -237,3 +237,31 @@ fn the_default_run_maps_every_pillar_of_the_papers_pier() {
     assert_eq!(report["false_pillars"], 0, "{report}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Clutter objects under the pier are "nothing" in the truth: they add candidates labelled 0
+/// and leave the pillars' as they were; the classifier, trained without them, takes most for
+/// pillars (measured on the page), so they are off by default.
+#[test]
+fn clutter_objects_are_labelled_nothing() {
+    let out = scratch("clutter");
+    let labels = |n: u32| {
+        let set = format!("sim.clutter_objects={n}");
+        let r = run(
+            "graphs/msis_pier_features.toml",
+            &out,
+            &["vars.seed=3", &set],
+        );
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let text = std::fs::read_to_string(out.join("features_pier_seed3.csv")).unwrap();
+        let mut count = [0usize; 3];
+        for line in text.lines().skip(1) {
+            let label: usize = line.split(',').next().unwrap().parse().unwrap();
+            count[label] += 1;
+        }
+        count
+    };
+    let (none, eight) = (labels(0), labels(8));
+    assert!(eight[0] > none[0] + 100, "{none:?} -> {eight:?}");
+    assert!(eight[2].abs_diff(none[2]) <= 10, "{none:?} -> {eight:?}");
+    let _ = std::fs::remove_dir_all(&out);
+}

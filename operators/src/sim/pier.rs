@@ -124,6 +124,46 @@ pub fn scene(layout: &Layout) -> (Basin, Vec<PierPillar>) {
     (basin, pillars)
 }
 
+/// Adds `n` clutter objects to the pier's basin: debris such as drums and tyres, circles of
+/// 0.1-0.3 m radius that echo as a pillar does (the simulator has one echo model for circles),
+/// at places drawn from `seed` within the surveyed area (along the pier from 3 m before its
+/// first pair to 3 m past its last, across from 6 m this side of the route to 4 m beyond the far
+/// row), at least 1.5 m from every pillar, the pole and the route's line. They follow the
+/// pillars in [`Basin::pillars`] (so a beam's target index says which is which) and are not in
+/// the pier's truth: a hit on one is "nothing". Returns the objects placed.
+pub fn add_clutter(basin: &mut Basin, layout: &Layout, n: usize, seed: u64) -> Vec<Pillar> {
+    let (along, across) = layout.axes();
+    let last = FIRST_PAIR_M + (layout.pairs.max(1) - 1) as f64 * layout.spacing_m;
+    let far = layout.offset_m + layout.width_m + 4.0;
+    let mut rng = crate::rng::Rng::derive(seed, 0xC1u64 << 32);
+    let mut placed = Vec::new();
+    // Draws until n are placed; the area is large enough that few are refused.
+    for _ in 0..1000 * n.max(1) {
+        if placed.len() == n {
+            break;
+        }
+        let (a, c) = (
+            rng.range(FIRST_PAIR_M - 3.0, last + 3.0),
+            rng.range(-6.0, far),
+        );
+        let centre = [along[0] * a + across[0] * c, along[1] * a + across[1] * c];
+        let radius_m = rng.range(0.1, 0.3);
+        let clear = basin.pillars.iter().all(|p| {
+            let d = ((p.center[0] - centre[0]).powi(2) + (p.center[1] - centre[1]).powi(2)).sqrt();
+            d - p.radius_m - radius_m >= 1.5
+        });
+        if clear && c.abs() >= 1.5 + radius_m {
+            let object = Pillar {
+                center: centre,
+                radius_m,
+            };
+            basin.pillars.push(object);
+            placed.push(object);
+        }
+    }
+    placed
+}
+
 /// Where the first pair stands along the pier from the route's start, metres.
 const FIRST_PAIR_M: f64 = -1.5;
 
@@ -350,6 +390,34 @@ mod tests {
         let b = Layout::b(0.2);
         let (_, pb) = scene(&b);
         assert!((d(pb[0].pillar.center, pb[1].pillar.center) - 2.0).abs() < 1e-9);
+    }
+
+    /// Clutter objects: as many as asked, the same for a seed, clear of the pillars, the pole
+    /// and the route's line, after the pillars in the basin.
+    #[test]
+    fn clutter_objects_are_placed_clear_of_the_pillars_and_the_route() {
+        let layout = Layout::b(0.2);
+        let (mut basin, pillars) = scene(&layout);
+        let n0 = basin.pillars.len();
+        let placed = add_clutter(&mut basin, &layout, 6, 7);
+        assert_eq!(placed.len(), 6);
+        assert_eq!(&basin.pillars[n0..], &placed[..]);
+        assert_eq!(add_clutter(&mut scene(&layout).0, &layout, 6, 7), placed);
+        assert_ne!(add_clutter(&mut scene(&layout).0, &layout, 6, 8), placed);
+        let (_, across) = layout.axes();
+        for o in &placed {
+            assert!((0.1..=0.3).contains(&o.radius_m));
+            for p in &pillars {
+                let c = p.pillar.center;
+                let d = ((c[0] - o.center[0]).powi(2) + (c[1] - o.center[1]).powi(2)).sqrt();
+                assert!(
+                    d - p.pillar.radius_m - o.radius_m >= 1.5,
+                    "{o:?} near {c:?}"
+                );
+            }
+            let off_route = o.center[0] * across[0] + o.center[1] * across[1];
+            assert!(off_route.abs() >= 1.5 + o.radius_m, "{o:?} on the route");
+        }
     }
 
     /// The route goes on in 3 m stops until the last pair is at most 6 m ahead, and back.

@@ -3,7 +3,7 @@
 use crate::geo::LocalFrame;
 use crate::msg::{
     BeamTruth, CompassReading, DvlReading, NavState, PierTruth, PillarTruth, SonarBeam,
-    TargetTruth, UsblFix, PILLAR, WALL,
+    TargetTruth, UsblFix, NOTHING, PILLAR, WALL,
 };
 use crate::sim::msis::{MsisSim, SimBeam, Target};
 use crate::sim::pier::{self, NavModel, PierPillar};
@@ -49,6 +49,10 @@ pub struct Config {
     /// serves for the same scenario and seed). The pier scenarios have their Micron head.
     #[serde(default)]
     pub head: Option<String>,
+    /// Clutter objects under the pier (the pier scenarios): debris of 0.1-0.3 m that echoes as
+    /// a pillar does, placed from the seed; their hits are labelled "nothing". Default 0.
+    #[serde(default)]
+    pub clutter_objects: usize,
     /// Seconds of sensor time since the Unix epoch at the first beam. Default 1717243200
     /// (2024-06-01).
     #[serde(default = "epoch")]
@@ -116,6 +120,20 @@ pub fn sonar_beam(b: SimBeam, time: Timestamp, bin_size_m: f64, wide: bool) -> S
     }
 }
 
+/// The circles after the first `pillars` of the basin are clutter objects
+/// ([`pier::add_clutter`]): their hits are "nothing", of no pillar.
+fn mark_clutter(beam: &mut SonarBeam, pillars: usize) {
+    let Some(truth) = &mut beam.truth else {
+        return;
+    };
+    for t in &mut truth.targets {
+        if t.pillar.is_some_and(|i| i as usize >= pillars) {
+            t.label = NOTHING;
+            t.pillar = None;
+        }
+    }
+}
+
 const BEAMS: Out<SonarBeam> = Out::new("beams", "one beam per 6° step, with the true wall range");
 const POSE: Out<NavState> = Out::new("pose", "the true pose at each beam (the GPS stand-in)");
 const DVL: Out<DvlReading> = Out::new("dvl", "DVL velocity through the water and depth (pier)");
@@ -149,9 +167,16 @@ impl Operator for SimMsis {
             "pier_b" => Some(pier::Layout::b(c.pillar_radius_m)),
             _ => None,
         };
+        check::count_in("clutter_objects", c.clutter_objects, 0, 200)?;
+        if c.clutter_objects > 0 && layout.is_none() {
+            let why =
+                "clutter objects are placed under a pier: use the \"pier\" or \"pier_b\" scenario";
+            return Err(ConfigError::key("clutter_objects", why));
+        }
         let (mut sim, pillars) = match layout {
             Some(l) => {
-                let (sim, pillars) = pier::sim(&l, c.seed);
+                let (mut sim, pillars) = pier::sim(&l, c.seed);
+                pier::add_clutter(&mut sim.basin, &l, c.clutter_objects, c.seed);
                 (sim, Some(pillars))
             }
             None => {
@@ -309,7 +334,11 @@ impl Source for SimMsis {
                 attitude_var_deg2: None,
             };
             ctx.out.send(&POSE, t, pose).await;
-            ctx.out.send(&BEAMS, t, sonar_beam(b, t, bin, wide)).await;
+            let mut beam = sonar_beam(b, t, bin, wide);
+            if let Some((_, pillars)) = &self.pier {
+                mark_clutter(&mut beam, pillars.len());
+            }
+            ctx.out.send(&BEAMS, t, beam).await;
             ctx.advance(1);
         }
         Ok(())
