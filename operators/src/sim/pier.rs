@@ -13,8 +13,8 @@
 //!   revolutions of the head at each of three depths (Section VI-B; six revolutions here, the
 //!   depth not simulated), at 0.2 m/s, turning in place at 3°/s.
 //! - The DVL measures velocity through the water (a water-track DVL; the river's current,
-//!   which the ROV's autopilot fights, is invisible to it), so dead reckoning drifts with the
-//!   current. The compass has white noise and a slowly varying bias; the USBL fix comes at
+//!   which the ROV's autopilot fights, is invisible to it), with white noise and a constant
+//!   bias, so dead reckoning drifts with the current and the bias. The compass has white noise and a slowly varying bias; the USBL fix comes at
 //!   1 Hz, with noise growing with the slant range to the transceiver and dropouts.
 //! - 2-D geometry: the head scans a horizontal plane; depth is a sensor reading only.
 
@@ -233,8 +233,12 @@ pub struct NavModel {
     pub current_period_s: f64,
     pub dvl_hz: f64,
     pub dvl_sigma_m_s: f64,
+    /// The DVL's constant bias on u, v and w (a miscalibrated or slightly misaligned head),
+    /// m/s, and the depth sensor's, m.
+    pub dvl_bias_m_s: [f64; 3],
     pub depth_m: f64,
     pub depth_sigma_m: f64,
+    pub depth_bias_m: f64,
     pub compass_hz: f64,
     pub compass_sigma_deg: f64,
     /// Constant part and slow swing (amplitude, period) of the compass bias.
@@ -262,8 +266,10 @@ impl NavModel {
             current_period_s: 300.0,
             dvl_hz: 5.0,
             dvl_sigma_m_s: 0.01,
+            dvl_bias_m_s: [0.004, -0.003, 0.001],
             depth_m: 2.5,
             depth_sigma_m: 0.03,
+            depth_bias_m: 0.05,
             compass_hz: 10.0,
             compass_sigma_deg: 1.0,
             compass_bias_deg: 2.0,
@@ -329,11 +335,15 @@ pub fn dvl(m: &NavModel, route: &Route, k: u64) -> (f64, [f64; 3], f64) {
     let psi = route.pose(t)[2];
     let u = vn * psi.cos() + ve * psi.sin();
     let v = -vn * psi.sin() + ve * psi.cos();
-    let n = m.dvl_sigma_m_s;
+    let (n, b) = (m.dvl_sigma_m_s, m.dvl_bias_m_s);
     (
         t,
-        [u + n * rng.normal(), v + n * rng.normal(), n * rng.normal()],
-        m.depth_m + m.depth_sigma_m * rng.normal(),
+        [
+            u + b[0] + n * rng.normal(),
+            v + b[1] + n * rng.normal(),
+            b[2] + n * rng.normal(),
+        ],
+        m.depth_m + m.depth_bias_m + m.depth_sigma_m * rng.normal(),
     )
 }
 
@@ -458,8 +468,11 @@ mod tests {
         let m = NavModel::new(3);
         let n = (s.route.duration_s() * m.dvl_hz) as u64;
         let mut p = [0.0, 0.0];
+        let (mut w, mut depth) = (0.0, 0.0);
         for k in 0..n {
-            let (t, v, _) = dvl(&m, &s.route, k);
+            let (t, v, z) = dvl(&m, &s.route, k);
+            w += v[2] / n as f64;
+            depth += z / n as f64;
             let psi = s.route.pose(t)[2];
             p[0] += (v[0] * psi.cos() - v[1] * psi.sin()) / m.dvl_hz;
             p[1] += (v[0] * psi.sin() + v[1] * psi.cos()) / m.dvl_hz;
@@ -468,6 +481,9 @@ mod tests {
         let drift = ((p[0] - end[0]).powi(2) + (p[1] - end[1]).powi(2)).sqrt();
         println!("dead reckoning with the true heading ends {drift:.2} m off");
         assert!(drift > 5.0, "{drift}");
+        // The ROV holds its depth: the mean heave and depth are the biases.
+        assert!((w - m.dvl_bias_m_s[2]).abs() < 5e-4, "{w}");
+        assert!((depth - m.depth_m - m.depth_bias_m).abs() < 3e-3, "{depth}");
         let fixes = (0..100).filter_map(|k| usbl(&m, &s.route, k)).count();
         assert!((60..95).contains(&fixes), "{fixes} of 100 fixes");
     }
