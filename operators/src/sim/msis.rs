@@ -33,13 +33,17 @@ pub enum Target {
     Wall,
     /// The pillar's index in [`Basin::pillars`].
     Pillar(u32),
+    /// A clutter object of [`Basin::clutter`]: it echoes as a pillar does, and is no landmark.
+    Clutter(u32),
 }
 
-/// The basin: wall polylines and pillars, metres north-east.
+/// The basin: wall polylines, pillars and clutter objects (circles that are no landmark),
+/// metres north-east.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Basin {
     pub walls: Vec<Vec<[f64; 2]>>,
     pub pillars: Vec<Pillar>,
+    pub clutter: Vec<Pillar>,
 }
 
 impl Basin {
@@ -69,6 +73,7 @@ impl Basin {
                     radius_m: 0.6,
                 },
             ],
+            clutter: Vec::new(),
         }
     }
 
@@ -77,6 +82,7 @@ impl Basin {
         Basin {
             walls: vec![vec![[-200.0, 20.0], [400.0, 20.0]]],
             pillars: Vec::new(),
+            clutter: Vec::new(),
         }
     }
 
@@ -134,14 +140,17 @@ impl Basin {
                 }
             }
         }
-        for (i, c) in self.pillars.iter().enumerate() {
+        let circles = (self.pillars.iter().enumerate())
+            .map(|(i, c)| (c, Target::Pillar(i as u32)))
+            .chain((self.clutter.iter().enumerate()).map(|(i, c)| (c, Target::Clutter(i as u32))));
+        for (c, what) in circles {
             let f = [o[0] - c.center[0], o[1] - c.center[1]];
             let b = f[0] * d[0] + f[1] * d[1];
             let disc = b * b - (f[0] * f[0] + f[1] * f[1] - c.radius_m * c.radius_m);
             if disc >= 0.0 {
                 let t = -b - disc.sqrt();
                 let hit = [o[0] + t * d[0] - c.center[0], o[1] + t * d[1] - c.center[1]];
-                take(t, hit, Target::Pillar(i as u32));
+                take(t, hit, what);
             }
         }
         best
@@ -418,7 +427,7 @@ impl MsisSim {
                 for &(range, cos, w, what) in &rays {
                     let gain = match what {
                         Target::Wall => 1.0,
-                        Target::Pillar(_) => s.pillar_gain,
+                        Target::Pillar(_) | Target::Clutter(_) => s.pillar_gain,
                     };
                     v += echo(range, s.wall_snr * gain * w * (0.3 + 0.7 * cos)) * rng.rayleigh();
                 }

@@ -120,6 +120,7 @@ pub fn scene(layout: &Layout) -> (Basin, Vec<PierPillar>) {
     let basin = Basin {
         walls: vec![wall],
         pillars: pillars.iter().map(|p| p.pillar).collect(),
+        clutter: Vec::new(),
     };
     (basin, pillars)
 }
@@ -128,9 +129,9 @@ pub fn scene(layout: &Layout) -> (Basin, Vec<PierPillar>) {
 /// 0.1-0.3 m radius that echo as a pillar does (the simulator has one echo model for circles),
 /// at places drawn from `seed` within the surveyed area (along the pier from 3 m before its
 /// first pair to 3 m past its last, across from 6 m this side of the route to 4 m beyond the far
-/// row), at least 1.5 m from every pillar, the pole and the route's line. They follow the
-/// pillars in [`Basin::pillars`] (so a beam's target index says which is which) and are not in
-/// the pier's truth: a hit on one is "nothing". Returns the objects placed.
+/// row), at least 1.5 m from every pillar, the pole and the route's line, into
+/// [`Basin::clutter`]: not in the pier's truth, a hit on one is "nothing". Returns the objects
+/// placed.
 pub fn add_clutter(basin: &mut Basin, layout: &Layout, n: usize, seed: u64) -> Vec<Pillar> {
     let (along, across) = layout.axes();
     let last = FIRST_PAIR_M + (layout.pairs.max(1) - 1) as f64 * layout.spacing_m;
@@ -148,7 +149,7 @@ pub fn add_clutter(basin: &mut Basin, layout: &Layout, n: usize, seed: u64) -> V
         );
         let centre = [along[0] * a + across[0] * c, along[1] * a + across[1] * c];
         let radius_m = rng.range(0.1, 0.3);
-        let clear = basin.pillars.iter().all(|p| {
+        let clear = basin.pillars.iter().chain(&basin.clutter).all(|p| {
             let d = ((p.center[0] - centre[0]).powi(2) + (p.center[1] - centre[1]).powi(2)).sqrt();
             d - p.radius_m - radius_m >= 1.5
         });
@@ -157,7 +158,7 @@ pub fn add_clutter(basin: &mut Basin, layout: &Layout, n: usize, seed: u64) -> V
                 center: centre,
                 radius_m,
             };
-            basin.pillars.push(object);
+            basin.clutter.push(object);
             placed.push(object);
         }
     }
@@ -403,15 +404,14 @@ mod tests {
     }
 
     /// Clutter objects: as many as asked, the same for a seed, clear of the pillars, the pole
-    /// and the route's line, after the pillars in the basin.
+    /// and the route's line, in the basin's clutter.
     #[test]
     fn clutter_objects_are_placed_clear_of_the_pillars_and_the_route() {
         let layout = Layout::b(0.2);
         let (mut basin, pillars) = scene(&layout);
-        let n0 = basin.pillars.len();
         let placed = add_clutter(&mut basin, &layout, 6, 7);
         assert_eq!(placed.len(), 6);
-        assert_eq!(&basin.pillars[n0..], &placed[..]);
+        assert_eq!(basin.clutter, placed);
         assert_eq!(add_clutter(&mut scene(&layout).0, &layout, 6, 7), placed);
         assert_ne!(add_clutter(&mut scene(&layout).0, &layout, 6, 8), placed);
         let (_, across) = layout.axes();

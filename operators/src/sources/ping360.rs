@@ -230,6 +230,56 @@ impl Ping360Source {
             head_period_s,
         })
     }
+
+    /// The link to the device, and how to name it in messages.
+    async fn open(&self) -> Result<(Link, String), OpError> {
+        Ok(match &self.cfg.serial {
+            Some(path) => {
+                let line = super::serial::Serial::open(path, self.cfg.baud).map_err(|e| {
+                    OpError::new(format!("cannot open the Ping360's serial line {path}: {e}"))
+                })?;
+                (
+                    Link::Serial(line),
+                    format!("{path} ({} baud)", self.cfg.baud),
+                )
+            }
+            None => {
+                let sock = tokio::net::UdpSocket::bind("0.0.0.0:0")
+                    .await
+                    .map_err(|e| OpError::new(format!("cannot open a UDP socket: {e}")))?;
+                sock.connect(self.addr).await.map_err(|e| {
+                    OpError::new(format!("cannot reach the Ping360 at {}: {e}", self.addr))
+                })?;
+                (Link::Udp(sock), self.addr.to_string())
+            }
+        })
+    }
+
+    /// The `auto_transmit` of this source's sector and head settings.
+    fn auto_transmit(&self) -> ping::AutoTransmit {
+        ping::AutoTransmit {
+            head: self.head,
+            start_grad: self.cfg.start_grad,
+            stop_grad: self.cfg.stop_grad,
+            num_steps: self.cfg.step_grad.min(255) as u8,
+            delay_ms: 0,
+        }
+    }
+
+    /// The angle of the k-th beam. A sector is swept from its start angle to its stop angle,
+    /// and again from the start. The whole circle (the stop angle just before the start) is
+    /// stepped round and round, as the head turns: with a step that does not divide 400, each
+    /// turn starts where the last one's step took it.
+    fn angle(&self, k: u64) -> u16 {
+        let (a, b) = (self.cfg.start_grad as u64, self.cfg.stop_grad as u64);
+        let s = self.cfg.step_grad as u64;
+        let span = (b + 400 - a) % 400;
+        let i = match span {
+            399 => (k % 400) * s % 400,
+            _ => k % (span / s + 1) * s,
+        };
+        ((a + i) % 400) as u16
+    }
 }
 
 /// Where the frames go and come from.
@@ -345,59 +395,6 @@ fn take_beam(
         }
     }
     None
-}
-
-impl Ping360Source {
-    /// The link to the device, and how to name it in messages.
-    async fn open(&self) -> Result<(Link, String), OpError> {
-        let link = match &self.cfg.serial {
-            Some(path) => {
-                let line = super::serial::Serial::open(path, self.cfg.baud).map_err(|e| {
-                    OpError::new(format!("cannot open the Ping360's serial line {path}: {e}"))
-                })?;
-                (
-                    Link::Serial(line),
-                    format!("{path} ({} baud)", self.cfg.baud),
-                )
-            }
-            None => {
-                let sock = tokio::net::UdpSocket::bind("0.0.0.0:0")
-                    .await
-                    .map_err(|e| OpError::new(format!("cannot open a UDP socket: {e}")))?;
-                sock.connect(self.addr).await.map_err(|e| {
-                    OpError::new(format!("cannot reach the Ping360 at {}: {e}", self.addr))
-                })?;
-                (Link::Udp(sock), self.addr.to_string())
-            }
-        };
-        Ok(link)
-    }
-
-    /// The `auto_transmit` of this source's sector and head settings.
-    fn auto_transmit(&self) -> ping::AutoTransmit {
-        ping::AutoTransmit {
-            head: self.head,
-            start_grad: self.cfg.start_grad,
-            stop_grad: self.cfg.stop_grad,
-            num_steps: self.cfg.step_grad.min(255) as u8,
-            delay_ms: 0,
-        }
-    }
-
-    /// The angle of the k-th beam. A sector is swept from its start angle to its stop angle,
-    /// and again from the start. The whole circle (the stop angle just before the start) is
-    /// stepped round and round, as the head turns: with a step that does not divide 400, each
-    /// turn starts where the last one's step took it.
-    fn angle(&self, k: u64) -> u16 {
-        let (a, b) = (self.cfg.start_grad as u64, self.cfg.stop_grad as u64);
-        let s = self.cfg.step_grad as u64;
-        let span = (b + 400 - a) % 400;
-        let i = match span {
-            399 => (k % 400) * s % 400,
-            _ => k % (span / s + 1) * s,
-        };
-        ((a + i) % 400) as u16
-    }
 }
 
 #[async_trait]

@@ -111,26 +111,17 @@ pub fn sonar_beam(b: SimBeam, time: Timestamp, bin_size_m: f64, wide: bool) -> S
                             label: PILLAR,
                             pillar: Some(i),
                         },
+                        Target::Clutter(_) => TargetTruth {
+                            range_m,
+                            label: NOTHING,
+                            pillar: None,
+                        },
                     })
                     .collect()
             } else {
                 Vec::new()
             },
         }),
-    }
-}
-
-/// The circles after the first `pillars` of the basin are clutter objects
-/// ([`pier::add_clutter`]): their hits are "nothing", of no pillar.
-fn mark_clutter(beam: &mut SonarBeam, pillars: usize) {
-    let Some(truth) = &mut beam.truth else {
-        return;
-    };
-    for t in &mut truth.targets {
-        if t.pillar.is_some_and(|i| i as usize >= pillars) {
-            t.label = NOTHING;
-            t.pillar = None;
-        }
     }
 }
 
@@ -334,11 +325,7 @@ impl Source for SimMsis {
                 attitude_var_deg2: None,
             };
             ctx.out.send(&POSE, t, pose).await;
-            let mut beam = sonar_beam(b, t, bin, wide);
-            if let Some((_, pillars)) = &self.pier {
-                mark_clutter(&mut beam, pillars.len());
-            }
-            ctx.out.send(&BEAMS, t, beam).await;
+            ctx.out.send(&BEAMS, t, sonar_beam(b, t, bin, wide)).await;
             ctx.advance(1);
         }
         Ok(())
