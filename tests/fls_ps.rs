@@ -1,6 +1,6 @@
 //! `graphs/fls_ps_tank.toml` end to end through the command line, on a seed the suite was not
-//! tuned on (seed 1 was): the fused cloud corrects the front slope the FLS alone leaves in
-//! front of an upright cylinder, the single-sonar slope is the one eq. 21 predicts (in the
+//! tuned on (seeds 1-4 were): the fused cloud corrects the front slope the FLS alone leaves in
+//! front of an upright cylinder and a low brick, the single-sonar slope is the one eq. 21 predicts (in the
 //! adopted reading), and the outputs are complete.
 
 use std::path::Path;
@@ -59,6 +59,22 @@ fn the_fused_cloud_corrects_the_front_slope_the_fls_leaves() {
         measure(cyl, "fused", "iou_bottom") > measure(cyl, "single", "iou_bottom"),
         "{cyl}"
     );
+    // The brick's 0.19 m face gives the PS a handful of echoes, its top corner smeared up
+    // and away: the front envelope still finds the face, and every measure improves.
+    let brick = objects.iter().find(|o| o["name"] == "brick").unwrap();
+    for (key, lower) in [
+        ("slope_error", true),
+        ("volume_error", true),
+        ("iou_bottom", false),
+        ("iou_lateral", false),
+    ] {
+        let (s, f) = (measure(brick, "single", key), measure(brick, "fused", key));
+        assert!(
+            if lower { f < s } else { f > s },
+            "brick {key}: single {s}, fused {f}"
+        );
+    }
+    assert!(measure(brick, "fused", "slope_error") < 0.2, "{brick}");
     // Heights stay the FLS's (eq. 16), within 3 cm of the truth in both clouds.
     for cloud in ["single", "fused"] {
         let h = measure(cyl, cloud, "height_m");

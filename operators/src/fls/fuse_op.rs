@@ -5,21 +5,35 @@
 //!
 //! How the steps are read (the paper describes them in prose):
 //! - Objects. A slice is occupied when it holds an object line. Its front line is the object
-//!   line of most inliers rising at least `min_front_deg` towards +x. Each front line is
-//!   matched to the PS front line whose critical point is nearest in x (within `gate_m`); the
-//!   slices matched to one PS line are one object. A PS line whose points span less than
-//!   `min_cover` of the FLS's critical height is no match: a corner's few echoes make short
-//!   lines of any slope, which would turn a good front the wrong way. An object the PS does
-//!   not describe keeps its FLS points as they are.
+//!   line of most inliers (Section 3.2's "largest number of inliers") whose slope read as a
+//!   front ([`super::fronts::front_deg`]) lies between `min_front_deg` and `max_front_deg`
+//!   and whose upper end is at least `min_height_m` above the seabed (lower ones are speckle).
+//!   Its critical point is the corner where the front meets the top: the front end of a level
+//!   object line above the front line's upper end, or the highest upper end of the rising
+//!   lines near it (RANSAC cuts a front that bends near the top into pieces; eq. 32 on the
+//!   lower piece alone would put the corner half-way up). Slices whose critical points lie
+//!   within `gate_m` of their neighbours' in x are one object; slices more than
+//!   `slice_tol_m` from the object's median critical x are dropped from it (a line in the
+//!   speckle behind a top, rising to the top's back edge, is no front).
+//! - The object's PS front (`ps_front`): by default the front envelope of the PS map near
+//!   the object ([`super::fronts`] says why), else the PS object line of most inliers (as
+//!   `ps.lines` found it) when the envelope gives none. Either must span at least
+//!   `min_cover` of the object's height (the median of its slices' critical heights): a
+//!   corner's few echoes make short lines of any slope, which would turn a good front the
+//!   wrong way. An object the PS does not describe keeps its FLS points as they are.
 //! - Eqs. 33-34, once per object: Δp from the critical point of the slice nearest the PS's
 //!   plane to the PS's critical point, along x only: the FLS's height at its critical point
 //!   (eq. 16) is exact to its range resolution (1 cm), while the PS's 1.8° beam smears a
 //!   corner's echo up and down its arc (±7 cm at 4.5 m; the simulator shows the PS's critical
 //!   points 0-11 cm above the true tops), so moving the FLS map up to the PS's would add the
-//!   PS's error to the heights the FLS has right; and R the turn between the two maps'
-//!   seabed slopes, about the PS's critical point (the paper's eq. 34 turns about the origin, which would
-//!   swing a map tens of metres from it by the smallest seabed difference). Applied to every
-//!   object point of the object's slices: one rigid move of the FLS local map per object.
+//!   PS's error to the heights the FLS has right. Along x both critical points are
+//!   measurements, so Δp is the inverse-variance weighted one: w (x_c,A − x_c,D), w =
+//!   σ_r² / (σ_r² + σ_PS²), with σ_r the FLS's range uncertainty and σ_PS (`ps_sigma_m`) the
+//!   PS's along the track at its critical point (w = 0.2 by default; eq. 33 as printed is
+//!   w = 1). R is the turn between the two maps' seabed slopes, about the PS's critical
+//!   point (the paper's eq. 34 turns about the origin, which would swing a map tens of
+//!   metres from it by the smallest seabed difference). Applied to every object point of the
+//!   object's slices: one rigid move of the FLS local map per object.
 //! - Eq. 35: Δα = α_est − ᾱ', α_est the PS front line's slope, ᾱ' the mean of the slices'
 //!   front slopes; each slice's front-slope points (its object points in front of and below
 //!   its critical point, the highest upper end of its rising lines, no farther ahead than its
@@ -38,6 +52,7 @@
 //!   sent twice; an object across two bands gets each part from the submap whose own band
 //!   holds it.
 
+use super::fronts::{best_line, envelope, front_deg, median};
 use super::fuse::align;
 use super::lines::correct_slope;
 use crate::msg::{Cloud, CloudPoint, LineFeature, PointSource, SliceLines, SubmapLines};
@@ -59,6 +74,35 @@ pub struct Config {
     /// the upper end of the slope before it (RANSAC finds those) lies under 25°.
     #[serde(default = "min_front")]
     pub min_front_deg: f64,
+    /// Greatest slope of a front line, degrees from the seabed ahead (above 90°, a face
+    /// leaning over its foot towards the sonar). Default 120.
+    #[serde(default = "max_front")]
+    pub max_front_deg: f64,
+    /// Least height of a front line's upper end above the seabed, metres. Default 0.09
+    /// (3σ_r: the FLS's speckle on a flat seabed makes short steep lines below it).
+    #[serde(default = "min_height")]
+    pub min_height_m: f64,
+    /// Greatest distance along x of a slice's critical point from the object's median,
+    /// metres. Default 0.15 (an upright cylinder's corners span 0.05 m over the slices that
+    /// see its front, a sphere's 0.1 m).
+    #[serde(default = "slice_tol")]
+    pub slice_tol_m: f64,
+    /// Where an object's PS front comes from: `envelope` (the least-x echo per height band,
+    /// see the module docs) or `line` (the PS object line of `ps.lines`, the paper's).
+    /// Default envelope.
+    #[serde(default)]
+    pub ps_front: PsFront,
+    /// Height of an envelope band, metres. Default 0.02 (the PS's range bin).
+    #[serde(default = "band")]
+    pub band_m: f64,
+    /// Farthest an envelope echo lies from the face's line, metres. Default 0.02 (RANSAC's ε
+    /// in `ps.lines`).
+    #[serde(default = "epsilon")]
+    pub epsilon_m: f64,
+    /// σ_PS: the PS critical point's uncertainty along the track, metres, for the weight of
+    /// eq. 33. Default 0.06 (half the 1.8° beam at 4 m).
+    #[serde(default = "ps_sigma")]
+    pub ps_sigma_m: f64,
     /// Largest x distance between an FLS and a PS critical point of one object, metres.
     /// Default 0.6.
     #[serde(default = "gate")]
@@ -84,6 +128,35 @@ pub struct Config {
 
 fn min_front() -> f64 {
     30.0
+}
+fn max_front() -> f64 {
+    120.0
+}
+fn min_height() -> f64 {
+    0.09
+}
+fn slice_tol() -> f64 {
+    0.15
+}
+fn band() -> f64 {
+    0.02
+}
+fn epsilon() -> f64 {
+    0.02
+}
+fn ps_sigma() -> f64 {
+    0.06
+}
+
+/// Where an object's PS front comes from.
+#[derive(Clone, Copy, Debug, Default, Deserialize, JsonSchema, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PsFront {
+    /// The least-x echo in each height band, and the line of most of them.
+    #[default]
+    Envelope,
+    /// The PS object line of most inliers found by `ps.lines`.
+    Line,
 }
 fn gate() -> f64 {
     0.6
@@ -138,6 +211,12 @@ impl Operator for Fuse {
 
     fn build(c: Config, _: &BuildContext) -> Result<NodeImpl, ConfigError> {
         check::in_range("min_front_deg", c.min_front_deg, 0.0, 90.0)?;
+        check::in_range("max_front_deg", c.max_front_deg, c.min_front_deg, 180.0)?;
+        check::non_negative("min_height_m", c.min_height_m)?;
+        check::positive("slice_tol_m", c.slice_tol_m)?;
+        check::positive("band_m", c.band_m)?;
+        check::positive("epsilon_m", c.epsilon_m)?;
+        check::positive("ps_sigma_m", c.ps_sigma_m)?;
         check::positive("gate_m", c.gate_m)?;
         check::non_negative("reach_front_m", c.reach_front_m)?;
         check::non_negative("reach_back_m", c.reach_back_m)?;
@@ -161,12 +240,13 @@ fn seabed_slope<'a>(lines: impl Iterator<Item = &'a LineFeature>) -> f64 {
     }
 }
 
-/// One object: the PS front line and the slices matched to it, with their front lines.
+/// One object: the PS front line and the slices matched to it, with their front lines (each
+/// with its slope as a front's and its critical point at the corner).
 struct Object<'a> {
-    ps: &'a LineFeature,
+    ps: LineFeature,
     /// The critical point of the slice nearest the PS's plane.
     reference: [f64; 2],
-    slices: Vec<(&'a SliceLines, &'a LineFeature)>,
+    slices: Vec<(&'a SliceLines, LineFeature)>,
 }
 
 /// The y of the PS's plane: the mean of its points'.
@@ -187,34 +267,90 @@ impl Fuse {
         self.counts
     }
 
-    fn front<'a>(&self, s: &'a SliceLines) -> Option<&'a LineFeature> {
-        s.lines
-            .iter()
-            .filter(|l| !l.seabed && l.alpha_deg >= self.c.min_front_deg)
-            .max_by_key(|l| l.inliers.len())
+    /// `l` as a front line: its slope read as a front's, when that lies between
+    /// `min_front_deg` and `max_front_deg`.
+    fn as_front(&self, l: &LineFeature) -> Option<LineFeature> {
+        let a = front_deg(l.alpha_deg);
+        (!l.seabed && a >= self.c.min_front_deg && a <= self.c.max_front_deg).then(|| LineFeature {
+            alpha_deg: a,
+            ..l.clone()
+        })
     }
 
-    /// A slice's critical point: the highest upper end of its rising object lines near its
-    /// front line (a slope RANSAC cut in two has its top on the upper piece).
-    fn top(&self, s: &SliceLines, front: &LineFeature) -> [f64; 2] {
-        (s.lines.iter())
-            .filter(|l| !l.seabed && l.alpha_deg >= self.c.min_front_deg)
-            .filter(|l| (l.critical[0] - front.critical[0]).abs() <= self.c.gate_m / 2.0)
-            .map(|l| l.critical)
-            .fold(front.critical, |a, b| if b[1] > a[1] { b } else { a })
+    /// A slice's front line, its critical point moved to the corner.
+    fn front(&self, fls: &[[f64; 3]], s: &SliceLines) -> Option<LineFeature> {
+        let mut f = (s.lines.iter())
+            .filter_map(|l| self.as_front(l))
+            .filter(|l| l.critical[1] >= self.c.min_height_m)
+            .max_by_key(|l| l.inliers.len())?;
+        f.critical = self.corner(fls, s, &f);
+        Some(f)
+    }
+
+    /// Where a slice's front meets its top: among the front line's upper end, the upper ends
+    /// of the rising lines within `gate_m / 2` of it in x, and the front ends of the level
+    /// object lines no lower than it and at most `gate_m / 2` behind it, the frontmost of
+    /// those within σ_r of the highest.
+    fn corner(&self, fls: &[[f64; 3]], s: &SliceLines, front: &LineFeature) -> [f64; 2] {
+        let c = front.critical;
+        let (reach, sigma) = (self.c.gate_m / 2.0, self.c.sigma_r_m);
+        let mut ends = vec![c];
+        for l in s.lines.iter().filter(|l| !l.seabed) {
+            if let Some(f) = self.as_front(l) {
+                if (f.critical[0] - c[0]).abs() <= reach {
+                    ends.push(f.critical);
+                }
+            } else if l.alpha_deg.abs() < self.c.min_front_deg {
+                let xz = l.inliers.iter().map(|&i| [fls[i][0], fls[i][2]]);
+                if let Some(e) = xz.min_by(|a, b| a[0].total_cmp(&b[0])) {
+                    if e[1] >= c[1] - sigma && e[0] >= c[0] - sigma && e[0] <= c[0] + reach {
+                        ends.push(e);
+                    }
+                }
+            }
+        }
+        let top = ends.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+        (ends.into_iter())
+            .filter(|p| p[1] >= top - sigma)
+            .min_by(|a, b| a[0].total_cmp(&b[0]))
+            .unwrap_or(c)
+    }
+
+    /// The PS front of an object whose corner is `reference` and height `height`: the line of
+    /// most echoes of the PS map's front envelope between 1.5σ_r above the seabed and the
+    /// height, within `gate_m` of the corner in x (see [`super::fronts`]).
+    fn envelope(&self, sl: &SubmapLines, reference: [f64; 2], height: f64) -> Option<LineFeature> {
+        let ps = &sl.submap.ps;
+        let x = [reference[0] - self.c.gate_m, reference[0] + self.c.gate_m];
+        let ids = envelope(ps, x, [1.5 * self.c.sigma_r_m, height], self.c.band_m);
+        let xz: Vec<[f64; 2]> = ids.iter().map(|&i| [ps[i][0], ps[i][2]]).collect();
+        let (line, inliers) = best_line(&xz, self.c.epsilon_m, 3)?;
+        let critical =
+            (inliers.iter().map(|&k| xz[k])).fold([f64::NAN, f64::NEG_INFINITY], |a, b| {
+                if b[1] > a[1] {
+                    b
+                } else {
+                    a
+                }
+            });
+        self.as_front(&LineFeature {
+            s: line.s,
+            alpha_deg: line.alpha.to_degrees(),
+            inliers: inliers.iter().map(|&k| ids[k]).collect(),
+            seabed: false,
+            critical,
+        })
     }
 
     /// The objects of a submap: the slices' front lines grouped by their critical points'
     /// x (within `gate_m` of the group's last), each group with the PS front line of the most
     /// inliers within `gate_m` of its reference slice (the one nearest the PS's plane).
     fn objects<'a>(&self, sl: &'a SubmapLines) -> Vec<Object<'a>> {
-        let mut fronts: Vec<(&SliceLines, &LineFeature)> = sl
-            .fls
-            .iter()
-            .filter_map(|s| Some((s, self.front(s)?)))
+        let mut fronts: Vec<(&SliceLines, LineFeature)> = (sl.fls.iter())
+            .filter_map(|s| Some((s, self.front(&sl.submap.fls, s)?)))
             .collect();
         fronts.sort_by(|a, b| a.1.critical[0].total_cmp(&b.1.critical[0]));
-        let mut groups: Vec<Vec<(&SliceLines, &LineFeature)>> = Vec::new();
+        let mut groups: Vec<Vec<(&SliceLines, LineFeature)>> = Vec::new();
         for f in fronts {
             match groups.last_mut() {
                 Some(g) if f.1.critical[0] - g[g.len() - 1].1.critical[0] <= self.c.gate_m => {
@@ -226,19 +362,22 @@ impl Fuse {
         let ps_y = ps_plane(sl);
         let centre = |s: &SliceLines| (s.y[0] + s.y[1]) / 2.0;
         let mut objects = Vec::new();
-        for slices in groups {
-            let Some(&(rs, rf)) = slices.iter().min_by(|a, b| {
+        for mut slices in groups {
+            if let Some(x) = median(slices.iter().map(|s| s.1.critical[0]).collect()) {
+                slices.retain(|s| (s.1.critical[0] - x).abs() <= self.c.slice_tol_m);
+            }
+            let Some((_, rf)) = slices.iter().min_by(|a, b| {
                 (centre(a.0) - ps_y)
                     .abs()
                     .total_cmp(&(centre(b.0) - ps_y).abs())
             }) else {
                 continue;
             };
-            let reference = self.top(rs, rf);
-            let height = slices.iter().map(|s| s.1.critical[1]).fold(0.0, f64::max);
-            // The PS line must describe the front's height: its points span at least
-            // `min_cover` of the FLS's highest critical point (a corner's few echoes make
-            // short lines of any slope).
+            let reference = rf.critical;
+            let height = median(slices.iter().map(|s| s.1.critical[1]).collect()).unwrap_or(0.0);
+            // The PS front must describe the front's height: its points span at least
+            // `min_cover` of the object's height (a corner's few echoes make short lines of
+            // any slope).
             let span = |l: &LineFeature| {
                 let z = l.inliers.iter().map(|&i| sl.submap.ps[i][2]);
                 let (lo, hi) = z.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -246,11 +385,16 @@ impl Fuse {
                 });
                 hi - lo
             };
-            let ps = (sl.ps.lines.iter())
-                .filter(|l| !l.seabed && l.alpha_deg >= self.c.min_front_deg)
+            let covers = |l: &LineFeature| span(l) >= self.c.min_cover * height;
+            let line = (sl.ps.lines.iter())
+                .filter_map(|l| self.as_front(l))
                 .filter(|l| (l.critical[0] - reference[0]).abs() <= self.c.gate_m)
-                .filter(|l| span(l) >= self.c.min_cover * height)
+                .filter(covers)
                 .max_by_key(|l| l.inliers.len());
+            let ps = match self.c.ps_front {
+                PsFront::Envelope => (self.envelope(sl, reference, height).filter(covers)).or(line),
+                PsFront::Line => line,
+            };
             if let Some(ps) = ps {
                 objects.push(Object {
                     ps,
@@ -273,9 +417,11 @@ impl Fuse {
         let fls = &sl.submap.fls;
         let centre = |s: &SliceLines| (s.y[0] + s.y[1]) / 2.0;
         let (c_a, alpha_est) = (o.ps.critical, o.ps.alpha_deg);
-        // Eq. 33 along x only: the heights stay the FLS's (see the module docs).
+        // Eq. 33 along x only, weighted by the two critical points' uncertainties: the
+        // heights stay the FLS's (see the module docs).
         let c_d = o.reference;
-        let c_a = [c_a[0], c_d[1]];
+        let (var_d, var_a) = (self.c.sigma_r_m.powi(2), self.c.ps_sigma_m.powi(2));
+        let c_a = [c_d[0] + var_d / (var_d + var_a) * (c_a[0] - c_d[0]), c_d[1]];
         let mean_front =
             o.slices.iter().map(|s| s.1.alpha_deg).sum::<f64>() / o.slices.len() as f64;
         let d_alpha = (alpha_est - mean_front).to_radians(); // Δα = α_est − ᾱ'
@@ -293,7 +439,7 @@ impl Fuse {
             o.ps.critical[1]
         );
         let mut out = Vec::new();
-        for &(s, front) in &o.slices {
+        for (s, front) in &o.slices {
             let near = |x: f64| {
                 x >= front.critical[0] - self.c.reach_front_m
                     && x <= front.critical[0] + self.c.reach_back_m
@@ -302,7 +448,7 @@ impl Fuse {
                 .flat_map(|l| l.inliers.iter().copied())
                 .filter(|&i| near(fls[i][0]) && !used.contains(&i))
                 .collect();
-            let top = self.top(s, front);
+            let top = front.critical;
             // Eqs. 33-34: the move onto the PS map, one per object.
             let mut moved: Vec<[f64; 2]> = ids.iter().map(|&i| [fls[i][0], fls[i][2]]).collect();
             align(&mut moved, c_d, c_a, seabed.0, seabed.1);
@@ -316,7 +462,7 @@ impl Fuse {
                 // The points composing the front slope: in front of and below the critical
                 // point, no farther ahead than the front line reaches the seabed (points
                 // farther out are not part of it, and turning them would lift them).
-                let reach = crit[1] / front.alpha_deg.max(10.0).to_radians().tan() + 0.1;
+                let reach = crit[1] / front.alpha_deg.clamp(10.0, 90.0).to_radians().tan() + 0.1;
                 if m[0] < crit[0] + self.c.sigma_r_m && m[0] >= crit[0] - reach && m[1] < crit[1] {
                     let d = if self.c.per_slice {
                         (alpha_est - front.alpha_deg).to_radians()
@@ -354,8 +500,11 @@ impl Fuse {
         // that point lands on the slice's critical point (for an upright face, the PS's own
         // critical point; for a slope, lower and nearer).
         let c_a = o.ps.critical;
-        let tan = o.ps.alpha_deg.to_radians().tan().max(1e-3);
-        let c_a = [c_a[0] - (c_a[1] - crit[1]).max(0.0) / tan, c_a[1]];
+        let (sin, cos) = o.ps.alpha_deg.to_radians().sin_cos();
+        let c_a = [
+            c_a[0] - (c_a[1] - crit[1]).max(0.0) * cos / sin.max(1e-3),
+            c_a[1],
+        ];
         let mut out = Vec::new();
         // The PS front line's points: the face the FLS could not see. (The top behind it the
         // FLS has already, sharper than the PS's grazing echoes, which smear along x.)
@@ -462,5 +611,84 @@ impl Process for Fuse {
             c.outside_band
         );
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fuse() -> Fuse {
+        Fuse::new(serde_json::from_str("{}").unwrap())
+    }
+
+    fn line(fls: &mut Vec<[f64; 3]>, pts: &[[f64; 2]], alpha_deg: f64) -> LineFeature {
+        let first = fls.len();
+        fls.extend(pts.iter().map(|p| [p[0], 0.0, p[1]]));
+        let top = pts
+            .iter()
+            .copied()
+            .fold(pts[0], |a, b| if b[1] > a[1] { b } else { a });
+        LineFeature {
+            s: pts[pts.len() / 2],
+            alpha_deg,
+            inliers: (first..fls.len()).collect(),
+            seabed: false,
+            critical: top,
+        }
+    }
+
+    /// A front RANSAC cut below its bend (the lower piece has the most inliers) and a level
+    /// top behind it: the slice's critical point is the top's front end, not half-way up.
+    #[test]
+    fn the_critical_point_is_where_the_front_meets_the_top() {
+        let mut fls = Vec::new();
+        let lower: Vec<[f64; 2]> = (0..12)
+            .map(|k| [0.70 + 0.01 * k as f64, 0.02 * k as f64])
+            .collect();
+        let upper: Vec<[f64; 2]> = (0..5)
+            .map(|k| [0.82 + 0.035 * k as f64, 0.23 + 0.017 * k as f64])
+            .collect();
+        let top: Vec<[f64; 2]> = (0..10).map(|k| [1.0 + 0.03 * k as f64, 0.3]).collect();
+        let lines = vec![
+            line(&mut fls, &lower, 63.4),
+            line(&mut fls, &upper, 26.0),
+            line(&mut fls, &top, 0.0),
+        ];
+        let s = SliceLines {
+            y: [0.0, 0.08],
+            points: (0..fls.len()).collect(),
+            lines,
+        };
+        let f = fuse().front(&fls, &s).expect("a front");
+        assert_eq!(f.alpha_deg, 63.4);
+        assert_eq!(f.critical, [1.0, 0.3]);
+    }
+
+    /// A face fitted as leaning 5° towards the sonar (eq. 31 gives −85°) is a front of 95°;
+    /// a line rising 2 cm is speckle, not a front.
+    #[test]
+    fn fronts_are_read_as_slopes_from_the_seabed_ahead() {
+        let f = fuse();
+        let mut fls = Vec::new();
+        let face: Vec<[f64; 2]> = (0..10)
+            .map(|k| [1.0 - 0.004 * k as f64, 0.03 * k as f64])
+            .collect();
+        let l = line(&mut fls, &face, -85.0);
+        assert_eq!(f.as_front(&l).map(|l| l.alpha_deg), Some(95.0));
+        let falling = LineFeature {
+            alpha_deg: -40.0,
+            ..l.clone()
+        };
+        assert!(f.as_front(&falling).is_none(), "a back slope is no front");
+        let bump: Vec<[f64; 2]> = (0..8)
+            .map(|k| [2.0 + 0.003 * k as f64, 0.003 * k as f64])
+            .collect();
+        let s = SliceLines {
+            y: [0.0, 0.08],
+            points: vec![],
+            lines: vec![line(&mut fls, &bump, 45.0)],
+        };
+        assert!(f.front(&fls, &s).is_none());
     }
 }

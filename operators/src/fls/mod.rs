@@ -8,6 +8,7 @@
 pub mod edges;
 pub mod errors;
 pub mod front_slope;
+pub mod fronts;
 pub mod fuse;
 pub mod fuse_op;
 pub mod lines;
