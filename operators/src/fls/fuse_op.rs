@@ -36,9 +36,8 @@
 //!   object's slices: one rigid move of the FLS local map per object.
 //! - Eq. 35: Δα = α_est − ᾱ', α_est the PS front line's slope, ᾱ' the mean of the slices'
 //!   front slopes; each slice's front-slope points (its object points in front of and below
-//!   its critical point, the highest upper end of its rising lines, no farther ahead than its
-//!   front line meets the seabed, plus 0.1 m) are turned by Δα about
-//!   that (moved) critical point. A front turned upright is longer than the face (it keeps
+//!   its critical point, no farther ahead than its front line meets the seabed, plus 0.1 m)
+//!   are turned by Δα about that (moved) critical point. A front turned upright is longer than the face (it keeps
 //!   the slope's length), so the points it takes below the seabed (z < −2σ_r) are dropped,
 //!   counted.
 //! - Padding and carving (Section 3.5): the points of the PS's front line (the face the FLS
