@@ -321,7 +321,10 @@ impl Fuse {
     fn envelope(&self, sl: &SubmapLines, reference: [f64; 2], height: f64) -> Option<LineFeature> {
         let ps = &sl.submap.ps;
         let x = [reference[0] - self.c.gate_m, reference[0] + self.c.gate_m];
-        let ids = envelope(ps, x, [1.5 * self.c.sigma_r_m, height], self.c.band_m);
+        // At most 256 bands, so the exact line search stays small whatever the height.
+        let floor = 1.5 * self.c.sigma_r_m;
+        let band = self.c.band_m.max((height - floor) / 256.0);
+        let ids = envelope(ps, x, [floor, height], band);
         let xz: Vec<[f64; 2]> = ids.iter().map(|&i| [ps[i][0], ps[i][2]]).collect();
         let (line, inliers) = best_line(&xz, self.c.epsilon_m, 3)?;
         let critical =
