@@ -79,12 +79,6 @@ pub fn best_line(
     Some((fit_line(&p, &vec![1.0; p.len()]), best))
 }
 
-/// The median of `v` (the upper one of an even count); None when empty.
-pub fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,7 +123,10 @@ mod tests {
     fn too_few_points_make_no_line() {
         assert!(best_line(&[[0.0, 0.0], [0.0, 0.1]], 0.02, 3).is_none());
         assert!(best_line(&[], 0.02, 3).is_none());
-        assert_eq!(median(vec![3.0, 1.0, 2.0]), Some(2.0));
-        assert_eq!(median(vec![]), None);
+        // The median fuse.fls_ps takes of a group's corners and heights.
+        assert_eq!(
+            super::super::measure::percentile(&mut [3.0, 1.0, 2.0], 0.5),
+            2.0
+        );
     }
 }

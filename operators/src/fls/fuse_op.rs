@@ -51,9 +51,10 @@
 //!   sent twice; an object across two bands gets each part from the submap whose own band
 //!   holds it.
 
-use super::fronts::{best_line, envelope, front_deg, median};
+use super::fronts::{best_line, envelope, front_deg};
 use super::fuse::align;
 use super::lines::correct_slope;
+use super::measure::percentile;
 use crate::msg::{Cloud, CloudPoint, LineFeature, PointSource, SliceLines, SubmapLines};
 use async_trait::async_trait;
 use schemars::JsonSchema;
@@ -266,11 +267,16 @@ impl Fuse {
         self.counts
     }
 
-    /// `l` as a front line: its slope read as a front's, when that lies between
+    /// `l`'s slope read as a front's, when it is an object line and that lies between
     /// `min_front_deg` and `max_front_deg`.
-    fn as_front(&self, l: &LineFeature) -> Option<LineFeature> {
+    fn front_angle(&self, l: &LineFeature) -> Option<f64> {
         let a = front_deg(l.alpha_deg);
-        (!l.seabed && a >= self.c.min_front_deg && a <= self.c.max_front_deg).then(|| LineFeature {
+        (!l.seabed && a >= self.c.min_front_deg && a <= self.c.max_front_deg).then_some(a)
+    }
+
+    /// `l` as a front line, its slope read as a front's (see [`Self::front_angle`]).
+    fn as_front(&self, l: &LineFeature) -> Option<LineFeature> {
+        self.front_angle(l).map(|a| LineFeature {
             alpha_deg: a,
             ..l.clone()
         })
@@ -278,10 +284,10 @@ impl Fuse {
 
     /// A slice's front line, its critical point moved to the corner.
     fn front(&self, fls: &[[f64; 3]], s: &SliceLines) -> Option<LineFeature> {
-        let mut f = (s.lines.iter())
-            .filter_map(|l| self.as_front(l))
-            .filter(|l| l.critical[1] >= self.c.min_height_m)
+        let best = (s.lines.iter())
+            .filter(|l| self.front_angle(l).is_some() && l.critical[1] >= self.c.min_height_m)
             .max_by_key(|l| l.inliers.len())?;
+        let mut f = self.as_front(best)?;
         f.critical = self.corner(fls, s, &f);
         Some(f)
     }
@@ -295,9 +301,9 @@ impl Fuse {
         let (reach, sigma) = (self.c.gate_m / 2.0, self.c.sigma_r_m);
         let mut ends = vec![c];
         for l in s.lines.iter().filter(|l| !l.seabed) {
-            if let Some(f) = self.as_front(l) {
-                if (f.critical[0] - c[0]).abs() <= reach {
-                    ends.push(f.critical);
+            if self.front_angle(l).is_some() {
+                if (l.critical[0] - c[0]).abs() <= reach {
+                    ends.push(l.critical);
                 }
             } else if l.alpha_deg.abs() < self.c.min_front_deg {
                 let xz = l.inliers.iter().map(|&i| [fls[i][0], fls[i][2]]);
@@ -327,14 +333,9 @@ impl Fuse {
         let ids = envelope(ps, x, [floor, height], band);
         let xz: Vec<[f64; 2]> = ids.iter().map(|&i| [ps[i][0], ps[i][2]]).collect();
         let (line, inliers) = best_line(&xz, self.c.epsilon_m, 3)?;
+        // The highest inlier (the first of equals).
         let critical =
-            (inliers.iter().map(|&k| xz[k])).fold([f64::NAN, f64::NEG_INFINITY], |a, b| {
-                if b[1] > a[1] {
-                    b
-                } else {
-                    a
-                }
-            });
+            (inliers.iter().map(|&k| xz[k])).reduce(|a, b| if b[1] > a[1] { b } else { a })?;
         self.as_front(&LineFeature {
             s: line.s,
             alpha_deg: line.alpha.to_degrees(),
@@ -365,9 +366,12 @@ impl Fuse {
         let centre = |s: &SliceLines| (s.y[0] + s.y[1]) / 2.0;
         let mut objects = Vec::new();
         for mut slices in groups {
-            if let Some(x) = median(slices.iter().map(|s| s.1.critical[0]).collect()) {
-                slices.retain(|s| (s.1.critical[0] - x).abs() <= self.c.slice_tol_m);
-            }
+            // (A group holds at least one slice, and the median's own slice stays.)
+            let x = percentile(
+                &mut slices.iter().map(|s| s.1.critical[0]).collect::<Vec<_>>(),
+                0.5,
+            );
+            slices.retain(|s| (s.1.critical[0] - x).abs() <= self.c.slice_tol_m);
             let Some((_, rf)) = slices.iter().min_by(|a, b| {
                 (centre(a.0) - ps_y)
                     .abs()
@@ -376,7 +380,10 @@ impl Fuse {
                 continue;
             };
             let reference = rf.critical;
-            let height = median(slices.iter().map(|s| s.1.critical[1]).collect()).unwrap_or(0.0);
+            let height = percentile(
+                &mut slices.iter().map(|s| s.1.critical[1]).collect::<Vec<_>>(),
+                0.5,
+            );
             // The PS front must describe the front's height: its points span at least
             // `min_cover` of the object's height (a corner's few echoes make short lines of
             // any slope).
@@ -389,10 +396,11 @@ impl Fuse {
             };
             let covers = |l: &LineFeature| span(l) >= self.c.min_cover * height;
             let line = (sl.ps.lines.iter())
-                .filter_map(|l| self.as_front(l))
+                .filter(|l| self.front_angle(l).is_some())
                 .filter(|l| (l.critical[0] - reference[0]).abs() <= self.c.gate_m)
-                .filter(covers)
-                .max_by_key(|l| l.inliers.len());
+                .filter(|l| covers(l))
+                .max_by_key(|l| l.inliers.len())
+                .and_then(|l| self.as_front(l));
             let ps = match self.c.ps_front {
                 PsFront::Envelope => (self.envelope(sl, reference, height).filter(covers)).or(line),
                 PsFront::Line => line,

@@ -64,7 +64,8 @@ pub fn crop(cloud: &[[f64; 3]], o: &Shape) -> Vec<[f64; 3]> {
         .collect()
 }
 
-fn percentile(v: &mut [f64], q: f64) -> f64 {
+/// The `q` quantile of `v` (sorted in place): the element at the rounded rank; 0 when empty.
+pub(super) fn percentile(v: &mut [f64], q: f64) -> f64 {
     if v.is_empty() {
         return 0.0;
     }
