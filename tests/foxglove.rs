@@ -12,11 +12,9 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_sonarflow")
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sonarflow-foxglove-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// The test's scratch folder (removed when the test ends).
+fn scratch(name: &str) -> common::Scratch {
+    common::Scratch::new(&format!("foxglove-{name}"))
 }
 
 fn python() -> Option<String> {

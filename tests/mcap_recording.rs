@@ -8,10 +8,11 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_sonarflow")
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sonarflow-mcap-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+mod common;
+
+/// The test's scratch folder (removed when the test ends).
+fn scratch(name: &str) -> common::Scratch {
+    common::Scratch::new(&format!("mcap-{name}"))
 }
 
 fn record(seed: u64, file: &Path, duration_s: f64) {
@@ -34,7 +35,8 @@ fn record(seed: u64, file: &Path, duration_s: f64) {
 
 #[test]
 fn same_seed_same_bytes_other_seed_other_bytes() {
-    let (a, b, c) = (tmp("a.mcap"), tmp("b.mcap"), tmp("c.mcap"));
+    let dir = scratch("seed");
+    let (a, b, c) = (dir.join("a.mcap"), dir.join("b.mcap"), dir.join("c.mcap"));
     record(5, &a, 8.0);
     record(5, &b, 8.0);
     record(6, &c, 8.0);
@@ -58,11 +60,12 @@ fn messages(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
 
 #[test]
 fn replay_gives_exactly_the_recorded_messages() {
-    let original = tmp("orig.mcap");
+    let dir = scratch("replay");
+    let original = dir.join("orig.mcap");
     record(3, &original, 6.0);
-    let copy = tmp("copy.mcap");
+    let copy = dir.join("copy.mcap");
     // Replay everything and record the replayed outputs again.
-    let graph = tmp("replay.toml");
+    let graph = dir.join("replay.toml");
     std::fs::write(
         &graph,
         format!(
@@ -100,13 +103,14 @@ fn replay_gives_exactly_the_recorded_messages() {
 
 #[test]
 fn python_mcap_reads_our_recordings() {
+    let dir = scratch("python");
     let Ok(python) = std::env::var("SONARFLOW_PYTHON") else {
         println!(
             "skipping: SONARFLOW_PYTHON is not set (.ci/run sets it to a venv with mcap and cbor2)"
         );
         return;
     };
-    let file = tmp("py.mcap");
+    let file = dir.join("py.mcap");
     record(2, &file, 4.0);
     let out = Command::new(python)
         .arg("tests/python/read_mcap.py")
@@ -140,7 +144,8 @@ fn python_mcap_reads_our_recordings() {
 
 #[test]
 fn a_recording_cut_by_sigkill_is_readable_to_its_last_chunk() {
-    let file = tmp("killed.mcap");
+    let dir = scratch("killed");
+    let file = dir.join("killed.mcap");
     let mut child = Command::new(bin())
         .args(["run", "graphs/sim_sidescan_record.toml", "--quiet"])
         .args([
@@ -259,13 +264,32 @@ fn live_device(
     None
 }
 
+/// A run's stderr without its graph warnings (blocks from `warning[` to a blank line), which
+/// come first and would hide the error in a cut log.
+fn without_warnings(err: &str) -> String {
+    let mut kept = Vec::new();
+    let mut in_warning = false;
+    for line in err.lines() {
+        if line.starts_with("warning[") {
+            in_warning = true;
+        } else if in_warning && line.trim().is_empty() {
+            in_warning = false;
+            continue;
+        }
+        if !in_warning {
+            kept.push(line);
+        }
+    }
+    kept.join("\n")
+}
+
 /// `--record FILE` on every shipped graph finishes (the recorder merges its inputs in time
 /// order, and the queues of the sparse outputs' neighbours spill while it waits instead of
 /// stopping the graph) and writes a readable recording. A graph with a `[record]` table
 /// records once, the table's edges, to the `--record` file.
 #[test]
 fn record_flag_records_every_shipped_graph() {
-    let dir = tmp("every");
+    let dir = scratch("every");
     std::fs::create_dir_all(&dir).unwrap();
     let base = dir.join("base.mcap");
     record(1, &base, 5.0);
@@ -350,7 +374,12 @@ fn record_flag_records_every_shipped_graph() {
             .unwrap()
             .read_to_string(&mut err)
             .unwrap();
-        assert!(status.success(), "{}: {err}", g.display());
+        assert!(
+            status.success(),
+            "{}: {status}\n{}",
+            g.display(),
+            without_warnings(&err)
+        );
         let n = messages(&file).len();
         assert!(n > 0, "{}: the recording holds no message", g.display());
         if name == "sim_sidescan_record" {
@@ -364,8 +393,10 @@ fn record_flag_records_every_shipped_graph() {
             );
         }
         println!("{name}: {n} messages recorded");
+        // Up to 65 MB each: the disk holds one at a time.
+        let _ = std::fs::remove_file(&file);
+        let _ = std::fs::remove_dir_all(dir.join(&name));
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A flipped bit inside a chunk is caught by the chunk's CRC: the recording reads to the chunk
@@ -373,7 +404,8 @@ fn record_flag_records_every_shipped_graph() {
 /// nothing had happened.
 #[test]
 fn a_flipped_bit_in_a_chunk_stops_the_replay_at_that_chunk() {
-    let good = tmp("crc-good.mcap");
+    let dir = scratch("crc");
+    let good = dir.join("crc-good.mcap");
     let out = Command::new(bin())
         .args(["run", "graphs/sim_sidescan_record.toml", "--quiet"])
         .args([
@@ -397,7 +429,7 @@ fn a_flipped_bit_in_a_chunk_stops_the_replay_at_that_chunk() {
     // the record structure does not notice.
     let at = data.len() / 2;
     data[at] ^= 1;
-    let bad = tmp("crc-bad.mcap");
+    let bad = dir.join("crc-bad.mcap");
     std::fs::write(&bad, &data).unwrap();
     let mut read = 0;
     let mut fault = None;
@@ -413,7 +445,7 @@ fn a_flipped_bit_in_a_chunk_stops_the_replay_at_that_chunk() {
     let fault = fault.expect("the corrupt chunk was read as if intact");
     assert!(fault.to_lowercase().contains("crc"), "{fault}");
     assert!(read < all, "{read} of {all}");
-    let png = tmp("crc.png");
+    let png = dir.join("crc.png");
     let out = Command::new(bin())
         .args(["run", "graphs/mcap_replay.toml", "--quiet"])
         .arg("--set")
@@ -436,7 +468,7 @@ fn a_flipped_bit_in_a_chunk_stops_the_replay_at_that_chunk() {
 /// lost between them left a producer asleep with spilling allowed (most such runs hung).
 #[test]
 fn recording_the_pier_graph_from_four_processes_at_once_finishes() {
-    let dir = tmp("parallel");
+    let dir = scratch("parallel");
     std::fs::create_dir_all(&dir).unwrap();
     for round in 0..3 {
         let mut children: Vec<_> = (0..4)

@@ -7,11 +7,9 @@ use std::path::{Path, PathBuf};
 
 mod common;
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sonarflow-slam-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// The test's scratch folder (removed when the test ends).
+fn scratch(name: &str) -> common::Scratch {
+    common::Scratch::new(&format!("slam-{name}"))
 }
 
 fn run(graph: &str, out: &Path, sets: &[String]) {

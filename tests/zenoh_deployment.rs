@@ -12,11 +12,9 @@ use std::time::{Duration, Instant};
 const BIN: &str = env!("CARGO_BIN_EXE_sonarflow");
 const TICKS: &str = "tests/graphs/valid/deploy_ticks.toml";
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sonarflow-zenoh-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// The test's scratch folder (removed when the test ends).
+fn scratch(name: &str) -> common::Scratch {
+    common::Scratch::new(&format!("zenoh-{name}"))
 }
 
 /// A `sonarflow run` in the background, its stderr kept in a file.

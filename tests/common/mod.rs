@@ -3,7 +3,46 @@
 
 pub mod msis_chain;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// A test's scratch folder, `sonarflow-{name}-{pid}` in the system's temp folder, emptied when
+/// made and removed when dropped, also when the test fails: a machine that runs the suite
+/// every day keeps no old runs (some write hundreds of MB). `SONARFLOW_KEEP_SCRATCH=1` keeps
+/// it to look at.
+pub struct Scratch(PathBuf);
+
+impl Scratch {
+    pub fn new(name: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("sonarflow-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d)
+            .unwrap_or_else(|e| panic!("cannot make the scratch folder {}: {e}", d.display()));
+        Scratch(d)
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::env::var_os("SONARFLOW_KEEP_SCRATCH").is_some() {
+            println!("kept {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
 
 /// A file of `../shared/data`, or None (with the reason printed) when the data is absent.
 pub fn shared_data(rel: &str) -> Option<PathBuf> {
