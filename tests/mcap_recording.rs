@@ -503,3 +503,30 @@ fn recording_the_pier_graph_from_four_processes_at_once_finishes() {
         }
     }
 }
+
+/// A recording that cannot be written (a full disk: `/dev/full` refuses every write) fails the
+/// run, and the error names the node, the file and the system's reason.
+#[test]
+fn a_full_disk_fails_the_run_with_the_reason() {
+    if !Path::new("/dev/full").exists() {
+        println!("skipping: this system has no /dev/full");
+        return;
+    }
+    let out = Command::new(bin())
+        .args(["run", "graphs/sim_sidescan_record.toml", "--quiet"])
+        .args([
+            "--set",
+            "sim.duration_s=5",
+            "--set",
+            "record.path=\"/dev/full\"",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "the run succeeded: {err}");
+    assert!(
+        err.contains("node `record` (sink.mcap) failed: /dev/full:")
+            && err.contains("No space left on device"),
+        "{err}"
+    );
+}

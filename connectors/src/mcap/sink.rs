@@ -68,8 +68,18 @@ impl Operator for McapSink {
     }
 }
 
+/// The writer's error with its cause: the crate's I/O error says "I/O error from writing"
+/// and keeps the reason (a full disk) in its source.
 fn mcap_err(path: &std::path::Path) -> impl Fn(mcap::McapError) -> OpError + '_ {
-    move |e| OpError::new(format!("{}: {e}", path.display()))
+    move |e| {
+        let mut text = format!("{}: {e}", path.display());
+        let mut cause = std::error::Error::source(&e);
+        while let Some(c) = cause {
+            text.push_str(&format!(": {c}"));
+            cause = c.source();
+        }
+        OpError::new(text)
+    }
 }
 
 #[async_trait]
@@ -148,7 +158,7 @@ impl Process for McapSink {
         };
         ch.sequence = ch.sequence.wrapping_add(1);
         w.write_to_known_channel(&header, &self.buf)
-            .map_err(|e| OpError::new(format!("{}: {e}", self.path.display())))?;
+            .map_err(mcap_err(&self.path))?;
         self.written += 1;
         Ok(())
     }
