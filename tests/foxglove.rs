@@ -458,3 +458,25 @@ fn the_shipped_topside_graph_serves_the_live_view() {
     assert_eq!(last["false_positives"], eval["false_positives"]);
     assert!((last["recall"].as_f64().unwrap() - eval["recall"].as_f64().unwrap()).abs() < 1e-12);
 }
+
+/// Every message type's JSON channel (what `sink.foxglove` sends for a type it has no Foxglove
+/// schema for, such as `RunningScore`) has a schema in the subset Foxglove's and Lichtblick's
+/// reader takes: no `$ref`, no list of types, no `anyOf`. (Lichtblick failed the
+/// `/evaluation.scores` channel on the derived schema: "Unsupported type undefined for time".)
+#[test]
+fn every_message_type_has_a_json_schema_the_viewers_read() {
+    use sonarflow_operators::sinks::foxglove::json_schema::{check_viewer_subset, for_viewer};
+    let types = sonarflow::registry().message_types();
+    assert!(types.len() > 20, "only {} message types", types.len());
+    let mut derived_outside = 0;
+    for (name, ty) in types {
+        let derived = ty.schema().as_value().clone();
+        if check_viewer_subset(&derived).is_err() {
+            derived_outside += 1;
+        }
+        let v = for_viewer(&derived);
+        check_viewer_subset(&v).unwrap_or_else(|e| panic!("{name}: {e}\n{v}"));
+    }
+    println!("{derived_outside} derived schemas were outside the viewers' subset");
+    assert!(derived_outside > 0, "the check found nothing to fix");
+}

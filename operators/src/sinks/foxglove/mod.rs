@@ -22,6 +22,7 @@
 
 pub mod convert;
 pub mod images;
+pub mod json_schema;
 pub mod mcap_view;
 pub mod server;
 
@@ -177,7 +178,8 @@ impl Publisher {
             } else if is::<Cloud>(&ty) {
                 View::Cloud(ch("cloud").build())
             } else {
-                let schema = serde_json::to_vec(ty.schema().as_value()).unwrap_or_default();
+                let schema = serde_json::to_vec(&json_schema::for_viewer(ty.schema().as_value()))
+                    .unwrap_or_default();
                 let raw = ChannelBuilder::new(format!("/{}", edge.from))
                     .context(ctx)
                     .message_encoding("json")
@@ -338,7 +340,8 @@ impl Publisher {
 /// the `sonarflow.type` and `sonarflow.fingerprint` metadata.
 fn native_channel(ctx: &Arc<Context>, from: &str, ty: MsgType) -> Result<Arc<RawChannel>, OpError> {
     use sonarflow_runtime::cbor::recording as names;
-    let schema = serde_json::to_vec(ty.schema().as_value()).unwrap_or_default();
+    let schema =
+        serde_json::to_vec(&json_schema::for_viewer(ty.schema().as_value())).unwrap_or_default();
     let meta = BTreeMap::from([
         (names::META_TYPE.to_string(), ty.name.to_string()),
         (
