@@ -399,6 +399,62 @@ inputs.landmarks = "replay.landmarks.landmarks"
 
 mod common;
 
+/// The topic of a message path as Foxglove and Lichtblick parse it: a quoted name, or the
+/// leading `/name/name` of letters, digits, `_` and `-` (a dot starts the field path).
+fn path_topic(path: &str) -> String {
+    if let Some(rest) = path.strip_prefix('"') {
+        return rest.split('"').next().unwrap_or_default().to_string();
+    }
+    path.chars()
+        .take_while(|c| c.is_ascii_alphanumeric() || matches!(c, '/' | '_' | '-'))
+        .collect()
+}
+
+/// The topics `docs/foxglove/sss_layout.json`'s panels show.
+fn layout_topics() -> Vec<String> {
+    let text = std::fs::read_to_string("docs/foxglove/sss_layout.json").unwrap();
+    let layout: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut topics = Vec::new();
+    for (_, panel) in layout["configById"].as_object().unwrap() {
+        if let Some(t) = panel["imageMode"]["imageTopic"].as_str() {
+            topics.push(t.to_string());
+        }
+        for key in ["topics", "topicColors"] {
+            if let Some(m) = panel[key].as_object() {
+                topics.extend(m.keys().cloned());
+            }
+        }
+        if let Some(t) = panel["followTopic"].as_str() {
+            topics.push(t.to_string());
+        }
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            topics.push(path_topic(p["value"].as_str().unwrap()));
+        }
+    }
+    topics.sort();
+    topics.dedup();
+    topics
+}
+
+#[test]
+fn message_path_topics_are_read_as_the_viewers_read_them() {
+    assert_eq!(
+        path_topic("\"/evaluation.scores\".precision"),
+        "/evaluation.scores"
+    );
+    assert_eq!(path_topic("/evaluation.scores.precision"), "/evaluation");
+    assert_eq!(
+        path_topic("/sonarflow/metrics.dropped"),
+        "/sonarflow/metrics"
+    );
+    let topics = layout_topics();
+    assert!(
+        topics.contains(&"/evaluation.scores".to_string()),
+        "{topics:?}"
+    );
+    assert!(topics.len() >= 8, "{topics:?}");
+}
+
 /// The README's live demo: the shipped vehicle/topside graph (in one process) serves a viewer
 /// the waterfall, the scenes, the fix, and precision and recall so far, whose last value is
 /// the evaluation's own.
@@ -445,6 +501,14 @@ fn the_shipped_topside_graph_serves_the_live_view() {
         assert!(
             topics[topic]["count"].as_u64().unwrap_or(0) > 0,
             "{topic}: {topics}"
+        );
+    }
+    // Every topic the shipped layout shows, read as the viewers read its message paths, is
+    // one the graph serves.
+    for topic in layout_topics() {
+        assert!(
+            topics[&topic]["count"].as_u64().unwrap_or(0) > 0,
+            "docs/foxglove/sss_layout.json shows `{topic}`, which has no messages: {topics}"
         );
     }
     let truth = &live["scenes"]["/sim.truth/scene"][0]["entities"];
