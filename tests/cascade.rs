@@ -61,7 +61,7 @@ fn the_cascade_operator_scans_every_tile_of_a_ping_stream() {
         ..TrainParams::default()
     };
     let (model, _) = train(tiles(20, 1), &p, &|_| ());
-    let dir = std::env::temp_dir().join(format!("sonarflow_cascade_{}", std::process::id()));
+    let dir = common::Scratch::new("cascade");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("model.json");
     std::fs::write(&path, serde_json::to_string(&model).unwrap()).unwrap();
@@ -115,7 +115,7 @@ fn the_cascade_operator_scans_every_tile_of_a_ping_stream() {
 
 #[test]
 fn a_model_file_that_is_not_a_cascade_is_a_clear_error() {
-    let dir = std::env::temp_dir().join(format!("sonarflow_cascade_bad_{}", std::process::id()));
+    let dir = common::Scratch::new("cascade_bad");
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.json");
     std::fs::write(&bad, r#"{"format": "sonarflow-cascade-1", "window_w": 24, "window_h": 14, "stages": [{"threshold": 0.0, "stumps": [{"feature": {"kind": "two_region", "x": 20, "y": 0, "bright_w": 4, "dark_w": 4, "h": 2}, "threshold": 0.0, "above": true, "alpha": 1.0}]}]}"#).unwrap();
@@ -138,7 +138,7 @@ fn the_shipped_cascade_marks_the_wreck_in_the_iver2_log() {
     if shared_data("xtf/scotsman-iver2.xtf").is_none() {
         return;
     }
-    let dir = std::env::temp_dir().join(format!("sonarflow-cascade-xtf-{}", std::process::id()));
+    let dir = common::Scratch::new("cascade-xtf");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     sonarflow_ok([

@@ -3,6 +3,8 @@
 //! front of an upright cylinder and a low brick, the single-sonar slope is the one eq. 21 predicts (in the
 //! adopted reading), and the outputs are complete.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -30,7 +32,7 @@ fn measure(o: &serde_json::Value, cloud: &str, key: &str) -> f64 {
 
 #[test]
 fn the_fused_cloud_corrects_the_front_slope_the_fls_leaves() {
-    let out = std::env::temp_dir().join(format!("sonarflow-fls-ps-{}", std::process::id()));
+    let out = common::Scratch::new("fls-ps");
     let r = run(
         &out,
         &[
@@ -126,7 +128,7 @@ fn the_fused_cloud_corrects_the_front_slope_the_fls_leaves() {
 
 #[test]
 fn a_bad_experiment_or_object_is_a_clear_error() {
-    let out = std::env::temp_dir().join(format!("sonarflow-fls-ps-bad-{}", std::process::id()));
+    let out = common::Scratch::new("fls-ps-bad");
     let r = run(&out, &["vars.experiment=4"]);
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);

@@ -1,6 +1,8 @@
 //! Fixture tests of the graph loader: every graph in `graphs/` and `tests/graphs/valid/` is
 //! accepted; every one in `tests/graphs/invalid/` is rejected with the diagnostic in its snapshot.
 
+mod common;
+
 use sonarflow::runtime::graph::{self, SourceMap};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -114,7 +116,7 @@ fn check_command_exit_codes() {
 /// log sources read their files when the graph starts, not when it is checked).
 #[test]
 fn shipped_graphs_check_with_nothing_run_before() {
-    let dir = std::env::temp_dir().join(format!("sonarflow-fresh-{}", std::process::id()));
+    let dir = common::Scratch::new("fresh");
     let graphs = dir.join("graphs");
     std::fs::create_dir_all(graphs.join("models")).unwrap();
     for e in std::fs::read_dir("graphs/models").unwrap() {
@@ -223,7 +225,7 @@ fn operators_command_documents_parameters() {
 /// overflow (3000 levels aborted the process with exit 134).
 #[test]
 fn a_chain_of_includes_too_deep_is_refused() {
-    let dir = std::env::temp_dir().join(format!("sonarflow-deep-{}", std::process::id()));
+    let dir = common::Scratch::new("deep");
     std::fs::create_dir_all(&dir).unwrap();
     let depth = 3000;
     for k in 0..depth {
@@ -250,7 +252,7 @@ fn a_chain_of_includes_too_deep_is_refused() {
 /// both places.
 #[test]
 fn a_long_chain_checks_and_a_duplicate_in_it_is_found() {
-    let dir = std::env::temp_dir().join(format!("sonarflow-chain-{}", std::process::id()));
+    let dir = common::Scratch::new("chain");
     std::fs::create_dir_all(&dir).unwrap();
     let n = 20_000;
     let mut text = String::from("[nodes.n0]\noperator = \"util.tick\"\ncount = 3\n");

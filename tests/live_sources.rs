@@ -316,7 +316,7 @@ fn a_recorded_live_session_replays_to_the_same_outputs() {
     let Some(frames) = frames() else { return };
     let rt = tokio::runtime::Runtime::new().unwrap();
     let emu = emulator(&rt, frames, free_udp_port(), Faults::default());
-    let dir = std::env::temp_dir().join(format!("sonarflow-live-replay-{}", std::process::id()));
+    let dir = common::Scratch::new("live-replay");
     std::fs::create_dir_all(&dir).unwrap();
     let fan = |name: &str, input: &str| {
         format!(
@@ -425,7 +425,7 @@ mod ping360 {
     fn a_live_ping360_gives_the_simulator_graphs_trajectory() {
         let rt = tokio::runtime::Runtime::new().unwrap();
         let emu = start(&rt, "127.0.0.1:0", INSTANT);
-        let dir = std::env::temp_dir().join(format!("sonarflow-p360-slam-{}", std::process::id()));
+        let dir = common::Scratch::new("p360-slam");
         let beams = simulator("harbour", 1).unwrap().beams();
         let out = |name: &str| format!("vars.out={}", dir.join(name).display());
         let err = run_shipped(
@@ -532,8 +532,7 @@ mod ping360 {
     fn a_recorded_ping360_session_replays_to_the_same_features() {
         let rt = tokio::runtime::Runtime::new().unwrap();
         let emu = start(&rt, "127.0.0.1:0", INSTANT);
-        let dir =
-            std::env::temp_dir().join(format!("sonarflow-p360-replay-{}", std::process::id()));
+        let dir = common::Scratch::new("p360-replay");
         std::fs::create_dir_all(&dir).unwrap();
         let chain = |name: &str, input: &str| {
             format!(
@@ -634,8 +633,7 @@ mod ping360 {
         let rt = tokio::runtime::Runtime::new().unwrap();
         let emu = start(&rt, "127.0.0.1:0", Faults::default());
         let addr = emu.addr;
-        let dir =
-            std::env::temp_dir().join(format!("sonarflow-p360-restart-{}", std::process::id()));
+        let dir = common::Scratch::new("p360-restart");
         std::fs::create_dir_all(&dir).unwrap();
         let g = dir.join("g.toml");
         // 0.12 s a beam (the simulated head's period): 40 beams take about 4.8 s.

@@ -121,7 +121,7 @@ fn xtf_waterfall_graph_writes_the_image() {
     if shared_data("xtf/scotsman-iver2.xtf").is_none() {
         return;
     }
-    let dir = std::env::temp_dir().join(format!("sonarflow-wf-{}", std::process::id()));
+    let dir = common::Scratch::new("wf");
     let run = |png: &std::path::Path, extra: &[&str]| {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
             .args(["run", "graphs/xtf_waterfall.toml", "--quiet", "--set"])
@@ -191,7 +191,7 @@ fn xtf_waterfall_graph_writes_the_image() {
 #[test]
 fn an_unreadable_log_is_a_run_error_naming_the_file_and_nothing_is_written() {
     let bin = env!("CARGO_BIN_EXE_sonarflow");
-    let dir = std::env::temp_dir().join(format!("sonarflow-badlogs-{}", std::process::id()));
+    let dir = common::Scratch::new("badlogs");
     std::fs::create_dir_all(&dir).unwrap();
     let zeros = dir.join("zeros.bin");
     std::fs::write(&zeros, vec![0u8; 4096]).unwrap();
@@ -309,7 +309,7 @@ fn big_xtf(path: &std::path::Path, pings: usize, len: u64) {
 /// pings converted all at once.
 #[test]
 fn a_huge_log_replays_in_flat_memory() {
-    let dir = std::env::temp_dir().join(format!("sonarflow-big-xtf-{}", std::process::id()));
+    let dir = common::Scratch::new("big-xtf");
     std::fs::create_dir_all(&dir).unwrap();
     let xtf = dir.join("big.xtf");
     let pings = 24_000;
@@ -357,7 +357,7 @@ fn oculus_fan_graph_writes_one_fan_per_ping() {
     if shared_data("oculus/three_pings_8bit.raw").is_none() {
         return;
     }
-    let dir = std::env::temp_dir().join(format!("sonarflow-fan-{}", std::process::id()));
+    let dir = common::Scratch::new("fan");
     let out = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
         .args(["run", "graphs/oculus_fan.toml", "--quiet", "--set"])
         .arg(format!("fan.path=\"{}/fan_{{n}}.png\"", dir.display()))
@@ -387,7 +387,7 @@ fn a_garbled_oculus_ping_is_skipped_counted_and_located() {
     let Some(raw) = shared_data("oculus/three_pings_8bit.raw") else {
         return;
     };
-    let dir = std::env::temp_dir().join(format!("sonarflow-oculus-bad-{}", std::process::id()));
+    let dir = common::Scratch::new("oculus-bad");
     std::fs::create_dir_all(&dir).unwrap();
     let mut data = std::fs::read(&raw).unwrap();
     data[182_016 + 200..182_016 + 300].fill(0xAA);

@@ -2,6 +2,8 @@
 //! identical trajectory file twice, every output is written, and `sonarflow sweep` summarises
 //! the runs of several seeds.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -37,7 +39,7 @@ fn run(out: &Path, seed: u64) -> String {
 
 #[test]
 fn a_seed_gives_the_identical_trajectory_and_a_sweep_summarises_seeds() {
-    let base = std::env::temp_dir().join(format!("sonarflow-fastslam-{}", std::process::id()));
+    let base = common::Scratch::new("fastslam");
     let (a, b) = (base.join("a"), base.join("b"));
     let first = run(&a, 4);
     assert_eq!(first, run(&b, 4), "seed 4 twice");

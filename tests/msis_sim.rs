@@ -1,6 +1,8 @@
 //! The scanning-sonar chain on the simulator: SNR, wall candidates and features from
 //! `graphs/msis_features.toml`, then an SVM trained on one seed and tested on another.
 
+mod common;
+
 use sonarflow_operators::classify::grid::{grid_search, read_samples_csv, Grid, KernelFamily};
 use std::path::Path;
 use std::process::Command;
@@ -22,7 +24,7 @@ fn features(seed: u64, out: &Path) -> (Vec<Vec<f64>>, Vec<i32>) {
 
 #[test]
 fn an_svm_trained_on_one_seed_separates_walls_on_another() {
-    let out = std::env::temp_dir().join(format!("sonarflow-msis-{}", std::process::id()));
+    let out = common::Scratch::new("msis");
     let (x, y) = features(1, &out);
     let (tx, ty) = features(2, &out);
     let walls = y.iter().filter(|&&l| l == 1).count();

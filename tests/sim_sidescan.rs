@@ -246,7 +246,7 @@ fn impossible_simulator_parameters_are_refused_by_name() {
         ("objects = { count = 100000000 }", "objects.count"),
         ("vehicle = { roll_period_s = 0.0 }", "vehicle.roll_period_s"),
     ];
-    let dir = std::env::temp_dir().join(format!("sonarflow-simparams-{}", std::process::id()));
+    let dir = common::Scratch::new("simparams");
     std::fs::create_dir_all(&dir).unwrap();
     for (k, (sim, key)) in cases.iter().enumerate() {
         let file = dir.join(format!("case{k}.toml"));
@@ -271,7 +271,7 @@ fn impossible_simulator_parameters_are_refused_by_name() {
 /// the path.
 #[test]
 fn a_bad_output_path_fails_the_run_before_the_survey() {
-    let dir = std::env::temp_dir().join(format!("sonarflow-badout-{}", std::process::id()));
+    let dir = common::Scratch::new("badout");
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("a-file");
     std::fs::write(&file, "not a folder").unwrap();
@@ -310,7 +310,7 @@ fn a_bad_output_path_fails_the_run_before_the_survey() {
 /// once-only truth gets) says so instead of printing P 0 and NaN silently.
 #[test]
 fn an_evaluation_without_ground_truth_warns() {
-    let dir = std::env::temp_dir().join(format!("sonarflow-notruth-{}", std::process::id()));
+    let dir = common::Scratch::new("notruth");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(["run", "graphs/sss_landmarks.toml", "--quiet"])
@@ -332,7 +332,7 @@ fn an_evaluation_without_ground_truth_warns() {
 #[test]
 fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
     use std::os::unix::process::ExitStatusExt;
-    let out = std::env::temp_dir().join(format!("sonarflow-killed-{}", std::process::id()));
+    let out = common::Scratch::new("killed");
     let _ = std::fs::remove_dir_all(&out);
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
         .args(["run", "graphs/sss_landmarks.toml", "--quiet", "--set"])
@@ -382,7 +382,7 @@ fn landmark_files_written_as_landmarks_arrive_survive_a_killed_run() {
 /// its image still spans the whole survey (before, every ping was held to the end).
 #[test]
 fn a_waterfall_of_a_long_log_is_bounded_and_spans_the_run() {
-    let dir = std::env::temp_dir().join(format!("sonarflow-wf-{}", std::process::id()));
+    let dir = common::Scratch::new("wf");
     let png = dir.join("waterfall.png");
     let report = common::run_graph_text(&format!(
         r#"
@@ -423,7 +423,7 @@ fn a_waterfall_of_a_long_log_is_bounded_and_spans_the_run() {
 #[test]
 fn a_waterfall_survives_a_killed_run() {
     use std::os::unix::process::ExitStatusExt;
-    let dir = std::env::temp_dir().join(format!("sonarflow-wf-kill-{}", std::process::id()));
+    let dir = common::Scratch::new("wf-kill");
     std::fs::create_dir_all(&dir).unwrap();
     let png = dir.join("waterfall.png");
     let graph = dir.join("g.toml");
@@ -469,7 +469,7 @@ fn a_waterfall_survives_a_killed_run() {
 /// feature per sighting (10 features for 5 landmarks on the Iver2 log).
 #[test]
 fn the_geojson_has_one_feature_per_landmark_with_its_sightings() {
-    let out = std::env::temp_dir().join(format!("sonarflow-geojson-{}", std::process::id()));
+    let out = common::Scratch::new("geojson");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
         .args(["run", "graphs/sss_landmarks.toml", "--quiet", "--set"])
         .arg(format!("vars.out=\"{}\"", out.display()))
@@ -521,7 +521,7 @@ fn the_mosaic_is_placed_on_the_earth_for_gdal() {
         println!("skipping: SONARFLOW_PYTHON is not set (.ci/run sets it to a venv with rasterio)");
         return;
     };
-    let out = std::env::temp_dir().join(format!("sonarflow-georef-{}", std::process::id()));
+    let out = common::Scratch::new("georef");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
         .args(["run", "graphs/sss_landmarks.toml", "--quiet", "--set"])
         .arg(format!("vars.out=\"{}\"", out.display()))

@@ -1,5 +1,7 @@
 //! `sonarflow train svm`: grid search on CSV samples, a JSON model, held-out accuracy.
 
+mod common;
+
 use sonarflow_operators::classify::svm::Model;
 use std::fmt::Write as _;
 use std::process::Command;
@@ -24,7 +26,7 @@ fn rings(n: usize, seed: u64) -> String {
 
 #[test]
 fn train_svm_selects_a_model_that_generalises() {
-    let dir = std::env::temp_dir().join(format!("sonarflow-train-{}", std::process::id()));
+    let dir = common::Scratch::new("train");
     std::fs::create_dir_all(&dir).unwrap();
     let (train, test, model) = (
         dir.join("train.csv"),

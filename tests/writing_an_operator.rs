@@ -2,6 +2,8 @@
 //! `operators/src/sss/tvg.rs` byte for byte, its graph checks and runs, and the diagnostic it
 //! shows is the one `sonarflow check` prints.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -45,7 +47,7 @@ fn the_operator_in_the_docs_is_the_file_in_the_tree() {
 fn the_graph_in_the_docs_checks_runs_and_reports_a_bad_value_where_it_is_written() {
     let doc = std::fs::read_to_string(DOC).unwrap();
     let graph = blocks(&doc, "toml")[0];
-    let dir = std::env::temp_dir().join(format!("sonarflow-doc-{}", std::process::id()));
+    let dir = common::Scratch::new("doc");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("tvg.toml"), graph).unwrap();
 
