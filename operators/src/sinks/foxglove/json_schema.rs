@@ -26,25 +26,13 @@ pub const MAX_DEPTH: usize = 8;
 /// The type's schema in the viewers' subset (see the module above). The top level is always an
 /// object, as the viewers require of a message.
 pub fn for_viewer(schema: &Value) -> Value {
-    let defs = definitions(schema);
-    let mut out = simplify(schema, &defs, 0);
+    let mut out = simplify(schema, schema, 0);
     if out.get("type").and_then(Value::as_str) != Some("object") {
         // A message that is not an object (a newtype over a number): the viewers cannot name
         // its fields; an empty object schema keeps the channel readable.
         out = object(Map::new(), out.get("description").cloned());
     }
     out
-}
-
-/// `$defs` and the older `definitions`, merged.
-fn definitions(schema: &Value) -> Map<String, Value> {
-    let mut defs = Map::new();
-    for key in ["definitions", "$defs"] {
-        if let Some(Value::Object(d)) = schema.get(key) {
-            defs.extend(d.iter().map(|(k, v)| (k.clone(), v.clone())));
-        }
-    }
-    defs
 }
 
 fn object(properties: Map<String, Value>, description: Option<Value>) -> Value {
@@ -57,12 +45,15 @@ fn object(properties: Map<String, Value>, description: Option<Value>) -> Value {
     Value::Object(m)
 }
 
-/// The definition a local `$ref` names (`#/$defs/X` or `#/definitions/X`).
-fn resolve<'a>(reference: &str, defs: &'a Map<String, Value>) -> Option<&'a Value> {
+/// The definition a local `$ref` names (`#/$defs/X` or `#/definitions/X`) in the schema's
+/// root.
+fn resolve<'a>(reference: &str, root: &'a Value) -> Option<&'a Value> {
     let name = reference
         .strip_prefix("#/$defs/")
         .or_else(|| reference.strip_prefix("#/definitions/"))?;
-    defs.get(name)
+    ["$defs", "definitions"]
+        .iter()
+        .find_map(|key| root.get(key)?.get(name))
 }
 
 /// The one non-null branch of a choice, if the choice is an `Option`.
@@ -72,7 +63,7 @@ fn non_null_branch(branches: &[Value]) -> Option<&Value> {
     (rest.len() == 1 && rest.len() < branches.len()).then(|| rest[0])
 }
 
-fn simplify(schema: &Value, defs: &Map<String, Value>, depth: usize) -> Value {
+fn simplify(schema: &Value, root: &Value, depth: usize) -> Value {
     let Value::Object(s) = schema else {
         // `true` (anything): no type.
         return Value::Object(Map::new());
@@ -84,15 +75,15 @@ fn simplify(schema: &Value, defs: &Map<String, Value>, depth: usize) -> Value {
         return object(Map::new(), s.get("description").cloned());
     }
     if let Some(target) = s.get("$ref").and_then(Value::as_str) {
-        return match resolve(target, defs) {
-            Some(def) => with_description(simplify(def, defs, depth + 1), s),
+        return match resolve(target, root) {
+            Some(def) => with_description(simplify(def, root, depth + 1), s),
             None => Value::Object(Map::new()),
         };
     }
     for key in ["anyOf", "oneOf"] {
         if let Some(Value::Array(branches)) = s.get(key) {
             return match non_null_branch(branches) {
-                Some(b) => with_description(simplify(b, defs, depth + 1), s),
+                Some(b) => with_description(simplify(b, root, depth + 1), s),
                 // Numbered constants (a C-like enum) are read by the viewers as they are.
                 None if key == "oneOf" && branches.iter().all(|b| b["const"].is_number()) => {
                     schema.clone()
@@ -136,7 +127,7 @@ fn simplify(schema: &Value, defs: &Map<String, Value>, depth: usize) -> Value {
             let mut props = Map::new();
             if let Some(Value::Object(p)) = s.get("properties") {
                 for (name, field) in p {
-                    let f = simplify(field, defs, depth + 1);
+                    let f = simplify(field, root, depth + 1);
                     if f.get("type").is_some() {
                         props.insert(name.clone(), f);
                     }
@@ -146,19 +137,14 @@ fn simplify(schema: &Value, defs: &Map<String, Value>, depth: usize) -> Value {
         }
         "array" => {
             // A tuple (`prefixItems`) or an untyped list: items of no declared shape.
-            let items = s.get("items").map(|i| simplify(i, defs, depth + 1));
-            if items.as_ref().and_then(|i| i.get("type")) == Some(&Value::from("array")) {
+            let items = (s.get("items").map(|i| simplify(i, root, depth + 1)))
+                .filter(|i| i.get("type").is_some())
+                .unwrap_or_else(|| serde_json::json!({"type": "object"}));
+            if items["type"] == "array" {
                 // A list of lists: the viewers type no such field.
                 return Value::Object(Map::new());
             }
-            match items.filter(|i| i.get("type").is_some()) {
-                Some(i) => {
-                    out.insert("items".into(), i);
-                }
-                None => {
-                    out.insert("items".into(), serde_json::json!({"type": "object"}));
-                }
-            }
+            out.insert("items".into(), items);
         }
         _ => {}
     }
