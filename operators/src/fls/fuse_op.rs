@@ -11,7 +11,10 @@
 //!   Its critical point is the corner where the front meets the top: the front end of a level
 //!   object line above the front line's upper end, or the highest upper end of the rising
 //!   lines near it (RANSAC cuts a front that bends near the top into pieces; eq. 32 on the
-//!   lower piece alone would put the corner half-way up). Slices whose critical points lie
+//!   lower piece alone would put the corner half-way up). A level line's front end is its
+//!   frontmost point within σ_r / 2 of its highest: a line within ε of a top also takes the
+//!   last points of the slope before it, and its frontmost point would put the corner
+//!   several centimetres low and ahead. Slices whose critical points lie
 //!   within `gate_m` of their neighbours' in x are one object; slices more than
 //!   `slice_tol_m` from the object's median critical x are dropped from it (a line in the
 //!   speckle behind a top, rising to the top's back edge, is no front).
@@ -33,13 +36,19 @@
 //!   w = 1). R is the turn between the two maps' seabed slopes, about the PS's critical
 //!   point (the paper's eq. 34 turns about the origin, which would swing a map tens of
 //!   metres from it by the smallest seabed difference). Applied to every object point of the
-//!   object's slices: one rigid move of the FLS local map per object.
+//!   object's slices: one rigid move of the FLS local map per object. A slice's object
+//!   points are its object lines' inliers and every other point of it near the object
+//!   more than σ_r above the seabed (RANSAC leaves the scattered foot of a front slope in
+//!   no line, and those points are as much the slope as the line's).
 //! - Eq. 35: Δα = α_est − ᾱ', α_est the PS front line's slope, ᾱ' the mean of the slices'
 //!   front slopes; each slice's front-slope points (its object points in front of and below
 //!   its critical point, no farther ahead than its front line meets the seabed, plus 0.1 m)
-//!   are turned by Δα about that (moved) critical point. A front turned upright is longer than the face (it keeps
-//!   the slope's length), so the points it takes below the seabed (z < −2σ_r) are dropped,
-//!   counted.
+//!   are turned by Δα about that (moved) critical point. A front turned upright is longer
+//!   than the face (it keeps the slope's length), so the points it takes below the seabed
+//!   (z < −2σ_r) are dropped, counted. Δα is never negative (`steepen_only`): the FLS's
+//!   ambiguity only lays a face back, so its front is a lower bound on the face's slope and
+//!   a shallower PS front is the PS's error (as printed, eq. 35 would turn the front
+//!   forward too).
 //! - Padding and carving (Section 3.5): the points of the PS's front line (the face the FLS
 //!   cannot see; the top the FLS sees better) are copied into each occupied slice (at the
 //!   slice's centre y), shifted along x so that the PS front at the slice's critical height
@@ -121,11 +130,20 @@ pub struct Config {
     /// over the slices (the paper's ᾱ'). Default false.
     #[serde(default)]
     pub per_slice: bool,
+    /// Turn a front only towards upright (Δα ≥ 0). The FLS's ambiguity only ever lays a face
+    /// back (a face steeper than the front slope shows as the front slope, a shallower one
+    /// as itself), so the FLS's front is a lower bound on the face's slope, and a PS front
+    /// below it is the PS's own error. Default true; false turns by Δα as printed.
+    #[serde(default = "yes")]
+    pub steepen_only: bool,
     /// σ_r, metres (as in `ps.lines`). Default 0.03.
     #[serde(default = "sigma_r")]
     pub sigma_r_m: f64,
 }
 
+fn yes() -> bool {
+    true
+}
 fn min_front() -> f64 {
     30.0
 }
@@ -282,6 +300,17 @@ impl Fuse {
         })
     }
 
+    /// Eq. 35's Δα = α_est − ᾱ' (radians) for a PS front at `ps_deg` and an FLS front at
+    /// `fls_deg`; never negative with `steepen_only` (see [`Config::steepen_only`]).
+    fn turn(&self, ps_deg: f64, fls_deg: f64) -> f64 {
+        let d = ps_deg - fls_deg;
+        if self.c.steepen_only {
+            d.max(0.0).to_radians()
+        } else {
+            d.to_radians()
+        }
+    }
+
     /// A slice's front line, its critical point moved to the corner.
     fn front(&self, fls: &[[f64; 3]], s: &SliceLines) -> Option<LineFeature> {
         let best = (s.lines.iter())
@@ -306,7 +335,12 @@ impl Fuse {
                     ends.push(l.critical);
                 }
             } else if l.alpha_deg.abs() < self.c.min_front_deg {
-                let xz = l.inliers.iter().map(|&i| [fls[i][0], fls[i][2]]);
+                // The top's front end: the frontmost of its points within σ_r / 2 of its
+                // highest (a line within ε of a top also takes the last few points of the
+                // slope before it).
+                let zmax = (l.inliers.iter().map(|&i| fls[i][2])).fold(f64::NEG_INFINITY, f64::max);
+                let xz = (l.inliers.iter().map(|&i| [fls[i][0], fls[i][2]]))
+                    .filter(|p| p[1] >= zmax - sigma / 2.0);
                 if let Some(e) = xz.min_by(|a, b| a[0].total_cmp(&b[0])) {
                     if e[1] >= c[1] - sigma && e[0] >= c[0] - sigma && e[0] <= c[0] + reach {
                         ends.push(e);
@@ -405,12 +439,19 @@ impl Fuse {
                 PsFront::Envelope => (self.envelope(sl, reference, height).filter(covers)).or(line),
                 PsFront::Line => line,
             };
-            if let Some(ps) = ps {
-                objects.push(Object {
+            match ps {
+                Some(ps) => objects.push(Object {
                     ps,
                     reference,
                     slices,
-                });
+                }),
+                None => tracing::debug!(
+                    "fuse.fls_ps: submap {}: object at x {:.2} m, height {:.2} m over {} slices: no PS front covers half its height, its FLS points stay",
+                    sl.submap.index,
+                    reference[0],
+                    height,
+                    slices.len()
+                ),
             }
         }
         objects
@@ -434,7 +475,7 @@ impl Fuse {
         let c_a = [c_d[0] + var_d / (var_d + var_a) * (c_a[0] - c_d[0]), c_d[1]];
         let mean_front =
             o.slices.iter().map(|s| s.1.alpha_deg).sum::<f64>() / o.slices.len() as f64;
-        let d_alpha = (alpha_est - mean_front).to_radians(); // Δα = α_est − ᾱ'
+        let d_alpha = self.turn(alpha_est, mean_front); // Δα = α_est − ᾱ'
         tracing::debug!(
             "fuse.fls_ps: submap {}: object at x {:.2} m, FLS front {:.1}° over {} slices, critical point {:.2}, {:.2} m; PS front {:.1}° from {} points, critical point {:.2}, {:.2} m",
             sl.submap.index,
@@ -454,10 +495,17 @@ impl Fuse {
                 x >= front.critical[0] - self.c.reach_front_m
                     && x <= front.critical[0] + self.c.reach_back_m
             };
-            let ids: Vec<usize> = (s.lines.iter().filter(|l| !l.seabed))
+            // The object's points: its lines' inliers and every other point of the slice
+            // near it more than σ_r above the seabed (the FLS's seabed points lie within σ_r
+            // of it; RANSAC leaves the scattered foot of a front slope in no line).
+            let floor = self.c.sigma_r_m;
+            let mut ids: Vec<usize> = (s.lines.iter().filter(|l| !l.seabed))
                 .flat_map(|l| l.inliers.iter().copied())
+                .chain(s.points.iter().copied().filter(|&i| fls[i][2] > floor))
                 .filter(|&i| near(fls[i][0]) && !used.contains(&i))
                 .collect();
+            ids.sort_unstable();
+            ids.dedup();
             let top = front.critical;
             // Eqs. 33-34: the move onto the PS map, one per object.
             let mut moved: Vec<[f64; 2]> = ids.iter().map(|&i| [fls[i][0], fls[i][2]]).collect();
@@ -475,7 +523,7 @@ impl Fuse {
                 let reach = crit[1] / front.alpha_deg.clamp(10.0, 90.0).to_radians().tan() + 0.1;
                 if m[0] < crit[0] + self.c.sigma_r_m && m[0] >= crit[0] - reach && m[1] < crit[1] {
                     let d = if self.c.per_slice {
-                        (alpha_est - front.alpha_deg).to_radians()
+                        self.turn(alpha_est, front.alpha_deg)
                     } else {
                         d_alpha
                     };
@@ -649,7 +697,8 @@ mod tests {
     }
 
     /// A front RANSAC cut below its bend (the lower piece has the most inliers) and a level
-    /// top behind it: the slice's critical point is the top's front end, not half-way up.
+    /// top behind it: the slice's critical point is where the bend reaches the top's height
+    /// (the frontmost end within σ_r of the highest), not half-way up.
     #[test]
     fn the_critical_point_is_where_the_front_meets_the_top() {
         let mut fls = Vec::new();
@@ -672,7 +721,43 @@ mod tests {
         };
         let f = fuse().front(&fls, &s).expect("a front");
         assert_eq!(f.alpha_deg, 63.4);
-        assert_eq!(f.critical, [1.0, 0.3]);
+        // The bend's upper end: 0.82 + 4 × 0.035, 0.23 + 4 × 0.017.
+        assert!((f.critical[0] - 0.96).abs() < 1e-9, "{:?}", f.critical);
+        assert!((f.critical[1] - 0.298).abs() < 1e-9, "{:?}", f.critical);
+    }
+
+    /// A top line that also took the last points of the slope before it (within ε of a line
+    /// 9° off level): its front end is the first point at the top's height, not the slope's.
+    #[test]
+    fn a_top_line_starts_at_the_tops_height() {
+        let mut fls = Vec::new();
+        let slope: Vec<[f64; 2]> = (0..10)
+            .map(|k| [5.76 + 0.012 * k as f64, 0.012 * k as f64])
+            .collect();
+        // The slope's last three points (z 0.15-0.17) and the flat top at 0.19 from 5.90.
+        let mut top: Vec<[f64; 2]> = (0..3)
+            .map(|k| [5.85 + 0.02 * k as f64, 0.15 + 0.01 * k as f64])
+            .collect();
+        top.extend((0..10).map(|k| [5.90 + 0.02 * k as f64, 0.19]));
+        let lines = vec![line(&mut fls, &slope, 45.0), line(&mut fls, &top, 8.7)];
+        let s = SliceLines {
+            y: [0.0, 0.08],
+            points: (0..fls.len()).collect(),
+            lines,
+        };
+        let f = fuse().front(&fls, &s).expect("a front");
+        assert_eq!(f.critical, [5.90, 0.19]);
+    }
+
+    /// The FLS's front is a lower bound on a face's slope: a PS front steeper than it turns
+    /// it, one shallower leaves it (unless `steepen_only` is off, the paper's eq. 35).
+    #[test]
+    fn fronts_are_only_turned_towards_upright() {
+        let f = fuse();
+        assert!((f.turn(90.0, 50.0) - 40f64.to_radians()).abs() < 1e-12);
+        assert_eq!(f.turn(40.0, 60.0), 0.0);
+        let printed = Fuse::new(serde_json::from_str(r#"{"steepen_only": false}"#).unwrap());
+        assert!((printed.turn(40.0, 60.0) + 20f64.to_radians()).abs() < 1e-12);
     }
 
     /// A face fitted as leaning 5° towards the sonar (eq. 31 gives −85°) is a front of 95°;

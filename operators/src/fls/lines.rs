@@ -15,6 +15,7 @@
 //!   simulator's 0.08 m slices and stated there.
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use std::collections::HashSet;
 
 /// A point's mean and covariance's eigenpairs, largest first: (μ, (λ1, e1), (λ2, e2)).
 type Principal = (Vector2<f64>, (f64, Vector2<f64>), (f64, Vector2<f64>));
@@ -209,6 +210,9 @@ pub struct Ransac {
     pub min_remaining: usize,
     /// Draws of two points per line. Default 200.
     pub draws: usize,
+    /// Largest gap between neighbouring inliers along a line, metres: an adopted line keeps
+    /// its longest run of inliers without a larger gap. Default 0.1.
+    pub max_gap_m: f64,
 }
 
 impl Default for Ransac {
@@ -218,6 +222,7 @@ impl Default for Ransac {
             min_inliers: 6,
             min_remaining: 6,
             draws: 200,
+            max_gap_m: 0.1,
         }
     }
 }
@@ -253,12 +258,47 @@ pub fn ransac_lines(
         if best.len() < cfg.min_inliers {
             break;
         }
-        let (p, pw): (Vec<[f64; 2]>, Vec<f64>) = best.iter().map(|&i| (points[i], w[i])).unzip();
-        let line = fit_line(&p, &pw);
-        left.retain(|i| !best.contains(i));
-        lines.push((line, best));
+        let fit = |ids: &[usize]| {
+            let (p, pw): (Vec<[f64; 2]>, Vec<f64>) = ids.iter().map(|&i| (points[i], w[i])).unzip();
+            fit_line(&p, &pw)
+        };
+        // A line is one stretch of surface: points within ε of it but beyond a gap (a stray
+        // echo on the line's extension, another object in line with it) are left for later
+        // lines. Refitted when the run is shorter.
+        let run = longest_run(points, &best, &fit(&best), cfg.max_gap_m);
+        if run.len() < cfg.min_inliers {
+            // The best line is scattered points in a row: set its first run aside so the
+            // search goes on without drawing it again.
+            let taken: HashSet<usize> = run.iter().copied().collect();
+            left.retain(|i| !taken.contains(i));
+            continue;
+        }
+        let line = fit(&run);
+        let taken: HashSet<usize> = run.iter().copied().collect();
+        left.retain(|i| !taken.contains(i));
+        lines.push((line, run));
     }
     lines
+}
+
+/// The longest run of `ids` along `line` whose neighbours lie at most `gap` apart (in the
+/// order of `ids` within the run).
+fn longest_run(points: &[[f64; 2]], ids: &[usize], line: &Line, gap: f64) -> Vec<usize> {
+    let (s, c) = line.alpha.sin_cos();
+    let along = |i: usize| points[i][0] * c + points[i][1] * s;
+    let mut sorted = ids.to_vec();
+    sorted.sort_by(|&a, &b| along(a).total_cmp(&along(b)));
+    let (mut best, mut start) = ((0, 0), 0);
+    for k in 1..=sorted.len() {
+        if k == sorted.len() || along(sorted[k]) - along(sorted[k - 1]) > gap {
+            if k - start > best.1 - best.0 {
+                best = (start, k);
+            }
+            start = k;
+        }
+    }
+    let keep: HashSet<usize> = sorted[best.0..best.1].iter().copied().collect();
+    ids.iter().copied().filter(|i| keep.contains(i)).collect()
 }
 
 /// Eq. 35 (with its cos² misprint resolved): the points of a front slope rotated by Δα in the
@@ -346,6 +386,30 @@ mod tests {
     /// A front slope of 50° (points from the critical point down and forward) rotated by
     /// Δα = α_est − ᾱ' = 90° − 50° (the paper's definition, for an upright face) stands
     /// upright, and keeps its length.
+    /// A stray point on a face's extension, 0.6 m beyond its top, is within ε of its line
+    /// but beyond the gap: it is no inlier, and the face's upper end stays its top.
+    #[test]
+    fn a_line_ends_at_a_gap() {
+        let mut pts: Vec<[f64; 2]> = (0..20)
+            .map(|k| [5.76 + 0.007 * k as f64, 0.01 * k as f64])
+            .collect();
+        pts.push([5.76 + 0.007 * 80.0, 0.8]);
+        let mut rng = crate::rng::Rng::new(3);
+        let lines = ransac_lines(&pts, &vec![1.0; pts.len()], &Ransac::default(), &mut rng);
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        assert_eq!(lines[0].1.len(), 20);
+        assert!(!lines[0].1.contains(&20));
+        let wide = Ransac {
+            max_gap_m: 1.0,
+            ..Ransac::default()
+        };
+        let lines = ransac_lines(&pts, &vec![1.0; pts.len()], &wide, &mut rng);
+        assert!(
+            lines[0].1.contains(&20),
+            "without the gap, the stray point is an inlier"
+        );
+    }
+
     #[test]
     fn a_known_slope_is_corrected_by_eq_35() {
         let c = [1.0, 0.0, 0.5];

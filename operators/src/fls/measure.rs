@@ -11,6 +11,11 @@
 //! - Front slope: the frontmost point of each of eight height bands from 15 % to 85 % of the
 //!   height, among the points within a quarter width of the object's centre line, fitted with
 //!   eq. 30-31; the angle from the seabed, 90° upright, more than 90° overhanging.
+//! - The true volume is the solid's (`Shape::volume`): eq. 37 models the volume of the
+//!   generated point cloud, the object is measured against what it is. For the blocks the
+//!   two agree; eq. 37 on the truth's own height, width, depth and slope (`volume_error_eq37`,
+//!   also reported) is the box around a cylinder or a sphere and a constant-width wedge for
+//!   the panel, whose width halves from its foot to its top (eq. 37 is 50 % above it).
 //! - Slope and volume errors are relative: |measured − true| / true. That is how the paper's
 //!   Table 4 reads: its single-sonar slope errors are Table 1's measured slopes against an
 //!   upright face ((90° − 35.74°) / 90° = 0.6029 for experiment 1, (90° − 51°) / 90° ≈ 0.43
@@ -43,7 +48,10 @@ pub struct Measured {
     pub height_error: f64,
     pub width_error: f64,
     pub slope_error: Option<f64>,
+    /// Against the solid's volume.
     pub volume_error: f64,
+    /// Against eq. 37 on the truth's height, width, depth and front slope.
+    pub volume_error_eq37: f64,
     pub iou_bottom: f64,
     pub iou_lateral: f64,
 }
@@ -202,7 +210,7 @@ pub fn measure(cloud: &[[f64; 3]], o: &ObjectTruth) -> Measured {
     let depth = percentile(&mut top, 0.98) - percentile(&mut top, 0.02);
     let alpha = slope.unwrap_or(90.0).to_radians();
     let v = volume(height, width, depth, alpha); // eq. 37
-    let v_true = volume(o.height_m, o.width_m, o.depth_m, o.slope_deg.to_radians());
+    let v_eq37 = volume(o.height_m, o.width_m, o.depth_m, o.slope_deg.to_radians());
     let (iou_bottom, iou_lateral) = ious(&pts, &o.shape);
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-9);
     Measured {
@@ -215,7 +223,8 @@ pub fn measure(cloud: &[[f64; 3]], o: &ObjectTruth) -> Measured {
         height_error: rel(height, o.height_m),
         width_error: rel(width, o.width_m),
         slope_error: slope.map(|s| rel(s, o.slope_deg)),
-        volume_error: rel(v, v_true),
+        volume_error: rel(v, o.shape.volume()),
+        volume_error_eq37: rel(v, v_eq37),
         iou_bottom,
         iou_lateral,
     }

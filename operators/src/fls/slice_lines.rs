@@ -18,6 +18,10 @@
 //!   its seabed lines are found: "a line feature with the largest number of inliers, except
 //!   for lines representing the seabed" (Section 3.2), where a face gives a handful of points
 //!   per sweep that RANSAC would otherwise join to the seabed around them.
+//! - RANSAC's inliers are every point within ε of the line (Section 3.3); a line keeps only
+//!   its longest run of inliers with no gap above `max_gap_m` (no value in the paper): a
+//!   stray point within ε of a front's extension, 0.6 m above the top, otherwise becomes the
+//!   front's critical point (eq. 32's upper end).
 //! - The weights w_i of eq. 30-31 ("the measurement uncertainty") are all 1: every point of
 //!   a slice comes from the same sonar at nearly the same range.
 
@@ -57,6 +61,12 @@ pub struct Config {
     /// RANSAC's draws of two points per line. Default 200.
     #[serde(default = "draws")]
     pub draws: usize,
+    /// Largest gap between neighbouring inliers along a line, metres (no value in the
+    /// paper): a line keeps its longest run of inliers without a larger gap, so a stray
+    /// point on a front's extension does not become its critical point. Default 0.1 (the
+    /// FLS's points along a face lie 1-2 cm apart, the PS's a few centimetres).
+    #[serde(default = "max_gap")]
+    pub max_gap_m: f64,
     /// η for the PS map's object lines: the PS is sparse (a 0.2 m face gives one or two
     /// points a sweep at 4 m, two or three sweeps a submap). Default 4.
     #[serde(default = "four")]
@@ -89,6 +99,9 @@ fn four() -> usize {
 }
 fn draws() -> usize {
     Ransac::default().draws
+}
+fn max_gap() -> f64 {
+    Ransac::default().max_gap_m
 }
 fn seed() -> u64 {
     1
@@ -177,6 +190,7 @@ impl Map for Lines {
         check::at_least("min_inliers", c.min_inliers, 2)?;
         check::at_least("ps_min_inliers", c.ps_min_inliers, 2)?;
         check::count_in("draws", c.draws, 1, 1_000_000)?;
+        check::positive("max_gap_m", c.max_gap_m)?;
         let split = SplitMerge {
             t1: c.t1,
             t2: c.t2,
@@ -188,6 +202,7 @@ impl Map for Lines {
             min_inliers: c.min_inliers,
             min_remaining: c.min_remaining,
             draws: c.draws,
+            max_gap_m: c.max_gap_m,
         };
         Ok(Lines { c, split, ransac })
     }

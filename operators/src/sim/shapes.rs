@@ -200,6 +200,31 @@ impl Shape {
         }
     }
 
+    /// The solid's volume, m³. The panel's width changes linearly along x from its foot to
+    /// its top edge while its height rises as x tan(tilt): ∫₀ᴸ (w_b + (w_t − w_b) u / L) u tan
+    /// du = L² tan (w_b / 6 + w_t / 3), L the panel's length along x.
+    pub fn volume(&self) -> f64 {
+        use std::f64::consts::PI;
+        match *self {
+            Shape::Block { size_m, .. } => size_m[0] * size_m[1] * size_m[2],
+            Shape::Cylinder {
+                radius_m, height_m, ..
+            } => PI * radius_m * radius_m * height_m,
+            Shape::Sphere { radius_m, .. } => 4.0 / 3.0 * PI * radius_m.powi(3),
+            Shape::Ramp {
+                bottom_width_m: wb,
+                top_width_m: wt,
+                length_m,
+                tilt_deg,
+                ..
+            } => {
+                let (s, c) = tilt_deg.to_radians().sin_cos();
+                let l = length_m * c;
+                l * l * (s / c) * (wb / 6.0 + wt / 3.0)
+            }
+        }
+    }
+
     /// The shape's bounds: [x min, x max, y min, y max, z max].
     pub fn bounds(&self) -> [f64; 5] {
         match *self {
@@ -311,6 +336,54 @@ mod tests {
         // Its trapezoid: 0.3 m wide at the front, 0.15 m at the back.
         assert!(ramp.covers_xy(3.01, 0.29) && !ramp.covers_xy(3.34, 0.2));
         assert!(ramp.covers_xz(3.3, 0.2) && !ramp.covers_xz(3.1, 0.2));
+    }
+
+    #[test]
+    fn volumes_match_the_solids() {
+        // The volume by counting the centres of 5 mm cells inside each solid.
+        let shapes = [
+            Shape::Block {
+                centre: [1.0, 0.5],
+                size_m: [0.19, 0.39, 0.19],
+            },
+            Shape::Cylinder {
+                centre: [1.0, 0.0],
+                radius_m: 0.15,
+                height_m: 0.5,
+            },
+            Shape::Sphere {
+                centre: [1.0, 0.0],
+                radius_m: 0.2,
+            },
+            Shape::Ramp {
+                front_x: 1.0,
+                centre_y: 0.0,
+                bottom_width_m: 0.6,
+                top_width_m: 0.3,
+                length_m: 0.6,
+                tilt_deg: 35.0,
+            },
+        ];
+        let h = 0.005;
+        for s in shapes {
+            let b = s.bounds();
+            let n = |lo: f64, hi: f64| ((hi - lo) / h).ceil() as usize;
+            let mut inside = 0usize;
+            for i in 0..n(b[0], b[1]) {
+                for j in 0..n(b[2], b[3]) {
+                    for k in 0..n(0.0, b[4]) {
+                        let c = |lo: f64, m: usize| lo + (m as f64 + 0.5) * h;
+                        inside += s.inside([c(b[0], i), c(b[2], j), c(0.0, k)]) as usize;
+                    }
+                }
+            }
+            let counted = inside as f64 * h * h * h;
+            assert!(
+                (counted / s.volume() - 1.0).abs() < 0.02,
+                "{s:?}: {counted} vs {}",
+                s.volume()
+            );
+        }
     }
 
     #[test]
