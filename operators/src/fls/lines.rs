@@ -267,9 +267,9 @@ pub fn ransac_lines(
         // lines. Refitted when the run is shorter.
         let run = longest_run(points, &best, &fit(&best), cfg.max_gap_m);
         if run.len() < cfg.min_inliers {
-            // The best line is scattered points in a row: set its first run aside so the
-            // search goes on without drawing it again.
-            let taken: HashSet<usize> = run.iter().copied().collect();
+            // The best line is scattered points in a row, no line: they are set aside (at
+            // least η of them, so the search still ends within n / η rounds) and it goes on.
+            let taken: HashSet<usize> = best.iter().copied().collect();
             left.retain(|i| !taken.contains(i));
             continue;
         }
