@@ -383,9 +383,6 @@ mod tests {
         assert!((lines[1].0.alpha.abs() - std::f64::consts::FRAC_PI_2).abs() < 0.05);
     }
 
-    /// A front slope of 50° (points from the critical point down and forward) rotated by
-    /// Δα = α_est − ᾱ' = 90° − 50° (the paper's definition, for an upright face) stands
-    /// upright, and keeps its length.
     /// A stray point on a face's extension, 0.6 m beyond its top, is within ε of its line
     /// but beyond the gap: it is no inlier, and the face's upper end stays its top.
     #[test]
@@ -410,6 +407,9 @@ mod tests {
         );
     }
 
+    /// A front slope of 50° (points from the critical point down and forward) rotated by
+    /// Δα = α_est − ᾱ' = 90° − 50° (the paper's definition, for an upright face) stands
+    /// upright, and keeps its length.
     #[test]
     fn a_known_slope_is_corrected_by_eq_35() {
         let c = [1.0, 0.0, 0.5];
