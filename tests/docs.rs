@@ -4,6 +4,8 @@
 //! check` (with its `--set` overrides), and every flag it gives is one its subcommand's
 //! `--help` lists.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -188,19 +190,17 @@ fn check_page(root: &Path, page: &Path, text: &str, bin: &Path) -> Vec<String> {
     }
     // A page's saved graphs are written to a folder of their own, where its commands run.
     let saved = saved_graphs(text);
-    let here = if saved.is_empty() {
-        root.to_path_buf()
-    } else {
-        let d = std::env::temp_dir().join(format!("sonarflow-docs-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
+    // (A scratch folder, removed when the page is checked.)
+    let scratch = (!saved.is_empty()).then(|| common::Scratch::new("docs"));
+    if let Some(d) = &scratch {
         for (name, graph) in &saved {
             std::fs::write(d.join(name), graph).unwrap();
         }
-        d
-    };
+    }
+    let here: &Path = scratch.as_deref().unwrap_or(root);
     for (n, args) in commands(text) {
         let graphs_here = args.iter().any(|a| saved.iter().any(|(s, _)| s == a));
-        let at = if graphs_here { &here } else { root };
+        let at = if graphs_here { here } else { root };
         if let Some(p) = check_command(at, &args, bin) {
             problems.push(format!("{rel}:{n}: `sonarflow {}`: {p}", args.join(" ")));
         }
