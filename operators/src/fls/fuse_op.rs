@@ -48,7 +48,11 @@
 //!   (z < −2σ_r) are dropped, counted. Δα is never negative (`steepen_only`): the FLS's
 //!   ambiguity only lays a face back, so its front is a lower bound on the face's slope and
 //!   a shallower PS front is the PS's error (as printed, eq. 35 would turn the front
-//!   forward too).
+//!   forward too). Nor is any point turned past the PS front (`clamp_to_ps`): each turns
+//!   by Δα or by what brings it, seen from the critical point, to the PS front's slope,
+//!   whichever is less. One Δα assumes the FLS front is straight; where it is upright
+//!   below and laid back near the top (the cylinder with the 3° concentrator), the mean
+//!   front's Δα, right for the top, would lean the lower part past the face.
 //! - Padding and carving (Section 3.5): the points of the PS's front line (the face the FLS
 //!   cannot see; the top the FLS sees better) are copied into each occupied slice (at the
 //!   slice's centre y), shifted along x so that the PS front at the slice's critical height
@@ -130,6 +134,14 @@ pub struct Config {
     /// over the slices (the paper's ᾱ'). Default false.
     #[serde(default)]
     pub per_slice: bool,
+    /// Turn no point past the PS front: a point is turned by Δα or up to the PS front's
+    /// slope as seen from the critical point, whichever is less (a point already as steep
+    /// is not turned). The FLS's front need not be straight: with the 3° concentrator the
+    /// simulated FLS draws a cylinder's face upright below and laid back near the top, so
+    /// one Δα from the front line, right for the top, leans the lower part past the face.
+    /// Default true; false turns every front point by Δα, as printed.
+    #[serde(default = "yes")]
+    pub clamp_to_ps: bool,
     /// Turn a front only towards upright (Δα ≥ 0). The FLS's ambiguity only ever lays a face
     /// back (a face steeper than the front slope shows as the front slope, a shallower one
     /// as itself), so the FLS's front is a lower bound on the face's slope, and a PS front
@@ -309,6 +321,19 @@ impl Fuse {
         } else {
             d.to_radians()
         }
+    }
+
+    /// The turn of the front point `p` about the critical point `crit` (both x, z): `d`, or
+    /// with `clamp_to_ps` at most what brings `p` to the PS front's slope `ps_deg` as seen
+    /// from `crit`, and nothing for a point already as steep.
+    fn clamp(&self, d: f64, ps_deg: f64, crit: [f64; 2], p: [f64; 2]) -> f64 {
+        if !self.c.clamp_to_ps {
+            return d;
+        }
+        // The point's slope from the seabed ahead, seen from the critical point (90° right
+        // below it).
+        let beta = (crit[1] - p[1]).atan2(crit[0] - p[0]).to_degrees();
+        d.min((ps_deg - beta).max(0.0).to_radians())
     }
 
     /// A slice's front line, its critical point moved to the corner.
@@ -527,6 +552,7 @@ impl Fuse {
                     } else {
                         d_alpha
                     };
+                    let d = self.clamp(d, alpha_est, crit, *m);
                     correct_slope(&mut p, [crit[0], fls[i][1], crit[1]], d); // eq. 35
                     source = PointSource::FlsCorrected;
                 }
@@ -758,6 +784,42 @@ mod tests {
         assert_eq!(f.turn(40.0, 60.0), 0.0);
         let printed = Fuse::new(serde_json::from_str(r#"{"steepen_only": false}"#).unwrap());
         assert!((printed.turn(40.0, 60.0) + 20f64.to_radians()).abs() < 1e-12);
+    }
+
+    /// A front upright below and laid back near the top (as the concentrator's FLS draws a
+    /// cylinder) under a PS front of 90°: the mean front's Δα, 30°, turns the top upright
+    /// and would lean the lower part past the face; clamped, no point passes it, and the
+    /// foot lands under the corner.
+    #[test]
+    fn no_point_is_turned_past_the_ps_front() {
+        let crit = [1.0, 0.5];
+        let mut front: Vec<[f64; 2]> = (0..8).map(|k| [0.88, 0.05 * k as f64]).collect();
+        front.extend((1..6).map(|k| [0.88 + 0.024 * k as f64, 0.35 + 0.03 * k as f64]));
+        let turned = |f: &Fuse| -> Vec<[f64; 3]> {
+            (front.iter())
+                .map(|&p| {
+                    let d = f.clamp(30f64.to_radians(), 90.0, crit, p);
+                    let mut q = [[p[0], 0.0, p[1]]];
+                    correct_slope(&mut q, [crit[0], 0.0, crit[1]], d);
+                    q[0]
+                })
+                .collect()
+        };
+        let clamped = turned(&fuse());
+        assert!(
+            clamped.iter().all(|q| q[0] <= crit[0] + 1e-9),
+            "{clamped:?}"
+        );
+        assert!((clamped[0][0] - crit[0]).abs() < 1e-9, "{:?}", clamped[0]);
+        // The laid-back top is turned by the whole Δα (its slope from the corner is under 60°).
+        let top = clamped[9];
+        let (dx, dz) = (crit[0] - top[0], crit[1] - top[2]);
+        let (bx, bz) = (crit[0] - front[9][0], crit[1] - front[9][1]);
+        let turn = dz.atan2(dx) - bz.atan2(bx);
+        assert!((turn - 30f64.to_radians()).abs() < 1e-9, "{turn}");
+        let printed = Fuse::new(serde_json::from_str(r#"{"clamp_to_ps": false}"#).unwrap());
+        let unclamped = turned(&printed);
+        assert!(unclamped[0][0] > crit[0] + 0.1, "{:?}", unclamped[0]);
     }
 
     /// A face fitted as leaning 5° towards the sonar (eq. 31 gives −85°) is a front of 95°;

@@ -10,7 +10,10 @@
 //!   spread across of the points (2nd to 98th percentile).
 //! - Front slope: the frontmost point of each of eight height bands from 15 % to 85 % of the
 //!   height, among the points within a quarter width of the object's centre line, fitted with
-//!   eq. 30-31; the angle from the seabed, 90° upright, more than 90° overhanging.
+//!   eq. 30-31; the angle from the seabed, 90° upright, more than 90° overhanging. A band's
+//!   front point must have `NEIGHBOURS` others within `NEIGHBOUR_M`: one speckle point
+//!   0.65 m ahead of the panel in one band once read its 35° slope as 1° (and eq. 37's
+//!   volume, which divides by tan α, as 44 times the truth).
 //! - The true volume is the solid's (`Shape::volume`): eq. 37 models the volume of the
 //!   generated point cloud, the object is measured against what it is. For the blocks the
 //!   two agree; eq. 37 on the truth's own height, width, depth and slope (`volume_error_eq37`,
@@ -34,6 +37,10 @@ pub const BACK_M: f64 = 0.3;
 pub const SIDE_M: f64 = 0.1;
 pub const SEABED_M: f64 = 0.05;
 pub const CELL_M: f64 = 0.02;
+/// A front point needs `NEIGHBOURS` other points within `NEIGHBOUR_M` (the FLS's points lie
+/// about 2 cm apart across and along a face).
+pub const NEIGHBOUR_M: f64 = 0.03;
+pub const NEIGHBOURS: usize = 2;
 pub const CLOSE: usize = 2;
 
 /// One object's measures from one cloud.
@@ -83,18 +90,18 @@ pub(super) fn percentile(v: &mut [f64], q: f64) -> f64 {
 
 /// The front slope of an object's points, degrees from the seabed.
 pub fn front_slope(points: &[[f64; 3]], height: f64, centre_y: f64, width: f64) -> Option<f64> {
-    let band: Vec<&[f64; 3]> = points
+    let mut band: Vec<&[f64; 3]> = points
         .iter()
         .filter(|p| (p[1] - centre_y).abs() <= width / 4.0)
         .collect();
+    band.sort_by(|a, b| a[0].total_cmp(&b[0]));
     let mut front = Vec::new();
     for k in 0..8 {
         let lo = height * (0.15 + 0.7 * k as f64 / 8.0);
         let hi = height * (0.15 + 0.7 * (k + 1) as f64 / 8.0);
-        let first = band
-            .iter()
-            .filter(|p| p[2] >= lo && p[2] < hi)
-            .min_by(|a, b| a[0].total_cmp(&b[0]));
+        let first = (0..band.len())
+            .find(|&i| band[i][2] >= lo && band[i][2] < hi && has_neighbours(&band, i))
+            .map(|i| band[i]);
         if let Some(p) = first {
             front.push([p[0], p[2]]);
         }
@@ -104,6 +111,25 @@ pub fn front_slope(points: &[[f64; 3]], height: f64, centre_y: f64, width: f64) 
     }
     let a = fit_line(&front, &vec![1.0; front.len()]).alpha.to_degrees();
     Some(if a < 0.0 { 180.0 + a } else { a })
+}
+
+/// Whether `band[i]` (`band` sorted by x) has at least `NEIGHBOURS` others within
+/// `NEIGHBOUR_M` of it: a lone speckle point ahead of a face is not the face.
+fn has_neighbours(band: &[&[f64; 3]], i: usize) -> bool {
+    let p = band[i];
+    let near = |q: &[f64; 3]| {
+        (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
+            <= NEIGHBOUR_M * NEIGHBOUR_M
+    };
+    // Only points within NEIGHBOUR_M in x can be near: scan out from i both ways.
+    let ahead = (0..i)
+        .rev()
+        .take_while(|&j| p[0] - band[j][0] <= NEIGHBOUR_M);
+    let behind = (i + 1..band.len()).take_while(|&j| band[j][0] - p[0] <= NEIGHBOUR_M);
+    (ahead.chain(behind))
+        .filter(|&j| near(band[j]))
+        .nth(NEIGHBOURS - 1)
+        .is_some()
 }
 
 /// A grid of `CELL_M` cells over [x0, x1) × [v0, v1).
@@ -269,6 +295,28 @@ mod tests {
         assert!(m.slope_error.unwrap() < 0.01, "{m:?}");
         assert!(m.volume_error < 0.11, "{m:?}");
         assert!(m.iou_bottom > 0.85 && m.iou_lateral > 0.85, "{m:?}");
+    }
+
+    /// A lone point ahead of the face, in one height band, is not the front: the slope is
+    /// the face's.
+    #[test]
+    fn a_stray_point_ahead_does_not_bend_the_front() {
+        let face = |pts: &mut Vec<[f64; 3]>| {
+            for iy in 0..20 {
+                let y = -0.19 + iy as f64 * 0.02;
+                for k in 0..=15 {
+                    let z = k as f64 * 0.02;
+                    pts.push([4.81 - (0.3 - z), y, z]);
+                }
+            }
+        };
+        let mut pts = Vec::new();
+        face(&mut pts);
+        let clean = front_slope(&pts, 0.3, 0.0, 0.4).unwrap();
+        pts.push([4.0, 0.0, 0.2]);
+        let stray = front_slope(&pts, 0.3, 0.0, 0.4).unwrap();
+        assert!((clean - 45.0).abs() < 1.0, "{clean}");
+        assert_eq!(stray, clean);
     }
 
     /// The same block with a 45° front slope in front of it: the slope is measured, and the
