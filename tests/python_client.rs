@@ -1,5 +1,7 @@
 //! `examples/topside_client.py` (the `eclipse-zenoh` Python package) against a running vehicle.
 
+mod common;
+
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -12,7 +14,8 @@ fn the_python_topside_client_prints_the_vehicles_landmarks_and_poses() {
         return;
     };
     let port = "17480";
-    let log = std::env::temp_dir().join(format!("sonarflow-pyclient-{}.log", std::process::id()));
+    let scratch = common::Scratch::new("pyclient");
+    let log = scratch.join("vehicle.log");
     let mut vehicle = Command::new(env!("CARGO_BIN_EXE_sonarflow"))
         .args([
             "run",

@@ -1,6 +1,8 @@
 //! Behaviour of the runtime: backpressure, drop policies, fan-out, failures, stop, and
 //! scheduling-independent fan-in.
 
+mod common;
+
 mod runtime_ops;
 
 use runtime_ops::*;
@@ -339,8 +341,7 @@ fn run_command_exit_codes_and_metrics_json() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2), "an invalid graph does not run");
 
-    let dir = std::env::temp_dir().join(format!("sonarflow-metrics-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::Scratch::new("metrics");
     let file = dir.join("m.json");
     let out = std::process::Command::new(bin)
         .args([
@@ -380,7 +381,6 @@ fn run_command_exit_codes_and_metrics_json() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write metrics"));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -577,13 +577,14 @@ fn on_idle_comes_before_every_wait_and_before_the_end() {
 /// 5 s the watchdog names the waiting producer, the merge and the input it waits for.
 #[test]
 fn a_merge_held_back_by_a_clock_jump_says_why_it_waits() {
+    let scratch = common::Scratch::new("jump");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_sonarflow"))
         .args([
             "run",
             "tests/graphs/valid/clock_jump_merge.toml",
             "--metrics-json",
         ])
-        .arg(std::env::temp_dir().join(format!("sonarflow-jump-{}.json", std::process::id())))
+        .arg(scratch.join("metrics.json"))
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);

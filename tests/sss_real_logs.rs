@@ -86,11 +86,9 @@ fn smoothing_the_iver2_navigation_closes_the_gaps_between_swaths() {
 
 /// Runs a real-log graph through the command line with its outputs in a fresh folder; returns
 /// the run's metrics and the folder.
-fn run_graph(graph: &str, tag: &str) -> (serde_json::Value, std::path::PathBuf) {
-    let dir = std::env::temp_dir().join(format!("sonarflow-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+fn run_graph(graph: &str, tag: &str) -> (serde_json::Value, common::Scratch) {
+    let dir = common::Scratch::new(tag);
     let metrics = dir.join("metrics.json");
-    std::fs::create_dir_all(&dir).unwrap();
     common::sonarflow_ok([
         "run".to_string(),
         graph.into(),

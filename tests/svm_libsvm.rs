@@ -1,6 +1,8 @@
 //! Our SMO solver against libsvm itself (through scikit-learn's `SVC`, which wraps libsvm),
 //! on the same problems: dual coefficients, ρ and decision values.
 
+mod common;
+
 use sonarflow_operators::classify::svm::{solve, Kernel, TrainParams};
 use std::process::Command;
 
@@ -42,7 +44,8 @@ fn compare(kernel: Kernel, name: &str, c: f64) {
         } => (gamma, coef0, degree),
         Kernel::Rbf { gamma } => (gamma, 0.0, 3),
     };
-    let file = std::env::temp_dir().join(format!("svm-{name}-{}.json", std::process::id()));
+    let scratch = common::Scratch::new(&format!("svm-{name}"));
+    let file = scratch.join("problem.json");
     let body = serde_json::json!({
         "x": x, "y": y, "test": test, "kernel": name, "gamma": gamma, "coef0": coef0,
         "degree": degree, "c": c,
