@@ -266,17 +266,18 @@ pub fn ransac_lines(
         // echo on the line's extension, another object in line with it) are left for later
         // lines. Refitted when the run is shorter.
         let run = longest_run(points, &best, &fit(&best), cfg.max_gap_m);
-        if run.len() < cfg.min_inliers {
-            // The best line is scattered points in a row, no line: they are set aside (at
-            // least η of them, so the search still ends within n / η rounds) and it goes on.
-            let taken: HashSet<usize> = best.iter().copied().collect();
-            left.retain(|i| !taken.contains(i));
-            continue;
-        }
-        let line = fit(&run);
-        let taken: HashSet<usize> = run.iter().copied().collect();
+        // A run too short is no line, only scattered points in a row: then all the best
+        // line's inliers are set aside (at least η, so the search still ends within n / η
+        // rounds) and the search goes on.
+        let is_line = run.len() >= cfg.min_inliers;
+        let taken: HashSet<usize> = (if is_line { &run } else { &best })
+            .iter()
+            .copied()
+            .collect();
         left.retain(|i| !taken.contains(i));
-        lines.push((line, run));
+        if is_line {
+            lines.push((fit(&run), run));
+        }
     }
     lines
 }
